@@ -1,0 +1,43 @@
+# simgrasp default configuration. Every key is optional; a missing key takes the value shown here.
+# Units are SI (m, kg, N, s). Unknown keys are an error.
+
+seed: 0                      # seeds every random choice (demo grasps, sim negatives); same seed, same results
+
+object:
+  density: 500.0             # kg/m^3; mass = density x volume when no --mass is given
+  friction: 0.35             # Coulomb mu at the jaw contacts (0.3-0.4 typical for rubber pads)
+  repair: false              # true: merge vertices, fill holes, fix winding before refusing a non-watertight mesh
+  gravity: [0.0, 0.0, -1.0]  # lone object: gravity direction in the object frame (scenes use the table frame)
+
+sdf:
+  spacing: 0.002             # m, SDF grid node spacing (the resolution)
+  padding: 0.02              # m, grid margin around the mesh bounds
+  cache_dir: ~/.cache/simgrasp/sdf   # on-disk SDF cache keyed by mesh content and resolution; "" disables it
+
+nms:
+  translation: 0.03          # m; grasps closer than this ...
+  rotation_deg: 30.0         # ... and within this rotation angle of a better grasp are suppressed
+
+pairing:
+  d_c2c_min: 0.06            # m, keep pairs with d_c2c > d_c2c_min
+  d_c2c_fallback: 0.045      # m, used instead when no pair passes d_c2c_min
+  d_w2w_min: 0.10            # m, keep pairs whose wrist points are farther apart than this
+  alpha: 0.05                # m, weight of the closing-axis term: d_c2c = |t1-t2| + alpha*(2/pi)*acos(|y1.y2|)
+  d_approach: 0.10           # m, wrist point = t - d_approach * approach
+  chunk_rows: 256            # grasps per row block when forming pairs; bounds memory at chunk_rows x N
+
+contacts:
+  tolerance: 0.0001          # m, bisection refines each jaw's zero crossing to this
+  step_fraction: 0.5         # march step along the jaw line, as a fraction of sdf.spacing
+
+force_closure:
+  k: 10.0                    # the load is k x the object's weight, along gravity
+  g: 9.81                    # m/s^2
+  fmax: 60.0                 # N, cap on the norm of each contact force
+  eps: 1.0e-5                # a pair passes when min |G f + w_ext| < eps
+  rank_tol: 1.0e-6           # rank(G) = 6 needs every singular value > rank_tol x the largest
+  solver: reference          # reference: cvxpy + Clarabel
+  quality: true              # also compute k*, the largest multiple of the weight the pair holds
+
+gripper:
+  max_width: 0.10            # m, the maximum jaw opening; wider grasps are rejected as bad input

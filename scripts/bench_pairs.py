@@ -1,0 +1,66 @@
+#!/usr/bin/env python
+"""Time every stage of the analytic pipeline on one object with 500 grasps.
+
+    python scripts/bench_pairs.py [--grasps 500] [--solver reference|fast]
+
+The SDF is built (and cached) before timing starts: the numbers exclude the first SDF build.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from simgrasp.config import Config, ForceClosureConfig, NMSConfig, SDFConfig
+from simgrasp.dataset import write_dataset
+from simgrasp.demo_data import box_face_grasps, demo_box
+from simgrasp.object_model import make_object
+from simgrasp.pipeline import run_pairs
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--grasps", type=int, default=500)
+    parser.add_argument("--solver", default="reference", choices=["reference", "fast"])
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        # NMS off so exactly --grasps grasps reach pairing
+        cfg = dataclasses.replace(
+            Config(seed=args.seed),
+            sdf=SDFConfig(cache_dir=str(Path(tmp) / "sdf")),
+            nms=NMSConfig(translation=0.0, rotation_deg=0.0),
+            force_closure=ForceClosureConfig(solver=args.solver),
+        )
+        mesh = demo_box()
+        grasps = box_face_grasps(mesh.extents, args.grasps, np.random.default_rng(args.seed), tilt_deg=30.0)
+        t0 = time.perf_counter()
+        obj = make_object(mesh, cfg, name="demo_box", mass=0.4)
+        sdf_build = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        result = run_pairs(obj, grasps, cfg, progress=True)
+        t1 = time.perf_counter()
+        write_dataset(Path(tmp) / "bench.h5", result, cfg, source="bench")
+        t_write = time.perf_counter() - t1
+        total = time.perf_counter() - t0
+    s = result.stats
+    print(f"object demo_box, {len(grasps)} grasps, solver {args.solver}")
+    print(f"first SDF build (excluded): {sdf_build:.3f} s")
+    print(f"pairs formed {s['pairs_formed']}, after distance {s['pairs_after_distance']}, "
+          f"force closure on {s['fc_input']}, passed {s['fc_passed']}")
+    print(f"{'stage':<16}{'seconds':>10}")
+    for stage, seconds in result.timings.items():
+        print(f"{stage:<16}{seconds:>10.3f}")
+    print(f"{'write_hdf5':<16}{t_write:>10.3f}")
+    print(f"{'total':<16}{total:>10.3f}")
+    if s["fc_input"]:
+        print(f"force closure: {s['fc_input'] / result.timings['force_closure']:.0f} pairs/s")
+
+
+if __name__ == "__main__":
+    main()

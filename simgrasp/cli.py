@@ -1,0 +1,123 @@
+"""The `simgrasp` console script. Bad input exits 2 with one line; internal failures exit 1."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from simgrasp.config import Config, load_config
+from simgrasp.errors import InputError
+
+
+def _add_pairs(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("pairs", help="the analytic pipeline for one object")
+    p.add_argument("--mesh", required=True, help="object mesh, any format trimesh reads (m)")
+    p.add_argument("--grasps", required=True, help="(N, 17) GraspGroup .npy in the object frame")
+    p.add_argument("--scale", type=float, default=1.0, help="mesh scale factor")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--mass", type=float, help="object mass in kg")
+    group.add_argument("--density", type=float, help="density in kg/m^3 (mass = density × volume)")
+    p.add_argument("--config", help="YAML config (defaults: configs/default.yaml)")
+    p.add_argument("--out", required=True, help="output HDF5 file")
+    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+
+
+def _add_demo(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="the built-in default, end to end")
+    p.add_argument("--out", required=True, help="output run directory")
+    p.add_argument("--config", help="YAML config")
+    p.add_argument("--grasps", type=int, default=300, help="grasps to generate on the demo object")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="simgrasp", description=__doc__)
+    sub = parser.add_subparsers(dest="verb", required=True)
+    _add_pairs(sub)
+    _add_demo(sub)
+    return parser
+
+
+def print_summary(result, out: Path) -> None:  # type: ignore[no-untyped-def]
+    s = result.stats
+    print(f"object {result.obj.name}: mass {result.obj.mass:.4f} kg, friction {result.obj.friction}")
+    print(f"  grasps in {s['grasps_in']} -> after NMS {s['grasps_after_nms']}")
+    print(f"  pairs formed {s['pairs_formed']} -> distance-pruned {s['pairs_after_distance']}"
+          f" (d_c2c {s['pruned_d_c2c']}, d_w2w {s['pruned_d_w2w']}"
+          f"{', fallback threshold' if s['used_fallback_threshold'] else ''})")
+    print(f"  contact failures: {s['contact_failed_grasps']} grasps, {s['pruned_contact']} pairs dropped")
+    print(f"  force closure: {s['fc_input']} pairs, {s['fc_passed']} passed, "
+          f"{s['fc_rank_deficient']} rank-deficient, {s['fc_solver_failed']} solver failures")
+    stages = ", ".join(f"{k} {v:.2f}s" for k, v in result.timings.items())
+    print(f"  time: {stages}")
+    print(f"wrote {out}")
+
+
+def cmd_pairs(args: argparse.Namespace) -> int:
+    from simgrasp.dataset import write_dataset
+    from simgrasp.grasps import load_grasps
+    from simgrasp.object_model import load_mesh, make_object
+    from simgrasp.pipeline import run_pairs
+
+    cfg = load_config(args.config)
+    grasps = load_grasps(args.grasps, cfg.gripper.max_width)
+    mesh = load_mesh(args.mesh, args.scale, cfg.object.repair)
+    obj = make_object(mesh, cfg, name=Path(args.mesh).stem, mesh_path=str(Path(args.mesh).resolve()),
+                      scale=args.scale, mass=args.mass, density=args.density)
+    result = run_pairs(obj, grasps, cfg, progress=not args.no_progress)
+    out = write_dataset(args.out, result, cfg, source=f"mesh:{args.mesh} grasps:{args.grasps}")
+    print_summary(result, out)
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from simgrasp.dataset import write_dataset
+    from simgrasp.demo_data import box_face_grasps, demo_box
+    from simgrasp.object_model import make_object
+    from simgrasp.pipeline import run_pairs
+
+    cfg: Config = load_config(args.config)
+    run = Path(args.out)
+    run.mkdir(parents=True, exist_ok=True)
+    mesh = demo_box()
+    mesh_path = run / "demo_box.stl"
+    mesh.export(mesh_path)
+    rng = np.random.default_rng(cfg.seed)
+    grasps = box_face_grasps(mesh.extents, args.grasps, rng, max_width=cfg.gripper.max_width, tilt_deg=30.0)
+    grasps.save(run / "demo_box_grasps.npy")
+    obj = make_object(mesh, cfg, name="demo_box", mesh_path=str(mesh_path.resolve()), mass=0.4)
+    result = run_pairs(obj, grasps, cfg, progress=not args.no_progress)
+    out = write_dataset(run / "demo_box.h5", result, cfg, source="demo:box")
+    print_summary(result, out)
+    return 0
+
+
+COMMANDS = {"pairs": cmd_pairs, "demo": cmd_demo}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return COMMANDS[args.verb](args)
+    except InputError as exc:
+        print(f"simgrasp: error: {exc.one_line()}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("simgrasp: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # internal failure: one line, traceback only on request
+        if os.environ.get("SIMGRASP_DEBUG"):
+            raise
+        print(f"simgrasp: internal error: {type(exc).__name__}: {exc} (set SIMGRASP_DEBUG=1 for a traceback)",
+              file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

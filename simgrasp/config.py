@@ -1,0 +1,192 @@
+"""Typed configuration, loaded from YAML. Every field is documented in configs/default.yaml.
+
+Unknown keys and wrong types are input errors, so a typo never silently falls back to a default.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+from simgrasp.errors import InputError
+
+
+@dataclass(frozen=True)
+class ObjectConfig:
+    density: float = 500.0  # kg/m^3, used when no mass is given
+    friction: float = 0.35  # Coulomb friction coefficient mu at the jaw contacts
+    repair: bool = False  # fill holes / fix winding before refusing a non-watertight mesh
+    gravity: tuple[float, float, float] = (0.0, 0.0, -1.0)  # lone object: direction in object frame
+
+
+@dataclass(frozen=True)
+class SDFConfig:
+    spacing: float = 0.002  # m, grid node spacing
+    padding: float = 0.02  # m, margin around the mesh bounds
+    cache_dir: str = "~/.cache/simgrasp/sdf"  # "" disables the on-disk cache
+
+
+@dataclass(frozen=True)
+class NMSConfig:
+    translation: float = 0.03  # m
+    rotation_deg: float = 30.0  # degrees
+
+
+@dataclass(frozen=True)
+class PairingConfig:
+    d_c2c_min: float = 0.06  # m, keep pairs with d_c2c > this
+    d_c2c_fallback: float = 0.045  # m, used when no pair passes d_c2c_min
+    d_w2w_min: float = 0.10  # m, keep pairs with wrist-to-wrist distance > this
+    alpha: float = 0.05  # m, weight of the closing-axis term in d_c2c
+    d_approach: float = 0.10  # m, wrist point is t - d_approach * x
+    chunk_rows: int = 256  # grasps per row block when forming pairs (bounds memory)
+
+
+@dataclass(frozen=True)
+class ContactConfig:
+    tolerance: float = 1e-4  # m, bisection refinement of the zero crossing
+    step_fraction: float = 0.5  # march step as a fraction of the SDF spacing
+
+
+@dataclass(frozen=True)
+class ForceClosureConfig:
+    k: float = 10.0  # external load is k * m * g along gravity
+    g: float = 9.81  # m/s^2
+    fmax: float = 60.0  # N, cap on each contact force's norm
+    eps: float = 1e-5  # pass when the wrench residual is below eps
+    rank_tol: float = 1e-6  # relative singular-value threshold for rank(G) = 6
+    solver: Literal["reference", "fast"] = "reference"
+    quality: bool = True  # compute k*, the largest multiple of the weight that is held
+
+
+@dataclass(frozen=True)
+class GripperConfig:
+    max_width: float = 0.10  # m, the maximum jaw opening
+
+
+@dataclass(frozen=True)
+class Config:
+    seed: int = 0
+    object: ObjectConfig = field(default_factory=ObjectConfig)
+    sdf: SDFConfig = field(default_factory=SDFConfig)
+    nms: NMSConfig = field(default_factory=NMSConfig)
+    pairing: PairingConfig = field(default_factory=PairingConfig)
+    contacts: ContactConfig = field(default_factory=ContactConfig)
+    force_closure: ForceClosureConfig = field(default_factory=ForceClosureConfig)
+    gripper: GripperConfig = field(default_factory=GripperConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        return _to_plain(dataclasses.asdict(self))
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.to_dict(), sort_keys=False)
+
+
+def _to_plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _to_plain(v) for k, v in value.items()}
+    if isinstance(value, (tuple, list)):
+        return [_to_plain(v) for v in value]
+    return value
+
+
+def _coerce(value: Any, hint: Any, where: str, source: str) -> Any:
+    origin = typing.get_origin(hint)
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, dict):
+            raise InputError(source, f"'{where}' must be a mapping")
+        return _build(hint, value, where, source)
+    if origin is Literal:
+        if value not in typing.get_args(hint):
+            raise InputError(source, f"'{where}' must be one of {list(typing.get_args(hint))}, got {value!r}")
+        return value
+    if origin is tuple:
+        args = typing.get_args(hint)
+        if not isinstance(value, (list, tuple)) or len(value) != len(args):
+            raise InputError(source, f"'{where}' must be a list of {len(args)} numbers")
+        return tuple(_coerce(v, a, where, source) for v, a in zip(value, args))
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise InputError(source, f"'{where}' must be true or false, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InputError(source, f"'{where}' must be an integer, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(source, f"'{where}' must be a number, got {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise InputError(source, f"'{where}' must be a string, got {value!r}")
+        return value
+    if isinstance(hint, types.UnionType):
+        return value
+    return value
+
+
+def _build(cls: type, data: dict[str, Any], prefix: str, source: str) -> Any:
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        where = f"{prefix}.{unknown[0]}" if prefix else unknown[0]
+        raise InputError(source, f"unknown config key '{where}'")
+    kwargs = {}
+    for key, value in data.items():
+        where = f"{prefix}.{key}" if prefix else key
+        kwargs[key] = _coerce(value, hints[key], where, source)
+    return cls(**kwargs)
+
+
+def config_from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
+    cfg = _build(Config, data, "", source)
+    validate_config(cfg, source)
+    return cfg
+
+
+def load_config(path: str | Path | None) -> Config:
+    """Load a YAML config; missing keys take their defaults. `None` gives the defaults."""
+    if path is None:
+        return Config()
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "config file not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise InputError(path, f"not valid YAML ({str(exc).splitlines()[0]})") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise InputError(path, "config must be a mapping at the top level")
+    return config_from_dict(data, str(path))
+
+
+def validate_config(cfg: Config, source: str) -> None:
+    positive = {
+        "object.density": cfg.object.density,
+        "sdf.spacing": cfg.sdf.spacing,
+        "force_closure.k": cfg.force_closure.k,
+        "force_closure.g": cfg.force_closure.g,
+        "force_closure.fmax": cfg.force_closure.fmax,
+        "force_closure.eps": cfg.force_closure.eps,
+        "contacts.tolerance": cfg.contacts.tolerance,
+        "contacts.step_fraction": cfg.contacts.step_fraction,
+        "gripper.max_width": cfg.gripper.max_width,
+        "pairing.chunk_rows": cfg.pairing.chunk_rows,
+    }
+    for name, value in positive.items():
+        if not value > 0:
+            raise InputError(source, f"'{name}' must be > 0, got {value}")
+    if not cfg.object.friction > 0:
+        raise InputError(source, f"'object.friction' must be > 0, got {cfg.object.friction}")
+    if sum(v * v for v in cfg.object.gravity) == 0:
+        raise InputError(source, "'object.gravity' must be a non-zero vector")

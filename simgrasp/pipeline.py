@@ -1,0 +1,88 @@
+"""The analytic pipeline for one object: NMS → pairs → distance pruning → contacts → force closure."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from simgrasp.config import Config
+from simgrasp.contacts import GraspContacts, JawContact, find_contacts
+from simgrasp.force_closure import FCResult, FCStatus, make_problem, solve_force_closure
+from simgrasp.grasps import Grasps
+from simgrasp.nms import grasp_nms
+from simgrasp.object_model import ObjectModel
+from simgrasp.pairing import PairSet, form_pairs
+
+
+@dataclass(frozen=True)
+class PairsResult:
+    """What the analytic pipeline concluded for one object. Pair arrays have M rows."""
+
+    obj: ObjectModel
+    grasps: Grasps  # (N, 17) after NMS, object frame
+    grasp_contacts: GraspContacts  # per grasp after NMS
+    pairs: PairSet  # the M pairs that reached force closure
+    contacts: NDArray[np.float64]  # (M, 4, 3)
+    normals: NDArray[np.float64]  # (M, 4, 3), inward
+    fc: FCResult
+    stats: dict[str, int]
+    timings: dict[str, float] = field(default_factory=dict)  # seconds per stage
+
+
+def pair_contacts(gc: GraspContacts, index: NDArray[np.int32]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """contacts and normals (M, 4, 3): jaws 1, 2 of grasp index[:,0], then of grasp index[:,1]."""
+    contacts = np.concatenate([gc.points[index[:, 0]], gc.points[index[:, 1]]], axis=1)
+    normals = np.concatenate([gc.normals[index[:, 0]], gc.normals[index[:, 1]]], axis=1)
+    return contacts, normals
+
+
+def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool = False) -> PairsResult:
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+
+    def lap(name: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        timings[name] = now - clock
+        clock = now
+
+    grasps = grasp_nms(grasps_in, cfg.nms.translation, cfg.nms.rotation_deg)
+    lap("nms")
+    pairs = form_pairs(grasps, cfg.pairing)
+    n_distance = len(pairs)
+    lap("pairing")
+    gc = find_contacts(grasps, obj.sdf, cfg.contacts.tolerance, cfg.contacts.step_fraction)
+    grasp_ok = gc.ok
+    keep = grasp_ok[pairs.index[:, 0]] & grasp_ok[pairs.index[:, 1]]
+    pairs = pairs.subset(keep)
+    contacts, normals = pair_contacts(gc, pairs.index)
+    lap("contacts")
+    problem = make_problem(contacts, normals, obj.com, obj.mass, obj.gravity, obj.friction, cfg.force_closure)
+    fc = solve_force_closure(problem, cfg.force_closure.solver, cfg.force_closure.quality, progress=progress)
+    lap("force_closure")
+    jaw = gc.status
+    stats = {
+        "grasps_in": len(grasps_in),
+        "grasps_after_nms": len(grasps),
+        "pairs_formed": pairs.candidates,
+        "pruned_d_c2c": pairs.pruned_d_c2c,
+        "pruned_d_w2w": pairs.pruned_d_w2w,
+        "used_fallback_threshold": int(pairs.used_fallback),
+        "pairs_after_distance": n_distance,
+        "contact_failed_grasps": int(np.count_nonzero(~grasp_ok)),
+        "contact_missed_jaws": int(np.count_nonzero(jaw == JawContact.MISSED)),
+        "contact_start_inside_jaws": int(np.count_nonzero(jaw == JawContact.STARTS_INSIDE)),
+        "contact_no_normal_jaws": int(np.count_nonzero(jaw == JawContact.NO_NORMAL)),
+        "pruned_contact": n_distance - len(pairs),
+        "fc_input": len(pairs),
+        "fc_rank_deficient": int(np.count_nonzero(fc.rank < 6)),
+        "fc_solver_failed": int(np.count_nonzero(np.isin(fc.status, [FCStatus.SOLVER_ERROR, FCStatus.INACCURATE, FCStatus.UNEXPECTED]))),
+        "fc_undecided_fallback": int(fc.undecided),
+        "fc_passed": int(np.count_nonzero(fc.passed)),
+        "sim_run": 0,
+        "sim_held": 0,
+    }
+    return PairsResult(obj, grasps, gc, pairs, contacts, normals, fc, stats, timings)

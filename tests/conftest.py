@@ -1,0 +1,48 @@
+"""Shared fixtures: small meshes and grasps generated in the test, configs with a private SDF cache."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import trimesh
+
+from simgrasp.config import Config, SDFConfig
+from simgrasp.grasps import Grasps
+
+MU = 0.35
+FMAX = 60.0
+K = 10.0
+G = 9.81
+
+
+def critical_mass(mu: float = MU, fmax: float = FMAX, k: float = K) -> float:
+    """Four horizontal-normal contacts each carry at most fmax·μ/√(1+μ²) vertically."""
+    return 4 * fmax * mu / np.sqrt(1 + mu**2) / (k * G)
+
+
+@pytest.fixture
+def cfg(tmp_path) -> Config:
+    return dataclasses.replace(Config(), sdf=SDFConfig(spacing=0.002, padding=0.02, cache_dir=str(tmp_path / "sdf")))
+
+
+def grasp_row(t, x, y, width, depth=0.02, score=1.0) -> np.ndarray:
+    x = np.asarray(x, float) / np.linalg.norm(x)
+    y = np.asarray(y, float) / np.linalg.norm(y)
+    rot = np.stack([x, y, np.cross(x, y)], axis=1)
+    return Grasps.from_rows(np.array([score]), np.array([width]), np.array([depth]), rot[None], np.asarray(t, float)[None]).array[0]
+
+
+@pytest.fixture
+def tall_box() -> trimesh.Trimesh:
+    """6 x 6 x 20 cm box centred at the origin."""
+    return trimesh.creation.box(extents=(0.06, 0.06, 0.20))
+
+
+@pytest.fixture
+def perpendicular_pair() -> Grasps:
+    """Two antipodal grasps on the tall box: one across ±x at z=+5 cm, one across ±y at z=−5 cm."""
+    g1 = grasp_row([0, 0, 0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07, score=0.9)
+    g2 = grasp_row([0, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07, score=0.8)
+    return Grasps(np.stack([g1, g2]))

@@ -1,0 +1,186 @@
+"""CLI contract: the schema on success; exit 2, one line, no output file on bad input."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import h5py
+import numpy as np
+import pytest
+import trimesh
+import yaml
+
+from conftest import grasp_row
+from simgrasp.cli import main
+from simgrasp.config import Config, load_config
+from simgrasp.errors import InputError
+from simgrasp.grasps import Grasps, load_grasps
+
+
+@pytest.fixture
+def inputs(tmp_path, tall_box, perpendicular_pair):
+    mesh_path = tmp_path / "box.stl"
+    tall_box.export(mesh_path)
+    grasps_path = tmp_path / "grasps.npy"
+    perpendicular_pair.save(grasps_path)
+    config_path = tmp_path / "c.yaml"
+    config_path.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}}))
+    return mesh_path, grasps_path, config_path
+
+
+def run_pairs_cli(mesh, grasps, config, out, *extra):
+    return main(["pairs", "--mesh", str(mesh), "--grasps", str(grasps), "--config", str(config),
+                 "--out", str(out), "--no-progress", *extra])
+
+
+def test_pairs_writes_the_schema(inputs, tmp_path, capsys):
+    mesh, grasps, config = inputs
+    out = tmp_path / "out" / "box.h5"
+    assert run_pairs_cli(mesh, grasps, config, out, "--mass", "0.3") == 0
+    assert "wrote" in capsys.readouterr().out
+    with h5py.File(out) as h5:
+        for key in ("schema_version", "simgrasp_version", "config", "created", "source"):
+            assert key in h5.attrs
+        assert yaml.safe_load(h5.attrs["config"])["force_closure"]["k"] == 10.0
+        assert h5["object/mass"][()] == pytest.approx(0.3)
+        assert h5["object/com"].shape == (3,) and h5["object/inertia"].shape == (3, 3)
+        assert np.allclose(h5["object/gravity"][()], [0, 0, -1])
+        assert h5["grasps"].shape == (2, 17)
+        assert h5["pairs/index"].dtype == np.int32 and h5["pairs/index"].shape == (1, 2)
+        assert h5["pairs/contacts"].shape == (1, 4, 3) and h5["pairs/normals"].shape == (1, 4, 3)
+        assert h5["pairs/fc/passed"][()].tolist() == [True]
+        assert h5["pairs/fc/forces"].shape == (1, 4, 3) and h5["pairs/fc/status"].dtype == np.uint8
+        assert h5["pairs/sim/outcome"][()].tolist() == [-1]
+        assert h5["stats"].attrs["fc_passed"] == 1 and h5["stats"].attrs["grasps_in"] == 2
+        # the inertia of a 6 x 6 x 20 cm box of 0.3 kg, by hand
+        ixx = 0.3 * (0.06**2 + 0.2**2) / 12
+        assert h5["object/inertia"][0, 0] == pytest.approx(ixx, rel=1e-5)
+
+
+def test_density_gives_mass_from_volume(inputs, tmp_path):
+    mesh, grasps, config = inputs
+    out = tmp_path / "d.h5"
+    assert run_pairs_cli(mesh, grasps, config, out, "--density", "1000") == 0
+    with h5py.File(out) as h5:
+        assert h5["object/mass"][()] == pytest.approx(1000 * 0.06 * 0.06 * 0.2, rel=1e-6)  # STL is float32
+
+
+def bad_case(tmp_path, inputs, kind):
+    mesh, grasps, config = inputs
+    arr = np.load(grasps)
+    if kind == "truncated":
+        bad = tmp_path / "trunc.npy"
+        bad.write_bytes(grasps.read_bytes()[:100])
+        return mesh, bad, "trunc.npy"
+    if kind == "nan":
+        arr[1, 14] = np.nan
+        bad = tmp_path / "nan.npy"
+        np.save(bad, arr)
+        return mesh, bad, "row 1: non-finite"
+    if kind == "rotation":
+        arr[0, 4:13] *= 1.01
+        bad = tmp_path / "rot.npy"
+        np.save(bad, arr)
+        return mesh, bad, "row 0: rotation is not orthonormal"
+    if kind == "missing_mesh":
+        return tmp_path / "nope.obj", grasps, "nope.obj: mesh file not found"
+    if kind == "open_mesh":
+        box = trimesh.creation.box(extents=(0.06, 0.06, 0.2))
+        box.update_faces(np.arange(len(box.faces)) != 0)
+        bad = tmp_path / "open.stl"
+        box.export(bad)
+        return bad, grasps, "open.stl: mesh is not watertight"
+    if kind == "flat_mesh":
+        verts = np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0], [0.1, 0.1, 0]], float)
+        faces = np.array([[0, 1, 2], [1, 3, 2], [0, 2, 1], [1, 2, 3]])
+        bad = tmp_path / "flat.obj"
+        trimesh.Trimesh(verts, faces, process=False).export(bad)
+        return bad, grasps, "flat.obj"
+    raise AssertionError(kind)
+
+
+@pytest.mark.parametrize("kind", ["truncated", "nan", "rotation", "missing_mesh", "open_mesh", "flat_mesh"])
+def test_bad_input_exits_2_without_output(kind, inputs, tmp_path, capsys):
+    mesh, grasps, expect = bad_case(tmp_path, inputs, kind)
+    out = tmp_path / "out.h5"
+    code = run_pairs_cli(mesh, grasps, inputs[2], out)
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and expect in err and "Traceback" not in err
+    assert not out.exists()
+    assert not list(tmp_path.glob(".out.h5*"))
+
+
+def test_bad_input_from_a_real_process_has_no_traceback(inputs, tmp_path):
+    mesh, grasps, config = inputs
+    out = tmp_path / "x.h5"
+    proc = subprocess.run([sys.executable, "-m", "simgrasp.cli", "pairs", "--mesh", str(tmp_path / "missing.ply"),
+                           "--grasps", str(grasps), "--out", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().startswith("simgrasp: error:") and "missing.ply" in proc.stderr
+    assert "Traceback" not in proc.stderr and not out.exists()
+
+
+@pytest.mark.parametrize("column,value,message", [
+    (1, 0.0, "width must be > 0"),
+    (1, 0.2, "width exceeds the gripper's maximum"),
+    (3, -0.01, "depth must be >= 0"),
+    (16, 1.5, "object id is not an integer"),
+])
+def test_grasp_validation_names_file_and_row(tmp_path, column, value, message):
+    rows = np.stack([grasp_row([0, 0, 0], [1, 0, 0], [0, 1, 0], 0.05)] * 3)
+    rows[2, column] = value
+    path = tmp_path / "g.npy"
+    np.save(path, rows)
+    with pytest.raises(InputError, match=f"g.npy: row 2: {message}"):
+        load_grasps(path, 0.1)
+
+
+def test_reflection_is_rejected(tmp_path):
+    row = grasp_row([0, 0, 0], [1, 0, 0], [0, 1, 0], 0.05)
+    row[4:13] = np.diag([1.0, 1.0, -1.0]).reshape(9)
+    path = tmp_path / "g.npy"
+    np.save(path, row[None])
+    with pytest.raises(InputError, match="row 0: rotation has det"):
+        load_grasps(path, 0.1)
+
+
+def test_wrong_shape_is_rejected(tmp_path):
+    path = tmp_path / "g.npy"
+    np.save(path, np.zeros((4, 16)))
+    with pytest.raises(InputError, match=r"shape \(N, 17\)"):
+        load_grasps(path, 0.1)
+
+
+def test_grasps_round_trip_like_graspgroup(tmp_path, perpendicular_pair):
+    path = tmp_path / "g.npy"
+    perpendicular_pair.save(path)
+    raw = np.load(path)
+    assert raw.shape == (2, 17) and np.array_equal(raw, perpendicular_pair.array)
+    assert np.array_equal(load_grasps(path, 0.1).array, perpendicular_pair.array)
+    assert isinstance(load_grasps(path, 0.1), Grasps)
+
+
+def test_default_yaml_documents_exactly_the_defaults():
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "configs" / "default.yaml"
+    assert load_config(path) == Config()
+    assert yaml.safe_load(path.read_text()).keys() == Config().to_dict().keys()
+
+
+def test_unknown_config_key_is_an_input_error(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("force_closure:\n  mu: 0.4\n")
+    with pytest.raises(InputError, match="unknown config key 'force_closure.mu'"):
+        load_config(path)
+
+
+def test_demo_runs_end_to_end(tmp_path, capsys):
+    config = tmp_path / "c.yaml"
+    config.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}}))
+    assert main(["demo", "--out", str(tmp_path / "run"), "--config", str(config), "--grasps", "60", "--no-progress"]) == 0
+    with h5py.File(tmp_path / "run" / "demo_box.h5") as h5:
+        assert h5["stats"].attrs["fc_input"] > 0
+        assert h5["pairs/fc/passed"].shape == h5["pairs/fc/loss"].shape

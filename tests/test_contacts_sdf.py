@@ -1,0 +1,129 @@
+"""SDF grids and jaw contacts against exact geometry."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+import trimesh
+
+import simgrasp.sdf as sdf_module
+from conftest import grasp_row
+from simgrasp.contacts import JawContact, find_contacts
+from simgrasp.errors import InputError
+from simgrasp.grasps import Grasps
+from simgrasp.sdf import build_sdf, cached_sdf, read_sdfgen
+
+
+def cylinder_grasps(rng: np.random.Generator, n: int, radius: float, height: float) -> Grasps:
+    """Grasps closing through the cylinder axis at random heights and angles, slightly off-centre."""
+    rows = []
+    for _ in range(n):
+        phi = rng.uniform(0, 2 * np.pi)
+        y = np.array([np.cos(phi), np.sin(phi), 0.0])
+        x = np.array([-np.sin(phi), np.cos(phi), 0.0])
+        offset = rng.uniform(-0.4, 0.4) * radius * x
+        t = offset + np.array([0, 0, rng.uniform(-0.35, 0.35) * height])
+        rows.append(grasp_row(t, x=x, y=y, width=2 * radius + 0.02))
+    return Grasps(np.stack(rows))
+
+
+def test_contacts_lie_on_the_surface_and_normals_match_faces():
+    mesh = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=96)
+    sdf = build_sdf(mesh, 0.002, 0.02)
+    grasps = cylinder_grasps(np.random.default_rng(0), 200, 0.03, 0.1)
+    gc = find_contacts(grasps, sdf, tolerance=1e-4)
+    assert gc.ok.all()
+    pts = gc.points.reshape(-1, 3)
+    closest, dist, tri = trimesh.proximity.closest_point(mesh, pts)
+    assert dist.max() < 5e-4
+    inward_face = -mesh.face_normals[tri]
+    cos = np.sum(gc.normals.reshape(-1, 3) * inward_face, axis=1)
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).max() < 10.0
+
+
+def test_jaw_status_for_miss_and_start_inside():
+    box = trimesh.creation.box(extents=(0.06, 0.06, 0.06))
+    sdf = build_sdf(box, 0.002, 0.02)
+    miss = grasp_row([0.0, 0.0, 0.06], x=[0, 0, -1], y=[1, 0, 0], width=0.07)  # 3 cm above the box
+    inside = grasp_row([0.0, 0.0, 0.0], x=[0, 0, -1], y=[1, 0, 0], width=0.04)  # jaws start in the box
+    good = grasp_row([0.0, 0.0, 0.0], x=[0, 0, -1], y=[1, 0, 0], width=0.08)
+    gc = find_contacts(Grasps(np.stack([miss, inside, good])), sdf)
+    assert gc.status[0].tolist() == [JawContact.MISSED, JawContact.MISSED]
+    assert gc.status[1].tolist() == [JawContact.STARTS_INSIDE, JawContact.STARTS_INSIDE]
+    assert gc.ok.tolist() == [False, False, True]
+    assert np.allclose(gc.points[2], [[-0.03, 0, 0], [0.03, 0, 0]], atol=1e-4)
+
+
+def test_sdf_matches_exact_distance_and_gradient_matches_finite_differences():
+    mesh = trimesh.creation.icosphere(subdivisions=4, radius=0.04)
+    sdf = build_sdf(mesh, 0.002, 0.02)
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(-0.05, 0.05, (500, 3))
+    # the interpolant's gradient jumps across cell faces: keep the probes inside cells
+    cells = np.floor((pts - sdf.origin) / sdf.spacing)
+    pts = sdf.origin + sdf.spacing * (cells + rng.uniform(0.1, 0.9, pts.shape))
+    phi, grad = sdf.query(pts)
+    exact = np.linalg.norm(pts, axis=1) - 0.04
+    assert np.abs(phi - exact).max() < 5e-4  # faceting of the icosphere plus interpolation
+    h = 1e-6
+    for axis in range(3):
+        e = np.zeros(3)
+        e[axis] = h
+        fd = (sdf.query(pts + e)[0] - sdf.query(pts - e)[0]) / (2 * h)
+        assert np.allclose(grad[:, axis], fd, atol=1e-4)
+
+
+def test_query_outside_the_grid_stays_positive():
+    box = trimesh.creation.box(extents=(0.02, 0.02, 0.02))
+    sdf = build_sdf(box, 0.002, 0.01)
+    phi, grad = sdf.query(np.array([[0.5, 0.0, 0.0]]))
+    assert phi[0] > 0.45 and grad[0, 0] > 0.9
+
+
+def test_cache_is_reused_and_a_corrupt_file_is_rebuilt(tmp_path, monkeypatch):
+    mesh = trimesh.creation.box(extents=(0.03, 0.04, 0.05))
+    calls = []
+    real = sdf_module.build_sdf
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(sdf_module, "build_sdf", counting)
+    first = cached_sdf(mesh, 0.002, 0.01, tmp_path)
+    second = cached_sdf(mesh, 0.002, 0.01, tmp_path)
+    assert len(calls) == 1 and np.array_equal(first.values, second.values)
+    files = list(tmp_path.iterdir())
+    assert len(files) == 1 and files[0].suffix == ".npz"  # no temp file left behind
+    files[0].write_bytes(b"not an npz at all")
+    third = cached_sdf(mesh, 0.002, 0.01, tmp_path)
+    assert len(calls) == 2 and np.array_equal(first.values, third.values)
+    cached_sdf(mesh, 0.003, 0.01, tmp_path)  # another resolution is another key
+    assert len(calls) == 3 and len(list(tmp_path.iterdir())) == 2
+    moved = mesh.copy().apply_translation([0.001, 0, 0])
+    cached_sdf(moved, 0.002, 0.01, tmp_path)  # other content is another key
+    assert len(calls) == 4
+
+
+def test_sdfgen_reader_uses_x_fastest_order(tmp_path):
+    nx, ny, nz = 3, 4, 5
+    origin = np.array([-0.1, 0.2, 0.3])
+    grid = np.arange(nx * ny * nz, dtype=float).reshape(nx, ny, nz)  # grid[i,j,k]
+    values = grid.transpose(2, 1, 0).reshape(-1)  # x fastest
+    path = tmp_path / "textured.sdf"
+    path.write_text(f"{nx} {ny} {nz}\n{origin[0]} {origin[1]} {origin[2]}\n0.005\n" + "\n".join(map(str, values)) + "\n")
+    sdf = read_sdfgen(path)
+    assert sdf.shape == (nx, ny, nz) and sdf.spacing == 0.005
+    assert np.array_equal(sdf.values, grid)
+    node = origin + 0.005 * np.array([2, 1, 3])
+    assert sdf.query(node[None])[0][0] == pytest.approx(grid[2, 1, 3])
+
+
+def test_sdfgen_reader_rejects_a_short_file(tmp_path):
+    path = tmp_path / "bad.sdf"
+    path.write_text("3 3 3\n0 0 0\n0.01\n1 2 3\n")
+    with pytest.raises(InputError, match="bad.sdf.*expected 27"):
+        read_sdfgen(path)
+    assert os.path.exists(path)

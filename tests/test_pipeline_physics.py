@@ -1,0 +1,99 @@
+"""The whole analytic pipeline (SDF contacts → grasp map → SOCP) on hand-derivable cases."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from conftest import FMAX, G, MU, critical_mass, grasp_row
+from simgrasp.demo_data import box_face_grasps
+from simgrasp.grasps import Grasps
+from simgrasp.object_model import make_object
+from simgrasp.pipeline import run_pairs
+
+
+def run(mesh, grasps, cfg, mass, gravity=None):
+    obj = make_object(mesh, cfg, mass=mass, gravity=gravity)
+    return obj, run_pairs(obj, grasps, cfg)
+
+
+def test_box_two_perpendicular_antipodal_pairs(tall_box, perpendicular_pair, cfg):
+    _, ok = run(tall_box, perpendicular_pair, cfg, 0.95 * critical_mass())
+    assert len(ok.pairs) == 1 and ok.fc.passed[0]
+    # the contacts found through the SDF are the face centres, normals inward
+    expected = np.array([[-0.03, 0, 0.05], [0.03, 0, 0.05], [0, -0.03, -0.05], [0, 0.03, -0.05]])
+    assert np.allclose(ok.contacts[0], expected, atol=1e-4)
+    assert np.allclose(ok.normals[0], [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]], atol=1e-3)
+    heavy_mass = 1.05 * critical_mass()
+    _, heavy = run(tall_box, perpendicular_pair, cfg, heavy_mass)
+    assert not heavy.fc.passed[0]
+    assert heavy.fc.quality[0] == pytest.approx(4 * FMAX * MU / np.sqrt(1 + MU**2) / (heavy_mass * G), rel=1e-3)
+
+
+def test_normals_point_into_the_object(tall_box, cfg):
+    grasps = box_face_grasps((0.06, 0.06, 0.2), 60, np.random.default_rng(0))
+    _, res = run(tall_box, grasps, cfg, 0.2)
+    to_centre = -res.grasp_contacts.points
+    dots = np.sum(res.grasp_contacts.normals * to_centre, axis=-1)
+    assert res.grasp_contacts.ok.all() and np.all(dots > 0)
+
+
+def test_moving_the_mesh_origin_changes_no_decision(tall_box, cfg):
+    grasps = _noisy_box_grasps(np.random.default_rng(1))
+    _, base = run(tall_box, grasps, cfg, 0.45)
+    shift = np.eye(4)
+    shift[:3, 3] = [0.25, -0.4, 0.13]  # the mesh origin is now far from the centre of mass
+    moved_mesh = tall_box.copy().apply_transform(shift)
+    obj, moved = run(moved_mesh, grasps.transformed(shift), cfg, 0.45)
+    assert np.allclose(obj.com, shift[:3, 3], atol=1e-9)
+    assert 0 < base.fc.passed.sum() < len(base.pairs)
+    assert np.array_equal(base.pairs.index, moved.pairs.index)
+    assert np.array_equal(base.fc.passed, moved.fc.passed)
+
+
+def test_moving_the_centre_of_mass_changes_decisions(tall_box, perpendicular_pair, cfg):
+    obj = make_object(tall_box, cfg, mass=0.6 * critical_mass())
+    base = run_pairs(obj, perpendicular_pair, cfg)
+    shifted = dataclasses.replace(obj, com=np.array([0.08, 0.0, 0.0]))
+    moved = run_pairs(shifted, perpendicular_pair, cfg)
+    assert base.fc.passed[0] and not moved.fc.passed[0]
+
+
+def test_rotating_object_grasps_and_gravity_together_changes_no_decision(tall_box, cfg):
+    grasps = _noisy_box_grasps(np.random.default_rng(2))
+    _, base = run(tall_box, grasps, cfg, 0.45)
+    transform = np.eye(4)
+    transform[:3, :3] = Rotation.from_euler("xyz", [31, -47, 112], degrees=True).as_matrix()
+    transform[:3, 3] = [0.01, 0.02, -0.03]
+    mesh = tall_box.copy().apply_transform(transform)
+    _, moved = run(mesh, grasps.transformed(transform), cfg, 0.45, gravity=transform[:3, :3] @ [0, 0, -1.0])
+    assert 0 < base.fc.passed.sum() < len(base.pairs)
+    assert np.array_equal(base.pairs.index, moved.pairs.index)
+    assert np.array_equal(base.fc.passed, moved.fc.passed)
+    assert np.allclose(base.fc.quality, moved.fc.quality, rtol=2e-2, atol=1e-3)
+
+
+def test_a_grasp_that_misses_is_flagged_and_the_object_goes_on(tall_box, perpendicular_pair, cfg):
+    miss = grasp_row([0.2, 0, 0], x=[0, 1, 0], y=[1, 0, 0], width=0.07)  # 20 cm beside the box
+    grasps = Grasps(np.vstack([perpendicular_pair.array, miss]))
+    _, res = run(tall_box, grasps, cfg, 0.3)
+    assert res.stats["contact_failed_grasps"] == 1
+    assert res.stats["contact_missed_jaws"] == 2
+    assert res.stats["pruned_contact"] == 2  # the two pairs that include the missing grasp
+    assert len(res.pairs) == 1 and res.fc.passed[0]
+
+
+def _noisy_box_grasps(rng: np.random.Generator) -> Grasps:
+    """Face grasps on the tall box, half of them tilted by up to 25° about their approach axis."""
+    grasps = box_face_grasps((0.06, 0.06, 0.2), 40, rng, edge_clearance=0.02)
+    arr = grasps.array.copy()
+    rot = grasps.rotations
+    for n in range(0, len(arr), 2):
+        tilt = Rotation.from_rotvec(np.deg2rad(rng.uniform(-25, 25)) * rot[n][:, 0]).as_matrix()
+        arr[n, 4:13] = (tilt @ rot[n]).reshape(9)
+        arr[n, 1] = 0.095  # wider, so the tilted jaws still start outside the box
+    return Grasps(arr)
