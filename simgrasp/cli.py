@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import tempfile
 from pathlib import Path
 from typing import Sequence
 
@@ -16,8 +17,15 @@ from simgrasp.errors import InputError
 
 def _add_pairs(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("pairs", help="the analytic pipeline for one object")
-    p.add_argument("--mesh", required=True, help="object mesh, any format trimesh reads (m)")
-    p.add_argument("--grasps", required=True, help="(N, 17) GraspGroup .npy in the object frame")
+    p.add_argument("--mesh", help="object mesh, any format trimesh reads (m)")
+    p.add_argument("--grasps", help="(N, 17) GraspGroup .npy in the object frame")
+    gn = p.add_argument_group("GraspNet-1B input (instead of --mesh/--grasps)")
+    gn.add_argument("--graspnet", metavar="ROOT", help="GraspNet-1B root; needs --scene --ann --camera --object")
+    gn.add_argument("--scene", type=int, help="scene id N (scenes/scene_NNNN)")
+    gn.add_argument("--ann", type=int, help="annotation (frame) id K, 0..255")
+    gn.add_argument("--camera", choices=["kinect", "realsense"], help="camera")
+    gn.add_argument("--object", type=int, help="object id (0-based, as in object_id_list.txt)")
+    gn.add_argument("--dataset-sdf", action="store_true", help="use models/XXX/textured.sdf instead of simgrasp's SDF")
     p.add_argument("--scale", type=float, default=1.0, help="mesh scale factor")
     group = p.add_mutually_exclusive_group()
     group.add_argument("--mass", type=float, help="object mass in kg")
@@ -35,10 +43,20 @@ def _add_demo(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", action="store_true")
 
 
+def _add_graspnet(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("graspnet", help="a GraspNet-1B scene frame as a GraspGroup array (loadGrasp, mu <= 0.4)")
+    p.add_argument("root", help="GraspNet-1B root directory")
+    p.add_argument("--scene", type=int, required=True, help="scene id N")
+    p.add_argument("--ann", type=int, required=True, help="annotation (frame) id K")
+    p.add_argument("--camera", choices=["kinect", "realsense"], required=True)
+    p.add_argument("--out", required=True, help="output .npy: (N, 17) float32, camera frame")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="simgrasp", description=__doc__)
     sub = parser.add_subparsers(dest="verb", required=True)
     _add_pairs(sub)
+    _add_graspnet(sub)
     _add_demo(sub)
     return parser
 
@@ -65,6 +83,8 @@ def cmd_pairs(args: argparse.Namespace) -> int:
     from simgrasp.pipeline import run_pairs
 
     cfg = load_config(args.config)
+    if args.graspnet is not None or args.mesh is None or args.grasps is None:
+        return _pairs_from_graspnet(args, cfg)
     grasps = load_grasps(args.grasps, cfg.gripper.max_width)
     mesh = load_mesh(args.mesh, args.scale, cfg.object.repair)
     obj = make_object(mesh, cfg, name=Path(args.mesh).stem, mesh_path=str(Path(args.mesh).resolve()),
@@ -73,6 +93,56 @@ def cmd_pairs(args: argparse.Namespace) -> int:
     out = write_dataset(args.out, result, cfg, source=f"mesh:{args.mesh} grasps:{args.grasps}")
     print_summary(result, out)
     return 0
+
+
+def _pairs_from_graspnet(args: argparse.Namespace, cfg: Config) -> int:
+    from simgrasp.dataset import write_dataset
+    from simgrasp.graspnet_input import graspnet_input
+    from simgrasp.pipeline import run_pairs
+
+    if args.graspnet is None:
+        raise InputError(None, "pairs needs --mesh and --grasps, or --graspnet ROOT --scene --ann --camera --object")
+    if args.mesh is not None or args.grasps is not None:
+        raise InputError(None, "give --graspnet or --mesh/--grasps, not both")
+    missing = [f"--{k}" for k in ("scene", "ann", "camera", "object") if getattr(args, k) is None]
+    if missing:
+        raise InputError(None, f"--graspnet needs {' '.join(missing)}")
+    if args.scale != 1.0:
+        raise InputError(None, "--scale does not apply to GraspNet-1B input (meshes and labels are in metres)")
+    gn = graspnet_input(args.graspnet, args.scene, args.ann, args.camera, args.object, cfg,
+                        mass=args.mass, density=args.density, dataset_sdf=args.dataset_sdf)
+    if gn.dropped_too_wide:
+        print(f"left out {gn.dropped_too_wide} grasps wider than gripper.max_width {cfg.gripper.max_width} m")
+    result = run_pairs(gn.obj, gn.grasps, cfg, progress=not args.no_progress)
+    out = write_dataset(args.out, result, cfg, source=gn.source)
+    print_summary(result, out)
+    return 0
+
+
+def cmd_graspnet(args: argparse.Namespace) -> int:
+    from simgrasp.graspnet import read_frame
+
+    frame = read_frame(args.root, args.scene, args.ann, args.camera)
+    out = write_npy_atomic(args.out, frame.grasp_array)
+    per_object = ", ".join(f"{i}: {int(np.count_nonzero(frame.grasp_array[:, 16] == i))}" for i in frame.object_ids)
+    print(f"scene {args.scene} annotation {args.ann} ({args.camera}): {len(frame.grasp_array)} grasps ({per_object})")
+    print(f"wrote {out}")
+    return 0
+
+
+def write_npy_atomic(path: str | Path, array: np.ndarray) -> Path:
+    """np.save to exactly `path` (no '.npy' appended), through a temp file and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.save(fh, array)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -97,7 +167,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"pairs": cmd_pairs, "demo": cmd_demo}
+COMMANDS = {"pairs": cmd_pairs, "graspnet": cmd_graspnet, "demo": cmd_demo}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
