@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Iterable, Iterator
 
 import numpy as np
+from numpy.lib.npyio import NpzFile
 from numpy.typing import NDArray
 
 from simgrasp.errors import InputError
@@ -264,7 +265,7 @@ def model_files(model_dir: Path) -> tuple[Path | None, Path | None]:
 # the labels, one object at a time
 
 
-def _open_npz(path: Path, what: str):  # type: ignore[no-untyped-def]
+def _open_npz(path: Path, what: str) -> NpzFile:
     if not path.is_file():
         raise InputError(path, f"{what} not found")
     try:
@@ -276,7 +277,7 @@ def _open_npz(path: Path, what: str):  # type: ignore[no-untyped-def]
     return npz
 
 
-def _member(npz, key: str, path: Path) -> NDArray:  # type: ignore[no-untyped-def]
+def _member(npz: NpzFile, key: str, path: Path) -> NDArray:
     if key not in npz.files:
         raise InputError(path, f"missing array '{key}' (has {sorted(npz.files)})")
     try:
@@ -285,7 +286,7 @@ def _member(npz, key: str, path: Path) -> NDArray:  # type: ignore[no-untyped-de
         raise InputError(path, f"cannot read array '{key}' ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
 
 
-def _collision_keys(npz, path: Path, count: int, list_path: Path) -> None:  # type: ignore[no-untyped-def]
+def _collision_keys(npz: NpzFile, path: Path, count: int, list_path: Path) -> None:
     expected = {f"arr_{i}" for i in range(count)}
     if len(npz.files) != count:
         raise InputError(path, f"holds {len(npz.files)} collision labels but {list_path.name} lists {count} objects")
