@@ -62,7 +62,8 @@ class FCResult:
     quality: NDArray[np.float64]
     forces: NDArray[np.float64]
     quality_status: NDArray[np.uint8]
-    undecided: int = 0  # fast path: pairs handed to the reference solver
+    undecided: int = 0  # fast path: pairs whose decision was handed to the reference solver
+    quality_undecided: int = 0  # fast path: pairs whose k* was handed to the reference solver
 
 
 def make_problem(contacts: NDArray[np.float64], normals: NDArray[np.float64], com: NDArray[np.float64],
@@ -94,13 +95,16 @@ def decide(problem: FCProblem, rank: NDArray[np.int64], status: NDArray[np.uint8
 
 
 def solve_force_closure(problem: FCProblem, solver: str = "reference", quality: bool = True,
-                        progress: bool = False) -> FCResult:
+                        progress: bool = False, cfg: ForceClosureConfig | None = None) -> FCResult:
+    """Dispatch to the reference (cvxpy + Clarabel) or the fast (certified, compiled) path."""
     if solver == "reference":
         from simgrasp.fc_reference import solve_reference
 
         return solve_reference(problem, quality=quality, progress=progress)
     if solver == "fast":
-        from simgrasp.fc_fast import solve_fast  # type: ignore[import-not-found]
+        from simgrasp.fc_fast import FastSettings, solve_fast
 
-        return solve_fast(problem, quality=quality)
+        settings = FastSettings() if cfg is None else FastSettings(
+            max_iter=cfg.max_iter, quality_rtol=cfg.quality_rtol, threads=cfg.threads)
+        return solve_fast(problem, quality=quality, settings=settings, progress=progress)
     raise ValueError(f"unknown force-closure solver {solver!r}")

@@ -1,0 +1,63 @@
+"""Compiled per-pair grasp-map construction shared by the fast force-closure kernels."""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True)
+def pair_grasp_map(contacts, normals, com, G, R):  # type: ignore[no-untyped-def]
+    """Fill G (6, 12) and contact frames R (4, 3, 3) for one pair, exactly as grasp_map.grasp_matrix."""
+    for i in range(4):
+        n0 = normals[i, 0]
+        n1 = normals[i, 1]
+        n2 = normals[i, 2]
+        nn = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        n0 /= nn
+        n1 /= nn
+        n2 /= nn
+        # helper axis: the first coordinate axis least aligned with n (np.argmin semantics)
+        a0 = abs(n0)
+        a1 = abs(n1)
+        a2 = abs(n2)
+        k = 0
+        if a1 < a0:
+            k = 1
+        if a2 < (a1 if k == 1 else a0):
+            k = 2
+        h0 = 1.0 if k == 0 else 0.0
+        h1 = 1.0 if k == 1 else 0.0
+        h2 = 1.0 if k == 2 else 0.0
+        t0 = h1 * n2 - h2 * n1
+        t1 = h2 * n0 - h0 * n2
+        t2 = h0 * n1 - h1 * n0
+        tn = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        t0 /= tn
+        t1 /= tn
+        t2 /= tn
+        b0 = n1 * t2 - n2 * t1
+        b1 = n2 * t0 - n0 * t2
+        b2 = n0 * t1 - n1 * t0
+        R[i, 0, 0] = t0
+        R[i, 1, 0] = t1
+        R[i, 2, 0] = t2
+        R[i, 0, 1] = b0
+        R[i, 1, 1] = b1
+        R[i, 2, 1] = b2
+        R[i, 0, 2] = n0
+        R[i, 1, 2] = n1
+        R[i, 2, 2] = n2
+        r0 = contacts[i, 0] - com[0]
+        r1 = contacts[i, 1] - com[1]
+        r2 = contacts[i, 2] - com[2]
+        for c in range(3):
+            x = R[i, 0, c]
+            y = R[i, 1, c]
+            z = R[i, 2, c]
+            G[0, 3 * i + c] = x
+            G[1, 3 * i + c] = y
+            G[2, 3 * i + c] = z
+            G[3, 3 * i + c] = r1 * z - r2 * y
+            G[4, 3 * i + c] = r2 * x - r0 * z
+            G[5, 3 * i + c] = r0 * y - r1 * x

@@ -1,0 +1,153 @@
+"""The fast certified force-closure path against the Clarabel reference, on three regimes."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from simgrasp.config import ForceClosureConfig
+from simgrasp.fc_fast import FastSettings, solve_fast
+from simgrasp.fc_reference import solve_reference
+from simgrasp.force_closure import FCProblem, FCStatus, make_problem, solve_force_closure
+
+MU = 0.35
+FMAX = 60.0
+RADIUS = 0.04
+
+
+def tilt(normals: np.ndarray, max_deg: float, rng: np.random.Generator) -> np.ndarray:
+    """Each unit normal turned by a uniform angle in [0, max_deg] about a random perpendicular axis."""
+    axis = rng.normal(size=normals.shape)
+    axis -= np.sum(axis * normals, axis=-1, keepdims=True) * normals
+    axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+    angle = np.deg2rad(rng.uniform(0, max_deg, size=normals.shape[:-1]))[..., None]
+    out = normals * np.cos(angle) + axis * np.sin(angle)
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def antipodal_pairs(m: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Two antipodal grasps on a sphere of radius 4 cm: contacts (M, 4, 3), inward normals."""
+    d = rng.normal(size=(m, 2, 3))
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    points = RADIUS * np.stack([d[:, 0], -d[:, 0], d[:, 1], -d[:, 1]], axis=1)
+    return points, -points / RADIUS
+
+
+def random_surface_pairs(m: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    d = rng.normal(size=(m, 4, 3))
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    return RADIUS * d, -d
+
+
+def problem(contacts, normals, mass, gravity=(0.0, 0.0, -1.0), com=(0.0, 0.0, 0.0)) -> FCProblem:
+    return make_problem(contacts, normals, np.asarray(com), mass, np.asarray(gravity), MU, ForceClosureConfig())
+
+
+@pytest.fixture(scope="module")
+def regimes() -> dict[str, FCProblem]:
+    rng = np.random.default_rng(7)
+    m = 7000
+    anti_c, anti_n = antipodal_pairs(m, rng)
+    noisy_c, noisy_n = antipodal_pairs(m, rng)
+    rand_c, rand_n = random_surface_pairs(m, rng)
+    # masses chosen so that every regime has both outcomes in quantity
+    return {
+        "antipodal": problem(anti_c, anti_n, 0.75),
+        "noise30": problem(noisy_c, tilt(noisy_n, 30.0, rng), 0.45, gravity=(0.3, -0.2, -1.0), com=(0.004, 0, 0.003)),
+        "random": problem(rand_c, rand_n, 0.15),
+    }
+
+
+@pytest.mark.parametrize("name", ["antipodal", "noise30", "random"])
+def test_fast_decisions_equal_the_reference_on_every_pair(regimes, name):
+    prob = regimes[name]
+    fast = solve_fast(prob, quality=False)
+    ref = solve_reference(prob, quality=False)
+    assert len(prob) == 7000
+    assert 0.05 < ref.passed.mean() < 0.95, "the regime must exercise both outcomes"
+    assert np.array_equal(fast.rank, ref.rank)
+    mismatch = np.flatnonzero(fast.passed != ref.passed)
+    assert mismatch.size == 0, f"{mismatch.size} decisions differ, e.g. pair {mismatch[:5]}"
+    assert fast.undecided < 0.01 * len(prob)
+
+
+@pytest.mark.parametrize("name", ["antipodal", "noise30", "random"])
+def test_accepted_forces_satisfy_cones_caps_and_balance(regimes, name):
+    prob = regimes[name]
+    fast = solve_fast(prob, quality=False)
+    acc = np.flatnonzero(fast.status == FCStatus.CERT_ACCEPT)
+    assert acc.size > 100
+    f = fast.forces[acc]  # (A, 4, 3) object frame
+    n = prob.normals[acc]
+    fn = np.sum(f * n, axis=-1)
+    ft = np.linalg.norm(f - fn[..., None] * n, axis=-1)
+    assert np.all(ft <= MU * fn + 1e-9)
+    assert np.all(np.linalg.norm(f, axis=-1) <= FMAX + 1e-9)
+    # balance, computed here from scratch: Σ f_i + F_ext = 0 and Σ (p_i − c) × f_i = 0
+    arms = prob.contacts[acc] - prob.com
+    residual = np.concatenate([f.sum(axis=1) + prob.wrench[:3], np.cross(arms, f).sum(axis=1)], axis=1)
+    assert np.all(np.linalg.norm(residual, axis=1) < prob.eps)
+
+
+def test_every_rejection_carries_a_valid_dual_certificate(regimes):
+    # the reference's loss on rejected pairs is never below eps: the certificates never lie
+    prob = regimes["noise30"]
+    fast = solve_fast(prob, quality=False)
+    rej = np.flatnonzero(fast.status == FCStatus.CERT_REJECT)[:400]
+    sub = dataclasses.replace(prob, contacts=prob.contacts[rej], normals=prob.normals[rej])
+    ref = solve_reference(sub, quality=False)
+    assert np.all(ref.loss >= prob.eps)
+
+
+@pytest.mark.parametrize("name", ["antipodal", "noise30", "random"])
+def test_fast_quality_matches_the_reference_capacity(regimes, name):
+    prob = regimes[name]
+    idx = np.arange(0, len(prob), 35)[:200]
+    sub = dataclasses.replace(prob, contacts=prob.contacts[idx], normals=prob.normals[idx])
+    fast = solve_fast(sub, quality=True)
+    ref = solve_reference(sub, quality=True)
+    ok = ref.quality_status == FCStatus.OPTIMAL
+    assert ok.mean() > 0.95
+    assert np.allclose(fast.quality[ok], ref.quality[ok], rtol=2e-3, atol=1e-5)
+    # the graded label agrees with the pass/fail label: k* ≥ k ⇔ passed, away from the boundary
+    clear = ok & (np.abs(ref.quality - 10.0) > 0.05)
+    assert np.array_equal(fast.quality[clear] >= 10.0, ref.passed[clear])
+
+
+def test_rank_deficient_pairs_are_rejected_with_zero_quality():
+    a = 0.05
+    contacts = np.array([[[-a, 0, 0], [a, 0, 0], [-a / 2, 0, 0], [a / 2, 0, 0]]])
+    normals = np.array([[[1, 0, 0], [-1, 0, 0], [1, 0, 0], [-1, 0, 0]]], dtype=float)
+    fast = solve_fast(problem(contacts, normals, 0.2))
+    assert fast.rank[0] == 5 and not fast.passed[0] and fast.quality[0] == 0.0
+
+
+def test_single_and_multi_thread_give_identical_results(regimes):
+    prob = regimes["noise30"]
+    one = solve_fast(prob, quality=False, settings=FastSettings(threads=1))
+    two = solve_fast(prob, quality=False, settings=FastSettings(threads=2))
+    assert np.array_equal(one.passed, two.passed) and np.array_equal(one.forces, two.forces)
+
+
+def test_undecided_pairs_go_to_the_reference_and_are_counted(regimes):
+    prob = regimes["noise30"]
+    idx = np.arange(300)
+    sub = dataclasses.replace(prob, contacts=prob.contacts[idx], normals=prob.normals[idx])
+    starved = solve_fast(sub, quality=False, settings=FastSettings(max_iter=1, check_every=1))
+    ref = solve_reference(sub, quality=False)
+    assert starved.undecided > 0
+    assert np.array_equal(starved.passed, ref.passed)
+    handed = np.isin(starved.status, [FCStatus.OPTIMAL, FCStatus.INACCURATE, FCStatus.SOLVER_ERROR])
+    assert handed.sum() == starved.undecided
+
+
+def test_solver_selection_from_config():
+    contacts, normals = antipodal_pairs(20, np.random.default_rng(0))
+    prob = problem(contacts, normals, 0.3)
+    fast = solve_force_closure(prob, "fast", quality=False, cfg=ForceClosureConfig(solver="fast"))
+    ref = solve_force_closure(prob, "reference", quality=False)
+    assert set(np.unique(fast.status)) <= {FCStatus.CERT_ACCEPT, FCStatus.CERT_REJECT}
+    assert set(np.unique(ref.status)) == {FCStatus.OPTIMAL}
+    assert np.array_equal(fast.passed, ref.passed)
