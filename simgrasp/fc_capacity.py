@@ -11,7 +11,7 @@ numba, all pairs in parallel. The answer is a certified bracket:
 - upper: the equality multiplier λ (λᵀŵ = 1) gives k* ≤ σ_K(−Gᵀλ) = fmax·Σ_i ‖Π_Ci(−G_iᵀλ)‖
   by weak duality.
 
-Pairs whose bracket is not within the relative tolerance (no strictly feasible point, e.g. k* = 0
+Pairs whose bracket is not within tolerance (no strictly feasible point, e.g. k* = 0
 without an internal force) are reported unsettled and go to the reference solver.
 """
 
@@ -221,7 +221,7 @@ def _newton_direction(G, w_unit, x, t, mu, fmax, g, dx, nu_new):  # type: ignore
 
 
 @nb.njit(cache=True)
-def _capacity_one(G, w_unit, mu, fmax, rtol, max_newton):  # type: ignore[no-untyped-def]
+def _capacity_one(G, w_unit, mu, fmax, rtol, atol, max_newton):  # type: ignore[no-untyped-def]
     """(lower, upper, settled) for one pair."""
     x = np.zeros(13)
     for i in range(4):
@@ -243,7 +243,7 @@ def _capacity_one(G, w_unit, mu, fmax, rtol, max_newton):  # type: ignore[no-unt
             steps += 1
             res = _kkt_residual(G, w_unit, x, nu, t, mu, fmax, g)
             if not _newton_direction(G, w_unit, x, t, mu, fmax, g, dx, nu_new):
-                return lower, upper, upper - lower <= rtol * upper
+                return lower, upper, upper - lower <= rtol * upper + atol
             alpha = 1.0
             accepted = False
             for _ls in range(40):
@@ -262,7 +262,7 @@ def _capacity_one(G, w_unit, mu, fmax, rtol, max_newton):  # type: ignore[no-unt
                 x[j] = xn[j]
             for a in range(6):
                 nu[a] = nun[a]
-            if alpha == 1.0 and res < 1e-7 * (1.0 + t):
+            if alpha == 1.0 and res < 1e-2 * (1.0 + t):
                 break
             if steps >= max_newton:
                 break
@@ -282,29 +282,33 @@ def _capacity_one(G, w_unit, mu, fmax, rtol, max_newton):  # type: ignore[no-unt
             for a in range(6):
                 lam[a] = nu[a] / nw
             upper = min(upper, _support(G, lam, mu, fmax))
-        if upper - lower <= rtol * upper or upper <= 0.0:
+        if upper - lower <= rtol * upper + atol or upper <= 0.0:
             return lower, upper, True
-        t *= 10.0
-    return lower, upper, upper - lower <= rtol * upper
+        t *= 20.0
+    return lower, upper, upper - lower <= rtol * upper + atol
 
 
 @nb.njit(cache=True, parallel=True)
-def capacity_batch(contacts, normals, com, w_unit, mu, fmax, rtol, max_newton, lower, upper, settled):  # type: ignore[no-untyped-def]
+def capacity_batch(contacts, normals, com, w_unit, mu, fmax, rtol, atol, max_newton, lower, upper, settled):  # type: ignore[no-untyped-def]
     """Fill lower, upper and settled (M,) for pairs with contacts, normals (M, 4, 3) and one load ŵ (6,)."""
     for p in nb.prange(contacts.shape[0]):
         G = np.empty((6, 12))
         R = np.empty((4, 3, 3))
         pair_grasp_map(contacts[p], normals[p], com, G, R)
-        lo, hi, ok = _capacity_one(G, w_unit, mu, fmax, rtol, max_newton)
+        lo, hi, ok = _capacity_one(G, w_unit, mu, fmax, rtol, atol, max_newton)
         lower[p] = lo
         upper[p] = hi
         settled[p] = ok
 
 
 def capacity(contacts: NDArray[np.float64], normals: NDArray[np.float64], com: NDArray[np.float64],
-             unit_wrench: NDArray[np.float64], mu: float, fmax: float, rtol: float = 1e-3, max_newton: int = 400
+             unit_wrench: NDArray[np.float64], mu: float, fmax: float, rtol: float = 1e-3, atol: float = 1e-3,
+             max_newton: int = 400
              ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
-    """Certified k* brackets (lower, upper, settled), each (M,), for contacts and inward normals (M, 4, 3)."""
+    """Certified k* brackets (lower, upper, settled), each (M,), for contacts and inward normals (M, 4, 3).
+
+    A bracket is settled when upper − lower ≤ rtol·upper + atol (atol in multiples of the weight).
+    """
     m = contacts.shape[0]
     lower = np.zeros(m)
     upper = np.full(m, np.inf)
@@ -312,5 +316,5 @@ def capacity(contacts: NDArray[np.float64], normals: NDArray[np.float64], com: N
     if m:
         capacity_batch(np.ascontiguousarray(contacts, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64),
                        np.ascontiguousarray(com, dtype=np.float64), np.asarray(unit_wrench, dtype=np.float64),
-                       mu, fmax, rtol, max_newton, lower, upper, settled)
+                       mu, fmax, rtol, atol, max_newton, lower, upper, settled)
     return lower, upper, settled

@@ -36,7 +36,8 @@ UNDECIDED = 255
 class FastSettings:
     max_iter: int = 3000  # iteration budget per pair before the reference path takes over
     check_every: int = 4  # certificate checks every this many iterations
-    quality_rtol: float = 1e-3  # k* is bracketed to this relative width
+    quality_rtol: float = 1e-3  # k* is bracketed to within quality_rtol·k* + quality_atol
+    quality_atol: float = 1e-3  # in multiples of the object's weight
     quality_newton: int = 400  # Newton-step budget per pair for k*
     threads: int = 0  # compiled threads; 0 uses every core numba sees
 
@@ -360,7 +361,7 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     unsettled = np.empty(0, dtype=np.int64)
     if quality and m:
         k_lo, k_hi, settled = capacity(contacts, normals, com, problem.unit_wrench, problem.mu, problem.fmax,
-                                       settings.quality_rtol, settings.quality_newton)
+                                       settings.quality_rtol, settings.quality_atol, settings.quality_newton)
         full_rank = rank == 6
         quality_value = np.where(full_rank, 0.5 * (k_lo + k_hi), 0.0)  # k* = 0 when rank(G) < 6
         unsettled = np.flatnonzero(~settled & full_rank)

@@ -110,7 +110,8 @@ def test_fast_quality_matches_the_reference_capacity(regimes, name):
     ref = solve_reference(sub, quality=True)
     ok = ref.quality_status == FCStatus.OPTIMAL
     assert ok.mean() > 0.95
-    assert np.allclose(fast.quality[ok], ref.quality[ok], rtol=2e-3, atol=1e-5)
+    # the documented bracket: |k* − quality| ≤ (quality_rtol·k* + quality_atol) / 2, with margin
+    assert np.allclose(fast.quality[ok], ref.quality[ok], rtol=2e-3, atol=1e-3)
     # the graded label agrees with the pass/fail label: k* ≥ k ⇔ passed, away from the boundary
     clear = ok & (np.abs(ref.quality - 10.0) > 0.05)
     assert np.array_equal(fast.quality[clear] >= 10.0, ref.passed[clear])
