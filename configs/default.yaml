@@ -41,3 +41,14 @@ force_closure:
 
 gripper:
   max_width: 0.10            # m, the maximum jaw opening; wider grasps are rejected as bad input
+
+sampler:                     # the built-in antipodal grasp sampler (simgrasp.sampler) for meshes without labels;
+                             # its grasps pass the collision rules above with the configured gripper
+  grasps: 500                # grasps per object after NMS: the best by score (1.1 - mu_min, GraspNet's score)
+  surface_samples: 1000      # area-weighted surface points per sampling round
+  max_rounds: 10             # rounds of sampling before settling for fewer than `grasps`
+  approach_angles: 12        # approach directions swept about each closing axis (evenly spaced, random phase)
+  axis_jitter_deg: 10.0      # degrees; closing directions are drawn in this cone about the inward normal (0: along it)
+  width_margin: 0.01         # m, jaw opening = contact distance + width_margin (jaws start margin/2 off the surface)
+  depth: 0.02                # m, fingertips reach this far beyond the grasp centre along the approach
+  contact_match: 0.001       # m, the SDF jaw contacts must lie within this of the ray-cast contacts

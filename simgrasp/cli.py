@@ -36,10 +36,13 @@ def _add_pairs(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_demo(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="the built-in default, end to end")
+    from simgrasp.demo import DEMO_GRASPS
+
+    p = sub.add_parser("demo", help="the built-in default, end to end, on the shipped objects")
     p.add_argument("--out", required=True, help="output run directory")
     p.add_argument("--config", help="YAML config")
-    p.add_argument("--grasps", type=int, default=300, help="grasps to generate on the demo object")
+    p.add_argument("--grasps", type=int, default=DEMO_GRASPS, help="sampled grasps per object (after NMS)")
+    p.add_argument("--objects", help="comma-separated shipped object names (default: all of models/objects)")
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -146,24 +149,10 @@ def write_npy_atomic(path: str | Path, array: np.ndarray) -> Path:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from simgrasp.dataset import write_dataset
-    from simgrasp.demo_data import box_face_grasps, demo_box
-    from simgrasp.object_model import make_object
-    from simgrasp.pipeline import run_pairs
+    from simgrasp.demo import demo_names, run_demo
 
     cfg: Config = load_config(args.config)
-    run = Path(args.out)
-    run.mkdir(parents=True, exist_ok=True)
-    mesh = demo_box()
-    mesh_path = run / "demo_box.stl"
-    mesh.export(mesh_path)
-    rng = np.random.default_rng(cfg.seed)
-    grasps = box_face_grasps(mesh.extents, args.grasps, rng, max_width=cfg.gripper.max_width, tilt_deg=30.0)
-    grasps.save(run / "demo_box_grasps.npy")
-    obj = make_object(mesh, cfg, name="demo_box", mesh_path=str(mesh_path.resolve()), mass=0.4)
-    result = run_pairs(obj, grasps, cfg, progress=not args.no_progress)
-    out = write_dataset(run / "demo_box.h5", result, cfg, source="demo:box")
-    print_summary(result, out)
+    run_demo(Path(args.out), demo_names(args.objects), cfg, args.grasps, progress=not args.no_progress)
     return 0
 
 

@@ -71,6 +71,18 @@ class GripperConfig:
 
 
 @dataclass(frozen=True)
+class SamplerConfig:
+    grasps: int = 500  # grasps per object after NMS (the best by score)
+    surface_samples: int = 1000  # surface points per sampling round
+    max_rounds: int = 10  # rounds before settling for fewer grasps
+    approach_angles: int = 12  # approach directions swept about each closing axis
+    axis_jitter_deg: float = 10.0  # closing directions drawn in this cone about the inward normal
+    width_margin: float = 0.01  # m, width = contact distance + margin
+    depth: float = 0.02  # m, fingertips reach this far beyond t along the approach
+    contact_match: float = 0.001  # m, SDF jaw contacts must lie this close to the ray contacts
+
+
+@dataclass(frozen=True)
 class Config:
     seed: int = 0
     object: ObjectConfig = field(default_factory=ObjectConfig)
@@ -80,6 +92,7 @@ class Config:
     contacts: ContactConfig = field(default_factory=ContactConfig)
     force_closure: ForceClosureConfig = field(default_factory=ForceClosureConfig)
     gripper: GripperConfig = field(default_factory=GripperConfig)
+    sampler: SamplerConfig = field(default_factory=SamplerConfig)
 
     def to_dict(self) -> dict[str, Any]:
         return _to_plain(dataclasses.asdict(self))
@@ -182,11 +195,21 @@ def validate_config(cfg: Config, source: str) -> None:
         "contacts.step_fraction": cfg.contacts.step_fraction,
         "gripper.max_width": cfg.gripper.max_width,
         "pairing.chunk_rows": cfg.pairing.chunk_rows,
+        "sampler.grasps": cfg.sampler.grasps,
+        "sampler.surface_samples": cfg.sampler.surface_samples,
+        "sampler.max_rounds": cfg.sampler.max_rounds,
+        "sampler.approach_angles": cfg.sampler.approach_angles,
+        "sampler.depth": cfg.sampler.depth,
+        "sampler.contact_match": cfg.sampler.contact_match,
     }
     for name, value in positive.items():
         if not value > 0:
             raise InputError(source, f"'{name}' must be > 0, got {value}")
     if not cfg.object.friction > 0:
         raise InputError(source, f"'object.friction' must be > 0, got {cfg.object.friction}")
+    if not 0 <= cfg.sampler.axis_jitter_deg < 45:
+        raise InputError(source, f"'sampler.axis_jitter_deg' must be in [0, 45), got {cfg.sampler.axis_jitter_deg}")
+    if not cfg.sampler.width_margin >= 0:
+        raise InputError(source, f"'sampler.width_margin' must be >= 0, got {cfg.sampler.width_margin}")
     if sum(v * v for v in cfg.object.gravity) == 0:
         raise InputError(source, "'object.gravity' must be a non-zero vector")

@@ -180,7 +180,13 @@ def test_unknown_config_key_is_an_input_error(tmp_path):
 def test_demo_runs_end_to_end(tmp_path, capsys):
     config = tmp_path / "c.yaml"
     config.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}}))
-    assert main(["demo", "--out", str(tmp_path / "run"), "--config", str(config), "--grasps", "60", "--no-progress"]) == 0
-    with h5py.File(tmp_path / "run" / "demo_box.h5") as h5:
-        assert h5["stats"].attrs["fc_input"] > 0
-        assert h5["pairs/fc/passed"].shape == h5["pairs/fc/loss"].shape
+    assert main(["demo", "--out", str(tmp_path / "run"), "--config", str(config), "--grasps", "30",
+                 "--objects", "box,mug", "--no-progress"]) == 0
+    for name in ("box", "mug"):
+        assert load_grasps(tmp_path / "run" / f"{name}_grasps.npy", 0.1).array.shape == (30, 17)
+        with h5py.File(tmp_path / "run" / f"{name}.h5") as h5:
+            assert h5["stats"].attrs["fc_input"] > 0
+            assert h5["pairs/fc/passed"].shape == h5["pairs/fc/loss"].shape
+            assert h5["object"].attrs["name"] == name
+    assert main(["demo", "--out", str(tmp_path / "run2"), "--objects", "teapot"]) == 2
+    assert "unknown object 'teapot'" in capsys.readouterr().err
