@@ -155,7 +155,8 @@ def make_mug() -> ObjectSpec:
         material="ceramic",
         density=2300.0,
         friction=0.35,
-        hard="9 mm handle and 3.5 mm rim: two jaws meet within centimetres; the body is open at the top",
+        hard="the 9 mm handle and the 3.5 mm wall are the natural pinches, and two grippers on them come within "
+             "centimetres of each other; hollow, open at the top",
         mesh=mesh,
         thin_features=(
             ThinFeature("handle", 2 * MUG_HANDLE_TUBE, (handle_out + 0.02, 0.0, MUG_HANDLE_Z), (-1.0, 0.0, 0.0)),
@@ -244,7 +245,8 @@ def make_bowl() -> ObjectSpec:
         material="ceramic",
         density=2300.0,
         friction=0.35,
-        hard="too wide for one gripper across: only the 3.5 mm rim can be pinched, so both grippers crowd the rim",
+        hard="15 cm across, wider than the gripper: only the 3.5 mm wall (at the rim) and the 6.8 cm foot ring "
+             "can be taken, so both grippers crowd the rim",
         mesh=revolve(profile, 64),
         thin_features=(
             ThinFeature("wall at the rim", BOWL_WALL, (-BOWL_R - 0.01, 0.0, top - 0.001), (1.0, 0.0, 0.0)),

@@ -24,8 +24,8 @@ bounds:
   - 0.075
   - 0.066
 faces: 3456
-hard: 'too wide for one gripper across: only the 3.5 mm rim can be pinched, so both
-  grippers crowd the rim'
+hard: '15 cm across, wider than the gripper: only the 3.5 mm wall (at the rim) and
+  the 6.8 cm foot ring can be taken, so both grippers crowd the rim'
 thin_features:
 - name: wall at the rim
   thickness: 0.0035

@@ -24,8 +24,8 @@ bounds:
   - 0.04
   - 0.095
 faces: 1646
-hard: '9 mm handle and 3.5 mm rim: two jaws meet within centimetres; the body is open
-  at the top'
+hard: the 9 mm handle and the 3.5 mm wall are the natural pinches, and two grippers
+  on them come within centimetres of each other; hollow, open at the top
 thin_features:
 - name: handle
   thickness: 0.009
