@@ -183,6 +183,8 @@ def collision_status(grasps: Grasps, obj: ObjectModel, cfg: Config, gripper: Gri
     collision.table it must also stay above the support plane. Run whatever collision.enabled says:
     the sampler never emits a grasp its own gripper cannot take.
     """
+    if len(grasps) == 0:
+        return np.zeros(0, dtype=np.uint8)
     parts = gripper_parts(grasps, gripper, cfg.collision.opening_margin)
     regions = closing_regions(grasps, gripper, cfg.collision.opening_margin)
     table = support_plane(obj.mesh.vertices, obj.gravity) if cfg.collision.table else None

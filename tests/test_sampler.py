@@ -207,3 +207,10 @@ def test_approach_sweep_is_even_and_perpendicular():
     assert np.allclose(np.linalg.det(rot), 1)
     step = np.degrees(np.arccos(np.clip(np.einsum("kai,kai->ka", x, np.roll(x, -1, axis=1)), -1, 1)))
     assert np.allclose(step, 30.0)
+
+
+def test_an_object_wider_than_the_gripper_gives_no_grasps(cache):
+    cfg = _cfg(cache, surface_samples=200, max_rounds=2)
+    obj = make_object(trimesh.creation.box(extents=(0.12, 0.12, 0.12)), cfg, name="big", mass=0.3)
+    result = sample_grasps(obj, cfg, np.random.default_rng(0))
+    assert result.grasps.array.shape == (0, 17) and result.partners == 0
