@@ -213,4 +213,5 @@ def test_an_object_wider_than_the_gripper_gives_no_grasps(cache):
     cfg = _cfg(cache, surface_samples=200, max_rounds=2)
     obj = make_object(trimesh.creation.box(extents=(0.12, 0.12, 0.12)), cfg, name="big", mass=0.3)
     result = sample_grasps(obj, cfg, np.random.default_rng(0))
-    assert result.grasps.array.shape == (0, 17) and result.partners == 0
+    # corner-cutting rays find partners on a neighbouring face, but none inside the friction cones
+    assert result.grasps.array.shape == (0, 17) and result.partners == result.rejected_friction
