@@ -1,0 +1,215 @@
+"""`simgrasp sim`: run the dynamic double check on pairs of a dataset file and store the outcomes.
+
+Trials run in worker processes (each builds the object's MuJoCo scene once per batch of pairs);
+results are identical to a serial run because every trial is deterministic. The file is updated
+atomically: a copy is written next to it and renamed over it.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+from tqdm import tqdm
+
+from simgrasp.config import Config
+from simgrasp.decomposition import ConvexParts, convex_parts
+from simgrasp.errors import InputError
+from simgrasp.grasps import Grasps
+from simgrasp.gripper import GripperGeometry, gripper_for
+from simgrasp.object_model import load_mesh
+from simgrasp.sim_scene import SimObject, build_scene
+from simgrasp.sim_trial import HELD, SIM_ERROR, TrialResult, run_trial
+
+NOT_RUN = -1
+FIGURES = ("slip_close_translation", "slip_close_rotation", "slip_shake_translation", "slip_shake_rotation",
+           "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time")
+BATCH = 8  # pairs per worker task at most (each task builds the scene once)
+
+
+@dataclass(frozen=True)
+class SimInput:
+    """What a trial needs from a dataset file."""
+
+    obj: SimObject
+    grasps: Grasps  # (N, 17) object frame
+    index: NDArray[np.int32]  # (M, 2)
+    passed: NDArray[np.bool_]  # (M,)
+    world_T_object: NDArray[np.float64]  # (4, 4), gravity along world −z
+
+
+@dataclass(frozen=True)
+class SimSummary:
+    selected: NDArray[np.int64]
+    outcome: NDArray[np.int8]  # (M,) over all pairs, NOT_RUN where not selected
+    figures: dict[str, NDArray[np.float64]]
+    errors: dict[int, str]
+
+
+def gravity_aligned(gravity: NDArray[np.float64]) -> NDArray[np.float64]:
+    """world_T_object (4, 4) whose rotation takes the object-frame gravity to world −z."""
+    T = np.eye(4)
+    rot, _ = Rotation.align_vectors([[0.0, 0.0, -1.0]], [gravity / np.linalg.norm(gravity)])
+    T[:3, :3] = rot.as_matrix()
+    return T
+
+
+def read_sim_input(path: Path, cfg: Config) -> SimInput:
+    if not path.is_file():
+        raise InputError(path, "dataset file not found")
+    try:
+        with h5py.File(path, "r") as h5:
+            o = h5["object"]
+            mesh_path = str(o.attrs["mesh_path"])
+            scale = float(o.attrs["scale"])
+            mass = float(o["mass"][()])
+            com = np.asarray(o["com"][()], dtype=np.float64)
+            inertia = np.asarray(o["inertia"][()], dtype=np.float64)
+            friction = float(o["friction"][()])
+            gravity = np.asarray(o["gravity"][()], dtype=np.float64)
+            world = np.asarray(o["world_T_object"][()], dtype=np.float64) if "world_T_object" in o else None
+            grasps = Grasps(np.asarray(h5["grasps"][()], dtype=np.float64).reshape(-1, 17))
+            index = np.asarray(h5["pairs/index"][()], dtype=np.int32).reshape(-1, 2)
+            passed = np.asarray(h5["pairs/fc/passed"][()], dtype=bool)
+    except (OSError, KeyError) as exc:
+        raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
+    mesh = load_mesh(mesh_path, scale, cfg.object.repair)
+    parts = convex_parts(mesh, cfg.coacd, name=mesh_path)
+    if world is None:
+        world = gravity_aligned(gravity)
+    else:  # a scene object: only the rotation matters, the object starts at the world origin
+        world = world.copy()
+        world[:3, 3] = 0.0
+    return SimInput(SimObject(parts, mass, com, inertia, friction), grasps, index, passed, world)
+
+
+def select_pairs(passed: NDArray[np.bool_], select: str, cfg: Config) -> NDArray[np.int64]:
+    """'passing': every passing pair plus an equal seeded sample of failing ones ('sim.negatives');
+    'all': every pair; an integer N: a seeded sample of N pairs."""
+    rng = np.random.default_rng(cfg.seed)
+    m = len(passed)
+    if select == "all":
+        return np.arange(m)
+    if select == "passing":
+        pos = np.flatnonzero(passed)
+        neg = np.flatnonzero(~passed)
+        if cfg.sim.negatives == "equal" and neg.size:
+            neg = np.sort(rng.choice(neg, size=min(len(pos), len(neg)), replace=False))
+        else:
+            neg = np.empty(0, dtype=np.int64)
+        return np.sort(np.concatenate([pos, neg]))
+    try:
+        count = int(select)
+    except ValueError:
+        raise InputError(None, f"--select must be passing, all or a number, got {select!r}") from None
+    if count < 1:
+        raise InputError(None, f"--select N needs N >= 1, got {count}")
+    return np.sort(rng.choice(m, size=min(count, m), replace=False))
+
+
+def _trial_batch(args: tuple) -> list[tuple[int, TrialResult]]:  # type: ignore[type-arg]
+    obj, grasps_arr, index, world, gripper, cfg, pairs, record_dir = args
+    model, scene = build_scene(obj, gripper, cfg.sim)
+    out = []
+    for p in pairs:
+        rows = Grasps(grasps_arr[index[p]])
+        try:
+            result = run_trial(model, scene, rows, world, gripper, cfg.sim, record=record_dir is not None)
+        except Exception as exc:  # a simulator failure is recorded as a sim error, never a pass
+            result = TrialResult(SIM_ERROR, *([np.nan] * 8), 0.0, f"{type(exc).__name__}: {exc}", None)
+        if record_dir is not None and result.trajectory is not None:
+            write_trajectory(Path(record_dir) / f"pair_{p:06d}.npz", result)
+        out.append((int(p), _without_trajectory(result)))
+    return out
+
+
+def _without_trajectory(r: TrialResult) -> TrialResult:
+    from dataclasses import replace
+
+    return replace(r, trajectory=None)
+
+
+def write_trajectory(path: Path, result: TrialResult) -> None:
+    tr = result.trajectory
+    assert tr is not None
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, time=tr.time, object_pose=tr.object_pose, base_pose=tr.base_pose, fingers=tr.fingers,
+                        contact_count=tr.contact_count, contact_pos=tr.contact_pos, contact_force=tr.contact_force,
+                        phase=tr.phase, outcome=np.int8(result.outcome))
+
+
+def run_sim(inp: SimInput, selected: NDArray[np.int64], cfg: Config, gripper: GripperGeometry,
+            record_dir: Path | None = None, progress: bool = True) -> SimSummary:
+    m = len(inp.index)
+    outcome = np.full(m, NOT_RUN, dtype=np.int8)
+    figures = {name: np.full(m, np.nan) for name in FIGURES}
+    errors: dict[int, str] = {}
+    workers = cfg.sim.workers or os.cpu_count() or 1
+    size = max(1, min(BATCH, -(-len(selected) // workers)))
+    batches = [selected[i : i + size] for i in range(0, len(selected), size)]
+    tasks = [(inp.obj, inp.grasps.array, inp.index, inp.world_T_object, gripper, cfg, b, record_dir) for b in batches]
+    bar = tqdm(total=len(selected), desc="sim trials", unit="trial", disable=not progress)
+
+    def take(results: list[tuple[int, TrialResult]]) -> None:
+        for p, r in results:
+            outcome[p] = r.outcome
+            for name in FIGURES:
+                figures[name][p] = getattr(r, name)
+            if r.error:
+                errors[p] = r.error
+        bar.update(len(results))
+
+    if workers == 1 or len(batches) <= 1:
+        for task in tasks:
+            take(_trial_batch(task))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            for results in pool.map(_trial_batch, tasks):
+                take(results)
+    bar.close()
+    return SimSummary(selected, outcome, figures, errors)
+
+
+def write_sim(path: Path, summary: SimSummary) -> None:
+    """Replace /pairs/sim/* and the sim counts in /stats, atomically."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        shutil.copyfile(path, tmp)
+        with h5py.File(tmp, "r+") as h5:
+            if "pairs/sim" in h5:
+                del h5["pairs/sim"]
+            g = h5.create_group("pairs/sim")
+            g.create_dataset("outcome", data=summary.outcome)
+            for name, values in summary.figures.items():
+                g.create_dataset(name, data=values)
+            g.attrs["outcome_codes"] = "-1 not run, 0 dropped, 1 held, 2 sim error"
+            stats = h5.require_group("stats")
+            run = summary.outcome != NOT_RUN
+            stats.attrs["sim_run"] = int(run.sum())
+            stats.attrs["sim_held"] = int((summary.outcome == HELD).sum())
+            stats.attrs["sim_dropped"] = int((summary.outcome == 0).sum())
+            stats.attrs["sim_error"] = int((summary.outcome == SIM_ERROR).sum())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def simulate_file(path: str | Path, cfg: Config, select: str = "passing", record_dir: str | Path | None = None,
+                  progress: bool = True) -> SimSummary:
+    path = Path(path)
+    inp = read_sim_input(path, cfg)
+    gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
+    selected = select_pairs(inp.passed, select, cfg)
+    summary = run_sim(inp, selected, cfg, gripper, None if record_dir is None else Path(record_dir), progress)
+    write_sim(path, summary)
+    return summary

@@ -1,0 +1,140 @@
+"""The MuJoCo double check: hand-derivable holds and drops, determinism, sim errors, CoACD cache."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import h5py
+import numpy as np
+import pytest
+import trimesh
+
+import simgrasp.decomposition as decomposition
+from conftest import critical_mass, grasp_row
+from simgrasp.config import CoACDConfig, Config, SDFConfig, SimConfig
+from simgrasp.decomposition import convex_parts
+from simgrasp.grasps import Grasps
+from simgrasp.gripper import load_gripper
+from simgrasp.object_model import make_object
+from simgrasp.pipeline import run_pairs
+from simgrasp.dataset import write_dataset
+from simgrasp.sim_run import NOT_RUN, read_sim_input, run_sim, select_pairs, simulate_file
+from simgrasp.sim_scene import SimObject, build_scene
+from simgrasp.sim_trial import DROPPED, HELD, SIM_ERROR, run_trial
+
+
+@pytest.fixture
+def sim_cfg(tmp_path) -> Config:
+    return dataclasses.replace(Config(), sdf=SDFConfig(cache_dir=str(tmp_path / "sdf")),
+                               coacd=CoACDConfig(cache_dir=str(tmp_path / "coacd")), sim=SimConfig(workers=1))
+
+
+def trial(mesh, grasps, mass, cfg, sim=None, record=False):
+    obj = make_object(mesh, cfg, mass=mass)
+    parts = convex_parts(mesh, cfg.coacd)
+    sim = sim or cfg.sim
+    gripper = load_gripper()
+    model, index = build_scene(SimObject(parts, obj.mass, obj.com, obj.inertia, cfg.object.friction), gripper, sim)
+    return run_trial(model, index, grasps, np.eye(4), gripper, sim, record=record)
+
+
+def test_box_held_by_two_antipodal_pairs(tall_box, perpendicular_pair, sim_cfg):
+    r = trial(tall_box, perpendicular_pair, 0.5 * critical_mass(), sim_cfg, record=True)
+    assert r.outcome == HELD, r
+    assert r.final_slip_translation < 0.01 and np.isnan(r.time_contact_lost)
+    tr = r.trajectory
+    assert tr is not None and tr.contact_count[-1] >= 4
+    # under 10 g the contact forces on the object carry its weight: their vertical sum ≈ 10·m·g
+    hold = tr.phase == 5
+    lift_force = tr.contact_force[hold].sum(axis=1)[:, 2].mean()
+    assert lift_force == pytest.approx(10 * 9.81 * 0.5 * critical_mass(), rel=0.15)
+
+
+def test_box_far_too_heavy_for_the_finger_force_is_dropped(tall_box, perpendicular_pair, sim_cfg):
+    # the pads can carry 4·fmax·μ/√(1+μ²) ≈ 79 N at most; three times the critical mass needs ~240 N
+    r = trial(tall_box, perpendicular_pair, 3.0 * critical_mass(), sim_cfg)
+    assert r.outcome == DROPPED
+    assert r.time_contact_lost < 1.0 and r.final_slip_translation > 0.02
+
+
+def test_a_pair_whose_second_gripper_misses_is_dropped(tall_box, sim_cfg):
+    g1 = grasp_row([0, 0, 0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07)
+    g2 = grasp_row([0.2, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)  # 20 cm beside the box
+    r = trial(tall_box, Grasps(np.stack([g1, g2])), 0.3 * critical_mass(), sim_cfg)
+    assert r.outcome == DROPPED
+
+
+def test_same_seed_same_outcomes_and_figures(tall_box, perpendicular_pair, sim_cfg):
+    a = trial(tall_box, perpendicular_pair, 0.6 * critical_mass(), sim_cfg)
+    b = trial(tall_box, perpendicular_pair, 0.6 * critical_mass(), sim_cfg)
+    for field in dataclasses.fields(a):
+        x, y = getattr(a, field.name), getattr(b, field.name)
+        if isinstance(x, float):
+            assert np.array_equal(x, y, equal_nan=True), field.name
+        else:
+            assert x == y, field.name
+
+
+def test_a_diverging_trial_is_a_sim_error(tall_box, perpendicular_pair, sim_cfg):
+    absurd = dataclasses.replace(sim_cfg.sim, timestep=0.05)  # 25x the default: the finger servos go unstable
+    r = trial(tall_box, perpendicular_pair, 0.5 * critical_mass(), sim_cfg, sim=absurd)
+    assert r.outcome == SIM_ERROR and r.error
+
+
+def test_coacd_cache_is_reused_and_a_corrupt_file_rebuilt(tmp_path, monkeypatch):
+    mesh = trimesh.creation.box(extents=(0.03, 0.04, 0.05))
+    cfg = CoACDConfig(cache_dir=str(tmp_path))
+    calls = []
+    real = decomposition.run_coacd
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(decomposition, "run_coacd", counting)
+    first = convex_parts(mesh, cfg)
+    second = convex_parts(mesh, cfg)
+    assert len(calls) == 1 and len(first) == len(second) >= 1
+    assert all(np.array_equal(a, b) for a, b in zip(first.vertices, second.vertices))
+    files = list(tmp_path.iterdir())
+    assert len(files) == 1 and files[0].suffix == ".npz"
+    files[0].write_bytes(b"\x00garbage")
+    third = convex_parts(mesh, cfg)
+    assert len(calls) == 2 and all(np.array_equal(a, b) for a, b in zip(first.vertices, third.vertices))
+    convex_parts(mesh, dataclasses.replace(cfg, threshold=0.1))  # other parameters, other key
+    assert len(calls) == 3
+
+
+def test_default_selection_is_passing_plus_as_many_failing(sim_cfg):
+    passed = np.array([True, False, False, True, False, False, False, True])
+    sel = select_pairs(passed, "passing", sim_cfg)
+    assert set(np.flatnonzero(passed)) <= set(sel) and len(sel) == 6
+    assert np.array_equal(sel, select_pairs(passed, "passing", sim_cfg))  # seeded
+    assert len(select_pairs(passed, "all", sim_cfg)) == 8 and len(select_pairs(passed, "3", sim_cfg)) == 3
+
+
+def test_sim_writes_outcomes_into_the_dataset(tmp_path, tall_box, perpendicular_pair, sim_cfg):
+    mesh_path = tmp_path / "box.stl"
+    tall_box.export(mesh_path)
+    heavy = grasp_row([0, 0, 0.0], x=[0, 1, 0], y=[1, 0, 0], width=0.07)  # a third grasp: more pairs
+    grasps = Grasps(np.vstack([perpendicular_pair.array, heavy]))
+    obj = make_object(tall_box, sim_cfg, mesh_path=str(mesh_path), mass=0.5 * critical_mass())
+    result = run_pairs(obj, grasps, sim_cfg)
+    out = write_dataset(tmp_path / "box.h5", result, sim_cfg, source="test")
+    summary = simulate_file(out, sim_cfg, select="all", record_dir=tmp_path / "rec", progress=False)
+    # two worker processes give exactly the serial answer
+    parallel_cfg = dataclasses.replace(sim_cfg, sim=dataclasses.replace(sim_cfg.sim, workers=2))
+    inp = read_sim_input(out, parallel_cfg)
+    parallel = run_sim(inp, summary.selected, parallel_cfg, load_gripper(), progress=False)
+    assert np.array_equal(parallel.outcome, summary.outcome)
+    for name, values in summary.figures.items():
+        assert np.array_equal(parallel.figures[name], values, equal_nan=True), name
+    with h5py.File(out) as h5:
+        outcome = h5["pairs/sim/outcome"][()]
+        assert outcome.dtype == np.int8 and outcome.shape == (len(result.pairs),)
+        assert np.all(outcome != NOT_RUN)
+        assert h5["stats"].attrs["sim_run"] == len(result.pairs)
+        assert h5["stats"].attrs["sim_held"] == int((outcome == HELD).sum())
+        assert h5["pairs/sim/peak_penetration"].shape == outcome.shape
+    assert np.array_equal(summary.outcome, outcome)
+    assert len(list((tmp_path / "rec").glob("pair_*.npz"))) == len(result.pairs)
