@@ -19,7 +19,7 @@ diverging state or a MuJoCo warning makes the trial a sim error, never held or d
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -131,7 +131,25 @@ class _Carrier:
 
 def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_object: NDArray[np.float64],
               gripper: GripperGeometry, cfg: SimConfig, record: bool = False) -> TrialResult:
-    """Simulate one pair. `grasps` holds the pair's two rows in the object frame."""
+    """Simulate one pair. `grasps` holds the pair's two rows in the object frame.
+
+    MuJoCo's warning messages are captured for the trial (not printed or logged to a file) and
+    become the error text of a sim error.
+    """
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(lambda text: messages.append(" ".join(str(text).split())))
+    try:
+        result = _run_trial(model, index, grasps, world_T_object, gripper, cfg, record)
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    if result.outcome == SIM_ERROR and messages:
+        result = replace(result, error=f"{result.error}: {messages[0]}")
+    return result
+
+
+def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_object: NDArray[np.float64],
+               gripper: GripperGeometry, cfg: SimConfig, record: bool) -> TrialResult:
     data = mujoco.MjData(model)
     model.opt.gravity[:] = 0.0
     if index.table_geom >= 0:
@@ -171,18 +189,18 @@ def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_
         T[:3, 3] = data.xpos[index.object_body]
         return T
 
-    def touching() -> tuple[bool, bool, int]:
-        """(left touches, right touches, fingers-in-contact count) for object–gripper contacts."""
+    def touching() -> tuple[bool, bool]:
+        """Whether the left and the right gripper touch the object."""
         n = data.ncon
         if n == 0:
-            return False, False, 0
+            return False, False
         g = data.contact.geom[:n]
         on_obj = np.isin(g, obj_geoms)
         left = np.isin(g, gripper_geoms[0])
         right = np.isin(g, gripper_geoms[1])
         with_left = (on_obj[:, 0] & left[:, 1]) | (on_obj[:, 1] & left[:, 0])
         with_right = (on_obj[:, 0] & right[:, 1]) | (on_obj[:, 1] & right[:, 0])
-        return bool(with_left.any()), bool(with_right.any()), 0
+        return bool(with_left.any()), bool(with_right.any())
 
     def pads_in_contact() -> int:
         n = data.ncon
@@ -234,7 +252,7 @@ def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_
                 continue
             mujoco.mj_contactForce(model, data, i, force_buf)
             frame = np.asarray(c.frame).reshape(3, 3)
-            f_world = frame.T @ force_buf[:3]  # force on geom b from geom a... sign fixed below
+            f_world = frame.T @ force_buf[:3]  # the force geom a exerts on geom b (normal from a to b)
             pos[count] = c.pos
             frc[count] = f_world if b in obj_set else -f_world
             count += 1
@@ -295,7 +313,7 @@ def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_
                 tr, rot = _slip(after_close, _rigid_inverse(M) @ object_pose())
                 slip_max[0] = max(slip_max[0], tr)
                 slip_max[1] = max(slip_max[1], rot)
-                left, right, _ = touching()
+                left, right = touching()
                 if np.isnan(lost) and not (left and right):
                     lost = data.time - t_load
                 if not (left or right) and tr > 3.0 * cfg.slip_translation:
@@ -304,7 +322,7 @@ def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_
             if not ok or dropped:
                 break
     final = _slip(after_close, _rigid_inverse(M) @ object_pose()) if ok else (np.nan, np.nan)
-    left, right, _ = touching() if ok else (False, False, 0)
+    left, right = touching() if ok else (False, False)
     if not ok:
         outcome = SIM_ERROR
     elif final[0] < cfg.slip_translation and final[1] < np.deg2rad(cfg.slip_rotation_deg) and left and right:
