@@ -25,6 +25,7 @@ pairing:
   alpha: 0.05                # m, weight of the closing-axis term: d_c2c = |t1-t2| + alpha*(2/pi)*acos(|y1.y2|)
   d_approach: 0.10           # m, wrist point = t - d_approach * approach
   chunk_rows: 256            # grasps per row block when forming pairs; bounds memory at chunk_rows x N
+  distance_pruning: true     # false: skip the d_c2c / d_w2w thresholds, every pair goes to the collision checks
 
 contacts:
   tolerance: 0.0001          # m, bisection refines each jaw's zero crossing to this
@@ -41,6 +42,16 @@ force_closure:
 
 gripper:
   max_width: 0.10            # m, the maximum jaw opening; wider grasps are rejected as bad input
+  model: compact_pj          # gripper definition: a name in models/grippers/ or a path to a gripper.yaml;
+                             # max_width must not exceed its max_opening
+
+collision:                   # exact checks after distance pruning (simgrasp.collision); README "Collision"
+  enabled: true              # false: skip them all, every distance-pruned pair goes on to the contacts
+  opening_margin: 0.01       # m, each gripper is placed open at width + opening_margin (capped at max_opening)
+  penetration_tolerance: 0.002   # m, a part may sink this deep into the object, the table or a neighbour
+  clearance: 0.0             # m, two grippers of a pair must stay this far apart (0: they may touch)
+  approach_distance: 0.10    # m, the gripper's straight path back along -x over this distance must be free too
+  table: false               # also check a table plane: a scene's table, else a plane under the object along gravity
 
 sampler:                     # the built-in antipodal grasp sampler (simgrasp.sampler) for meshes without labels;
                              # its grasps pass the collision rules above with the configured gripper

@@ -29,9 +29,9 @@ from simgrasp.collision_pairs import grippers_collide
 from simgrasp.collision_sdf import (
     boxes_below_plane,
     boxes_hold_surface,
-    boxes_penetrate,
+    boxes_reach_below,
     capsules_below_plane,
-    capsules_penetrate,
+    capsules_reach_below,
 )
 from simgrasp.config import CollisionConfig, Config
 from simgrasp.grasps import Grasps
@@ -120,9 +120,27 @@ def support_plane(vertices: NDArray[np.float64], gravity: NDArray[np.float64]) -
     return Plane(np.asarray(lowest, dtype=np.float64), normal)
 
 
-def _hits_sdf(parts: GripperParts, sdf: SDFGrid, tolerance: float) -> NDArray[np.bool_]:
-    """(N,) any part of each gripper penetrates the SDF's object deeper than tolerance."""
-    return boxes_penetrate(sdf, parts.boxes, tolerance).any(axis=1) | capsules_penetrate(sdf, parts.wrist, tolerance)
+def parts_penetrate(parts: GripperParts, sdf: SDFGrid, tolerance: float) -> NDArray[np.bool_]:
+    """(N,) some part of each gripper and the SDF's object overlap by more than `tolerance`.
+
+    Both ways: a part point deeper than tolerance inside the object (φ < −tolerance), or object
+    material deeper than tolerance inside a part (φ < 0 in the part shrunk by tolerance). The second
+    catches thin walls (a mug's 3.5 mm) that pass right through a finger while no point of the
+    finger lies more than half the wall's thickness inside the object.
+    Decided on cells down to tolerance/16 (`simgrasp.collision_sdf`): an overlap under about
+    2/3 of the tolerance is always accepted, one beyond the tolerance always rejected.
+    """
+    resolution = tolerance / 16.0
+    core = parts.eroded(tolerance)
+    hit = boxes_reach_below(sdf, core.boxes, 0.0, resolution).any(axis=1)
+    hit |= capsules_reach_below(sdf, core.wrist, 0.0, resolution)
+    rest = np.flatnonzero(~hit)
+    if rest.size:
+        sub = parts.take(rest)
+        deep = boxes_reach_below(sdf, sub.boxes, -tolerance, resolution).any(axis=1)
+        deep |= capsules_reach_below(sdf, sub.wrist, -tolerance, resolution)
+        hit[rest[deep]] = True
+    return hit
 
 
 def _hits_plane(parts: GripperParts, plane: Plane, tolerance: float) -> NDArray[np.bool_]:
@@ -134,7 +152,7 @@ def _hits_obstacles(parts: GripperParts, obstacles: Sequence[Obstacle], toleranc
     hit = np.zeros(len(parts), dtype=bool)
     for obstacle in obstacles:
         obstacle_T_object = np.linalg.inv(obstacle.object_T_obstacle)
-        hit |= _hits_sdf(parts.transformed(obstacle_T_object), obstacle.sdf, tolerance)
+        hit |= parts_penetrate(parts.transformed(obstacle_T_object), obstacle.sdf, tolerance)
     return hit
 
 
@@ -153,7 +171,7 @@ def check_grasps(parts: GripperParts, regions_between_fingers: Boxes, sdf: SDFGr
         if rows.size:
             status[rows[failed(rows)]] = rule
 
-    apply(Rule.OBJECT, lambda r: _hits_sdf(parts.take(r), sdf, tol))
+    apply(Rule.OBJECT, lambda r: parts_penetrate(parts.take(r), sdf, tol))
     apply(Rule.EMPTY, lambda r: ~boxes_hold_surface(sdf, regions_between_fingers.take(r)))
     if table is not None:
         apply(Rule.TABLE, lambda r: _hits_plane(parts.take(r), table, tol))
@@ -164,7 +182,7 @@ def check_grasps(parts: GripperParts, regions_between_fingers: Boxes, sdf: SDFGr
 
         def approach_hits(rows: NDArray[np.int_]) -> NDArray[np.bool_]:
             sub = swept.take(rows)
-            hit = _hits_sdf(sub, sdf, tol)
+            hit = parts_penetrate(sub, sdf, tol)
             if table is not None:
                 hit |= _hits_plane(sub, table, tol)
             if obstacles:

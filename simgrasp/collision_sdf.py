@@ -9,9 +9,10 @@ axes A (columns, grid frame) therefore satisfies
     min over the cell of φ  ≥  φ(c) − Σ_i Σ_j |A_ij| h_j        (the cell's L1 radius)
 
 which is the conservative bound used below. A part is subdivided (halving its longest side)
-wherever this bound cannot decide, down to cells of half size `tolerance / 8`; a cell still
-undecided there counts as penetrating, so a reported "free" is certain for the interpolant and a
-rejection means a penetration deeper than about `tolerance − ‖h‖₁` ≥ 0.6·tolerance.
+wherever this bound cannot decide whether φ < level somewhere in it, down to cells of half size
+`resolution`; a cell still undecided there counts as "below". So "not below" is certain for the
+interpolant, and "below" means some point lies under level + the finest cell's L1 radius (at most
+3√3·resolution ≈ 5.2·resolution; 3·resolution for a cell aligned with the grid).
 
 Shapes: K parts per call; box centres (K, 3), rotations (K, 3, 3) grid_R_box, half extents (K, 3);
 capsule segment ends (K, 2, 3) and radii (K,).
@@ -259,22 +260,27 @@ def _f64(a: NDArray) -> NDArray[np.float64]:
     return np.ascontiguousarray(a, dtype=np.float64)
 
 
-def boxes_penetrate(sdf: SDFGrid, boxes: Boxes, tolerance: float) -> NDArray[np.bool_]:
-    """(K,) a box may reach deeper than `tolerance` into the SDF's object. boxes: K boxes in the grid frame."""
+def boxes_reach_below(sdf: SDFGrid, boxes: Boxes, level: float, resolution: float) -> NDArray[np.bool_]:
+    """(...,) some point of the box may have φ < level. boxes (...,) in the grid frame.
+
+    Conservative: False is certain (for the interpolant); True means a point below `level` was
+    found, or the bound could not decide on cells of half size `resolution`.
+    """
     flat = boxes.reshape(-1)
     out = np.empty(flat.centre.shape[0], dtype=np.bool_)
     values, origin, spacing = _grid(sdf)
     _boxes_below(values, origin, spacing, _f64(flat.centre), _f64(flat.rotation), _f64(flat.half),
-                 -tolerance, tolerance / 8.0, out)
+                 float(level), float(resolution), out)
     return out.reshape(boxes.centre.shape[:-1])
 
 
-def capsules_penetrate(sdf: SDFGrid, capsules: Capsules, tolerance: float) -> NDArray[np.bool_]:
-    """(K,) a capsule may reach deeper than `tolerance` into the object. capsules: K capsules, grid frame."""
+def capsules_reach_below(sdf: SDFGrid, capsules: Capsules, level: float, resolution: float) -> NDArray[np.bool_]:
+    """(...,) some point of the capsule may have φ < level; as `boxes_reach_below`. capsules (...,), grid frame."""
     flat = capsules.reshape(-1)
     out = np.empty(flat.ends.shape[0], dtype=np.bool_)
     values, origin, spacing = _grid(sdf)
-    _capsules_below(values, origin, spacing, _f64(flat.ends), _f64(flat.radius), -tolerance, tolerance / 8.0, out)
+    _capsules_below(values, origin, spacing, _f64(flat.ends), _f64(flat.radius), float(level),
+                    float(resolution), out)
     return out.reshape(capsules.radius.shape)
 
 

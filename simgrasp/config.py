@@ -46,6 +46,7 @@ class PairingConfig:
     alpha: float = 0.05  # m, weight of the closing-axis term in d_c2c
     d_approach: float = 0.10  # m, wrist point is t - d_approach * x
     chunk_rows: int = 256  # grasps per row block when forming pairs (bounds memory)
+    distance_pruning: bool = True  # false: every pair goes on to the collision checks
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,17 @@ class ForceClosureConfig:
 @dataclass(frozen=True)
 class GripperConfig:
     max_width: float = 0.10  # m, the maximum jaw opening
+    model: str = "compact_pj"  # a name in models/grippers/ or a path to a gripper.yaml
+
+
+@dataclass(frozen=True)
+class CollisionConfig:
+    enabled: bool = True  # the exact collision checks after distance pruning
+    opening_margin: float = 0.01  # m, the gripper closes from width + margin (capped at its max opening)
+    penetration_tolerance: float = 0.002  # m, deepest allowed penetration of the object, table or scene
+    clearance: float = 0.0  # m, the two grippers must stay this far apart
+    approach_distance: float = 0.10  # m, the gripper's path back along -x that must be free too
+    table: bool = False  # check a table plane (a scene's table, else a plane under the object along gravity)
 
 
 @dataclass(frozen=True)
@@ -92,6 +104,7 @@ class Config:
     contacts: ContactConfig = field(default_factory=ContactConfig)
     force_closure: ForceClosureConfig = field(default_factory=ForceClosureConfig)
     gripper: GripperConfig = field(default_factory=GripperConfig)
+    collision: CollisionConfig = field(default_factory=CollisionConfig)
     sampler: SamplerConfig = field(default_factory=SamplerConfig)
 
     def to_dict(self) -> dict[str, Any]:
@@ -207,6 +220,14 @@ def validate_config(cfg: Config, source: str) -> None:
             raise InputError(source, f"'{name}' must be > 0, got {value}")
     if not cfg.object.friction > 0:
         raise InputError(source, f"'object.friction' must be > 0, got {cfg.object.friction}")
+    if not cfg.collision.penetration_tolerance > 0:
+        raise InputError(source, "'collision.penetration_tolerance' must be > 0, "
+                         f"got {cfg.collision.penetration_tolerance}")
+    for name in ("opening_margin", "clearance", "approach_distance"):
+        if not getattr(cfg.collision, name) >= 0:
+            raise InputError(source, f"'collision.{name}' must be >= 0, got {getattr(cfg.collision, name)}")
+    if not cfg.gripper.model:
+        raise InputError(source, "'gripper.model' must name a gripper")
     if not 0 <= cfg.sampler.axis_jitter_deg < 45:
         raise InputError(source, f"'sampler.axis_jitter_deg' must be in [0, 45), got {cfg.sampler.axis_jitter_deg}")
     if not cfg.sampler.width_margin >= 0:

@@ -54,6 +54,9 @@ def _fill(h5: h5py.File, result: PairsResult, cfg: Config, source: str) -> None:
 
     h5.create_dataset("grasps", data=result.grasps.array)
     h5.create_dataset("grasp_jaw_status", data=result.grasp_contacts.status)
+    n_grasps = len(result.grasps)
+    collision = result.collision.grasp_status if result.collision is not None else np.zeros(n_grasps, np.uint8)
+    h5.create_dataset("grasp_collision", data=collision.astype(np.uint8).reshape(n_grasps))
 
     m = len(result.pairs)
     g_pairs = h5.create_group("pairs")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import typing
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,9 +21,15 @@ import yaml
 
 from simgrasp.errors import InputError
 
-MODELS_DIR = Path(__file__).resolve().parents[1] / "models"
-GRIPPERS_DIR = MODELS_DIR / "grippers"
 DEFAULT_GRIPPER = "compact_pj"
+MODELS_ENV = "SIMGRASP_MODELS"  # the models folder, as for the shipped objects (simgrasp.objects)
+
+
+def grippers_dir() -> Path:
+    """`$SIMGRASP_MODELS/grippers`, else `models/grippers` beside the simgrasp package folder."""
+    root = os.environ.get(MODELS_ENV)
+    models = Path(root).expanduser() if root else Path(__file__).resolve().parents[1] / "models"
+    return models / "grippers"
 
 
 @dataclass(frozen=True)
@@ -96,7 +103,7 @@ def gripper_path(name_or_path: str | Path) -> Path:
     if path.is_dir():
         return path / "gripper.yaml"
     if "/" not in text and "\\" not in text:
-        return GRIPPERS_DIR / text / "gripper.yaml"
+        return grippers_dir() / text / "gripper.yaml"
     return path / "gripper.yaml"
 
 

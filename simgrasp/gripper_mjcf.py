@@ -31,7 +31,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Iterable, Sequence
 
-from simgrasp.gripper import GRIPPERS_DIR, GripperGeometry, gripper_path, load_gripper
+from simgrasp.gripper import GripperGeometry, gripper_path, grippers_dir, load_gripper
 
 # Stiff finger-joint limits: a full squeeze on nothing stops the fingers within a millimetre of
 # closed instead of the default soft limit's centimetres (timeconst 5 ms needs timestep <= 2.5 ms).
@@ -107,7 +107,7 @@ def gripper_mjcf(g: GripperGeometry) -> str:
 
 def mjcf_path(g: GripperGeometry) -> Path:
     """Where the generated model lives: beside the gripper's YAML."""
-    return Path(g.source).parent / "gripper.xml" if g.source else GRIPPERS_DIR / g.name / "gripper.xml"
+    return Path(g.source).parent / "gripper.xml" if g.source else grippers_dir() / g.name / "gripper.xml"
 
 
 def write_gripper_mjcf(g: GripperGeometry, path: str | Path | None = None) -> Path:
@@ -119,7 +119,7 @@ def write_gripper_mjcf(g: GripperGeometry, path: str | Path | None = None) -> Pa
 def _names(given: Sequence[str]) -> Iterable[str]:
     if given:
         return given
-    return sorted(d.name for d in GRIPPERS_DIR.iterdir() if (d / "gripper.yaml").is_file())
+    return sorted(d.name for d in grippers_dir().iterdir() if (d / "gripper.yaml").is_file())
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,17 +1,20 @@
-"""The analytic pipeline for one object: NMS → pairs → distance pruning → contacts → force closure."""
+"""The analytic pipeline for one object: NMS → pairs → distance pruning → collision → contacts → force closure."""
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.config import Config
+from simgrasp.collision import CollisionResult, CollisionScene, collision_stage
+from simgrasp.config import Config, PairingConfig
 from simgrasp.contacts import GraspContacts, JawContact, find_contacts
 from simgrasp.force_closure import FCResult, FCStatus, make_problem, solve_force_closure
 from simgrasp.grasps import Grasps
+from simgrasp.gripper import GripperGeometry
 from simgrasp.nms import grasp_nms
 from simgrasp.object_model import ObjectModel
 from simgrasp.pairing import PairSet, form_pairs
@@ -30,6 +33,7 @@ class PairsResult:
     fc: FCResult
     stats: dict[str, int]
     timings: dict[str, float] = field(default_factory=dict)  # seconds per stage
+    collision: CollisionResult | None = None  # per-grasp status (N,); pair_status covers the distance-pruned pairs
 
 
 def pair_contacts(gc: GraspContacts, index: NDArray[np.int32]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -39,7 +43,19 @@ def pair_contacts(gc: GraspContacts, index: NDArray[np.int32]) -> tuple[NDArray[
     return contacts, normals
 
 
-def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool = False) -> PairsResult:
+def without_distance_pruning(cfg: PairingConfig) -> PairingConfig:
+    """The pairing config with every threshold off: all n(n-1)/2 pairs are kept."""
+    inf = float("inf")
+    return dataclasses.replace(cfg, d_c2c_min=-inf, d_c2c_fallback=-inf, d_w2w_min=-inf)
+
+
+def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool = False,
+              scene: CollisionScene | None = None, gripper: GripperGeometry | None = None) -> PairsResult:
+    """NMS, distance pruning, collision pruning, contacts and force closure for one object.
+
+    scene: the table and neighbouring objects, for a scene frame; gripper: defaults to the
+    configured `gripper.model`.
+    """
     timings: dict[str, float] = {}
     clock = time.perf_counter()
 
@@ -51,9 +67,13 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
 
     grasps = grasp_nms(grasps_in, cfg.nms.translation, cfg.nms.rotation_deg)
     lap("nms")
-    pairs = form_pairs(grasps, cfg.pairing)
+    pairs = form_pairs(grasps, cfg.pairing if cfg.pairing.distance_pruning else without_distance_pruning(cfg.pairing))
     n_distance = len(pairs)
     lap("pairing")
+    collision = collision_stage(obj, grasps, pairs.index, cfg, scene, gripper)
+    pairs = pairs.subset(collision.keep)
+    n_collision = len(pairs)
+    lap("collision")
     gc = find_contacts(grasps, obj.sdf, cfg.contacts.tolerance, cfg.contacts.step_fraction)
     grasp_ok = gc.ok
     keep = grasp_ok[pairs.index[:, 0]] & grasp_ok[pairs.index[:, 1]]
@@ -72,11 +92,12 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
         "pruned_d_w2w": pairs.pruned_d_w2w,
         "used_fallback_threshold": int(pairs.used_fallback),
         "pairs_after_distance": n_distance,
+        **collision.stats(),
         "contact_failed_grasps": int(np.count_nonzero(~grasp_ok)),
         "contact_missed_jaws": int(np.count_nonzero(jaw == JawContact.MISSED)),
         "contact_start_inside_jaws": int(np.count_nonzero(jaw == JawContact.STARTS_INSIDE)),
         "contact_no_normal_jaws": int(np.count_nonzero(jaw == JawContact.NO_NORMAL)),
-        "pruned_contact": n_distance - len(pairs),
+        "pruned_contact": n_collision - len(pairs),
         "fc_input": len(pairs),
         "fc_rank_deficient": int(np.count_nonzero(fc.rank < 6)),
         "fc_solver_failed": int(np.count_nonzero(np.isin(fc.status, [FCStatus.SOLVER_ERROR, FCStatus.INACCURATE, FCStatus.UNEXPECTED]))),
@@ -85,4 +106,4 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
         "sim_run": 0,
         "sim_held": 0,
     }
-    return PairsResult(obj, grasps, gc, pairs, contacts, normals, fc, stats, timings)
+    return PairsResult(obj, grasps, gc, pairs, contacts, normals, fc, stats, timings, collision)

@@ -118,6 +118,11 @@ class GripperParts:
         ends[:, 1] -= distance * x[:, PALM]
         return GripperParts(boxes, Capsules(ends, self.wrist.radius))
 
+    def eroded(self, depth: float) -> "GripperParts":
+        """The parts shrunk by `depth` on every side (half extents and radius, floored at 0)."""
+        boxes = Boxes(self.boxes.centre, self.boxes.rotation, np.maximum(self.boxes.half - depth, 0.0))
+        return GripperParts(boxes, Capsules(self.wrist.ends, np.maximum(self.wrist.radius - depth, 0.0)))
+
     def transformed(self, a_T_object: NDArray[np.float64]) -> "GripperParts":
         """The same parts in another frame a. a_T_object (4, 4)."""
         return GripperParts(self.boxes.transformed(a_T_object), self.wrist.transformed(a_T_object))

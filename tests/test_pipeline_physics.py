@@ -10,6 +10,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from conftest import FMAX, G, MU, critical_mass, grasp_row
+from simgrasp.config import CollisionConfig
 from simgrasp.demo_data import box_face_grasps
 from simgrasp.grasps import Grasps
 from simgrasp.object_model import make_object
@@ -19,6 +20,11 @@ from simgrasp.pipeline import run_pairs
 def run(mesh, grasps, cfg, mass, gravity=None):
     obj = make_object(mesh, cfg, mass=mass, gravity=gravity)
     return obj, run_pairs(obj, grasps, cfg)
+
+
+def no_collision(cfg):
+    """For tests of the later stages on grasps a real gripper could not take (collision: tests/test_collision*.py)."""
+    return dataclasses.replace(cfg, collision=CollisionConfig(enabled=False))
 
 
 def test_box_two_perpendicular_antipodal_pairs(tall_box, perpendicular_pair, cfg):
@@ -43,6 +49,7 @@ def test_normals_point_into_the_object(tall_box, cfg):
 
 
 def test_moving_the_mesh_origin_changes_no_decision(tall_box, cfg):
+    cfg = no_collision(cfg)  # the palms of most of these grasps sit inside the box
     grasps = _noisy_box_grasps(np.random.default_rng(1))
     _, base = run(tall_box, grasps, cfg, 0.45)
     shift = np.eye(4)
@@ -64,6 +71,7 @@ def test_moving_the_centre_of_mass_changes_decisions(tall_box, perpendicular_pai
 
 
 def test_rotating_object_grasps_and_gravity_together_changes_no_decision(tall_box, cfg):
+    cfg = no_collision(cfg)  # the palms of most of these grasps sit inside the box
     grasps = _noisy_box_grasps(np.random.default_rng(2))
     _, base = run(tall_box, grasps, cfg, 0.45)
     transform = np.eye(4)
@@ -80,7 +88,7 @@ def test_rotating_object_grasps_and_gravity_together_changes_no_decision(tall_bo
 def test_a_grasp_that_misses_is_flagged_and_the_object_goes_on(tall_box, perpendicular_pair, cfg):
     miss = grasp_row([0.2, 0, 0], x=[0, 1, 0], y=[1, 0, 0], width=0.07)  # 20 cm beside the box
     grasps = Grasps(np.vstack([perpendicular_pair.array, miss]))
-    _, res = run(tall_box, grasps, cfg, 0.3)
+    _, res = run(tall_box, grasps, no_collision(cfg), 0.3)  # with collision on, EMPTY would drop it first
     assert res.stats["contact_failed_grasps"] == 1
     assert res.stats["contact_missed_jaws"] == 2
     assert res.stats["pruned_contact"] == 2  # the two pairs that include the missing grasp
