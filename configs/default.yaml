@@ -45,7 +45,7 @@ gripper:
   model: compact_pj          # gripper definition: a name in models/grippers/ or a path to a gripper.yaml;
                              # max_width must not exceed its max_opening
 
-collision:                   # exact checks after distance pruning (simgrasp.collision); README "Collision"
+collision:                   # exact checks after distance pruning (simgrasp.collision); README "Gripper and collision"
   enabled: true              # false: skip them all, every distance-pruned pair goes on to the contacts
   opening_margin: 0.01       # m, each gripper is placed open at width + opening_margin (capped at max_opening)
   penetration_tolerance: 0.002   # m, a part may sink this deep into the object, the table or a neighbour
