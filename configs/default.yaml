@@ -37,8 +37,11 @@ force_closure:
   fmax: 60.0                 # N, cap on the norm of each contact force
   eps: 1.0e-5                # a pair passes when min |G f + w_ext| < eps
   rank_tol: 1.0e-6           # rank(G) = 6 needs every singular value > rank_tol x the largest
-  solver: reference          # reference: cvxpy + Clarabel
+  solver: fast               # fast: batched certified first-order solver (numba); reference: cvxpy + Clarabel
   quality: true              # also compute k*, the largest multiple of the weight the pair holds
+  max_iter: 3000             # fast: iterations per pair before an undecided pair goes to the reference solver
+  quality_rtol: 1.0e-3       # fast: k* is bracketed to this relative width (the midpoint is stored)
+  threads: 0                 # fast: compiled threads; 0 uses every core
 
 gripper:
   max_width: 0.10            # m, the maximum jaw opening; wider grasps are rejected as bad input
@@ -63,3 +66,39 @@ sampler:                     # the built-in antipodal grasp sampler (simgrasp.sa
   width_margin: 0.01         # m, jaw opening = contact distance + width_margin (jaws start margin/2 off the surface)
   depth: 0.02                # m, fingertips reach this far beyond the grasp centre along the approach
   contact_match: 0.001       # m, the SDF jaw contacts must lie within this of the ray-cast contacts
+
+coacd:                       # convex decomposition of the object for the simulator (simgrasp.decomposition)
+  threshold: 0.05            # CoACD concavity threshold; lower gives more, tighter hulls
+  max_convex_hull: 32        # at most this many hulls (-1: no limit)
+  preprocess_mode: auto      # CoACD's manifold preprocessing: auto, on or off
+  preprocess_resolution: 30  # voxel resolution of that preprocessing
+  resolution: 1000           # surface samples per hull for the concavity metric
+  mcts_iterations: 60        # tree-search iterations per cut
+  max_ch_vertex: 128         # vertices per hull at most
+  seed: 0                    # CoACD's own random seed
+  cache_dir: ~/.cache/simgrasp/coacd   # cache keyed by mesh content and these parameters; "" disables it
+
+sim:                         # the dynamic double check in MuJoCo (simgrasp.sim_scene / sim_trial); README "Simulation protocol"
+  timestep: 0.002            # s
+  integrator: implicitfast   # implicitfast, Euler, RK4 or implicit
+  iterations: 50             # constraint solver iterations
+  impratio: 10.0             # frictional-to-normal impedance ratio of the elliptic cones
+  contact_solref: [0.005, 1.0]   # contact time constant (s) and damping ratio, object and pads
+  table: false               # a table plane under the object (1 g while closing; otherwise 0 g until the load)
+  opening_margin: 0.01       # m, each gripper starts open at width + margin
+  backoff: 0.05              # m, and backed off this far along -approach
+  approach_time: 0.15        # s
+  close_time: 0.5            # s, at most, to close at the force limit and settle
+  settle_time: 0.1           # s, after gravity becomes gravity_scale x g
+  gravity_scale: 10.0        # the load, in g, during settle, lift, shake and hold
+  lift_height: 0.10          # m
+  lift_time: 0.3             # s
+  shake_translation: 0.02    # m, one sine period along each of x, y, z ...
+  shake_rotation_deg: 15.0   # degrees, ... then about each of x, y, z through the grasp midpoint
+  shake_frequency: 5.0       # Hz, so the shake lasts 6 / shake_frequency s
+  hold_time: 0.3             # s
+  slip_translation: 0.02     # m, "held": final slip relative to the grippers below this ...
+  slip_rotation_deg: 20.0    # degrees, ... and this, and both grippers still touch the object
+  record_rate: 50.0          # Hz, trajectory samples kept per trial with --record
+  negatives: equal           # default selection: every passing pair plus as many failing ones (equal) or none
+  workers: 0                 # trial processes; 0 uses every core

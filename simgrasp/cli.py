@@ -36,13 +36,15 @@ def _add_pairs(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_demo(sub: argparse._SubParsersAction) -> None:
-    from simgrasp.demo import DEMO_GRASPS
+    from simgrasp.demo import DEMO_GRASPS, DEMO_SIM_TRIALS
 
     p = sub.add_parser("demo", help="the built-in default, end to end, on the shipped objects")
     p.add_argument("--out", required=True, help="output run directory")
     p.add_argument("--config", help="YAML config")
     p.add_argument("--grasps", type=int, default=DEMO_GRASPS, help="sampled grasps per object (after NMS)")
     p.add_argument("--objects", help="comma-separated shipped object names (default: all of models/objects)")
+    p.add_argument("--sim", type=int, default=DEMO_SIM_TRIALS,
+                   help="MuJoCo trials per object, half passing where possible (0: no simulation)")
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -55,11 +57,23 @@ def _add_graspnet(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="output .npy: (N, 17) float32, camera frame")
 
 
+def _add_sim(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sim", help="the dynamic double check in MuJoCo; writes /pairs/sim/* into the file")
+    p.add_argument("file", help="dataset file written by `simgrasp pairs` or `simgrasp demo`")
+    p.add_argument("--select", default="passing",
+                   help="passing (default: every passing pair plus as many failing), all, or N (a seeded sample, "
+                        "half passing where possible)")
+    p.add_argument("--record", help="directory for one trajectory .npz per trial")
+    p.add_argument("--config", help="YAML config")
+    p.add_argument("--no-progress", action="store_true")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="simgrasp", description=__doc__)
     sub = parser.add_subparsers(dest="verb", required=True)
     _add_pairs(sub)
     _add_graspnet(sub)
+    _add_sim(sub)
     _add_demo(sub)
     return parser
 
@@ -169,11 +183,30 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from simgrasp.demo import demo_names, run_demo
 
     cfg: Config = load_config(args.config)
-    run_demo(Path(args.out), demo_names(args.objects), cfg, args.grasps, progress=not args.no_progress)
+    if args.sim < 0:
+        raise InputError(None, f"--sim must be >= 0, got {args.sim}")
+    run_demo(Path(args.out), demo_names(args.objects), cfg, args.grasps, progress=not args.no_progress,
+             sim_trials=args.sim)
     return 0
 
 
-COMMANDS = {"pairs": cmd_pairs, "graspnet": cmd_graspnet, "demo": cmd_demo}
+def print_sim_summary(path: Path, summary) -> None:  # type: ignore[no-untyped-def]
+    from simgrasp.sim_run import sim_summary_lines
+
+    for line in sim_summary_lines(path, summary):
+        print(line)
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from simgrasp.sim_run import simulate_file
+
+    cfg: Config = load_config(args.config)
+    summary = simulate_file(args.file, cfg, args.select, args.record, progress=not args.no_progress)
+    print_sim_summary(Path(args.file), summary)
+    return 0
+
+
+COMMANDS = {"pairs": cmd_pairs, "graspnet": cmd_graspnet, "sim": cmd_sim, "demo": cmd_demo}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

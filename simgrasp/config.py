@@ -62,8 +62,11 @@ class ForceClosureConfig:
     fmax: float = 60.0  # N, cap on each contact force's norm
     eps: float = 1e-5  # pass when the wrench residual is below eps
     rank_tol: float = 1e-6  # relative singular-value threshold for rank(G) = 6
-    solver: Literal["reference", "fast"] = "reference"
+    solver: Literal["reference", "fast"] = "fast"
     quality: bool = True  # compute k*, the largest multiple of the weight that is held
+    max_iter: int = 3000  # fast path: iterations per pair before the reference solver takes over
+    quality_rtol: float = 1e-3  # fast path: k* is bracketed to this relative width
+    threads: int = 0  # fast path: compiled threads; 0 uses every core
 
 
 @dataclass(frozen=True)
@@ -95,6 +98,46 @@ class SamplerConfig:
 
 
 @dataclass(frozen=True)
+class CoACDConfig:
+    threshold: float = 0.05  # CoACD concavity threshold: lower gives more, tighter hulls
+    max_convex_hull: int = 32  # at most this many hulls (-1: no limit)
+    preprocess_mode: Literal["auto", "on", "off"] = "auto"  # CoACD's manifold preprocessing
+    preprocess_resolution: int = 30  # voxel resolution of that preprocessing
+    resolution: int = 1000  # surface samples per hull for the concavity metric
+    mcts_iterations: int = 60  # Monte-Carlo tree search iterations per cut
+    max_ch_vertex: int = 128  # vertices per hull at most
+    seed: int = 0  # CoACD's own random seed
+    cache_dir: str = "~/.cache/simgrasp/coacd"  # "" disables the on-disk cache
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    timestep: float = 0.002  # s
+    integrator: Literal["implicitfast", "Euler", "RK4", "implicit"] = "implicitfast"
+    iterations: int = 50  # constraint solver iterations
+    impratio: float = 10.0  # frictional-to-normal impedance ratio (elliptic cones slip less with > 1)
+    contact_solref: tuple[float, float] = (0.005, 1.0)  # time constant (s) and damping ratio of contacts
+    table: bool = False  # a table plane under the object (gravity 1 g while the grippers close)
+    opening_margin: float = 0.01  # m, grippers start open at width + margin
+    backoff: float = 0.05  # m, grippers start this far back along -approach
+    approach_time: float = 0.15  # s
+    close_time: float = 0.5  # s, the longest the fingers may take to close and settle
+    settle_time: float = 0.1  # s, after gravity becomes gravity_scale x g
+    gravity_scale: float = 10.0  # the load during lift, shake and hold, in g
+    lift_height: float = 0.10  # m
+    lift_time: float = 0.3  # s
+    shake_translation: float = 0.02  # m, amplitude along each of x, y, z
+    shake_rotation_deg: float = 15.0  # degrees, amplitude about each of x, y, z
+    shake_frequency: float = 5.0  # Hz; one period per axis, six axes in turn
+    hold_time: float = 0.3  # s
+    slip_translation: float = 0.02  # m, "held": final slip relative to the grippers below this ...
+    slip_rotation_deg: float = 20.0  # degrees ... and this, and both grippers still touch the object
+    record_rate: float = 50.0  # Hz, trajectory samples kept per trial
+    negatives: Literal["equal", "none"] = "equal"  # default selection adds as many failing pairs as passing
+    workers: int = 0  # processes; 0 uses every core
+
+
+@dataclass(frozen=True)
 class Config:
     seed: int = 0
     object: ObjectConfig = field(default_factory=ObjectConfig)
@@ -106,6 +149,8 @@ class Config:
     gripper: GripperConfig = field(default_factory=GripperConfig)
     collision: CollisionConfig = field(default_factory=CollisionConfig)
     sampler: SamplerConfig = field(default_factory=SamplerConfig)
+    coacd: CoACDConfig = field(default_factory=CoACDConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
 
     def to_dict(self) -> dict[str, Any]:
         return _to_plain(dataclasses.asdict(self))
@@ -214,6 +259,8 @@ def validate_config(cfg: Config, source: str) -> None:
         "sampler.approach_angles": cfg.sampler.approach_angles,
         "sampler.depth": cfg.sampler.depth,
         "sampler.contact_match": cfg.sampler.contact_match,
+        "force_closure.max_iter": cfg.force_closure.max_iter,
+        "force_closure.quality_rtol": cfg.force_closure.quality_rtol,
     }
     for name, value in positive.items():
         if not value > 0:
@@ -228,6 +275,17 @@ def validate_config(cfg: Config, source: str) -> None:
             raise InputError(source, f"'collision.{name}' must be >= 0, got {getattr(cfg.collision, name)}")
     if not cfg.gripper.model:
         raise InputError(source, "'gripper.model' must name a gripper")
+    sim_positive = ("timestep", "iterations", "impratio", "approach_time", "close_time", "gravity_scale",
+                    "lift_time", "shake_frequency", "hold_time", "slip_translation", "slip_rotation_deg", "record_rate")
+    for name in sim_positive:
+        if not getattr(cfg.sim, name) > 0:
+            raise InputError(source, f"'sim.{name}' must be > 0, got {getattr(cfg.sim, name)}")
+    if cfg.sim.workers < 0:
+        raise InputError(source, f"'sim.workers' must be >= 0, got {cfg.sim.workers}")
+    if not cfg.coacd.threshold > 0:
+        raise InputError(source, f"'coacd.threshold' must be > 0, got {cfg.coacd.threshold}")
+    if cfg.force_closure.threads < 0:
+        raise InputError(source, f"'force_closure.threads' must be >= 0, got {cfg.force_closure.threads}")
     if not 0 <= cfg.sampler.axis_jitter_deg < 45:
         raise InputError(source, f"'sampler.axis_jitter_deg' must be in [0, 45), got {cfg.sampler.axis_jitter_deg}")
     if not cfg.sampler.width_margin >= 0:

@@ -21,6 +21,7 @@ from simgrasp.objects import load_shipped, objects_dir, shipped_config, shipped_
 from simgrasp.pipeline import PairsResult
 
 DEMO_GRASPS = 100  # per object: keeps the pair count, and so the force-closure time, modest
+DEMO_SIM_TRIALS = 16  # per object: a seeded sample, half passing, for the MuJoCo double check
 
 
 @dataclass(frozen=True)
@@ -54,12 +55,13 @@ def demo_names(objects: str | None) -> list[str]:
 
 
 def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int = DEMO_GRASPS, progress: bool = False,
-             report: Callable[[str], None] = print) -> list[DemoObject]:
+             report: Callable[[str], None] = print, sim_trials: int = DEMO_SIM_TRIALS) -> list[DemoObject]:
     from simgrasp.cli import print_summary
     from simgrasp.dataset import write_dataset
     from simgrasp.object_model import make_object
     from simgrasp.pipeline import run_pairs
     from simgrasp.sampler import sample_grasps
+    from simgrasp.sim_run import sim_summary_lines, simulate_file
 
     if grasps <= 0:
         raise InputError(None, f"--grasps must be > 0, got {grasps}")
@@ -80,6 +82,10 @@ def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int = DEMO_GR
         result = run_pairs(obj, sampled.grasps, ocfg, progress=progress)
         out = write_dataset(run / f"{name}.h5", result, ocfg, source=f"demo:shipped:{name}")
         print_summary(result, out)
+        if sim_trials > 0 and len(result.pairs):
+            summary = simulate_file(out, ocfg, str(sim_trials), progress=progress)
+            for line in sim_summary_lines(out, summary):
+                report(f"  {line}")
         done.append(DemoObject(name, grasps_path, sampled.summary(), out, result))
     total = [d.result.stats for d in done if d.result is not None]
     report(f"demo: {len(done)} objects, {sum(s['fc_input'] for s in total)} pairs checked for force closure, "

@@ -81,7 +81,8 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
     contacts, normals = pair_contacts(gc, pairs.index)
     lap("contacts")
     problem = make_problem(contacts, normals, obj.com, obj.mass, obj.gravity, obj.friction, cfg.force_closure)
-    fc = solve_force_closure(problem, cfg.force_closure.solver, cfg.force_closure.quality, progress=progress)
+    fc = solve_force_closure(problem, cfg.force_closure.solver, cfg.force_closure.quality, progress=progress,
+                             cfg=cfg.force_closure)
     lap("force_closure")
     jaw = gc.status
     stats = {
@@ -102,6 +103,7 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
         "fc_rank_deficient": int(np.count_nonzero(fc.rank < 6)),
         "fc_solver_failed": int(np.count_nonzero(np.isin(fc.status, [FCStatus.SOLVER_ERROR, FCStatus.INACCURATE, FCStatus.UNEXPECTED]))),
         "fc_undecided_fallback": int(fc.undecided),
+        "fc_quality_fallback": int(fc.quality_undecided),
         "fc_passed": int(np.count_nonzero(fc.passed)),
         "sim_run": 0,
         "sim_held": 0,

@@ -93,7 +93,7 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
 
 def select_pairs(passed: NDArray[np.bool_], select: str, cfg: Config) -> NDArray[np.int64]:
     """'passing': every passing pair plus an equal seeded sample of failing ones ('sim.negatives');
-    'all': every pair; an integer N: a seeded sample of N pairs."""
+    'all': every pair; an integer N: a seeded sample of N pairs, half of them passing where possible."""
     rng = np.random.default_rng(cfg.seed)
     m = len(passed)
     if select == "all":
@@ -112,7 +112,13 @@ def select_pairs(passed: NDArray[np.bool_], select: str, cfg: Config) -> NDArray
         raise InputError(None, f"--select must be passing, all or a number, got {select!r}") from None
     if count < 1:
         raise InputError(None, f"--select N needs N >= 1, got {count}")
-    return np.sort(rng.choice(m, size=min(count, m), replace=False))
+    count = min(count, m)
+    pos = np.flatnonzero(passed)
+    neg = np.flatnonzero(~passed)
+    n_pos = min(len(pos), max(count - len(neg), count // 2))
+    chosen = np.concatenate([rng.choice(pos, size=n_pos, replace=False),
+                             rng.choice(neg, size=count - n_pos, replace=False)])
+    return np.sort(chosen)
 
 
 def _trial_batch(args: tuple) -> list[tuple[int, TrialResult]]:  # type: ignore[type-arg]
@@ -213,3 +219,13 @@ def simulate_file(path: str | Path, cfg: Config, select: str = "passing", record
     summary = run_sim(inp, selected, cfg, gripper, None if record_dir is None else Path(record_dir), progress)
     write_sim(path, summary)
     return summary
+
+
+def sim_summary_lines(path: Path, summary: SimSummary) -> list[str]:
+    """A short human summary: counts per outcome, and agreement with the analytic label."""
+    out = summary.outcome[summary.selected]
+    lines = [f"simulated {len(out)} pairs of {path}: held {int((out == HELD).sum())}, "
+             f"dropped {int((out == 0).sum())}, sim error {int((out == SIM_ERROR).sum())}"]
+    for p, err in list(summary.errors.items())[:3]:
+        lines.append(f"  pair {p}: {err}")
+    return lines

@@ -189,52 +189,61 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         T[:3, 3] = data.xpos[index.object_body]
         return T
 
+    # which body each geom belongs to: 1 object, 2 left gripper, 3 right gripper, 0 anything else
+    owner = np.zeros(model.ngeom, dtype=np.int8)
+    owner[obj_geoms] = 1
+    owner[gripper_geoms[0]] = 2
+    owner[gripper_geoms[1]] = 3
+
+    def contact_owners() -> NDArray[np.int8]:
+        """(ncon, 2) owners of the two geoms of every active contact."""
+        return owner[data.contact.geom[: data.ncon]]
+
     def touching() -> tuple[bool, bool]:
         """Whether the left and the right gripper touch the object."""
-        n = data.ncon
-        if n == 0:
+        if data.ncon == 0:
             return False, False
-        g = data.contact.geom[:n]
-        on_obj = np.isin(g, obj_geoms)
-        left = np.isin(g, gripper_geoms[0])
-        right = np.isin(g, gripper_geoms[1])
-        with_left = (on_obj[:, 0] & left[:, 1]) | (on_obj[:, 1] & left[:, 0])
-        with_right = (on_obj[:, 0] & right[:, 1]) | (on_obj[:, 1] & right[:, 0])
-        return bool(with_left.any()), bool(with_right.any())
+        o = contact_owners()
+        pair = o[:, 0] * o[:, 1]  # 2 object–left, 3 object–right (owners 1·2, 1·3)
+        with_obj = (o[:, 0] == 1) | (o[:, 1] == 1)
+        return bool(np.any(with_obj & (pair == 2))), bool(np.any(with_obj & (pair == 3)))
+
+    pad_geoms = np.array([model.geom(f"{s}/finger_{f}_pad").id for s in ("left", "right") for f in (1, 2)])
 
     def pads_in_contact() -> int:
+        """How many of the four finger pads touch the object."""
         n = data.ncon
         if n == 0:
             return 0
         g = data.contact.geom[:n]
-        on_obj = np.isin(g, obj_geoms)
+        on_obj = owner[g] == 1
         other = np.where(on_obj[:, 0], g[:, 1], g[:, 0])[on_obj.any(axis=1)]
-        return len(set(other.tolist()) & pads)
-
-    pads = {model.geom(f"{s}/finger_{f}_pad").id for s in ("left", "right") for f in (1, 2)}
+        return int(np.isin(pad_geoms, other).sum())
 
     def advance(phase_id: int) -> bool:
         nonlocal step, peak_pen, error
         mujoco.mj_step(model, data)
         step += 1
+        if data.ncon:
+            o = contact_owners()
+            gripper_contact = ((o[:, 0] == 1) & (o[:, 1] >= 2)) | ((o[:, 1] == 1) & (o[:, 0] >= 2))
+            if gripper_contact.any():
+                peak_pen = max(peak_pen, float(-data.contact.dist[: data.ncon][gripper_contact].min()))
+        if record and step % record_every == 0:
+            _record(phase_id)
+        if step % CHECK_EVERY:
+            return True
+        # NaN, divergence and MuJoCo's warning counters persist, so checking every few steps suffices
         if not np.all(np.isfinite(data.qpos)) or not np.all(np.isfinite(data.qvel)):
             error = "NaN in the state"
             return False
         if np.abs(data.qvel[index.object_dof : index.object_dof + 3]).max() > MAX_SPEED:
             error = "object speed diverged"
             return False
-        warned = [w for w in range(len(data.warning)) if data.warning[w].number > 0]
-        if warned:
-            error = "MuJoCo warning: " + ", ".join(mujoco.mjtWarning(w).name for w in warned)
+        counts = data.warning.number
+        if counts.any():
+            error = "MuJoCo warning: " + ", ".join(mujoco.mjtWarning(w).name for w in np.flatnonzero(counts))
             return False
-        n = data.ncon
-        if n:
-            g = data.contact.geom[:n]
-            obj_contact = np.isin(g, obj_geoms).any(axis=1)
-            if obj_contact.any():
-                peak_pen = max(peak_pen, float(-data.contact.dist[:n][obj_contact].min()))
-        if record and step % record_every == 0:
-            _record(phase_id)
         return True
 
     def _record(phase_id: int) -> None:
@@ -248,20 +257,21 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         for i in range(data.ncon):
             c = data.contact[i]
             a, b = int(c.geom[0]), int(c.geom[1])
-            if (a in obj_set) == (b in obj_set) or count >= MAX_CONTACTS_RECORDED:
-                continue
+            if not ((owner[a] == 1 and owner[b] >= 2) or (owner[b] == 1 and owner[a] >= 2)):
+                continue  # object–gripper contacts only
+            if count >= MAX_CONTACTS_RECORDED:
+                break
             mujoco.mj_contactForce(model, data, i, force_buf)
             frame = np.asarray(c.frame).reshape(3, 3)
             f_world = frame.T @ force_buf[:3]  # the force geom a exerts on geom b (normal from a to b)
             pos[count] = c.pos
-            frc[count] = f_world if b in obj_set else -f_world
+            frc[count] = f_world if owner[b] == 1 else -f_world
             count += 1
         frames["cnt"].append(count)
         frames["cpos"].append(pos)
         frames["cfrc"].append(frc)
         frames["phase"].append(phase_id)
 
-    obj_set = set(obj_geoms.tolist())
 
     def set_mocap(T_list: NDArray[np.float64], rotate: bool = True) -> None:
         for k in range(2):
@@ -286,10 +296,12 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
             data.ctrl[index.actuators[k]] = -gripper.max_opening / 2
         n_close = max(1, int(round(cfg.close_time / dt)))
         min_steps = int(round(0.05 / dt))
+        finger_dofs = _finger_dofs(model, index)
         for i in range(n_close):
             if not (ok := advance(1)):
                 break
-            if i >= min_steps and pads_in_contact() == 4 and np.abs(data.qvel[_finger_dofs(model, index)]).max() < 1e-3:
+            if i >= min_steps and i % CHECK_EVERY == 0 and pads_in_contact() == 4 \
+                    and np.abs(data.qvel[finger_dofs]).max() < 1e-3:
                 break
     after_close = object_pose()
     slip_close = _slip(ref_close, after_close)

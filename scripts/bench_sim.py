@@ -1,0 +1,86 @@
+#!/usr/bin/env python
+"""Dynamic double-check throughput: trials per second and simulated-to-wall time on a shipped object.
+
+    python scripts/bench_sim.py [--object mug] [--grasps 100] [--trials 40] [--workers 2]
+
+Samples grasps on the object, runs the analytic pipeline, then simulates a seeded sample of the
+pairs with the default protocol (half passing, half failing where possible), first in one process,
+then in --workers processes. CoACD's decomposition is built (and cached) before timing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from simgrasp.config import CoACDConfig, Config, SDFConfig
+from simgrasp.dataset import write_dataset
+from simgrasp.demo import object_rng
+from simgrasp.gripper import gripper_for
+from simgrasp.object_model import make_object
+from simgrasp.objects import load_shipped, shipped_config
+from simgrasp.pipeline import run_pairs
+from simgrasp.sampler import sample_grasps
+from simgrasp.sim_run import read_sim_input, run_sim
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--object", default="mug")
+    parser.add_argument("--grasps", type=int, default=100)
+    parser.add_argument("--trials", type=int, default=40)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        base = dataclasses.replace(Config(seed=args.seed), sdf=SDFConfig(cache_dir=str(Path(tmp) / "sdf")),
+                                   coacd=CoACDConfig(cache_dir=str(Path(tmp) / "coacd")))
+        mesh, meta = load_shipped(args.object)
+        cfg = shipped_config(base, meta)
+        obj = make_object(mesh, cfg, name=args.object, mesh_path=str(meta.mesh_path), mass=meta.mass)
+        sampled = sample_grasps(obj, cfg, object_rng(args.seed, args.object), count=args.grasps)
+        result = run_pairs(obj, sampled.grasps, cfg)
+        path = write_dataset(Path(tmp) / f"{args.object}.h5", result, cfg, source="bench")
+        t0 = time.perf_counter()
+        inp = read_sim_input(path, cfg)  # includes the CoACD decomposition
+        t_coacd = time.perf_counter() - t0
+        passed = inp.passed
+        rng = np.random.default_rng(args.seed)
+        half = args.trials // 2
+        pos = np.flatnonzero(passed)
+        neg = np.flatnonzero(~passed)
+        chosen = np.concatenate([rng.choice(pos, min(half, len(pos)), replace=False),
+                                 rng.choice(neg, min(args.trials - min(half, len(pos)), len(neg)), replace=False)])
+        chosen = np.sort(chosen)
+        gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
+        print(f"{args.object}: {len(mesh.faces)} faces -> {len(inp.obj.parts)} CoACD hulls ({t_coacd:.1f} s, cached after)")
+        print(f"{len(result.pairs)} pairs after the analytic stages, {int(passed.sum())} passed; "
+              f"simulating {len(chosen)} ({int(passed[chosen].sum())} passing)")
+        rows = []
+        for workers in (1, args.workers):
+            wcfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, workers=workers))
+            t0 = time.perf_counter()
+            summary = run_sim(inp, chosen, wcfg, gripper, progress=False)
+            wall = time.perf_counter() - t0
+            sim_time = float(np.nansum(summary.figures["sim_time"]))
+            rows.append((workers, len(chosen) / wall, sim_time / wall, summary))
+    print(f"\n{'processes':>9}{'trials/s':>10}{'sim s / wall s':>16}")
+    for workers, rate, ratio, _ in rows:
+        print(f"{workers:>9}{rate:>10.1f}{ratio:>16.1f}")
+    s = rows[-1][3]
+    out = s.outcome[chosen]
+    agree = passed[chosen] == (out == 1)
+    print(f"\noutcomes: held {int((out == 1).sum())}, dropped {int((out == 0).sum())}, sim error {int((out == 2).sum())}; "
+          f"analytic and dynamic labels agree on {agree.mean():.0%}")
+    print(f"protocol: {cfg.sim.approach_time + cfg.sim.close_time:.2f} s approach+close at most, "
+          f"{cfg.sim.settle_time + cfg.sim.lift_time + 6 / cfg.sim.shake_frequency + cfg.sim.hold_time:.2f} s under load; "
+          f"mean simulated {np.nanmean(s.figures['sim_time'][chosen]):.2f} s per trial")
+
+
+if __name__ == "__main__":
+    main()
