@@ -3,9 +3,10 @@
 path (one parameterised cvxpy problem, Clarabel) and the fast certified path on 1 and 2 threads,
 all on the same pairs of one 500-grasp object, in one run.
 
-    python scripts/bench_fc.py [--grasps 500] [--baseline-pairs 300] [--reference-pairs 3000]
+    python scripts/bench_fc.py [--object drill] [--grasps 500] [--baseline-pairs 300] [--reference-pairs 3000]
 
 Every pair of the grasps (n(n-1)/2 = 124,750 for 500) goes to force closure, with no pruning.
+numba's kernels are compiled (or loaded from its cache) before timing.
 The two cvxpy paths are timed on the first pairs and reported per pair.
 """
 
@@ -13,31 +14,29 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import tempfile
 import time
 import warnings
+from pathlib import Path
 
 import cvxpy as cp
 import numpy as np
 
-from simgrasp.config import Config, SDFConfig
+from bench_common import bench_object
 from simgrasp.contacts import find_contacts
-from simgrasp.demo_data import box_face_grasps, demo_box
 from simgrasp.fc_fast import FastSettings, solve_fast
 from simgrasp.fc_reference import solve_reference
 from simgrasp.force_closure import FCProblem, make_problem, problem_matrices
-from simgrasp.object_model import make_object
 from simgrasp.pipeline import pair_contacts
 
 
-def all_pairs_problem(n_grasps: int, seed: int) -> FCProblem:
-    cfg = dataclasses.replace(Config(seed=seed), sdf=SDFConfig(cache_dir=""))
-    mesh = demo_box()
-    obj = make_object(mesh, cfg, name="demo_box", mass=0.4)
-    grasps = box_face_grasps(mesh.extents, n_grasps, np.random.default_rng(seed), tilt_deg=30.0)
+def all_pairs_problem(name: str, n_grasps: int, seed: int, cache: Path) -> FCProblem:
+    """Every pair of n_grasps sampled grasps on a shipped object, contacts from its SDF."""
+    obj, grasps, cfg = bench_object(name, n_grasps, seed, cache)
     gc = find_contacts(grasps, obj.sdf)
-    assert gc.ok.all()
-    i, j = np.triu_indices(n_grasps, k=1)
-    contacts, normals = pair_contacts(gc, np.stack([i, j], axis=1))
+    keep = np.flatnonzero(gc.ok)
+    i, j = np.triu_indices(len(keep), k=1)
+    contacts, normals = pair_contacts(gc, np.stack([keep[i], keep[j]], axis=1))
     return make_problem(contacts, normals, obj.com, obj.mass, obj.gravity, obj.friction, cfg.force_closure)
 
 
@@ -65,15 +64,17 @@ def subset(problem: FCProblem, count: int) -> FCProblem:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--object", default="drill")
     parser.add_argument("--grasps", type=int, default=500)
     parser.add_argument("--baseline-pairs", type=int, default=300)
     parser.add_argument("--reference-pairs", type=int, default=3000)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
 
-    problem = all_pairs_problem(args.grasps, args.seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        problem = all_pairs_problem(args.object, args.grasps, args.seed, Path(tmp))
     m = len(problem)
-    print(f"{m} pairs of {args.grasps} grasps on the demo box (mass 0.4 kg, mu {problem.mu})")
+    print(f"{m} pairs of {args.grasps} sampled grasps on {args.object} (mu {problem.mu}, load 10 x its weight)")
     solve_fast(subset(problem, 100), quality=True)  # compile (or load numba's cache) before timing
 
     t_base, base_passed = per_pair_cvxpy(problem, args.baseline_pairs)

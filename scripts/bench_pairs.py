@@ -1,11 +1,12 @@
 #!/usr/bin/env python
-"""Time every stage of the analytic pipeline on one object with 500 grasps.
+"""Time every stage of the analytic pipeline on one shipped object with 500 sampled grasps.
 
-    python scripts/bench_pairs.py [--grasps 500] [--solver reference|fast] [--no-collision]
-                                  [--no-distance-pruning]
+    python scripts/bench_pairs.py [--object drill] [--grasps 500] [--solver fast|reference]
+                                  [--no-collision] [--no-distance-pruning]
 
-The SDF is built (and cached) and the compiled collision kernels are loaded before timing starts:
-the numbers exclude the first SDF build and numba's compilation. After the pipeline, collision
+NMS is off, so exactly --grasps grasps reach pairing. The SDF is built (and cached) and the
+compiled kernels are loaded before timing starts: the numbers exclude the first SDF build and
+numba's compilation, which happen once per machine. After the pipeline, collision
 pruning is timed once more on all n(n-1)/2 pairs (124,750 for 500 grasps), distance pruning off.
 """
 
@@ -21,38 +22,35 @@ import numpy as np
 
 from simgrasp.collision import prune_collisions
 from simgrasp.collision_pairs import grippers_collide
-from simgrasp.config import CollisionConfig, Config, ForceClosureConfig, NMSConfig, PairingConfig, SDFConfig
+from bench_common import bench_object
+from simgrasp.config import CollisionConfig, Config, ForceClosureConfig, PairingConfig
 from simgrasp.dataset import write_dataset
-from simgrasp.demo_data import box_face_grasps, demo_box
 from simgrasp.gripper import load_gripper
-from simgrasp.object_model import make_object
 from simgrasp.pipeline import run_pairs
 from simgrasp.placement import gripper_parts
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--object", default="drill")
     parser.add_argument("--grasps", type=int, default=500)
-    parser.add_argument("--solver", default="reference", choices=["reference", "fast"])
+    parser.add_argument("--solver", default="fast", choices=["reference", "fast"])
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-collision", action="store_true", help="switch the collision checks off")
     parser.add_argument("--no-distance-pruning", action="store_true", help="every pair goes to the collision checks")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        # NMS off so exactly --grasps grasps reach pairing
-        cfg = dataclasses.replace(
+        base = dataclasses.replace(
             Config(seed=args.seed),
-            sdf=SDFConfig(cache_dir=str(Path(tmp) / "sdf")),
-            nms=NMSConfig(translation=0.0, rotation_deg=0.0),
             force_closure=ForceClosureConfig(solver=args.solver),
             collision=CollisionConfig(enabled=not args.no_collision),
             pairing=PairingConfig(distance_pruning=not args.no_distance_pruning),
         )
-        mesh = demo_box()
-        grasps = box_face_grasps(mesh.extents, args.grasps, np.random.default_rng(args.seed), tilt_deg=30.0)
         t0 = time.perf_counter()
-        obj = make_object(mesh, cfg, name="demo_box", mass=0.4)
+        obj, grasps, cfg = bench_object(args.object, args.grasps, args.seed, Path(tmp), base)
         sdf_build = time.perf_counter() - t0
+        if args.solver == "fast":  # load numba's compiled force-closure kernels
+            run_pairs(obj, grasps[np.arange(20)], cfg)
         gripper = load_gripper(cfg.gripper.model)
         all_pairs = np.stack(np.triu_indices(len(grasps), 1), axis=1)
         prune_collisions(grasps, all_pairs[:1000], obj.sdf, gripper, cfg.collision)  # load the compiled kernels
@@ -70,8 +68,8 @@ def main() -> None:
         gg_hit = grippers_collide(parts, all_pairs, cfg.collision.clearance)
         t_gg = time.perf_counter() - t0
     s = result.stats
-    print(f"object demo_box, {len(grasps)} grasps, solver {args.solver}")
-    print(f"first SDF build (excluded): {sdf_build:.3f} s")
+    print(f"object {args.object} ({obj.mass:.3f} kg, mu {obj.friction}), {len(grasps)} sampled grasps, solver {args.solver}")
+    print(f"SDF build and grasp sampling (excluded): {sdf_build:.3f} s")
     print(f"pairs formed {s['pairs_formed']}, after distance {s['pairs_after_distance']}, "
           f"after collision {s['pairs_after_collision']}, force closure on {s['fc_input']}, passed {s['fc_passed']}")
     print(f"{'stage':<16}{'seconds':>10}")

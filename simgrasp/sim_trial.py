@@ -11,8 +11,9 @@ Protocol (all durations and amplitudes in `SimConfig`):
    x, y, z through the midpoint of the two grasp centres, both grippers moving rigidly together;
 7. hold for `hold_time`.
 
-The object's slip is measured relative to the grippers' rigid carrier frame (the motion applied to
-both mocap bodies), from the end of closing. "Held" means the final slip is below
+The object's slip is its motion relative to the grippers' mid-frame (the mean position of the two
+gripper bases as simulated, turned by the mean of their rotations), during closing and from the
+end of closing on. "Held" means the final slip is below
 `slip_translation` and `slip_rotation_deg` and both grippers still touch the object. NaN, a
 diverging state or a MuJoCo warning makes the trial a sim error, never held or dropped.
 """
@@ -189,6 +190,30 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         T[:3, 3] = data.xpos[index.object_body]
         return T
 
+    mid_reference = np.tile(np.eye(3), (2, 1, 1))  # base rotations when the reference was taken
+
+    def set_mid_reference() -> None:
+        for k in range(2):
+            mid_reference[k] = data.xmat[index.base_body[k]].reshape(3, 3)
+
+    def mid_frame() -> NDArray[np.float64]:
+        """The grippers' mid-frame: the mean of the two base positions, rotated by the mean of the
+        two bases' rotations since the reference (set_mid_reference)."""
+        q = np.zeros(4)
+        for k in range(2):
+            qk = _quat(data.xmat[index.base_body[k]].reshape(3, 3) @ mid_reference[k].T)
+            q += qk if float(q @ qk) >= 0.0 else -qk
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, q / np.linalg.norm(q))
+        T = np.eye(4)
+        T[:3, :3] = R.reshape(3, 3)
+        T[:3, 3] = 0.5 * (data.xpos[index.base_body[0]] + data.xpos[index.base_body[1]])
+        return T
+
+    def object_in_mid() -> NDArray[np.float64]:
+        """mid_T_object: the object's pose relative to the grippers' mid-frame."""
+        return _rigid_inverse(mid_frame()) @ object_pose()
+
     # which body each geom belongs to: 1 object, 2 left gripper, 3 right gripper, 0 anything else
     owner = np.zeros(model.ngeom, dtype=np.int8)
     owner[obj_geoms] = 1
@@ -289,7 +314,8 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         set_mocap(now, rotate=False)
         if not (ok := advance(0)):
             break
-    ref_close = object_pose()
+    set_mid_reference()
+    ref_close = object_in_mid()
     # 3. close at the force limit
     if ok:
         for k in range(2):
@@ -303,8 +329,9 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
             if i >= min_steps and i % CHECK_EVERY == 0 and pads_in_contact() == 4 \
                     and np.abs(data.qvel[finger_dofs]).max() < 1e-3:
                 break
-    after_close = object_pose()
-    slip_close = _slip(ref_close, after_close)
+    slip_close = _slip(ref_close, object_in_mid())
+    set_mid_reference()
+    after_close = object_in_mid()
     # 4.–7. load, lift, shake, hold
     slip_max = [0.0, 0.0]
     t_load = data.time
@@ -322,7 +349,7 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
                     break
                 if step % CHECK_EVERY:
                     continue
-                tr, rot = _slip(after_close, _rigid_inverse(M) @ object_pose())
+                tr, rot = _slip(after_close, object_in_mid())
                 slip_max[0] = max(slip_max[0], tr)
                 slip_max[1] = max(slip_max[1], rot)
                 left, right = touching()
@@ -333,7 +360,7 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
                     break
             if not ok or dropped:
                 break
-    final = _slip(after_close, _rigid_inverse(M) @ object_pose()) if ok else (np.nan, np.nan)
+    final = _slip(after_close, object_in_mid()) if ok else (np.nan, np.nan)
     left, right = touching() if ok else (False, False)
     if not ok:
         outcome = SIM_ERROR
