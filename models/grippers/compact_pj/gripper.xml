@@ -11,7 +11,7 @@
       <default class="collision">
         <geom group="3" />
         <default class="pad">
-          <geom type="box" friction="0.35 0.005 0.0001" priority="1" condim="4" />
+          <geom type="box" friction="0.35 0.005 0.0001" priority="1" condim="3" />
         </default>
       </default>
     </default>

@@ -30,7 +30,7 @@ wrist:                   # proxy for the wrist and the arm's last link, behind t
 pads:                    # the finger boxes are the contact pads in MuJoCo (class "pad")
   friction: [0.35, 0.005, 0.0001]   # MuJoCo sliding, torsional, rolling; sliding = config object.friction by default
   priority: 1            # a pad's friction wins over the object's in MuJoCo's contact mixing
-  condim: 4              # sliding friction plus torsional friction about the contact normal
+  condim: 3              # point contact with friction (sliding only): the model of the analytic check
 
 mass:                    # for the MuJoCo model only
   base: 0.6              # palm and wrist proxy together
