@@ -147,7 +147,7 @@ def _pairs_from_graspnet(args: argparse.Namespace, cfg: Config) -> int:
                         mass=args.mass, density=args.density, dataset_sdf=args.dataset_sdf)
     if gn.dropped_too_wide:
         print(f"left out {gn.dropped_too_wide} grasps wider than gripper.max_width {cfg.gripper.max_width} m")
-    result = run_pairs(gn.obj, gn.grasps, cfg, progress=not args.no_progress)
+    result = run_pairs(gn.obj, gn.grasps, cfg, progress=not args.no_progress, scene=gn.scene)
     out = write_dataset(args.out, result, cfg, source=gn.source)
     print_summary(result, out)
     return 0

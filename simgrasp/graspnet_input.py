@@ -11,12 +11,14 @@ from pathlib import Path
 
 import numpy as np
 
+from simgrasp.collision import CollisionScene, Obstacle, Plane
 from simgrasp.config import Config
 from simgrasp.errors import InputError
 from simgrasp.grasps import Grasps, validate_grasp_array
-from simgrasp.graspnet import SceneLayout, in_object_frame, read_frame
+from simgrasp.graspnet import GraspNetFrame, GraspNetObject, SceneLayout, in_object_frame, read_frame
+from simgrasp.graspnet_math import invert_rigid
 from simgrasp.object_model import ObjectModel, load_mesh, make_object
-from simgrasp.sdf import read_sdfgen
+from simgrasp.sdf import cached_sdf, read_sdfgen
 
 WIDTH_ROUNDING = 1e-6  # m: float32 widths this far above the gripper's opening are that opening
 
@@ -27,6 +29,7 @@ class GraspNetInput:
     grasps: Grasps  # (N, 17) object frame
     dropped_too_wide: int  # labelled grasps wider than gripper.max_width, left out
     source: str  # for the HDF5 `source` attribute
+    scene: CollisionScene  # the table and the frame's other objects, in the object frame
 
 
 def fit_widths(grasps: Grasps, max_width: float) -> tuple[Grasps, int]:
@@ -69,4 +72,30 @@ def graspnet_input(root: str | Path, scene: int, ann: int, camera: str, object_i
     obj = make_object(mesh, cfg, name=f"{object_id:03d}", mesh_path=str(mesh_path.resolve()), scale=1.0,
                       mass=mass, density=density, gravity=view.gravity, world_T_object=view.world_T_object, sdf=sdf)
     source = f"graspnet:{Path(root)} scene:{scene} ann:{ann} camera:{camera} object:{object_id}"
-    return GraspNetInput(obj, grasps, dropped, source)
+    return GraspNetInput(obj, grasps, dropped, source, scene_around(frame, view.object, mesh, cfg))
+
+
+def scene_around(frame: GraspNetFrame, target: GraspNetObject, target_mesh, cfg: Config) -> CollisionScene:  # type: ignore[no-untyped-def]
+    """The frame's other objects (their meshes' SDFs, posed in the target's frame) and the table.
+
+    The table is the z-up plane of the table frame through the lowest point of any object of the
+    frame, so it does not depend on where the table frame's origin sits.
+    """
+    object_T_table = invert_rigid(target.table_T_object)
+    obstacles = []
+    lowest = float((target_mesh.vertices @ target.table_T_object[:3, :3].T + target.table_T_object[:3, 3])[:, 2].min())
+    for other in frame.objects:
+        if other.object_id == target.object_id:
+            continue
+        if other.mesh_path is None:
+            raise InputError(SceneLayout(frame.root, frame.scene, frame.camera).model_dir(other.object_id),
+                             "no mesh (nontextured.ply or textured.obj) for a neighbouring object")
+        mesh = load_mesh(other.mesh_path, 1.0, cfg.object.repair)
+        in_table = mesh.vertices @ other.table_T_object[:3, :3].T + other.table_T_object[:3, 3]
+        lowest = min(lowest, float(in_table[:, 2].min()))
+        obstacles.append(Obstacle(sdf=cached_sdf(mesh, cfg.sdf.spacing, cfg.sdf.padding, cfg.sdf.cache_dir),
+                                  object_T_obstacle=object_T_table @ other.table_T_object,
+                                  name=f"{other.object_id:03d}"))
+    table = Plane(point=object_T_table[:3, :3] @ np.array([0.0, 0.0, lowest]) + object_T_table[:3, 3],
+                  normal=object_T_table[:3, :3] @ np.array([0.0, 0.0, 1.0]))
+    return CollisionScene(table=table, obstacles=tuple(obstacles))

@@ -535,3 +535,20 @@ def test_reader_errors_are_input_errors(fixture_tree):
     with pytest.raises(InputError, match="0005.xml: annotation XML not found"):
         read_frame(fixture_tree.root, SCENE, 5, "kinect")
     assert graspnet_module.FRIC_COEF_THRESH == 0.4
+
+
+def test_scene_neighbours_and_table_for_collision(fixture_tree, cfg):
+    from simgrasp.graspnet_input import graspnet_input
+
+    target, other = fixture_tree.object_ids
+    gn = graspnet_input(fixture_tree.root, fixture_tree.scene, 0, "kinect", target, cfg, mass=0.2)
+    assert len(gn.scene.obstacles) == 1
+    # the neighbour's pose through the camera frame, from the XML directly: camK_T_target⁻¹ camK_T_other
+    poses = dict(ref_poses(fixture_tree.root, "kinect", 0))
+    expected = np.linalg.inv(poses[target]) @ poses[other]
+    assert np.allclose(gn.scene.obstacles[0].object_T_obstacle, expected, atol=1e-6)
+    # the table is z-up in the table frame: its normal is against gravity, and nothing lies below it
+    table = gn.scene.table
+    assert np.allclose(table.normal, -gn.obj.gravity, atol=1e-9)
+    heights = (gn.obj.mesh.vertices - table.point) @ table.normal
+    assert heights.min() >= -1e-9
