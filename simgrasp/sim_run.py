@@ -91,6 +91,12 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
     return SimInput(SimObject(parts, mass, com, inertia, friction), grasps, index, passed, world)
 
 
+def table_height(obj: SimObject, world_T_object: NDArray[np.float64]) -> float:
+    """World z of the object's lowest hull vertex: a table there carries the object as it rests."""
+    vertices = np.concatenate(obj.parts.vertices)
+    return float((vertices @ world_T_object[:3, :3].T + world_T_object[:3, 3])[:, 2].min())
+
+
 def select_pairs(passed: NDArray[np.bool_], select: str, cfg: Config) -> NDArray[np.int64]:
     """'passing': every passing pair plus an equal seeded sample of failing ones ('sim.negatives');
     'all': every pair; an integer N: a seeded sample of N pairs, half of them passing where possible."""
@@ -123,7 +129,7 @@ def select_pairs(passed: NDArray[np.bool_], select: str, cfg: Config) -> NDArray
 
 def _trial_batch(args: tuple) -> list[tuple[int, TrialResult]]:  # type: ignore[type-arg]
     obj, grasps_arr, index, world, gripper, cfg, pairs, record_dir = args
-    model, scene = build_scene(obj, gripper, cfg.sim)
+    model, scene = build_scene(obj, gripper, cfg.sim, table_height(obj, world) if cfg.sim.table else None)
     out = []
     for p in pairs:
         rows = Grasps(grasps_arr[index[p]])

@@ -138,3 +138,29 @@ def test_sim_writes_outcomes_into_the_dataset(tmp_path, tall_box, perpendicular_
         assert h5["pairs/sim/peak_penetration"].shape == outcome.shape
     assert np.array_equal(summary.outcome, outcome)
     assert len(list((tmp_path / "rec").glob("pair_*.npz"))) == len(result.pairs)
+
+
+def test_optional_table_carries_the_object_while_the_grippers_close(tall_box, perpendicular_pair, sim_cfg):
+    from simgrasp.sim_run import table_height
+
+    with_table = dataclasses.replace(sim_cfg.sim, table=True)
+    obj = make_object(tall_box, sim_cfg, mass=0.5 * critical_mass())
+    so = SimObject(convex_parts(tall_box, sim_cfg.coacd), obj.mass, obj.com, obj.inertia, 0.35)
+    height = table_height(so, np.eye(4))
+    assert height == pytest.approx(-0.10)  # the box's bottom face, its gravity being −z
+    gripper = load_gripper()
+    model, index = build_scene(so, gripper, with_table, height)
+    assert index.table_geom >= 0
+    r = run_trial(model, index, perpendicular_pair, np.eye(4), gripper, with_table)
+    assert r.outcome == HELD
+
+
+def test_sim_verb_exit_codes(tmp_path, capsys):
+    from simgrasp.cli import main
+
+    assert main(["sim", str(tmp_path / "missing.h5")]) == 2
+    assert "missing.h5: dataset file not found" in capsys.readouterr().err
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"not hdf5")
+    assert main(["sim", str(bad)]) == 2
+    assert "bad.h5" in capsys.readouterr().err
