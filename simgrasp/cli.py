@@ -5,12 +5,12 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
+from simgrasp.atomic import atomic_output
 from simgrasp.config import Config, load_config
 from simgrasp.errors import InputError
 
@@ -167,15 +167,8 @@ def cmd_graspnet(args: argparse.Namespace) -> int:
 def write_npy_atomic(path: str | Path, array: np.ndarray) -> Path:
     """np.save to exactly `path` (no '.npy' appended), through a temp file and a rename."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.save(fh, array)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
+        np.save(fh, array)
     return path
 
 

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import datetime as dt
-import os
-import tempfile
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 from simgrasp import SCHEMA_VERSION, __version__
+from simgrasp.atomic import atomic_output
 from simgrasp.config import Config
 from simgrasp.pipeline import PairsResult
 
@@ -19,16 +18,8 @@ SIM_NOT_RUN = -1
 
 def write_dataset(path: str | Path, result: PairsResult, cfg: Config, source: str) -> Path:
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        with h5py.File(tmp_name, "w") as h5:
-            _fill(h5, result, cfg, source)
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as tmp, h5py.File(tmp, "w") as h5:
+        _fill(h5, result, cfg, source)
     return path
 
 

@@ -11,8 +11,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +18,7 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
+from simgrasp.atomic import atomic_output
 from simgrasp.config import CoACDConfig
 from simgrasp.errors import InputError
 
@@ -95,19 +94,12 @@ def _read(path: Path) -> ConvexParts | None:
 
 
 def _write_atomic(path: Path, parts: ConvexParts) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, NDArray] = {"count": np.int64(len(parts))}
     for k, (v, f) in enumerate(zip(parts.vertices, parts.faces)):
         arrays[f"v{k}"] = v
         arrays[f"f{k}"] = f
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
 
 
 def convex_parts(mesh: trimesh.Trimesh, cfg: CoACDConfig, name: str = "mesh") -> ConvexParts:

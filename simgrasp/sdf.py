@@ -7,8 +7,6 @@ Queries interpolate trilinearly; the gradient is the exact gradient of that inte
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +15,7 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
+from simgrasp.atomic import atomic_output
 from simgrasp.errors import InputError
 
 SDF_CACHE_VERSION = 1
@@ -117,15 +116,8 @@ def _read_cached(path: Path) -> SDFGrid | None:
 
 
 def _write_atomic(path: Path, grid: SDFGrid) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            np.savez(fh, values=grid.values, origin=grid.origin, spacing=np.float64(grid.spacing))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, values=grid.values, origin=grid.origin, spacing=np.float64(grid.spacing))
 
 
 def cached_sdf(mesh: trimesh.Trimesh, spacing: float, padding: float, cache_dir: str | Path | None) -> SDFGrid:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,8 +19,9 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
+from simgrasp.atomic import atomic_output
 from simgrasp.config import Config
-from simgrasp.decomposition import ConvexParts, convex_parts
+from simgrasp.decomposition import convex_parts
 from simgrasp.errors import InputError
 from simgrasp.grasps import Grasps
 from simgrasp.gripper import GripperGeometry, gripper_for
@@ -192,9 +192,7 @@ def run_sim(inp: SimInput, selected: NDArray[np.int64], cfg: Config, gripper: Gr
 
 def write_sim(path: Path, summary: SimSummary) -> None:
     """Replace /pairs/sim/* and the sim counts in /stats, atomically."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
+    with atomic_output(path) as tmp:
         shutil.copyfile(path, tmp)
         with h5py.File(tmp, "r+") as h5:
             if "pairs/sim" in h5:
@@ -210,10 +208,6 @@ def write_sim(path: Path, summary: SimSummary) -> None:
             stats.attrs["sim_held"] = int((summary.outcome == HELD).sum())
             stats.attrs["sim_dropped"] = int((summary.outcome == 0).sum())
             stats.attrs["sim_error"] = int((summary.outcome == SIM_ERROR).sum())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def simulate_file(path: str | Path, cfg: Config, select: str = "passing", record_dir: str | Path | None = None,

@@ -6,7 +6,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-import trimesh
 from scipy.spatial.transform import Rotation
 
 from conftest import FMAX, G, MU, critical_mass, grasp_row
