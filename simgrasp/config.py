@@ -227,18 +227,10 @@ def load_config(path: str | Path | None) -> Config:
     """Load a YAML config; missing keys take their defaults. `None` gives the defaults."""
     if path is None:
         return Config()
+    from simgrasp.yaml_io import read_yaml_mapping
+
     path = Path(path)
-    if not path.is_file():
-        raise InputError(path, "config file not found")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise InputError(path, f"not valid YAML ({str(exc).splitlines()[0]})") from None
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise InputError(path, "config must be a mapping at the top level")
-    return config_from_dict(data, str(path))
+    return config_from_dict(read_yaml_mapping(path, "config", "config file not found"), str(path))
 
 
 def validate_config(cfg: Config, source: str) -> None:

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 
+from simgrasp.yaml_io import read_yaml_mapping
 from simgrasp.errors import InputError
 
 DEFAULT_GRIPPER = "compact_pj"
@@ -110,14 +110,8 @@ def gripper_path(name_or_path: str | Path) -> Path:
 def load_gripper(name_or_path: str | Path = DEFAULT_GRIPPER) -> GripperGeometry:
     """Read and check a gripper YAML. Any problem is an InputError naming the file."""
     path = gripper_path(name_or_path)
-    if not path.is_file():
-        raise InputError(path, f"gripper definition not found (looked for '{name_or_path}')")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise InputError(path, f"not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(data, dict):
-        raise InputError(path, "gripper definition must be a mapping at the top level")
+    data = read_yaml_mapping(path, "gripper definition",
+                             f"gripper definition not found (looked for '{name_or_path}')")
     geometry = _build(GripperGeometry, data, "", str(path), skip=frozenset({"source"}))
     geometry = dataclasses.replace(geometry, source=str(path))
     check_gripper(geometry, str(path))

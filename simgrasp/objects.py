@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 import trimesh
-import yaml
 from numpy.typing import NDArray
 
+from simgrasp.yaml_io import read_yaml_mapping
 from simgrasp.config import Config
 from simgrasp.errors import InputError
 
@@ -84,15 +84,8 @@ def _vector(value: Any, source: Path, key: str) -> NDArray[np.float64]:
 def read_metadata(name: str) -> ObjectMetadata:
     folder = objects_dir() / name
     path = folder / "metadata.yaml"
-    if not path.is_file():
-        known = ", ".join(shipped_objects()) or "none"
-        raise InputError(path, f"no shipped object '{name}' (shipped: {known})")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise InputError(path, f"not valid YAML ({str(exc).splitlines()[0]})") from None
-    if not isinstance(data, dict):
-        raise InputError(path, "metadata must be a mapping")
+    known = ", ".join(shipped_objects()) or "none"
+    data = read_yaml_mapping(path, "metadata", f"no shipped object '{name}' (shipped: {known})")
     missing = [k for k in REQUIRED_KEYS if k not in data]
     if missing:
         raise InputError(path, f"missing key '{missing[0]}'")
