@@ -21,7 +21,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.grasp_kernels import pair_grasp_map
+from simgrasp.grasp_kernels import pair_grasp_map, support
 
 FEASIBILITY_RTOL = 1e-6  # a lower bound s must balance s·ŵ to this fraction of the load
 
@@ -116,28 +116,6 @@ def _cholesky_solve6(S, b, out):  # type: ignore[no-untyped-def]
             acc -= L[k, r] * out[k]
         out[r] = acc / L[r, r]
     return True
-
-
-@nb.njit(cache=True)
-def _support(G, lam, mu, fmax):  # type: ignore[no-untyped-def]
-    """σ_K(−Gᵀλ) = fmax Σ_i ‖Π_Ci(−G_iᵀλ)‖."""
-    total = 0.0
-    for i in range(4):
-        c0 = 0.0
-        c1 = 0.0
-        c2 = 0.0
-        for a in range(6):
-            c0 -= G[a, 3 * i] * lam[a]
-            c1 -= G[a, 3 * i + 1] * lam[a]
-            c2 -= G[a, 3 * i + 2] * lam[a]
-        s = np.sqrt(c0 * c0 + c1 * c1)
-        if s <= mu * c2:
-            total += np.sqrt(s * s + c2 * c2)
-        elif mu * s <= -c2:
-            pass
-        else:
-            total += (mu * s + c2) / np.sqrt(1.0 + mu * mu)
-    return fmax * total
 
 
 @nb.njit(cache=True)
@@ -281,7 +259,7 @@ def _capacity_one(G, w_unit, mu, fmax, rtol, atol, max_newton):  # type: ignore[
         if nw > 0.0:
             for a in range(6):
                 lam[a] = nu[a] / nw
-            upper = min(upper, _support(G, lam, mu, fmax))
+            upper = min(upper, support(G, lam, mu, fmax))
         if upper - lower <= rtol * upper + atol or upper <= 0.0:
             return lower, upper, True
         t *= 20.0

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.fc_capacity import capacity
-from simgrasp.grasp_kernels import pair_grasp_map
+from simgrasp.grasp_kernels import pair_grasp_map, support
 from simgrasp.force_closure import FCProblem, FCResult, FCStatus, decide
 
 UNDECIDED = 255
@@ -72,35 +72,40 @@ def _project_cone_ball(f: NDArray[np.float64], base: int, mu: float, fmax: float
     f[base + 2] = z
 
 
-@nb.njit(cache=True, inline="always")
-def _cone_norm(x: float, y: float, z: float, mu: float) -> float:
-    """‖Π_C(c)‖ for the friction cone C = {‖(x, y)‖ ≤ μ z}."""
-    s = np.sqrt(x * x + y * y)
-    if s <= mu * z:
-        return np.sqrt(s * s + z * z)
-    if mu * s <= -z:
-        return 0.0
-    a = (mu * s + z) / (1.0 + mu * mu)
-    return a * np.sqrt(1.0 + mu * mu)
-
-
 @nb.njit(cache=True)
 def _dual_bound(G: NDArray[np.float64], w: NDArray[np.float64], u: NDArray[np.float64], mu: float, fmax: float) -> float:
-    """uᵀw − fmax Σ ‖Π_Ci(−G_iᵀ u)‖ for unit u (6,): a lower bound on min_{f∈K} ‖G f + w‖."""
+    """uᵀw − σ_K(−Gᵀu) for unit u (6,): a lower bound on min_{f∈K} ‖G f + w‖ (weak duality)."""
     bound = 0.0
     for a in range(6):
         bound += u[a] * w[a]
-    support = 0.0
-    for i in range(4):
-        c0 = 0.0
-        c1 = 0.0
-        c2 = 0.0
+    return bound - support(G, u, mu, fmax)
+
+
+@nb.njit(cache=True, inline="always")
+def _power_rayleigh(A, v, z, iterations):  # type: ignore[no-untyped-def]
+    """Rayleigh quotient of a symmetric positive semi-definite A (6, 6) after `iterations` power
+    steps from v (6,); v ends as the last unit iterate, z (6,) is scratch."""
+    rho = 0.0
+    for _ in range(iterations):
+        nrm = 0.0
         for a in range(6):
-            c0 -= G[a, 3 * i] * u[a]
-            c1 -= G[a, 3 * i + 1] * u[a]
-            c2 -= G[a, 3 * i + 2] * u[a]
-        support += _cone_norm(c0, c1, c2, mu)
-    return bound - fmax * support
+            acc = 0.0
+            for b in range(6):
+                acc += A[a, b] * v[b]
+            z[a] = acc
+            nrm += acc * acc
+        rho = 0.0
+        vv = 0.0
+        for a in range(6):
+            rho += v[a] * z[a]
+            vv += v[a] * v[a]
+        rho /= vv
+        nrm = np.sqrt(nrm)
+        if nrm == 0.0:
+            break
+        for a in range(6):
+            v[a] = z[a] / nrm
+    return rho
 
 
 @nb.njit(cache=True)
@@ -122,27 +127,7 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z):  # type: ignore[no-untyped-def]
     # λmax by power iteration from a generic start
     for a in range(6):
         v[a] = 1.0 + 0.37 * a
-    lmax = 0.0
-    for _ in range(12):
-        nrm = 0.0
-        for a in range(6):
-            acc = 0.0
-            for b in range(6):
-                acc += GG[a, b] * v[b]
-            z[a] = acc
-            nrm += acc * acc
-        nrm = np.sqrt(nrm)
-        if nrm == 0.0:
-            break
-        lmax = 0.0
-        for a in range(6):
-            lmax += v[a] * z[a]
-        vn = 0.0
-        for a in range(6):
-            vn += v[a] * v[a]
-        lmax /= vn
-        for a in range(6):
-            v[a] = z[a] / nrm
+    lmax = _power_rayleigh(GG, v, z, 12)
     trace = 0.0
     for a in range(6):
         trace += GG[a, a]
@@ -172,24 +157,7 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z):  # type: ignore[no-untyped-def]
     # λmin by inverse iteration: the largest eigenvalue of Minv is 1 / (λmin + δ)
     for a in range(6):
         v[a] = 1.0 - 0.29 * a
-    rho = 0.0
-    for _ in range(12):
-        nrm = 0.0
-        for a in range(6):
-            acc = 0.0
-            for b in range(6):
-                acc += Minv[a, b] * v[b]
-            z[a] = acc
-            nrm += acc * acc
-        nrm = np.sqrt(nrm)
-        vn = 0.0
-        rho = 0.0
-        for a in range(6):
-            rho += v[a] * z[a]
-            vn += v[a] * v[a]
-        rho /= vn
-        for a in range(6):
-            v[a] = z[a] / nrm
+    rho = _power_rayleigh(Minv, v, z, 12)
     lmin = 1.0 / rho - delta if rho > 0 else 0.0
     rank = 6 if lmin > rank_tol * rank_tol * lmax else 5
     for j in range(12):

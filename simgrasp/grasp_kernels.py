@@ -1,4 +1,5 @@
-"""Compiled per-pair grasp-map construction shared by the fast force-closure kernels."""
+"""Compiled per-pair kernels shared by the fast force-closure paths: the grasp map and the support
+function of the friction cones ∩ force caps."""
 
 from __future__ import annotations
 
@@ -61,3 +62,35 @@ def pair_grasp_map(contacts, normals, com, G, R):  # type: ignore[no-untyped-def
             G[3, 3 * i + c] = r1 * z - r2 * y
             G[4, 3 * i + c] = r2 * x - r0 * z
             G[5, 3 * i + c] = r0 * y - r1 * x
+
+
+
+@nb.njit(cache=True, inline="always")
+def cone_projection_norm(x: float, y: float, z: float, mu: float) -> float:
+    """‖Π_C(c)‖ for the friction cone C = {‖(x, y)‖ ≤ μ z} and c = (x, y, z)."""
+    s = np.sqrt(x * x + y * y)
+    if s <= mu * z:
+        return np.sqrt(s * s + z * z)
+    if mu * s <= -z:
+        return 0.0
+    return (mu * s + z) / np.sqrt(1.0 + mu * mu)
+
+
+@nb.njit(cache=True)
+def support(G, u, mu, fmax):  # type: ignore[no-untyped-def]
+    """σ_K(−Gᵀu) = max over f ∈ K of −uᵀG f = fmax Σ_i ‖Π_Ci(−G_iᵀ u)‖, for G (6, 12), u (6,).
+
+    K is the product of the four friction cones ∩ fmax balls; for a closed convex cone C,
+    max over {f ∈ C, ‖f‖ ≤ fmax} of cᵀf is fmax·‖Π_C(c)‖ (Moreau).
+    """
+    total = 0.0
+    for i in range(4):
+        c0 = 0.0
+        c1 = 0.0
+        c2 = 0.0
+        for a in range(6):
+            c0 -= G[a, 3 * i] * u[a]
+            c1 -= G[a, 3 * i + 1] * u[a]
+            c2 -= G[a, 3 * i + 2] * u[a]
+        total += cone_projection_norm(c0, c1, c2, mu)
+    return fmax * total
