@@ -120,6 +120,10 @@ def cmd_pairs(args: argparse.Namespace) -> int:
     if args.graspnet is not None or args.mesh is None or args.grasps is None:
         return _pairs_from_graspnet(args, cfg)
     grasps = load_grasps(args.grasps, cfg.gripper.max_width)
+    ids = np.unique(grasps.object_ids)
+    if ids.size > 1:
+        raise InputError(args.grasps, f"grasps of {ids.size} objects (ids {', '.join(map(str, ids[:5]))}); "
+                                      "--mesh takes one object's grasps in its frame (a scene: --graspnet)")
     mesh = load_mesh(args.mesh, args.scale, cfg.object.repair)
     obj = make_object(mesh, cfg, name=Path(args.mesh).stem, mesh_path=str(Path(args.mesh).resolve()),
                       scale=args.scale, mass=args.mass, density=args.density)

@@ -146,6 +146,17 @@ def test_reflection_is_rejected(tmp_path):
         load_grasps(path, 0.1)
 
 
+def test_grasps_of_several_objects_are_refused_for_one_mesh(inputs, tmp_path, capsys):
+    mesh, grasps, config = inputs
+    arr = np.load(grasps)
+    arr[1, 16] = 7
+    mixed = tmp_path / "mixed.npy"
+    np.save(mixed, arr)
+    out = tmp_path / "m.h5"
+    assert run_pairs_cli(mesh, mixed, config, out) == 2
+    assert "mixed.npy: grasps of 2 objects" in capsys.readouterr().err and not out.exists()
+
+
 def test_wrong_shape_is_rejected(tmp_path):
     path = tmp_path / "g.npy"
     np.save(path, np.zeros((4, 16)))
