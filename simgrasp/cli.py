@@ -10,7 +10,7 @@ from typing import Sequence
 
 import numpy as np
 
-from simgrasp.atomic import atomic_output
+from simgrasp.atomic import atomic_output, check_output_dir, check_output_file
 from simgrasp.config import Config, load_config
 from simgrasp.errors import InputError
 
@@ -117,6 +117,7 @@ def cmd_pairs(args: argparse.Namespace) -> int:
     from simgrasp.pipeline import run_pairs
 
     cfg = load_config(args.config)
+    check_output_file(args.out)
     if args.graspnet is not None or args.mesh is None or args.grasps is None:
         return _pairs_from_graspnet(args, cfg)
     grasps = load_grasps(args.grasps, cfg.gripper.max_width)
@@ -160,6 +161,7 @@ def _pairs_from_graspnet(args: argparse.Namespace, cfg: Config) -> int:
 def cmd_graspnet(args: argparse.Namespace) -> int:
     from simgrasp.graspnet import read_frame
 
+    check_output_file(args.out)
     frame = read_frame(args.root, args.scene, args.ann, args.camera)
     out = write_npy_atomic(args.out, frame.grasp_array)
     per_object = ", ".join(f"{i}: {int(np.count_nonzero(frame.grasp_array[:, 16] == i))}" for i in frame.object_ids)
@@ -182,6 +184,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     cfg: Config = load_config(args.config)
     if args.sim < 0:
         raise InputError(None, f"--sim must be >= 0, got {args.sim}")
+    check_output_dir(args.out)
     run_demo(Path(args.out), demo_names(args.objects), cfg, args.grasps, progress=not args.no_progress,
              sim_trials=args.sim)
     return 0
@@ -197,7 +200,7 @@ def print_sim_summary(path: Path, summary) -> None:  # type: ignore[no-untyped-d
 def cmd_sim(args: argparse.Namespace) -> int:
     from simgrasp.sim_run import simulate_file
 
-    cfg: Config = load_config(args.config)
+    cfg = None if args.config is None else load_config(args.config)
     summary = simulate_file(args.file, cfg, args.select, args.record, progress=not args.no_progress)
     print_sim_summary(Path(args.file), summary)
     return 0

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+import numpy as np
 import yaml
 
 from simgrasp.errors import InputError
@@ -191,8 +192,15 @@ def _coerce(value: Any, hint: Any, where: str, source: str) -> Any:
             raise InputError(source, f"'{where}' must be an integer, got {value!r}")
         return value
     if hint is float:
+        if isinstance(value, str):  # PyYAML reads 1e-6 (no dot) as a string
+            try:
+                value = float(value)
+            except ValueError:
+                raise InputError(source, f"'{where}' must be a number, got {value!r}") from None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise InputError(source, f"'{where}' must be a number, got {value!r}")
+        if not np.isfinite(value):
+            raise InputError(source, f"'{where}' must be finite, got {value!r}")
         return float(value)
     if hint is str:
         if not isinstance(value, str):
@@ -276,6 +284,29 @@ def validate_config(cfg: Config, source: str) -> None:
         raise InputError(source, f"'sim.workers' must be >= 0, got {cfg.sim.workers}")
     if not cfg.coacd.threshold > 0:
         raise InputError(source, f"'coacd.threshold' must be > 0, got {cfg.coacd.threshold}")
+    non_negative = {
+        "sdf.padding": cfg.sdf.padding,
+        "nms.translation": cfg.nms.translation,
+        "nms.rotation_deg": cfg.nms.rotation_deg,
+        "pairing.d_c2c_min": cfg.pairing.d_c2c_min,
+        "pairing.d_c2c_fallback": cfg.pairing.d_c2c_fallback,
+        "pairing.d_w2w_min": cfg.pairing.d_w2w_min,
+        "pairing.alpha": cfg.pairing.alpha,
+        "pairing.d_approach": cfg.pairing.d_approach,
+        "sim.backoff": cfg.sim.backoff,
+        "sim.settle_time": cfg.sim.settle_time,
+        "sim.lift_height": cfg.sim.lift_height,
+        "sim.shake_translation": cfg.sim.shake_translation,
+        "sim.shake_rotation_deg": cfg.sim.shake_rotation_deg,
+        "sim.opening_margin": cfg.sim.opening_margin,
+    }
+    for name, value in non_negative.items():
+        if not value >= 0:
+            raise InputError(source, f"'{name}' must be >= 0, got {value}")
+    if not 0 < cfg.force_closure.rank_tol < 1:
+        raise InputError(source, f"'force_closure.rank_tol' must be in (0, 1), got {cfg.force_closure.rank_tol}")
+    if not all(v > 0 for v in cfg.sim.contact_solref):
+        raise InputError(source, f"'sim.contact_solref' must be two positive numbers, got {list(cfg.sim.contact_solref)}")
     if cfg.force_closure.threads < 0:
         raise InputError(source, f"'force_closure.threads' must be >= 0, got {cfg.force_closure.threads}")
     if not 0 <= cfg.sampler.axis_jitter_deg < 45:

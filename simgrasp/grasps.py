@@ -129,8 +129,8 @@ def validate_grasp_array(array: NDArray, source: str, max_width: float) -> None:
     """Raise InputError naming `source` and the first bad row."""
     if array.ndim != 2 or array.shape[1] != GRASP_COLUMNS:
         raise InputError(source, f"grasp array must have shape (N, {GRASP_COLUMNS}), got {array.shape}")
-    if not np.issubdtype(array.dtype, np.number):
-        raise InputError(source, f"grasp array must be numeric, got dtype {array.dtype}")
+    if not (np.issubdtype(array.dtype, np.floating) or np.issubdtype(array.dtype, np.integer)):
+        raise InputError(source, f"grasp array must be real numbers, got dtype {array.dtype}")
     if array.shape[0] == 0:
         raise InputError(source, "grasp array is empty")
     arr = array.astype(np.float64)

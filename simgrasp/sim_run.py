@@ -15,12 +15,13 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import yaml
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from simgrasp.atomic import atomic_output
-from simgrasp.config import Config
+from simgrasp.config import Config, config_from_dict
 from simgrasp.decomposition import convex_parts
 from simgrasp.errors import InputError
 from simgrasp.grasps import Grasps
@@ -77,10 +78,11 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
             gravity = np.asarray(o["gravity"][()], dtype=np.float64)
             world = np.asarray(o["world_T_object"][()], dtype=np.float64) if "world_T_object" in o else None
             grasps = Grasps(np.asarray(h5["grasps"][()], dtype=np.float64).reshape(-1, 17))
-            index = np.asarray(h5["pairs/index"][()], dtype=np.int32).reshape(-1, 2)
-            passed = np.asarray(h5["pairs/fc/passed"][()], dtype=bool)
-    except (OSError, KeyError) as exc:
+            index = np.asarray(h5["pairs/index"][()]).reshape(-1, 2)
+            passed = np.asarray(h5["pairs/fc/passed"][()], dtype=bool).reshape(-1)
+    except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
+    check_sim_input(path, mass, com, inertia, friction, gravity, world, grasps, index, passed)
     mesh = load_mesh(mesh_path, scale, cfg.object.repair)
     parts = convex_parts(mesh, cfg.coacd, name=mesh_path)
     if world is None:
@@ -88,7 +90,60 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
     else:  # a scene object: only the rotation matters, the object starts at the world origin
         world = world.copy()
         world[:3, 3] = 0.0
-    return SimInput(SimObject(parts, mass, com, inertia, friction), grasps, index, passed, world)
+    return SimInput(SimObject(parts, mass, com, inertia, friction), grasps, index.astype(np.int32), passed, world)
+
+
+def check_sim_input(path: Path, mass: float, com: NDArray[np.float64], inertia: NDArray[np.float64], friction: float,
+                    gravity: NDArray[np.float64], world: NDArray[np.float64] | None, grasps: Grasps,
+                    index: NDArray, passed: NDArray[np.bool_]) -> None:
+    """Refuse (InputError naming the file) what would make a trial meaningless or crash."""
+    if not (np.isfinite(mass) and mass > 0):
+        raise InputError(path, f"/object/mass must be a positive number, got {mass}")
+    if com.shape != (3,) or inertia.shape != (3, 3) or not (np.all(np.isfinite(com)) and np.all(np.isfinite(inertia))):
+        raise InputError(path, "/object/com must be (3,) and /object/inertia (3, 3), finite")
+    if np.any(np.linalg.eigvalsh(0.5 * (inertia + inertia.T)) <= 0):
+        raise InputError(path, "/object/inertia is not positive definite")
+    if not (np.isfinite(friction) and friction > 0):
+        raise InputError(path, f"/object/friction must be a positive number, got {friction}")
+    if gravity.shape != (3,) or not np.all(np.isfinite(gravity)) or np.linalg.norm(gravity) == 0:
+        raise InputError(path, "/object/gravity must be a finite non-zero (3,) vector")
+    if world is not None and (world.shape != (4, 4) or not np.all(np.isfinite(world))):
+        raise InputError(path, "/object/world_T_object must be a finite (4, 4) transform")
+    if not np.all(np.isfinite(grasps.array)):
+        raise InputError(path, "/grasps holds non-finite values")
+    if len(passed) != len(index):
+        raise InputError(path, f"/pairs/fc/passed has {len(passed)} rows, /pairs/index {len(index)}")
+    if not np.issubdtype(index.dtype, np.integer) or (index.size and (index.min() < 0 or index.max() >= len(grasps))):
+        raise InputError(path, f"/pairs/index must hold rows of /grasps (0..{len(grasps) - 1})")
+
+
+def stored_config(path: Path) -> Config:
+    """The resolved config the dataset file was written with (its root attribute `config`)."""
+    try:
+        with h5py.File(path, "r") as h5:
+            text = h5.attrs["config"]
+    except (OSError, KeyError) as exc:
+        raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
+    try:
+        data = yaml.safe_load(text if isinstance(text, str) else bytes(text).decode())
+    except yaml.YAMLError:
+        raise InputError(path, "its stored config is not valid YAML") from None
+    return config_from_dict(data if isinstance(data, dict) else {}, f"{path} (stored config)")
+
+
+def sim_config(path: Path, given: Config | None) -> Config:
+    """The file's own config, or the given one when it agrees on the gripper and the force cap."""
+    if not path.is_file():
+        raise InputError(path, "dataset file not found")
+    stored = stored_config(path)
+    if given is None:
+        return stored
+    if given.gripper.model != stored.gripper.model:
+        raise InputError(path, f"made with gripper '{stored.gripper.model}', the config names '{given.gripper.model}'")
+    if given.force_closure.fmax != stored.force_closure.fmax:
+        raise InputError(path, f"made with force_closure.fmax {stored.force_closure.fmax} N, "
+                               f"the config has {given.force_closure.fmax} N")
+    return given
 
 
 def table_height(obj: SimObject, world_T_object: NDArray[np.float64]) -> float:
@@ -129,12 +184,14 @@ def select_pairs(passed: NDArray[np.bool_], select: str, cfg: Config) -> NDArray
 
 def _trial_batch(args: tuple) -> list[tuple[int, TrialResult]]:  # type: ignore[type-arg]
     obj, grasps_arr, index, world, gripper, cfg, pairs, record_dir = args
-    model, scene = build_scene(obj, gripper, cfg.sim, table_height(obj, world) if cfg.sim.table else None)
+    model, scene = build_scene(obj, gripper, cfg.sim, cfg.force_closure.fmax,
+                               table_height(obj, world) if cfg.sim.table else None)
     out = []
     for p in pairs:
         rows = Grasps(grasps_arr[index[p]])
         try:
-            result = run_trial(model, scene, rows, world, gripper, cfg.sim, record=record_dir is not None)
+            result = run_trial(model, scene, rows, world, gripper, cfg.sim, record=record_dir is not None,
+                               g=cfg.force_closure.g)
         except Exception as exc:  # a simulator failure is recorded as a sim error, never a pass
             result = TrialResult(SIM_ERROR, *([np.nan] * 8), 0.0, f"{type(exc).__name__}: {exc}", None)
         if record_dir is not None and result.trajectory is not None:
@@ -210,9 +267,17 @@ def write_sim(path: Path, summary: SimSummary) -> None:
             stats.attrs["sim_error"] = int((summary.outcome == SIM_ERROR).sum())
 
 
-def simulate_file(path: str | Path, cfg: Config, select: str = "passing", record_dir: str | Path | None = None,
-                  progress: bool = True) -> SimSummary:
+def simulate_file(path: str | Path, cfg: Config | None = None, select: str = "passing",
+                  record_dir: str | Path | None = None, progress: bool = True) -> SimSummary:
+    """Simulate the selected pairs of a dataset file and store the outcomes in it.
+
+    Without `cfg` the file's own stored config is used; a given config must agree with it on the
+    gripper and on force_closure.fmax, which the simulated fingers squeeze with.
+    """
     path = Path(path)
+    cfg = sim_config(path, cfg)
+    if record_dir is not None and Path(record_dir).exists() and not Path(record_dir).is_dir():
+        raise InputError(record_dir, "--record must be a directory, and this is a file")
     inp = read_sim_input(path, cfg)
     gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
     selected = select_pairs(inp.passed, select, cfg)

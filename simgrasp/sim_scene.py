@@ -65,9 +65,13 @@ def principal_inertia(inertia: NDArray[np.float64]) -> tuple[NDArray[np.float64]
     return np.maximum(values, 1e-12), np.array([xyzw[3], xyzw[0], xyzw[1], xyzw[2]])
 
 
-def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig,
+def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig, fmax: float,
                 table_height: float | None = None) -> tuple[mujoco.MjModel, SceneIndex]:
-    """Compile the two-gripper scene for one object (object frame = world frame at the start)."""
+    """Compile the two-gripper scene for one object (object frame = world frame at the start).
+
+    The finger actuators' force range is ±fmax, the analytic check's force cap, whatever the
+    gripper file says, so that both checks test the same claim.
+    """
     spec = mujoco.MjSpec()
     spec.modelname = "simgrasp_trial"
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
@@ -112,6 +116,9 @@ def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig,
     for b in spec.bodies:
         if b.name.startswith(SIDES):
             b.gravcomp = 1.0
+    for actuator in spec.actuators:
+        actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        actuator.forcerange = [-fmax, fmax]
     for g in spec.geoms:
         if g.name.endswith("_pad"):
             g.condim = CONDIM_POINT_CONTACT

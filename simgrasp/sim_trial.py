@@ -131,8 +131,8 @@ class _Carrier:
 
 
 def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_object: NDArray[np.float64],
-              gripper: GripperGeometry, cfg: SimConfig, record: bool = False) -> TrialResult:
-    """Simulate one pair. `grasps` holds the pair's two rows in the object frame.
+              gripper: GripperGeometry, cfg: SimConfig, record: bool = False, g: float = 9.81) -> TrialResult:
+    """Simulate one pair. `grasps` holds the pair's two rows in the object frame; g in m/s².
 
     MuJoCo's warning messages are captured for the trial (not printed or logged to a file) and
     become the error text of a sim error.
@@ -141,7 +141,7 @@ def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(lambda text: messages.append(" ".join(str(text).split())))
     try:
-        result = _run_trial(model, index, grasps, world_T_object, gripper, cfg, record)
+        result = _run_trial(model, index, grasps, world_T_object, gripper, cfg, record, g)
     finally:
         mujoco.set_mju_user_warning(previous)
     if result.outcome == SIM_ERROR and messages:
@@ -150,11 +150,11 @@ def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_
 
 
 def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_object: NDArray[np.float64],
-               gripper: GripperGeometry, cfg: SimConfig, record: bool) -> TrialResult:
+               gripper: GripperGeometry, cfg: SimConfig, record: bool, g: float) -> TrialResult:
     data = mujoco.MjData(model)
     model.opt.gravity[:] = 0.0
     if index.table_geom >= 0:
-        model.opt.gravity[:] = (0.0, 0.0, -9.81)
+        model.opt.gravity[:] = (0.0, 0.0, -g)
     qp = index.object_qpos
     data.qpos[qp : qp + 7] = _pose7(world_T_object)
     world_T_base = world_T_object @ object_T_base(grasps, gripper)  # (2, 4, 4)
@@ -337,7 +337,7 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
     t_load = data.time
     lost = np.nan
     if ok:
-        model.opt.gravity[:] = (0.0, 0.0, -9.81 * cfg.gravity_scale)
+        model.opt.gravity[:] = (0.0, 0.0, -g * cfg.gravity_scale)
         schedule = [("settle", cfg.settle_time, 2), ("lift", cfg.lift_time, 3),
                     ("shake", 6.0 / cfg.shake_frequency, 4), ("hold", cfg.hold_time, 5)]
         dropped = False

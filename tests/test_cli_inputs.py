@@ -201,3 +201,48 @@ def test_demo_runs_end_to_end(tmp_path, capsys):
             assert h5["object"].attrs["name"] == name
     assert main(["demo", "--out", str(tmp_path / "run2"), "--objects", "teapot"]) == 2
     assert "unknown object 'teapot'" in capsys.readouterr().err
+
+
+def test_output_paths_are_checked_before_any_work(inputs, tmp_path, capsys):
+    mesh, grasps, config = inputs
+    a_dir = tmp_path / "outdir"
+    a_dir.mkdir()
+    assert run_pairs_cli(mesh, grasps, config, a_dir) == 2
+    assert "output is a directory" in capsys.readouterr().err
+    a_file = tmp_path / "file.txt"
+    a_file.write_text("x")
+    assert run_pairs_cli(mesh, grasps, config, a_file / "x.h5") == 2
+    assert "it is a file" in capsys.readouterr().err
+    assert main(["demo", "--out", str(a_file), "--no-progress"]) == 2
+    assert "output directory exists as a file" in capsys.readouterr().err
+
+
+def test_config_numbers_without_a_dot_and_non_finite_values(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("force_closure:\n  eps: 1e-6\n")
+    assert load_config(path).force_closure.eps == 1e-6
+    path.write_text("pairing:\n  alpha: .inf\n")
+    with pytest.raises(InputError, match="'pairing.alpha' must be finite"):
+        load_config(path)
+    path.write_text("sdf:\n  padding: -0.01\n")
+    with pytest.raises(InputError, match="'sdf.padding' must be >= 0"):
+        load_config(path)
+
+
+def test_complex_grasp_arrays_are_refused(tmp_path):
+    path = tmp_path / "c.npy"
+    np.save(path, np.zeros((2, 17), dtype=np.complex128))
+    with pytest.raises(InputError, match="must be real numbers"):
+        load_grasps(path, 0.1)
+
+
+def test_outputs_get_the_usual_file_permissions(inputs, tmp_path):
+    import os
+    import stat
+
+    mesh, grasps, config = inputs
+    out = tmp_path / "perm.h5"
+    assert run_pairs_cli(mesh, grasps, config, out) == 0
+    umask = os.umask(0)
+    os.umask(umask)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o666 & ~umask

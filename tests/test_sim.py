@@ -34,7 +34,8 @@ def trial(mesh, grasps, mass, cfg, sim=None, record=False):
     parts = convex_parts(mesh, cfg.coacd)
     sim = sim or cfg.sim
     gripper = load_gripper()
-    model, index = build_scene(SimObject(parts, obj.mass, obj.com, obj.inertia, cfg.object.friction), gripper, sim)
+    model, index = build_scene(SimObject(parts, obj.mass, obj.com, obj.inertia, cfg.object.friction), gripper, sim,
+                               cfg.force_closure.fmax)
     return run_trial(model, index, grasps, np.eye(4), gripper, sim, record=record)
 
 
@@ -149,7 +150,7 @@ def test_optional_table_carries_the_object_while_the_grippers_close(tall_box, pe
     height = table_height(so, np.eye(4))
     assert height == pytest.approx(-0.10)  # the box's bottom face, its gravity being −z
     gripper = load_gripper()
-    model, index = build_scene(so, gripper, with_table, height)
+    model, index = build_scene(so, gripper, with_table, sim_cfg.force_closure.fmax, height)
     assert index.table_geom >= 0
     r = run_trial(model, index, perpendicular_pair, np.eye(4), gripper, with_table)
     assert r.outcome == HELD
@@ -164,3 +165,70 @@ def test_sim_verb_exit_codes(tmp_path, capsys):
     bad.write_bytes(b"not hdf5")
     assert main(["sim", str(bad)]) == 2
     assert "bad.h5" in capsys.readouterr().err
+
+
+def test_finger_force_limit_is_the_analytic_cap(tall_box, sim_cfg):
+    so = SimObject(convex_parts(tall_box, sim_cfg.coacd), 0.3, np.zeros(3), np.diag([1e-3, 1e-3, 1e-4]), 0.35)
+    model, index = build_scene(so, load_gripper(), sim_cfg.sim, fmax=30.0)
+    assert np.allclose(model.actuator_forcerange[index.actuators.ravel()], [[-30.0, 30.0]] * 4)
+    assert np.all(model.actuator_forcelimited[index.actuators.ravel()])
+
+
+def test_rotated_object_frame_gives_the_same_outcome(tall_box, perpendicular_pair, sim_cfg):
+    from scipy.spatial.transform import Rotation
+
+    from simgrasp.sim_run import gravity_aligned
+
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler("xyz", [90, 20, 0], degrees=True).as_matrix()
+    mesh = tall_box.copy().apply_transform(T)
+    grasps = perpendicular_pair.transformed(T)
+    gravity = T[:3, :3] @ np.array([0.0, 0.0, -1.0])  # the box's gravity, now in its rotated frame
+    world_T_object = gravity_aligned(gravity)
+    assert np.allclose(world_T_object[:3, :3] @ gravity, [0, 0, -1])
+    gripper = load_gripper()
+    for mass, expected in ((0.5 * critical_mass(), HELD), (3.0 * critical_mass(), DROPPED)):
+        obj = make_object(mesh, sim_cfg, mass=mass, gravity=gravity)
+        so = SimObject(convex_parts(mesh, sim_cfg.coacd), obj.mass, obj.com, obj.inertia, 0.35)
+        model, index = build_scene(so, gripper, sim_cfg.sim, sim_cfg.force_closure.fmax)
+        r = run_trial(model, index, grasps, world_T_object, gripper, sim_cfg.sim)
+        upright = trial(tall_box, perpendicular_pair, mass, sim_cfg)
+        assert r.outcome == upright.outcome == expected
+        if expected == HELD:
+            assert abs(r.final_slip_translation - upright.final_slip_translation) < 2e-3
+
+
+@pytest.fixture
+def box_file(tmp_path, tall_box, perpendicular_pair, sim_cfg):
+    mesh_path = tmp_path / "box.stl"
+    tall_box.export(mesh_path)
+    obj = make_object(tall_box, sim_cfg, mesh_path=str(mesh_path), mass=0.3)
+    return write_dataset(tmp_path / "box.h5", run_pairs(obj, perpendicular_pair, sim_cfg), sim_cfg, source="test")
+
+
+@pytest.mark.parametrize("dataset,value,message", [
+    ("object/mass", -1.0, "/object/mass must be a positive number"),
+    ("object/gravity", np.zeros(3), "/object/gravity must be a finite non-zero"),
+    ("pairs/index", np.array([[0, 5]], dtype=np.int32), "/pairs/index must hold rows of /grasps"),
+])
+def test_a_broken_dataset_file_is_bad_input(box_file, dataset, value, message, capsys):
+    from simgrasp.cli import main
+
+    with h5py.File(box_file, "r+") as h5:
+        del h5[dataset]
+        h5.create_dataset(dataset, data=value)
+    before = box_file.read_bytes()
+    assert main(["sim", str(box_file), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "box.h5" in err
+    assert box_file.read_bytes() == before  # untouched
+
+
+def test_sim_uses_the_files_own_config_and_refuses_a_conflicting_one(box_file, sim_cfg):
+    from simgrasp.errors import InputError
+    from simgrasp.sim_run import sim_config
+
+    assert sim_config(box_file, None) == sim_cfg
+    other = dataclasses.replace(sim_cfg, force_closure=dataclasses.replace(sim_cfg.force_closure, fmax=30.0))
+    with pytest.raises(InputError, match="made with force_closure.fmax 60.0 N"):
+        sim_config(box_file, other)
