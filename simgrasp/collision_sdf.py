@@ -92,11 +92,13 @@ def _point_segment_distance(px, py, pz, s0, s1):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def _region_below(values, origin, spacing, centre, axes, half, is_capsule, s0, s1, radius,
-                  threshold, min_half):  # type: ignore[no-untyped-def]
-    """True when the region may hold a point with φ < threshold (conservative, see module doc).
+                  threshold, min_half, undecided=True):  # type: ignore[no-untyped-def]
+    """True when the region holds a point with φ < threshold, by subdivision (see module doc).
 
     The region is the box (centre, axes, half), or, with is_capsule, the capsule (s0, s1, radius)
-    inside that enclosing box.
+    inside that enclosing box. A cell that the bound cannot decide at the finest size (min_half),
+    or a search past MAX_CELLS, answers `undecided`: True for collision checks (err on rejecting),
+    False for the surface search (a point must be found).
     """
     lc = np.empty((MAX_STACK, 3))
     lh = np.empty((MAX_STACK, 3))
@@ -112,7 +114,7 @@ def _region_below(values, origin, spacing, centre, axes, half, is_capsule, s0, s
         top -= 1
         cells += 1
         if cells > MAX_CELLS:
-            return True
+            return undecided
         c0 = lc[top, 0]
         c1 = lc[top, 1]
         c2 = lc[top, 2]
@@ -143,7 +145,9 @@ def _region_below(values, origin, spacing, centre, axes, half, is_capsule, s0, s
             k = 2
         hk = lh[top, k]
         if hk <= min_half or top + 2 > MAX_STACK:
-            return True  # undecided at the finest cell: count it as colliding
+            if undecided:
+                return True  # undecided at the finest cell: count it as colliding
+            continue
         for sign in (-1.0, 1.0):
             lc[top, 0] = c0
             lc[top, 1] = c1
@@ -160,55 +164,10 @@ def _region_below(values, origin, spacing, centre, axes, half, is_capsule, s0, s
 @njit(cache=True)
 def _region_touches(values, origin, spacing, centre, axes, half, min_half):  # type: ignore[no-untyped-def]
     """True when the box holds a point with φ ≤ 0 found at cells no smaller than min_half."""
-    lc = np.empty((MAX_STACK, 3))
-    lh = np.empty((MAX_STACK, 3))
-    lc[0, 0] = 0.0
-    lc[0, 1] = 0.0
-    lc[0, 2] = 0.0
-    lh[0, 0] = half[0]
-    lh[0, 1] = half[1]
-    lh[0, 2] = half[2]
-    top = 1
-    cells = 0
-    while top > 0 and cells < MAX_CELLS:
-        top -= 1
-        cells += 1
-        c0 = lc[top, 0]
-        c1 = lc[top, 1]
-        c2 = lc[top, 2]
-        h0 = lh[top, 0]
-        h1 = lh[top, 1]
-        h2 = lh[top, 2]
-        x = centre[0] + axes[0, 0] * c0 + axes[0, 1] * c1 + axes[0, 2] * c2
-        y = centre[1] + axes[1, 0] * c0 + axes[1, 1] * c1 + axes[1, 2] * c2
-        z = centre[2] + axes[2, 0] * c0 + axes[2, 1] * c1 + axes[2, 2] * c2
-        phi = _phi(values, origin, spacing, x, y, z)
-        if phi <= 0.0:
-            return True
-        r1 = 0.0
-        for a in range(3):
-            r1 += abs(axes[a, 0]) * h0 + abs(axes[a, 1]) * h1 + abs(axes[a, 2]) * h2
-        if phi - r1 > 0.0:
-            continue
-        k = 0
-        if h1 > h0:
-            k = 1
-        if h2 > lh[top, k]:
-            k = 2
-        hk = lh[top, k]
-        if hk <= min_half or top + 2 > MAX_STACK:
-            continue
-        for sign in (-1.0, 1.0):
-            lc[top, 0] = c0
-            lc[top, 1] = c1
-            lc[top, 2] = c2
-            lh[top, 0] = h0
-            lh[top, 1] = h1
-            lh[top, 2] = h2
-            lc[top, k] += sign * 0.5 * hk
-            lh[top, k] = 0.5 * hk
-            top += 1
-    return False
+    no_segment = np.zeros(3)
+    # φ < the smallest positive double ⇔ φ ≤ 0
+    return _region_below(values, origin, spacing, centre, axes, half, False, no_segment, no_segment, 0.0,
+                         5e-324, min_half, False)
 
 
 @njit(parallel=True, cache=True)
