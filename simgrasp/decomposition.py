@@ -9,7 +9,6 @@ a cache file that cannot be read is rebuilt.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +20,7 @@ from numpy.typing import NDArray
 from simgrasp.atomic import atomic_output
 from simgrasp.config import CoACDConfig
 from simgrasp.errors import InputError
+from simgrasp.mesh_cache import cached, mesh_key
 
 CACHE_VERSION = 1
 
@@ -44,11 +44,7 @@ def _params(cfg: CoACDConfig) -> dict[str, object]:
 
 
 def cache_key(mesh: trimesh.Trimesh, cfg: CoACDConfig) -> str:
-    h = hashlib.sha256()
-    h.update(f"coacd-v{CACHE_VERSION}|{json.dumps(_params(cfg), sort_keys=True)}|".encode())
-    h.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
-    h.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
-    return h.hexdigest()[:32]
+    return mesh_key(mesh, f"coacd-v{CACHE_VERSION}|{json.dumps(_params(cfg), sort_keys=True)}")
 
 
 def run_coacd(mesh: trimesh.Trimesh, cfg: CoACDConfig, name: str = "mesh") -> ConvexParts:
@@ -104,13 +100,4 @@ def _write_atomic(path: Path, parts: ConvexParts) -> None:
 
 def convex_parts(mesh: trimesh.Trimesh, cfg: CoACDConfig, name: str = "mesh") -> ConvexParts:
     """The mesh's convex decomposition, from the cache when it holds a readable copy."""
-    if not cfg.cache_dir:
-        return run_coacd(mesh, cfg, name)
-    path = Path(cfg.cache_dir).expanduser() / f"{cache_key(mesh, cfg)}.npz"
-    if path.is_file():
-        cached = _read(path)
-        if cached is not None:
-            return cached
-    parts = run_coacd(mesh, cfg, name)
-    _write_atomic(path, parts)
-    return parts
+    return cached(cfg.cache_dir, cache_key(mesh, cfg), lambda: run_coacd(mesh, cfg, name), _read, _write_atomic)

@@ -6,7 +6,6 @@ Queries interpolate trilinearly; the gradient is the exact gradient of that inte
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +16,7 @@ from numpy.typing import NDArray
 
 from simgrasp.atomic import atomic_output
 from simgrasp.errors import InputError
+from simgrasp.mesh_cache import cached, mesh_key
 
 SDF_CACHE_VERSION = 1
 
@@ -95,11 +95,7 @@ def build_sdf(mesh: trimesh.Trimesh, spacing: float, padding: float) -> SDFGrid:
 
 
 def mesh_cache_key(mesh: trimesh.Trimesh, spacing: float, padding: float) -> str:
-    h = hashlib.sha256()
-    h.update(f"sdf-v{SDF_CACHE_VERSION}|{spacing:.9g}|{padding:.9g}|".encode())
-    h.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
-    h.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
-    return h.hexdigest()[:32]
+    return mesh_key(mesh, f"sdf-v{SDF_CACHE_VERSION}|{spacing:.9g}|{padding:.9g}")
 
 
 def _read_cached(path: Path) -> SDFGrid | None:
@@ -122,16 +118,8 @@ def _write_atomic(path: Path, grid: SDFGrid) -> None:
 
 def cached_sdf(mesh: trimesh.Trimesh, spacing: float, padding: float, cache_dir: str | Path | None) -> SDFGrid:
     """The mesh's SDF grid, from the cache keyed by mesh content and resolution when possible."""
-    if not cache_dir:
-        return build_sdf(mesh, spacing, padding)
-    path = Path(cache_dir).expanduser() / f"{mesh_cache_key(mesh, spacing, padding)}.npz"
-    if path.is_file():
-        grid = _read_cached(path)
-        if grid is not None:
-            return grid
-    grid = build_sdf(mesh, spacing, padding)
-    _write_atomic(path, grid)
-    return grid
+    return cached(cache_dir, mesh_cache_key(mesh, spacing, padding),
+                  lambda: build_sdf(mesh, spacing, padding), _read_cached, _write_atomic)
 
 
 def read_sdfgen(path: str | Path) -> SDFGrid:

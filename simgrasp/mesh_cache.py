@@ -1,0 +1,40 @@
+"""On-disk caches of things derived from a mesh (SDF grids, convex decompositions).
+
+An entry is one `.npz` named by a hash of the mesh's vertices and faces and of a tag that holds
+the parameters. Entries are written atomically; one that cannot be read is rebuilt, never trusted.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Callable, TypeVar
+
+import numpy as np
+import trimesh
+
+T = TypeVar("T")
+
+
+def mesh_key(mesh: trimesh.Trimesh, tag: str) -> str:
+    """32 hex digits from the tag (parameters, format version) and the mesh content."""
+    h = hashlib.sha256()
+    h.update(f"{tag}|".encode())
+    h.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
+    return h.hexdigest()[:32]
+
+
+def cached(cache_dir: str | Path | None, key: str, build: Callable[[], T],
+           read: Callable[[Path], T | None], write: Callable[[Path, T], None]) -> T:
+    """The entry `key` from `cache_dir` when readable, else `build()` stored there. No dir: no cache."""
+    if not cache_dir:
+        return build()
+    path = Path(cache_dir).expanduser() / f"{key}.npz"
+    if path.is_file():
+        value = read(path)
+        if value is not None:
+            return value
+    value = build()
+    write(path, value)
+    return value
