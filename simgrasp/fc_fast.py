@@ -269,7 +269,7 @@ CHUNK = 256  # pairs per parallel work item; scratch buffers are allocated once 
 
 @nb.njit(cache=True, parallel=True)
 def _decide_batch(contacts, normals, com, w, mu, fmax, eps, rank_tol, max_iter, check_every,
-                  forces, loss, code, rank, iters):  # type: ignore[no-untyped-def]
+                  forces, loss, code, rank):  # type: ignore[no-untyped-def]
     """Per pair: rank(G), certified decision, forces (M, 4, 3) in the object frame."""
     m = contacts.shape[0]
     chunks = (m + CHUNK - 1) // CHUNK
@@ -292,10 +292,9 @@ def _decide_batch(contacts, normals, com, w, mu, fmax, eps, rank_tol, max_iter, 
             rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z)
             for j in range(12):
                 f[j] = 0.0
-            k, res, _, it = _fista(G, P, Minv, w, f, mu, fmax, eps, max_iter, check_every, u, y, x_prev, r, v)
+            k, res, _, _ = _fista(G, P, Minv, w, f, mu, fmax, eps, max_iter, check_every, u, y, x_prev, r, v)
             code[p] = k
             loss[p] = res
-            iters[p] = it
             for i in range(4):
                 for a in range(3):
                     acc = 0.0
@@ -318,10 +317,9 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     loss = np.zeros(m)
     code = np.zeros(m, dtype=np.int64)
     rank = np.zeros(m, dtype=np.int64)
-    iters = np.zeros(m, dtype=np.int64)
     if m:
         _decide_batch(contacts, normals, com, problem.wrench, problem.mu, problem.fmax, problem.eps,
-                      problem.rank_tol, settings.max_iter, settings.check_every, forces, loss, code, rank, iters)
+                      problem.rank_tol, settings.max_iter, settings.check_every, forces, loss, code, rank)
     status = np.where(code == 1, FCStatus.CERT_ACCEPT, np.where(code == 2, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
     undecided = np.flatnonzero(status == UNDECIDED)
     quality_value = np.zeros(m)
