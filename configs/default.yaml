@@ -48,7 +48,7 @@ gripper:
   model: compact_pj          # gripper definition: a name in models/grippers/ or a path to a gripper.yaml;
                              # max_width must not exceed its max_opening
 
-collision:                   # exact checks after distance pruning (simgrasp.collision); README "Gripper and collision"
+collision:                   # exact checks after distance pruning (simgrasp.collision.rules); README "Gripper and collision"
   enabled: true              # false: skip them all, every distance-pruned pair goes on to the contacts
   opening_margin: 0.01       # m, each gripper is placed open at width + opening_margin (capped at max_opening)
   penetration_tolerance: 0.002   # m, a part may sink this deep into the object, the table or a neighbour
@@ -67,7 +67,7 @@ sampler:                     # the built-in antipodal grasp sampler (simgrasp.sa
   depth: 0.02                # m, fingertips reach this far beyond the grasp centre along the approach
   contact_match: 0.001       # m, the SDF jaw contacts must lie within this of the ray-cast contacts
 
-coacd:                       # convex decomposition of the object for the simulator (simgrasp.decomposition)
+coacd:                       # convex decomposition of the object for the simulator (simgrasp.sim.decomposition)
   threshold: 0.05            # CoACD concavity threshold; lower gives more, tighter hulls
   max_convex_hull: 32        # at most this many hulls (-1: no limit)
   preprocess_mode: auto      # CoACD's manifold preprocessing: auto, on or off
@@ -78,7 +78,7 @@ coacd:                       # convex decomposition of the object for the simula
   seed: 0                    # CoACD's own random seed
   cache_dir: ~/.cache/simgrasp/coacd   # cache keyed by mesh content and these parameters; "" disables it
 
-sim:                         # the dynamic double check in MuJoCo (simgrasp.sim_scene / sim_trial); README "Simulation protocol"
+sim:                         # the dynamic double check in MuJoCo (simgrasp.sim.scene / sim_trial); README "Simulation protocol"
   timestep: 0.002            # s
   integrator: implicitfast   # implicitfast, Euler, RK4 or implicit
   iterations: 50             # constraint solver iterations

@@ -6,10 +6,10 @@ import dataclasses
 from pathlib import Path
 
 from simgrasp.config import Config, NMSConfig, SDFConfig
-from simgrasp.demo import object_rng
-from simgrasp.grasps import Grasps
-from simgrasp.object_model import ObjectModel, make_object
-from simgrasp.objects import load_shipped, shipped_config
+from simgrasp.demo.run import object_rng
+from simgrasp.grasps.array import Grasps
+from simgrasp.objects.model import ObjectModel, make_object
+from simgrasp.objects.shipped import load_shipped, shipped_config
 from simgrasp.sampler import sample_grasps
 
 

@@ -21,12 +21,12 @@ from pathlib import Path
 
 import cvxpy as cp
 import numpy as np
-
 from bench_common import bench_object
-from simgrasp.contacts import find_contacts
-from simgrasp.fc_fast import FastSettings, solve_fast
-from simgrasp.fc_reference import solve_reference
-from simgrasp.force_closure import FCProblem, make_problem, problem_matrices
+
+from simgrasp.forceclosure.contacts import find_contacts
+from simgrasp.forceclosure.fast import FastSettings, solve_fast
+from simgrasp.forceclosure.problem import FCProblem, make_problem, problem_matrices
+from simgrasp.forceclosure.reference import solve_reference
 from simgrasp.pipeline import pair_contacts
 
 

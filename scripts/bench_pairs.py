@@ -19,15 +19,15 @@ import time
 from pathlib import Path
 
 import numpy as np
-
-from simgrasp.collision import prune_collisions
-from simgrasp.collision_pairs import grippers_collide
 from bench_common import bench_object
+
+from simgrasp.collision.pairs import grippers_collide
+from simgrasp.collision.rules import prune_collisions
 from simgrasp.config import CollisionConfig, Config, ForceClosureConfig, PairingConfig
-from simgrasp.dataset import write_dataset
-from simgrasp.gripper import load_gripper
+from simgrasp.gripper.geometry import load_gripper
+from simgrasp.gripper.placement import gripper_parts
 from simgrasp.pipeline import run_pairs
-from simgrasp.placement import gripper_parts
+from simgrasp.store.dataset import write_dataset
 
 
 def main() -> None:

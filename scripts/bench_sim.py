@@ -19,14 +19,14 @@ from pathlib import Path
 import numpy as np
 
 from simgrasp.config import CoACDConfig, Config, SDFConfig
-from simgrasp.dataset import write_dataset
-from simgrasp.demo import object_rng
-from simgrasp.gripper import gripper_for
-from simgrasp.object_model import make_object
-from simgrasp.objects import load_shipped, shipped_config
+from simgrasp.demo.run import object_rng
+from simgrasp.gripper.geometry import gripper_for
+from simgrasp.objects.model import make_object
+from simgrasp.objects.shipped import load_shipped, shipped_config
 from simgrasp.pipeline import run_pairs
 from simgrasp.sampler import sample_grasps
-from simgrasp.sim_run import read_sim_input, run_sim
+from simgrasp.sim.run import read_sim_input, run_sim
+from simgrasp.store.dataset import write_dataset
 
 
 def main() -> None:

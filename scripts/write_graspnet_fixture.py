@@ -1,6 +1,6 @@
 """Write a tiny, valid GraspNet-1B tree: `python scripts/write_graspnet_fixture.py ROOT [--seed S]`.
 
-The writer is simgrasp.graspnet_fixture.write_fixture (the tests import it from there); its
+The writer is simgrasp.graspnet.fixture.write_fixture (the tests import it from there); its
 docstring lists what is written. Then try:
 
     simgrasp graspnet ROOT --scene 0 --ann 0 --camera kinect --out g.npy
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from simgrasp.graspnet_fixture import write_fixture
+from simgrasp.graspnet.fixture import write_fixture
 
 
 def main() -> None:

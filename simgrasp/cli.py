@@ -10,9 +10,9 @@ from typing import Sequence
 
 import numpy as np
 
-from simgrasp.atomic import atomic_output, check_output_dir, check_output_file
 from simgrasp.config import Config, load_config
 from simgrasp.errors import InputError
+from simgrasp.fileio.atomic import atomic_output, check_output_dir, check_output_file
 
 
 def _add_pairs(sub: argparse._SubParsersAction) -> None:
@@ -36,7 +36,7 @@ def _add_pairs(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_demo(sub: argparse._SubParsersAction) -> None:
-    from simgrasp.demo import DEMO_GRASPS, DEMO_SIM_TRIALS
+    from simgrasp.demo.run import DEMO_GRASPS, DEMO_SIM_TRIALS
 
     p = sub.add_parser("demo", help="the built-in default, end to end, on the shipped objects")
     p.add_argument("--out", required=True, help="output run directory")
@@ -78,43 +78,12 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-COLLISION_RULES = ("object", "empty", "table", "scene", "approach")
-
-
-def funnel_lines(s: dict[str, int]) -> list[str]:
-    """The pair funnel: pairs -> distance-pruned -> collision-pruned, with the count of every rule."""
-    collision = s.get("collision_enabled", 0)
-    after = s.get("pairs_after_collision", s["pairs_after_distance"])
-    lines = [f"pairs formed {s['pairs_formed']} -> distance-pruned {s['pairs_after_distance']} -> "
-             f"collision-pruned {after if collision else 'off'}",
-             f"  distance: d_c2c {s['pruned_d_c2c']}, d_w2w {s['pruned_d_w2w']}"
-             f"{', fallback threshold' if s['used_fallback_threshold'] else ''}"]
-    if collision:
-        rules = ", ".join(f"{r} {s[f'pruned_collision_{r}']}" for r in COLLISION_RULES)
-        lines.append(f"  collision: {rules}, gripper-gripper {s['pruned_collision_gripper_gripper']} pairs; "
-                     f"{s['collision_failed_grasps']} of {s['grasps_after_nms']} grasps rejected")
-    return lines
-
-
-def print_summary(result, out: Path) -> None:  # type: ignore[no-untyped-def]
-    s = result.stats
-    print(f"object {result.obj.name}: mass {result.obj.mass:.4f} kg, friction {result.obj.friction}")
-    print(f"  grasps in {s['grasps_in']} -> after NMS {s['grasps_after_nms']}")
-    for line in funnel_lines(s):
-        print(f"  {line}")
-    print(f"  contact failures: {s['contact_failed_grasps']} grasps, {s['pruned_contact']} pairs dropped")
-    print(f"  force closure: {s['fc_input']} pairs, {s['fc_passed']} passed, "
-          f"{s['fc_rank_deficient']} rank-deficient, {s['fc_solver_failed']} solver failures")
-    stages = ", ".join(f"{k} {v:.2f}s" for k, v in result.timings.items())
-    print(f"  time: {stages}")
-    print(f"wrote {out}")
-
-
 def cmd_pairs(args: argparse.Namespace) -> int:
-    from simgrasp.dataset import write_dataset
-    from simgrasp.grasps import load_grasps
-    from simgrasp.object_model import load_mesh, make_object
+    from simgrasp.grasps.array import load_grasps
+    from simgrasp.objects.model import load_mesh, make_object
     from simgrasp.pipeline import run_pairs
+    from simgrasp.store.dataset import write_dataset
+    from simgrasp.summary import print_summary
 
     cfg = load_config(args.config)
     check_output_file(args.out)
@@ -135,9 +104,10 @@ def cmd_pairs(args: argparse.Namespace) -> int:
 
 
 def _pairs_from_graspnet(args: argparse.Namespace, cfg: Config) -> int:
-    from simgrasp.dataset import write_dataset
-    from simgrasp.graspnet_input import graspnet_input
+    from simgrasp.graspnet.input import graspnet_input
     from simgrasp.pipeline import run_pairs
+    from simgrasp.store.dataset import write_dataset
+    from simgrasp.summary import print_summary
 
     if args.graspnet is None:
         raise InputError(None, "pairs needs --mesh and --grasps, or --graspnet ROOT --scene --ann --camera --object")
@@ -159,7 +129,7 @@ def _pairs_from_graspnet(args: argparse.Namespace, cfg: Config) -> int:
 
 
 def cmd_graspnet(args: argparse.Namespace) -> int:
-    from simgrasp.graspnet import read_frame
+    from simgrasp.graspnet.reader import read_frame
 
     check_output_file(args.out)
     frame = read_frame(args.root, args.scene, args.ann, args.camera)
@@ -179,7 +149,7 @@ def write_npy_atomic(path: str | Path, array: np.ndarray) -> Path:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from simgrasp.demo import demo_names, run_demo
+    from simgrasp.demo.run import demo_names, run_demo
 
     cfg: Config = load_config(args.config)
     if args.sim < 0:
@@ -191,14 +161,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def print_sim_summary(path: Path, summary) -> None:  # type: ignore[no-untyped-def]
-    from simgrasp.sim_run import sim_summary_lines
+    from simgrasp.sim.run import sim_summary_lines
 
     for line in sim_summary_lines(path, summary):
         print(line)
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    from simgrasp.sim_run import simulate_file
+    from simgrasp.sim.run import simulate_file
 
     cfg = None if args.config is None else load_config(args.config)
     summary = simulate_file(args.file, cfg, args.select, args.record, progress=not args.no_progress)

@@ -235,7 +235,7 @@ def load_config(path: str | Path | None) -> Config:
     """Load a YAML config; missing keys take their defaults. `None` gives the defaults."""
     if path is None:
         return Config()
-    from simgrasp.yaml_io import read_yaml_mapping
+    from simgrasp.fileio.yaml_mapping import read_yaml_mapping
 
     path = Path(path)
     return config_from_dict(read_yaml_mapping(path, "config", "config file not found"), str(path))

@@ -9,15 +9,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.collision import CollisionResult, CollisionScene, collision_stage
+from simgrasp.collision.rules import CollisionResult, CollisionScene, collision_stage
 from simgrasp.config import Config, PairingConfig
-from simgrasp.contacts import GraspContacts, JawContact, find_contacts
-from simgrasp.force_closure import FCResult, FCStatus, make_problem, solve_force_closure
-from simgrasp.grasps import Grasps
-from simgrasp.gripper import GripperGeometry
-from simgrasp.nms import grasp_nms
-from simgrasp.object_model import ObjectModel
-from simgrasp.pairing import PairSet, form_pairs
+from simgrasp.forceclosure.contacts import GraspContacts, JawContact, find_contacts
+from simgrasp.forceclosure.problem import FCResult, FCStatus, make_problem
+from simgrasp.forceclosure.solve import solve_force_closure
+from simgrasp.grasps.array import Grasps
+from simgrasp.grasps.nms import grasp_nms
+from simgrasp.grasps.pairing import PairSet, form_pairs
+from simgrasp.gripper.geometry import GripperGeometry, gripper_for
+from simgrasp.objects.model import ObjectModel
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,8 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
     scene: the table and neighbouring objects, for a scene frame; gripper: defaults to the
     configured `gripper.model`.
     """
+    if gripper is None:
+        gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
     timings: dict[str, float] = {}
     clock = time.perf_counter()
 
@@ -70,7 +73,7 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
     pairs = form_pairs(grasps, cfg.pairing if cfg.pairing.distance_pruning else without_distance_pruning(cfg.pairing))
     n_distance = len(pairs)
     lap("pairing")
-    collision = collision_stage(obj, grasps, pairs.index, cfg, scene, gripper)
+    collision = collision_stage(obj, grasps, pairs.index, cfg, gripper, scene)
     pairs = pairs.subset(collision.keep)
     n_collision = len(pairs)
     lap("collision")

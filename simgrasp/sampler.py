@@ -16,18 +16,18 @@ A approach angles):
    score = 1.1 − μ_min. Pairs that fail at μ = 1 are dropped.
 5. **Jaws meet the surface.** The grasp centre is t = (p + q)/2, y = d, width = |q − p| + margin,
    so the jaws start margin/2 outside p and q. The pipeline's own SDF contact search
-   (simgrasp.contacts) must find both jaws' contacts, within `sampler.contact_match` of p and q.
+   (simgrasp.forceclosure.contacts) must find both jaws' contacts, within `sampler.contact_match` of p and q.
 6. **Approach sweep.** A approach directions x ⟂ y, evenly spaced about y from a random phase;
    R = [x, y, x × y], depth = `sampler.depth`.
-7. **Collision.** The configured gripper (simgrasp.gripper, placed by simgrasp.placement) must pass
-   the pipeline's per-grasp collision rules against the object (simgrasp.collision.check_grasps:
+7. **Collision.** The configured gripper (simgrasp.gripper.geometry, placed by simgrasp.gripper.placement) must pass
+   the pipeline's per-grasp collision rules against the object (simgrasp.collision.rules.check_grasps:
    fingers, palm and wrist proxy, and the approach path), so the pipeline's collision stage keeps
    what the sampler emits.
 
-Rounds repeat until NMS (simgrasp.nms, the config's thresholds) keeps `sampler.grasps` grasps,
+Rounds repeat until NMS (simgrasp.grasps.nms, the config's thresholds) keeps `sampler.grasps` grasps,
 a round adds fewer than 1 % of that target (the object admits no more distinct grasps: a
 5 x 9 x 15 cm box saturates near 120 under 3 cm / 30° NMS), or `sampler.max_rounds` rounds are
-spent. The best `sampler.grasps` by score are returned as a (N, 17) simgrasp.grasps.Grasps in the
+spent. The best `sampler.grasps` by score are returned as a (N, 17) simgrasp.grasps.array.Grasps in the
 mesh frame.
 """
 
@@ -39,14 +39,14 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
-from simgrasp.collision import check_grasps, support_plane
+from simgrasp.collision.rules import check_grasps, support_plane
 from simgrasp.config import Config
-from simgrasp.contacts import find_contacts
-from simgrasp.grasps import Grasps
-from simgrasp.gripper import GripperGeometry, gripper_for
-from simgrasp.nms import grasp_nms
-from simgrasp.object_model import ObjectModel
-from simgrasp.placement import closing_regions, gripper_parts
+from simgrasp.forceclosure.contacts import find_contacts
+from simgrasp.grasps.array import Grasps
+from simgrasp.grasps.nms import grasp_nms
+from simgrasp.gripper.geometry import GripperGeometry, gripper_for
+from simgrasp.gripper.placement import closing_regions, gripper_parts
+from simgrasp.objects.model import ObjectModel
 
 MU_STEPS = 10  # μ ∈ {0.1, 0.2, …, 1.0}, GraspNet's friction grid
 MIN_CONTACT_DISTANCE = 0.001  # m, partners closer than this are the same surface
@@ -175,7 +175,7 @@ def approach_rotations(closing: NDArray[np.float64], angles: int, rng: np.random
 
 
 def collision_status(grasps: Grasps, obj: ObjectModel, cfg: Config, gripper: GripperGeometry) -> NDArray[np.uint8]:
-    """(N,) simgrasp.collision.Rule per grasp (0 free): the pipeline's own per-grasp rules.
+    """(N,) simgrasp.collision.rules.Rule per grasp (0 free): the pipeline's own per-grasp rules.
 
     The gripper (fingers, palm, wrist proxy; `gripper.model`) opened to width + collision.opening_margin
     must not penetrate the object beyond collision.penetration_tolerance, must hold the object between

@@ -9,7 +9,7 @@ import pytest
 import trimesh
 
 from simgrasp.config import Config, SDFConfig
-from simgrasp.grasps import Grasps
+from simgrasp.grasps.array import Grasps
 
 MU = 0.35
 FMAX = 60.0

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 import trimesh
 import yaml
-
 from conftest import grasp_row
+
 from simgrasp.cli import main
 from simgrasp.config import Config, load_config
 from simgrasp.errors import InputError
-from simgrasp.grasps import Grasps, load_grasps
+from simgrasp.grasps.array import Grasps, load_grasps
 
 
 @pytest.fixture

@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 import trimesh
 import yaml
-
 from conftest import grasp_row
+
 from simgrasp.cli import main
-from simgrasp.collision import Rule
+from simgrasp.collision.rules import Rule
 from simgrasp.config import CollisionConfig, PairingConfig
-from simgrasp.grasps import Grasps
-from simgrasp.object_model import make_object
+from simgrasp.grasps.array import Grasps
+from simgrasp.objects.model import make_object
 from simgrasp.pipeline import run_pairs
 
 SHIPPED_MUG = Path(__file__).resolve().parents[1] / "models" / "objects" / "mug" / "mug.obj"

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from simgrasp.primitives import boxes_overlap, segment_box_distance, segment_segment_distance
+from simgrasp.collision.primitives import boxes_overlap, segment_box_distance, segment_segment_distance
 
 BAND = 1e-3  # m: only poses whose true distance is within this of zero may disagree
 SIZE_SETS = 25

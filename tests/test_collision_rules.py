@@ -8,18 +8,25 @@ import mujoco
 import numpy as np
 import pytest
 import trimesh
+from conftest import grasp_row
 from scipy.spatial.transform import Rotation
 
-from conftest import grasp_row
-from simgrasp.collision import Obstacle, Plane, Rule, prune_collisions, support_plane
-from simgrasp.collision_pairs import colliding_parts, grippers_collide
+from simgrasp.collision.pairs import colliding_parts, grippers_collide
+from simgrasp.collision.rules import Obstacle, Plane, Rule, prune_collisions, support_plane
 from simgrasp.config import CollisionConfig, PairingConfig
-from simgrasp.grasps import Grasps
-from simgrasp.gripper import load_gripper
-from simgrasp.gripper_mjcf import mjcf_path
-from simgrasp.pairing import form_pairs
-from simgrasp.placement import FINGER_1, FINGER_2, PART_NAMES, finger_joint_positions, gripper_parts, object_T_base
-from simgrasp.sdf import build_sdf
+from simgrasp.grasps.array import Grasps
+from simgrasp.grasps.pairing import form_pairs
+from simgrasp.gripper.geometry import load_gripper
+from simgrasp.gripper.mjcf import mjcf_path
+from simgrasp.gripper.placement import (
+    FINGER_1,
+    FINGER_2,
+    PART_NAMES,
+    finger_joint_positions,
+    gripper_parts,
+    object_T_base,
+)
+from simgrasp.objects.sdf import build_sdf
 
 G = load_gripper()
 CFG = CollisionConfig()

@@ -7,8 +7,8 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from simgrasp.collision import parts_penetrate
-from simgrasp.collision_sdf import (
+from simgrasp.collision.rules import parts_penetrate
+from simgrasp.collision.sdf import (
     boxes_below_plane,
     boxes_hold_surface,
     boxes_reach_below,
@@ -16,8 +16,8 @@ from simgrasp.collision_sdf import (
     capsules_reach_below,
     sdf_values,
 )
-from simgrasp.placement import Boxes, Capsules, GripperParts
-from simgrasp.sdf import build_sdf
+from simgrasp.gripper.placement import Boxes, Capsules, GripperParts
+from simgrasp.objects.sdf import build_sdf
 
 TOL = 0.002
 BOX_HALF = np.array([0.03, 0.03, 0.1])  # the 6 x 6 x 20 cm test box

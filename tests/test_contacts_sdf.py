@@ -7,13 +7,13 @@ import os
 import numpy as np
 import pytest
 import trimesh
-
-import simgrasp.sdf as sdf_module
 from conftest import grasp_row
-from simgrasp.contacts import JawContact, find_contacts
+
+import simgrasp.objects.sdf as sdf_module
 from simgrasp.errors import InputError
-from simgrasp.grasps import Grasps
-from simgrasp.sdf import build_sdf, cached_sdf, read_sdfgen
+from simgrasp.forceclosure.contacts import JawContact, find_contacts
+from simgrasp.grasps.array import Grasps
+from simgrasp.objects.sdf import build_sdf, cached_sdf, read_sdfgen
 
 
 def cylinder_grasps(rng: np.random.Generator, n: int, radius: float, height: float) -> Grasps:

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from simgrasp.config import ForceClosureConfig
-from simgrasp.fc_fast import FastSettings, solve_fast
-from simgrasp.fc_reference import solve_reference
-from simgrasp.force_closure import FCProblem, FCStatus, make_problem, solve_force_closure
+from simgrasp.forceclosure.fast import FastSettings, solve_fast
+from simgrasp.forceclosure.problem import FCProblem, FCStatus, make_problem
+from simgrasp.forceclosure.reference import solve_reference
+from simgrasp.forceclosure.solve import solve_force_closure
 
 MU = 0.35
 FMAX = 60.0

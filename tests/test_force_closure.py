@@ -5,11 +5,12 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 import pytest
+from conftest import FMAX, MU, G, K, critical_mass
 
-from conftest import FMAX, G, K, MU, critical_mass
 from simgrasp.config import ForceClosureConfig
-from simgrasp.force_closure import FCStatus, make_problem, solve_force_closure
-from simgrasp.grasp_map import contact_frames, grasp_matrix
+from simgrasp.forceclosure.grasp_map import contact_frames, grasp_matrix
+from simgrasp.forceclosure.problem import FCStatus, make_problem
+from simgrasp.forceclosure.solve import solve_force_closure
 
 A = 0.05
 DOWN = np.array([0.0, 0.0, -1.0])

@@ -21,14 +21,14 @@ import scipy.io
 import trimesh
 import yaml
 
-import simgrasp.graspnet as graspnet_module
+import simgrasp.graspnet.reader as graspnet_module
 from simgrasp.cli import main
 from simgrasp.errors import InputError
-from simgrasp.grasps import Grasps
-from simgrasp.graspnet import in_object_frame, read_frame
-from simgrasp.graspnet_fixture import write_fixture
-from simgrasp.graspnet_input import fit_widths, graspnet_input
-from simgrasp.graspnet_math import approach_views
+from simgrasp.graspnet.fixture import write_fixture
+from simgrasp.graspnet.input import fit_widths, graspnet_input
+from simgrasp.graspnet.labels import approach_views
+from simgrasp.graspnet.reader import in_object_frame, read_frame
+from simgrasp.grasps.array import Grasps
 
 SCENE = 0
 
@@ -372,7 +372,7 @@ def test_fixture_has_the_documented_layout(fixture_tree):
 
 
 def test_fixture_sdf_reads_back_with_the_right_sign(fixture_tree, tmp_path):
-    from simgrasp.sdf import read_sdfgen
+    from simgrasp.objects.sdf import read_sdfgen
 
     grid = read_sdfgen(fixture_tree.root / "models" / "005" / "textured.sdf")
     phi, _ = grid.query(np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.039], [0.03, 0.0, 0.0]]))
@@ -538,7 +538,7 @@ def test_reader_errors_are_input_errors(fixture_tree):
 
 
 def test_scene_neighbours_and_table_for_collision(fixture_tree, cfg):
-    from simgrasp.graspnet_input import graspnet_input
+    from simgrasp.graspnet.input import graspnet_input
 
     target, other = fixture_tree.object_ids
     gn = graspnet_input(fixture_tree.root, fixture_tree.scene, 0, "kinect", target, cfg, mass=0.2)

@@ -12,10 +12,10 @@ from scipy.spatial.transform import Rotation
 from simgrasp.cli import main
 from simgrasp.config import Config
 from simgrasp.errors import InputError
-from simgrasp.grasps import Grasps
-from simgrasp.gripper import gripper_for, load_gripper
-from simgrasp.gripper_mjcf import gripper_mjcf, mjcf_path
-from simgrasp.placement import (
+from simgrasp.grasps.array import Grasps
+from simgrasp.gripper.geometry import gripper_for, load_gripper
+from simgrasp.gripper.mjcf import gripper_mjcf, mjcf_path
+from simgrasp.gripper.placement import (
     FINGER_1,
     FINGER_2,
     PALM,

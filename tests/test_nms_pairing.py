@@ -8,9 +8,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from simgrasp.config import PairingConfig
-from simgrasp.grasps import Grasps
-from simgrasp.nms import grasp_nms, nms_indices
-from simgrasp.pairing import form_pairs
+from simgrasp.grasps.array import Grasps
+from simgrasp.grasps.nms import grasp_nms, nms_indices
+from simgrasp.grasps.pairing import form_pairs
 
 
 def random_grasps(n: int, rng: np.random.Generator, spread: float = 0.06) -> Grasps:

@@ -13,8 +13,8 @@ import trimesh
 import yaml
 
 from simgrasp.errors import InputError
-from simgrasp.objects import load_shipped, objects_dir, read_metadata, shipped_objects
-from simgrasp.sdf import build_sdf
+from simgrasp.objects.sdf import build_sdf
+from simgrasp.objects.shipped import load_shipped, objects_dir, read_metadata, shipped_objects
 
 ROOT = Path(__file__).resolve().parents[1]
 OBJECTS = ROOT / "models" / "objects"

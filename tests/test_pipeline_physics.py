@@ -6,13 +6,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import FMAX, MU, G, critical_mass, grasp_row
 from scipy.spatial.transform import Rotation
 
-from conftest import FMAX, G, MU, critical_mass, grasp_row
 from simgrasp.config import CollisionConfig
-from simgrasp.demo_data import box_face_grasps
-from simgrasp.grasps import Grasps
-from simgrasp.object_model import make_object
+from simgrasp.demo.data import box_face_grasps
+from simgrasp.grasps.array import Grasps
+from simgrasp.objects.model import make_object
 from simgrasp.pipeline import run_pairs
 
 

@@ -9,12 +9,12 @@ import pytest
 import trimesh
 
 from simgrasp.config import Config, SamplerConfig, SDFConfig
-from simgrasp.contacts import JawContact, find_contacts
-from simgrasp.grasps import validate_grasp_array
-from simgrasp.nms import rotation_angles
-from simgrasp.object_model import make_object
-from simgrasp.objects import load_shipped
-from simgrasp.placement import gripper_parts
+from simgrasp.forceclosure.contacts import JawContact, find_contacts
+from simgrasp.grasps.array import validate_grasp_array
+from simgrasp.grasps.nms import rotation_angles
+from simgrasp.gripper.placement import gripper_parts
+from simgrasp.objects.model import make_object
+from simgrasp.objects.shipped import load_shipped
 from simgrasp.sampler import approach_rotations, mu_min_index, sample_grasps
 
 CYLINDER_SECTIONS = 256
@@ -159,7 +159,7 @@ def test_no_sampled_gripper_sinks_into_the_object(name, cache):
 
 
 def load_gripper_default(cfg):
-    from simgrasp.gripper import gripper_for
+    from simgrasp.gripper.geometry import gripper_for
 
     return gripper_for(cfg.gripper.model, cfg.gripper.max_width)
 

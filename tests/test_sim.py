@@ -8,19 +8,19 @@ import h5py
 import numpy as np
 import pytest
 import trimesh
-
-import simgrasp.decomposition as decomposition
 from conftest import critical_mass, grasp_row
+
+import simgrasp.sim.decomposition as decomposition
 from simgrasp.config import CoACDConfig, Config, SDFConfig, SimConfig
-from simgrasp.decomposition import convex_parts
-from simgrasp.grasps import Grasps
-from simgrasp.gripper import load_gripper
-from simgrasp.object_model import make_object
+from simgrasp.grasps.array import Grasps
+from simgrasp.gripper.geometry import load_gripper
+from simgrasp.objects.model import make_object
 from simgrasp.pipeline import run_pairs
-from simgrasp.dataset import write_dataset
-from simgrasp.sim_run import NOT_RUN, read_sim_input, run_sim, select_pairs, simulate_file
-from simgrasp.sim_scene import SimObject, build_scene
-from simgrasp.sim_trial import DROPPED, HELD, SIM_ERROR, run_trial
+from simgrasp.sim.decomposition import convex_parts
+from simgrasp.sim.run import NOT_RUN, read_sim_input, run_sim, select_pairs, simulate_file
+from simgrasp.sim.scene import SimObject, build_scene
+from simgrasp.sim.trial import DROPPED, HELD, SIM_ERROR, run_trial
+from simgrasp.store.dataset import write_dataset
 
 
 @pytest.fixture
@@ -142,7 +142,7 @@ def test_sim_writes_outcomes_into_the_dataset(tmp_path, tall_box, perpendicular_
 
 
 def test_optional_table_carries_the_object_while_the_grippers_close(tall_box, perpendicular_pair, sim_cfg):
-    from simgrasp.sim_run import table_height
+    from simgrasp.sim.run import table_height
 
     with_table = dataclasses.replace(sim_cfg.sim, table=True)
     obj = make_object(tall_box, sim_cfg, mass=0.5 * critical_mass())
@@ -177,7 +177,7 @@ def test_finger_force_limit_is_the_analytic_cap(tall_box, sim_cfg):
 def test_rotated_object_frame_gives_the_same_outcome(tall_box, perpendicular_pair, sim_cfg):
     from scipy.spatial.transform import Rotation
 
-    from simgrasp.sim_run import gravity_aligned
+    from simgrasp.sim.run import gravity_aligned
 
     T = np.eye(4)
     T[:3, :3] = Rotation.from_euler("xyz", [90, 20, 0], degrees=True).as_matrix()
@@ -226,7 +226,7 @@ def test_a_broken_dataset_file_is_bad_input(box_file, dataset, value, message, c
 
 def test_sim_uses_the_files_own_config_and_refuses_a_conflicting_one(box_file, sim_cfg):
     from simgrasp.errors import InputError
-    from simgrasp.sim_run import sim_config
+    from simgrasp.sim.run import sim_config
 
     assert sim_config(box_file, None) == sim_cfg
     other = dataclasses.replace(sim_cfg, force_closure=dataclasses.replace(sim_cfg.force_closure, fmax=30.0))

@@ -1,4 +1,4 @@
-<!-- compact_pj: generated from gripper.yaml by `python -m simgrasp.gripper_mjcf compact_pj`; do not edit by hand. -->
+<!-- compact_pj: generated from gripper.yaml by `python -m simgrasp.gripper.mjcf compact_pj`; do not edit by hand. -->
 <mujoco model="compact_pj">
   <compiler angle="radian" autolimits="true" />
   <default>

@@ -1,0 +1,346 @@
+"""Fast force-closure path: a batched, compiled first-order solver whose decisions carry certificates.
+
+For each pair the solver minimises the residual r = G f + w in the (G Gᵀ)⁻¹ metric over
+K = Π_i (friction cone_i ∩ fmax ball_i), by accelerated projected gradient (FISTA with adaptive
+restart). In that metric the gradient step of length 1 is the Euclidean projection onto the affine
+set {G f = −w}, so the method is accelerated alternating projections between that set and K.
+
+Every decision carries a certificate:
+
+- **accept**: the iterate f lies in K by construction (it is a projection onto K) and ‖G f + w‖ < eps;
+- **reject**: for a unit u, weak duality gives
+  min_{f∈K} ‖G f + w‖ ≥ uᵀw − fmax·Σ_i ‖Π_Ci(−G_iᵀ u)‖ (the support function of K at −Gᵀu),
+  and a bound ≥ eps proves that no feasible f reaches eps. u is taken from the residual
+  (its Euclidean and its metric direction; the better bound is kept).
+
+Pairs undecided after the iteration budget go to the Clarabel reference path; their count is
+returned. `quality` (k*) comes from the certified barrier method in `fc_capacity`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+from numpy.typing import NDArray
+
+from simgrasp.forceclosure.capacity import capacity
+from simgrasp.forceclosure.kernels import pair_grasp_map, support
+from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
+
+UNDECIDED = 255
+
+
+@dataclass(frozen=True)
+class FastSettings:
+    max_iter: int = 3000  # iteration budget per pair before the reference path takes over
+    check_every: int = 4  # certificate checks every this many iterations
+    quality_rtol: float = 1e-3  # k* is bracketed to within quality_rtol·k* + quality_atol
+    quality_atol: float = 1e-3  # in multiples of the object's weight
+    quality_newton: int = 400  # Newton-step budget per pair for k*
+    threads: int = 0  # compiled threads; 0 uses every core numba sees
+
+
+@nb.njit(cache=True, inline="always")
+def _project_cone_ball(f: NDArray[np.float64], base: int, mu: float, fmax: float) -> None:
+    """In place: project f[base:base+3] onto {‖(x, y)‖ ≤ μ z} ∩ {‖f‖ ≤ fmax}."""
+    x = f[base]
+    y = f[base + 1]
+    z = f[base + 2]
+    s = np.sqrt(x * x + y * y)
+    if s <= mu * z:
+        pass
+    elif mu * s <= -z:
+        x = 0.0
+        y = 0.0
+        z = 0.0
+    else:
+        a = (mu * s + z) / (1.0 + mu * mu)
+        scale = mu * a / s
+        x *= scale
+        y *= scale
+        z = a
+    n = np.sqrt(x * x + y * y + z * z)
+    if n > fmax:
+        c = fmax / n
+        x *= c
+        y *= c
+        z *= c
+    f[base] = x
+    f[base + 1] = y
+    f[base + 2] = z
+
+
+@nb.njit(cache=True)
+def _dual_bound(G: NDArray[np.float64], w: NDArray[np.float64], u: NDArray[np.float64], mu: float, fmax: float) -> float:
+    """uᵀw − σ_K(−Gᵀu) for unit u (6,): a lower bound on min_{f∈K} ‖G f + w‖ (weak duality)."""
+    bound = 0.0
+    for a in range(6):
+        bound += u[a] * w[a]
+    return bound - support(G, u, mu, fmax)
+
+
+@nb.njit(cache=True, inline="always")
+def _power_rayleigh(A, v, z, iterations):  # type: ignore[no-untyped-def]
+    """Rayleigh quotient of a symmetric positive semi-definite A (6, 6) after `iterations` power
+    steps from v (6,); v ends as the last unit iterate, z (6,) is scratch."""
+    rho = 0.0
+    for _ in range(iterations):
+        nrm = 0.0
+        for a in range(6):
+            acc = 0.0
+            for b in range(6):
+                acc += A[a, b] * v[b]
+            z[a] = acc
+            nrm += acc * acc
+        rho = 0.0
+        vv = 0.0
+        for a in range(6):
+            rho += v[a] * z[a]
+            vv += v[a] * v[a]
+        rho /= vv
+        nrm = np.sqrt(nrm)
+        if nrm == 0.0:
+            break
+        for a in range(6):
+            v[a] = z[a] / nrm
+    return rho
+
+
+@nb.njit(cache=True)
+def _metric(G, rank_tol, P, Minv, GG, L, v, z):  # type: ignore[no-untyped-def]
+    """Fill P = Gᵀ (G Gᵀ + δI)⁻¹ (12, 6) and Minv = (G Gᵀ + δI)⁻¹ (6, 6); return rank(G).
+
+    rank(G) = 6 iff λmin(G Gᵀ) > rank_tol²·λmax(G Gᵀ), the same rule as singular values of G
+    above rank_tol × the largest. λmax comes from power iteration on G Gᵀ, λmin from inverse
+    iteration with the Cholesky factor; δ = 1e-12·λmax keeps the factor defined when G is
+    rank-deficient. GG, L (6, 6), v, z (6,) are scratch.
+    """
+    for a in range(6):
+        for b in range(a + 1):
+            acc = 0.0
+            for j in range(12):
+                acc += G[a, j] * G[b, j]
+            GG[a, b] = acc
+            GG[b, a] = acc
+    # λmax by power iteration from a generic start
+    for a in range(6):
+        v[a] = 1.0 + 0.37 * a
+    lmax = _power_rayleigh(GG, v, z, 12)
+    trace = 0.0
+    for a in range(6):
+        trace += GG[a, a]
+    lmax = max(lmax, trace / 6.0)
+    delta = 1e-12 * lmax
+    # Cholesky of G Gᵀ + δ I
+    for a in range(6):
+        for b in range(a + 1):
+            acc = GG[a, b] + (delta if a == b else 0.0)
+            for k in range(b):
+                acc -= L[a, k] * L[b, k]
+            if a == b:
+                L[a, a] = np.sqrt(max(acc, 1e-300))
+            else:
+                L[a, b] = acc / L[b, b]
+    for col in range(6):
+        for a in range(6):
+            acc = 1.0 if a == col else 0.0
+            for k in range(a):
+                acc -= L[a, k] * z[k]
+            z[a] = acc / L[a, a]
+        for a in range(5, -1, -1):
+            acc = z[a]
+            for k in range(a + 1, 6):
+                acc -= L[k, a] * Minv[k, col]
+            Minv[a, col] = acc / L[a, a]
+    # λmin by inverse iteration: the largest eigenvalue of Minv is 1 / (λmin + δ)
+    for a in range(6):
+        v[a] = 1.0 - 0.29 * a
+    rho = _power_rayleigh(Minv, v, z, 12)
+    lmin = 1.0 / rho - delta if rho > 0 else 0.0
+    rank = 6 if lmin > rank_tol * rank_tol * lmax else 5
+    for j in range(12):
+        for b in range(6):
+            acc = 0.0
+            for a in range(6):
+                acc += G[a, j] * Minv[a, b]
+            P[j, b] = acc
+    return rank
+
+
+@nb.njit(cache=True)
+def _residual(G: NDArray[np.float64], f: NDArray[np.float64], w: NDArray[np.float64], r: NDArray[np.float64]) -> float:
+    norm2 = 0.0
+    for a in range(6):
+        acc = w[a]
+        for j in range(12):
+            acc += G[a, j] * f[j]
+        r[a] = acc
+        norm2 += acc * acc
+    return np.sqrt(norm2)
+
+
+@nb.njit(cache=True)
+def _certify(G, Minv, w, f, r, u, v, mu, fmax, eps):  # type: ignore[no-untyped-def]
+    """0 undecided, 1 accept, 2 reject; returns (code, residual, best dual bound); dual u in `u`, v scratch."""
+    res = _residual(G, f, w, r)
+    if res < eps:
+        return 1, res, 0.0
+    # Euclidean direction
+    for a in range(6):
+        u[a] = r[a] / res
+    best = _dual_bound(G, w, u, mu, fmax)
+    # metric direction (G Gᵀ)⁻¹ r
+    vn = 0.0
+    for a in range(6):
+        acc = 0.0
+        for b in range(6):
+            acc += Minv[a, b] * r[b]
+        v[a] = acc
+        vn += acc * acc
+    vn = np.sqrt(vn)
+    if vn > 0:
+        for a in range(6):
+            v[a] /= vn
+        alt = _dual_bound(G, w, v, mu, fmax)
+        if alt > best:
+            best = alt
+            for a in range(6):
+                u[a] = v[a]
+    if best >= eps:
+        return 2, res, best
+    return 0, res, best
+
+
+@nb.njit(cache=True)
+def _fista(G, P, Minv, w, f, mu, fmax, eps, max_iter, check_every, u, y, x_prev, r, v):  # type: ignore[no-untyped-def]
+    """Run from the warm start f (in K) to the first certificate; returns (code, residual, bound, iterations).
+
+    On return f holds the last iterate (in K) and u the dual direction of a rejection;
+    y, x_prev (12,), r, v (6,) are scratch.
+    """
+    for j in range(12):
+        y[j] = f[j]
+        x_prev[j] = f[j]
+    t = 1.0
+    code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, eps)
+    if code != 0:
+        return code, res, bound, 0
+    it = 0
+    while it < max_iter:
+        it += 1
+        # gradient step in the metric = projection onto {G f = −w}, then projection onto K
+        for a in range(6):
+            acc = w[a]
+            for j in range(12):
+                acc += G[a, j] * y[j]
+            r[a] = acc
+        for j in range(12):
+            acc = 0.0
+            for a in range(6):
+                acc += P[j, a] * r[a]
+            f[j] = y[j] - acc
+        for i in range(4):
+            _project_cone_ball(f, 3 * i, mu, fmax)
+        t_next = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
+        beta = (t - 1.0) / t_next
+        # adaptive restart (O'Donoghue & Candès): momentum pointing uphill is reset
+        dot = 0.0
+        for j in range(12):
+            dot += (y[j] - f[j]) * (f[j] - x_prev[j])
+        if dot > 0.0:
+            t_next = 1.0
+            beta = 0.0
+        for j in range(12):
+            y[j] = f[j] + beta * (f[j] - x_prev[j])
+            x_prev[j] = f[j]
+        t = t_next
+        if it % check_every == 0:
+            code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, eps)
+            if code != 0:
+                return code, res, bound, it
+    code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, eps)
+    return code, res, bound, it
+
+
+CHUNK = 256  # pairs per parallel work item; scratch buffers are allocated once per chunk
+
+
+@nb.njit(cache=True, parallel=True)
+def _decide_batch(contacts, normals, com, w, mu, fmax, eps, rank_tol, max_iter, check_every,
+                  forces, loss, code, rank):  # type: ignore[no-untyped-def]
+    """Per pair: rank(G), certified decision, forces (M, 4, 3) in the object frame."""
+    m = contacts.shape[0]
+    chunks = (m + CHUNK - 1) // CHUNK
+    for c in nb.prange(chunks):
+        G = np.empty((6, 12))
+        R = np.empty((4, 3, 3))
+        P = np.empty((12, 6))
+        Minv = np.empty((6, 6))
+        GG = np.empty((6, 6))
+        L = np.zeros((6, 6))
+        f = np.empty(12)
+        y = np.empty(12)
+        x_prev = np.empty(12)
+        u = np.empty(6)
+        v = np.empty(6)
+        r = np.empty(6)
+        z = np.empty(6)
+        for p in range(c * CHUNK, min(m, (c + 1) * CHUNK)):
+            pair_grasp_map(contacts[p], normals[p], com, G, R)
+            rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z)
+            for j in range(12):
+                f[j] = 0.0
+            k, res, _, _ = _fista(G, P, Minv, w, f, mu, fmax, eps, max_iter, check_every, u, y, x_prev, r, v)
+            code[p] = k
+            loss[p] = res
+            for i in range(4):
+                for a in range(3):
+                    acc = 0.0
+                    for b in range(3):
+                        acc += R[i, a, b] * f[3 * i + b]
+                    forces[p, i, a] = acc
+
+
+def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings = FastSettings(),
+               progress: bool = False) -> FCResult:
+    """Batched force closure over all M pairs; undecided pairs fall back to Clarabel."""
+    from simgrasp.forceclosure.reference import solve_reference
+
+    nb.set_num_threads(settings.threads or nb.config.NUMBA_NUM_THREADS)
+    m = len(problem)
+    contacts = np.ascontiguousarray(problem.contacts, dtype=np.float64)
+    normals = np.ascontiguousarray(problem.normals, dtype=np.float64)
+    com = np.ascontiguousarray(problem.com, dtype=np.float64)
+    forces = np.zeros((m, 4, 3))
+    loss = np.zeros(m)
+    code = np.zeros(m, dtype=np.int64)
+    rank = np.zeros(m, dtype=np.int64)
+    if m:
+        _decide_batch(contacts, normals, com, problem.wrench, problem.mu, problem.fmax, problem.eps,
+                      problem.rank_tol, settings.max_iter, settings.check_every, forces, loss, code, rank)
+    status = np.where(code == 1, FCStatus.CERT_ACCEPT, np.where(code == 2, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
+    undecided = np.flatnonzero(status == UNDECIDED)
+    quality_value = np.zeros(m)
+    quality_status = np.full(m, FCStatus.OPTIMAL, dtype=np.uint8)
+    unsettled = np.empty(0, dtype=np.int64)
+    if quality and m:
+        k_lo, k_hi, settled = capacity(contacts, normals, com, problem.unit_wrench, problem.mu, problem.fmax,
+                                       settings.quality_rtol, settings.quality_atol, settings.quality_newton)
+        full_rank = rank == 6
+        quality_value = np.where(full_rank, 0.5 * (k_lo + k_hi), 0.0)  # k* = 0 when rank(G) < 6
+        unsettled = np.flatnonzero(~settled & full_rank)
+    if undecided.size or unsettled.size:
+        todo = np.union1d(undecided, unsettled)
+        ref = solve_reference(problem, quality=quality, progress=progress, subset=todo)
+        status[undecided] = ref.status[undecided]
+        loss[undecided] = ref.loss[undecided]
+        forces[undecided] = ref.forces[undecided]
+        if quality:
+            quality_value[unsettled] = ref.quality[unsettled]
+            quality_status[unsettled] = ref.quality_status[unsettled]
+    passed = decide(problem, rank, status, loss)
+    return FCResult(loss=loss, passed=passed, status=status, rank=rank, quality=quality_value, forces=forces,
+                    quality_status=quality_status, undecided=int(undecided.size),
+                    quality_undecided=int(unsettled.size))

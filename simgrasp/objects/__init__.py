@@ -1,0 +1,9 @@
+"""The rigid object: mesh, mass properties, friction, gravity, SDF; the shipped object set.
+
+- model: ObjectModel, load_mesh, make_object (mass from density x volume, COM and inertia of the closed mesh)
+- sdf: SDFGrid, build_sdf, cached_sdf, read_sdfgen (phi < 0 inside)
+- shipped: shipped_objects, load_shipped, shipped_config (models/objects)
+- cache: mesh_key, cached (on-disk caches keyed by mesh content)
+
+May import: simgrasp.errors, simgrasp.config, simgrasp.fileio.
+"""

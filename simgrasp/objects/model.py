@@ -1,0 +1,126 @@
+"""The rigid object: mesh, mass properties, friction, gravity direction and SDF, in the object frame."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from numpy.typing import NDArray
+
+from simgrasp.config import Config
+from simgrasp.errors import InputError
+from simgrasp.objects.sdf import SDFGrid, cached_sdf
+
+MIN_VOLUME = 1e-9  # m^3 (1 mm^3): below this a mesh is treated as having no volume
+
+
+@dataclass(frozen=True)
+class ObjectModel:
+    """Everything the analytic checks need about one object, in its own (mesh) frame."""
+
+    name: str
+    mesh: trimesh.Trimesh
+    mesh_path: str
+    scale: float
+    mass: float  # kg
+    com: NDArray[np.float64]  # (3,) centre of mass
+    inertia: NDArray[np.float64]  # (3, 3) about the centre of mass, object axes, kg m^2
+    friction: float
+    gravity: NDArray[np.float64]  # (3,) unit vector, direction of gravity in the object frame
+    sdf: SDFGrid
+    world_T_object: NDArray[np.float64] | None = field(default=None)  # (4, 4) for scene objects
+
+
+def load_mesh(path: str | Path, scale: float = 1.0, repair: bool = False) -> trimesh.Trimesh:
+    """Load a closed triangle mesh, scaled. Refuses (InputError) what cannot give a true centre of mass.
+
+    With ``repair=True`` the documented repair is: merge duplicate vertices, fill holes, and make
+    the winding consistent and outward. If the result is still not watertight it is refused.
+    An inside-out (negative volume) closed mesh is always re-oriented.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "mesh file not found")
+    if not scale > 0:
+        raise InputError(path, f"scale must be > 0, got {scale}")
+    try:
+        loaded = trimesh.load(path, force="mesh", process=True)
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise InputError(path, f"cannot read mesh ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise InputError(path, "file holds no triangles")
+    mesh = loaded.copy()
+    if not np.all(np.isfinite(mesh.vertices)):
+        raise InputError(path, "mesh has non-finite vertex coordinates")
+    if scale != 1.0:
+        mesh.apply_scale(scale)
+    return checked_solid(mesh, path, repair)
+
+
+def checked_solid(mesh: trimesh.Trimesh, source: str | Path, repair: bool = False) -> trimesh.Trimesh:
+    """Return a watertight, outward-wound mesh with positive volume, or raise InputError."""
+    if not mesh.is_watertight and repair:
+        mesh = mesh.copy()
+        mesh.merge_vertices()
+        trimesh.repair.fill_holes(mesh)
+        trimesh.repair.fix_normals(mesh)
+    if not mesh.is_watertight:
+        raise InputError(source, "mesh is not watertight (has holes or non-manifold edges); "
+                         "its centre of mass would be wrong. Fix the mesh or set object.repair: true")
+    if not mesh.is_winding_consistent:
+        raise InputError(source, "mesh winding is inconsistent; set object.repair: true to fix it")
+    if mesh.volume < 0:
+        mesh = mesh.copy()
+        trimesh.repair.fix_inversion(mesh)
+    if not mesh.volume > MIN_VOLUME:
+        raise InputError(source, f"mesh encloses no volume ({mesh.volume:.3g} m^3); it is flat or degenerate")
+    return mesh
+
+
+def make_object(
+    mesh: trimesh.Trimesh,
+    cfg: Config,
+    *,
+    name: str = "object",
+    mesh_path: str = "",
+    scale: float = 1.0,
+    mass: float | None = None,
+    density: float | None = None,
+    gravity: NDArray[np.float64] | None = None,
+    world_T_object: NDArray[np.float64] | None = None,
+    sdf: SDFGrid | None = None,
+) -> ObjectModel:
+    """Mass properties from the closed mesh; mass is given, or density × volume."""
+    if mass is not None and density is not None:
+        raise InputError(mesh_path or None, "give a mass or a density, not both")
+    if mass is not None and not (np.isfinite(mass) and mass > 0):
+        raise InputError(mesh_path or None, f"mass must be a positive number, got {mass}")
+    if density is not None and not (np.isfinite(density) and density > 0):
+        raise InputError(mesh_path or None, f"density must be a positive number, got {density}")
+    volume = float(mesh.volume)
+    if mass is None:
+        mass = (cfg.object.density if density is None else density) * volume
+    # trimesh's inertia is for unit density about the centre of mass; rescale to the real mass
+    props = mesh.mass_properties
+    inertia = np.asarray(props["inertia"], dtype=np.float64) * (mass / float(props["mass"]))
+    g = np.asarray(cfg.object.gravity if gravity is None else gravity, dtype=np.float64)
+    norm = np.linalg.norm(g)
+    if not (np.all(np.isfinite(g)) and norm > 0):
+        raise InputError(mesh_path or None, "gravity direction must be a finite non-zero vector")
+    if sdf is None:
+        sdf = cached_sdf(mesh, cfg.sdf.spacing, cfg.sdf.padding, cfg.sdf.cache_dir)
+    return ObjectModel(
+        name=name,
+        mesh=mesh,
+        mesh_path=mesh_path,
+        scale=scale,
+        mass=float(mass),
+        com=np.asarray(props["center_mass"], dtype=np.float64),
+        inertia=inertia,
+        friction=cfg.object.friction,
+        gravity=g / norm,
+        sdf=sdf,
+        world_T_object=world_T_object,
+    )

@@ -1,0 +1,9 @@
+"""The dynamic double check in MuJoCo: CoACD hulls, the two-gripper scene, one trial, a run over a file.
+
+- decomposition: convex_parts (CoACD, cached)
+- scene: build_scene (mujoco.MjSpec)
+- trial: run_trial, TrialResult, Trajectory
+- run: simulate_file, run_sim, select_pairs, sim_summary_lines
+
+May import: simgrasp.errors, simgrasp.config, simgrasp.fileio, simgrasp.objects, simgrasp.grasps, simgrasp.gripper.
+"""

@@ -1,0 +1,162 @@
+"""The MuJoCo scene for the dynamic double check, built with mujoco.MjSpec.
+
+One model per object: a free body made of the object's CoACD hulls, carrying the object's real
+mass, centre of mass and inertia (not the hulls' default density), and two instances of the
+gripper MJCF attached as `left/` and `right/`. Each gripper base has a free joint welded to a
+mocap body, so the trial moves the mocap bodies and the grippers follow; the grippers are
+gravity-compensated, so only the object carries the (10 g) load. The pads' friction is μ, cones
+are elliptic and the pad contacts use condim 3, the point-contact-with-friction model of the
+analytic check. The same compiled model serves every pair of the object: a trial only sets the
+mocap poses and the initial joint positions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from simgrasp.config import SimConfig
+from simgrasp.gripper.geometry import GripperGeometry
+from simgrasp.gripper.mjcf import mjcf_path
+from simgrasp.sim.decomposition import ConvexParts
+
+SIDES = ("left", "right")
+CONDIM_POINT_CONTACT = 3
+
+
+@dataclass(frozen=True)
+class SimObject:
+    """The object in its own frame: hulls, mass (kg), com (3,), inertia (3, 3) about the com, μ."""
+
+    parts: ConvexParts
+    mass: float
+    com: NDArray[np.float64]
+    inertia: NDArray[np.float64]
+    friction: float
+
+
+@dataclass(frozen=True)
+class SceneIndex:
+    """Ids into the compiled model that a trial needs."""
+
+    object_body: int
+    object_qpos: int  # start of the object's free-joint qpos (7)
+    object_dof: int  # start of its 6 dofs
+    object_geoms: NDArray[np.int64]
+    base_body: tuple[int, int]
+    base_qpos: tuple[int, int]
+    mocap: tuple[int, int]  # mocap indices (model.body_mocapid)
+    finger_qpos: NDArray[np.int64]  # (2, 2): [side, finger]
+    actuators: NDArray[np.int64]  # (2, 2): [side, finger]
+    gripper_geoms: tuple[NDArray[np.int64], NDArray[np.int64]]  # collision geoms of each gripper
+    table_geom: int  # -1 without a table
+
+
+def principal_inertia(inertia: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Diagonal inertia (3,) and the quaternion (w, x, y, z) of its principal axes in the body frame."""
+    values, vectors = np.linalg.eigh(0.5 * (inertia + inertia.T))
+    if np.linalg.det(vectors) < 0:
+        vectors[:, 0] *= -1
+    xyzw = Rotation.from_matrix(vectors).as_quat()
+    return np.maximum(values, 1e-12), np.array([xyzw[3], xyzw[0], xyzw[1], xyzw[2]])
+
+
+def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig, fmax: float,
+                table_height: float | None = None) -> tuple[mujoco.MjModel, SceneIndex]:
+    """Compile the two-gripper scene for one object (object frame = world frame at the start).
+
+    The finger actuators' force range is ±fmax, the analytic check's force cap, whatever the
+    gripper file says, so that both checks test the same claim.
+    """
+    spec = mujoco.MjSpec()
+    spec.modelname = "simgrasp_trial"
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    opt = spec.option
+    opt.timestep = cfg.timestep
+    opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{cfg.integrator.upper()}")
+    opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    opt.impratio = cfg.impratio
+    opt.iterations = cfg.iterations
+    opt.gravity = [0.0, 0.0, 0.0]
+
+    body = spec.worldbody.add_body(name="object")
+    body.add_freejoint(name="object")
+    body.explicitinertial = True
+    body.mass = obj.mass
+    body.ipos = obj.com
+    diag, quat = principal_inertia(obj.inertia)
+    body.inertia = diag
+    body.iquat = quat
+    for k, (v, f) in enumerate(zip(obj.parts.vertices, obj.parts.faces)):
+        spec.add_mesh(name=f"hull_{k}", uservert=v.reshape(-1).tolist(), userface=f.reshape(-1).tolist())
+        body.add_geom(name=f"hull_{k}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"hull_{k}",
+                      friction=[obj.friction, 0.005, 0.0001], condim=CONDIM_POINT_CONTACT,
+                      solref=list(cfg.contact_solref), rgba=[0.8, 0.6, 0.3, 1])
+    if table_height is not None:
+        spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1, 1, 0.01],
+                                pos=[0, 0, table_height], friction=[obj.friction, 0.005, 0.0001],
+                                condim=CONDIM_POINT_CONTACT, solref=list(cfg.contact_solref))
+    for side in SIDES:
+        child = mujoco.MjSpec.from_file(str(mjcf_path(gripper)))
+        frame = spec.worldbody.add_frame()
+        base = frame.attach_body(child.body("base"), f"{side}/", "")
+        base.add_freejoint(name=f"{side}/base")
+        spec.worldbody.add_body(name=f"{side}/mocap", mocap=True)
+        weld = spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, name1=f"{side}/mocap", name2=f"{side}/base",
+                                 objtype=mujoco.mjtObj.mjOBJ_BODY, solref=[0.005, 1.0])
+        # anchor 0, relative pose identity (the base sits exactly on its mocap body), torquescale 1
+        data = np.zeros(len(weld.data))
+        data[6] = 1.0
+        data[10] = 1.0
+        weld.data = data
+    for b in spec.bodies:
+        if b.name.startswith(SIDES):
+            b.gravcomp = 1.0
+    for actuator in spec.actuators:
+        actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        actuator.forcerange = [-fmax, fmax]
+    for g in spec.geoms:
+        if g.name.endswith("_pad"):
+            g.condim = CONDIM_POINT_CONTACT
+            g.friction = [obj.friction, 0.005, 0.0001]
+            g.solref = list(cfg.contact_solref)
+    model = spec.compile()
+    return model, _index(model, table_height is not None)
+
+
+def _index(model: mujoco.MjModel, has_table: bool) -> SceneIndex:
+    obj_body = model.body("object").id
+    obj_joint = model.joint("object")
+    geom_body = model.geom_bodyid
+    collidable = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+
+    def subtree_geoms(root: int) -> NDArray[np.int64]:
+        bodies = [b for b in range(model.nbody) if _has_ancestor(model, b, root)]
+        return np.flatnonzero(np.isin(geom_body, bodies) & collidable)
+
+    bases = tuple(model.body(f"{s}/base").id for s in SIDES)
+    return SceneIndex(
+        object_body=obj_body,
+        object_qpos=int(obj_joint.qposadr[0]),
+        object_dof=int(obj_joint.dofadr[0]),
+        object_geoms=np.flatnonzero(geom_body == obj_body),
+        base_body=bases,  # type: ignore[arg-type]
+        base_qpos=tuple(int(model.joint(f"{s}/base").qposadr[0]) for s in SIDES),  # type: ignore[arg-type]
+        mocap=tuple(int(model.body_mocapid[model.body(f"{s}/mocap").id]) for s in SIDES),  # type: ignore[arg-type]
+        finger_qpos=np.array([[model.joint(f"{s}/finger_{k}").qposadr[0] for k in (1, 2)] for s in SIDES]),
+        actuators=np.array([[model.actuator(f"{s}/finger_{k}").id for k in (1, 2)] for s in SIDES]),
+        gripper_geoms=(subtree_geoms(bases[0]), subtree_geoms(bases[1])),
+        table_geom=model.geom("table").id if has_table else -1,
+    )
+
+
+def _has_ancestor(model: mujoco.MjModel, body: int, root: int) -> bool:
+    while body != 0:
+        if body == root:
+            return True
+        body = int(model.body_parentid[body])
+    return root == 0
