@@ -14,6 +14,8 @@ from simgrasp.errors import InputError
 from simgrasp.objects.sdf import SDFGrid, cached_sdf
 
 MIN_VOLUME = 1e-9  # m^3 (1 mm^3): below this a mesh is treated as having no volume
+MAX_EXTENT = 1.0  # m: a larger object is beyond any parallel-jaw gripper (and usually in millimetres)
+MAX_SDF_NODES = 30_000_000  # about 0.7 GB of nodes and values while the grid is built
 
 
 @dataclass(frozen=True)
@@ -59,24 +61,85 @@ def load_mesh(path: str | Path, scale: float = 1.0, repair: bool = False) -> tri
     return checked_solid(mesh, path, repair)
 
 
+def open_edge_loops(mesh: trimesh.Trimesh) -> tuple[int, int]:
+    """(holes, open edges): boundary edges (used by one face) and the loops they form."""
+    edges = mesh.edges_sorted
+    open_rows = trimesh.grouping.group_rows(edges, require_count=1)
+    if len(open_rows) == 0:
+        return 0, 0
+    boundary = edges[open_rows]
+    loops = trimesh.graph.connected_components(boundary, min_len=1)
+    return len(loops), len(boundary)
+
+
+def merged_bodies(mesh: trimesh.Trimesh, source: str | Path) -> trimesh.Trimesh:
+    """One solid from a mesh of several closed bodies (convex pieces that overlap, as VHACD writes).
+
+    Overlapping bodies would give a wrong SDF (inside one body, outside another: φ > 0 in the
+    solid) and a wrong mass. Their boolean union (manifold3d) is the solid they describe; disjoint
+    bodies come through unchanged.
+    """
+    bodies = mesh.split(only_watertight=False)
+    if len(bodies) <= 1:
+        return mesh
+    if not all(b.is_watertight for b in bodies):
+        return mesh  # an open piece: the watertightness check below refuses it with its holes
+    for body in bodies:
+        if body.volume < 0:
+            trimesh.repair.fix_inversion(body)
+    try:
+        union = trimesh.boolean.union(bodies, engine="manifold")
+    except Exception as exc:  # noqa: BLE001 - the union engine raises its own types
+        raise InputError(source, f"mesh has {len(bodies)} separate bodies and their union failed "
+                         f"({type(exc).__name__}); merge them into one closed solid") from None
+    if not isinstance(union, trimesh.Trimesh) or not union.is_watertight:
+        raise InputError(source, f"mesh has {len(bodies)} separate bodies whose union is not a closed solid; "
+                         "merge them into one")
+    return union
+
+
 def checked_solid(mesh: trimesh.Trimesh, source: str | Path, repair: bool = False) -> trimesh.Trimesh:
-    """Return a watertight, outward-wound mesh with positive volume, or raise InputError."""
+    """Return a watertight, outward-wound mesh with positive volume, or raise InputError.
+
+    Refuses an object larger than MAX_EXTENT (a mesh in millimetres, most often); several closed
+    bodies are merged into their union first (`merged_bodies`).
+    """
+    extent = float(np.max(mesh.extents))
+    if not extent <= MAX_EXTENT:
+        raise InputError(source, f"mesh is {extent:.4g} m across, more than any parallel-jaw gripper holds "
+                         f"(limit {MAX_EXTENT} m); if it is in millimetres, pass --scale 0.001")
     if not mesh.is_watertight and repair:
         mesh = mesh.copy()
         mesh.merge_vertices()
         trimesh.repair.fill_holes(mesh)
         trimesh.repair.fix_normals(mesh)
     if not mesh.is_watertight:
-        raise InputError(source, "mesh is not watertight (has holes or non-manifold edges); "
-                         "its centre of mass would be wrong. Fix the mesh or set object.repair: true")
+        holes, edges = open_edge_loops(mesh)
+        where = f"{holes} holes ({edges} open edges)" if edges else "non-manifold edges"
+        hint = ("object.repair could not close them; fix the mesh" if repair
+                else "fix the mesh or set object.repair: true")
+        raise InputError(source, f"mesh is not watertight: {where}; its centre of mass would be wrong. {hint}")
     if not mesh.is_winding_consistent:
-        raise InputError(source, "mesh winding is inconsistent; set object.repair: true to fix it")
+        raise InputError(source, "mesh winding is inconsistent; " + (
+            "object.repair could not fix it" if repair else "set object.repair: true to fix it"))
+    mesh = merged_bodies(mesh, source)
     if mesh.volume < 0:
         mesh = mesh.copy()
         trimesh.repair.fix_inversion(mesh)
     if not mesh.volume > MIN_VOLUME:
         raise InputError(source, f"mesh encloses no volume ({mesh.volume:.3g} m^3); it is flat or degenerate")
     return mesh
+
+
+def check_sdf_size(mesh: trimesh.Trimesh, spacing: float, padding: float, source: str | Path | None) -> None:
+    """Refuse, before allocating it, an SDF grid over MAX_SDF_NODES; name the spacing that fits."""
+    counts = np.maximum(np.ceil((mesh.extents + 2 * padding) / spacing) + 1, 2)
+    nodes = float(np.prod(counts))
+    if nodes > MAX_SDF_NODES:
+        fits = spacing * (nodes / MAX_SDF_NODES) ** (1 / 3) * 1.05
+        raise InputError(source, f"SDF grid of {' x '.join(str(int(c)) for c in counts)} nodes at sdf.spacing "
+                         f"{spacing:g} m is over the limit of {MAX_SDF_NODES:,}; raise sdf.spacing to about "
+                         f"{fits:.2g} m")
 
 
 def make_object(
@@ -110,6 +173,7 @@ def make_object(
     if not (np.all(np.isfinite(g)) and norm > 0):
         raise InputError(mesh_path or None, "gravity direction must be a finite non-zero vector")
     if sdf is None:
+        check_sdf_size(mesh, cfg.sdf.spacing, cfg.sdf.padding, mesh_path or name)
         sdf = cached_sdf(mesh, cfg.sdf.spacing, cfg.sdf.padding, cfg.sdf.cache_dir)
     return ObjectModel(
         name=name,
