@@ -6,12 +6,15 @@ import argparse
 import os
 import sys
 from pathlib import Path
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
 from simgrasp.config import Config, load_config
 from simgrasp.errors import InputError
+
+if TYPE_CHECKING:
+    from simgrasp.gripper.geometry import GripperGeometry
 from simgrasp.fileio.atomic import atomic_output, check_output_dir, check_output_file
 
 
@@ -78,6 +81,13 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def configured_gripper(cfg: Config, config_path: str | None) -> GripperGeometry:
+    """The configured gripper, resolved once before any work; errors name the config file."""
+    from simgrasp.gripper.geometry import gripper_for
+
+    return gripper_for(cfg.gripper.model, cfg.gripper.max_width, source=config_path or "default config")
+
+
 def cmd_pairs(args: argparse.Namespace) -> int:
     from simgrasp.grasps.array import load_grasps
     from simgrasp.objects.model import load_mesh, make_object
@@ -86,9 +96,10 @@ def cmd_pairs(args: argparse.Namespace) -> int:
     from simgrasp.summary import print_summary
 
     cfg = load_config(args.config)
+    gripper = configured_gripper(cfg, args.config)
     check_output_file(args.out)
     if args.graspnet is not None or args.mesh is None or args.grasps is None:
-        return _pairs_from_graspnet(args, cfg)
+        return _pairs_from_graspnet(args, cfg, gripper)
     grasps = load_grasps(args.grasps, cfg.gripper.max_width)
     ids = np.unique(grasps.object_ids)
     if ids.size > 1:
@@ -97,13 +108,13 @@ def cmd_pairs(args: argparse.Namespace) -> int:
     mesh = load_mesh(args.mesh, args.scale, cfg.object.repair)
     obj = make_object(mesh, cfg, name=Path(args.mesh).stem, mesh_path=str(Path(args.mesh).resolve()),
                       scale=args.scale, mass=args.mass, density=args.density)
-    result = run_pairs(obj, grasps, cfg, progress=not args.no_progress)
+    result = run_pairs(obj, grasps, cfg, progress=not args.no_progress, gripper=gripper)
     out = write_dataset(args.out, result, cfg, source=f"mesh:{args.mesh} grasps:{args.grasps}")
     print_summary(result, out)
     return 0
 
 
-def _pairs_from_graspnet(args: argparse.Namespace, cfg: Config) -> int:
+def _pairs_from_graspnet(args: argparse.Namespace, cfg: Config, gripper: GripperGeometry) -> int:
     from simgrasp.graspnet.input import graspnet_input
     from simgrasp.pipeline import run_pairs
     from simgrasp.store.dataset import write_dataset
@@ -122,7 +133,7 @@ def _pairs_from_graspnet(args: argparse.Namespace, cfg: Config) -> int:
                         mass=args.mass, density=args.density, dataset_sdf=args.dataset_sdf)
     if gn.dropped_too_wide:
         print(f"left out {gn.dropped_too_wide} grasps wider than gripper.max_width {cfg.gripper.max_width} m")
-    result = run_pairs(gn.obj, gn.grasps, cfg, progress=not args.no_progress, scene=gn.scene)
+    result = run_pairs(gn.obj, gn.grasps, cfg, progress=not args.no_progress, scene=gn.scene, gripper=gripper)
     out = write_dataset(args.out, result, cfg, source=gn.source)
     print_summary(result, out)
     return 0
@@ -152,11 +163,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from simgrasp.demo.run import demo_names, run_demo
 
     cfg: Config = load_config(args.config)
+    gripper = configured_gripper(cfg, args.config)
     if args.sim < 0:
         raise InputError(None, f"--sim must be >= 0, got {args.sim}")
     check_output_dir(args.out)
     run_demo(Path(args.out), demo_names(args.objects), cfg, args.grasps, progress=not args.no_progress,
-             sim_trials=args.sim)
+             sim_trials=args.sim, gripper=gripper)
     return 0
 
 
@@ -180,8 +192,12 @@ COMMANDS = {"pairs": cmd_pairs, "graspnet": cmd_graspnet, "sim": cmd_sim, "demo"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from simgrasp import NUMBA_CACHE_NOTE
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    if NUMBA_CACHE_NOTE:
+        print(f"simgrasp: {NUMBA_CACHE_NOTE}", file=sys.stderr)
     try:
         return COMMANDS[args.verb](args)
     except InputError as exc:

@@ -17,6 +17,7 @@ import numpy as np
 
 from simgrasp.config import Config
 from simgrasp.errors import InputError
+from simgrasp.gripper.geometry import GripperGeometry
 from simgrasp.objects.shipped import load_shipped, objects_dir, shipped_config, shipped_objects
 from simgrasp.pipeline import PairsResult
 
@@ -55,7 +56,8 @@ def demo_names(objects: str | None) -> list[str]:
 
 
 def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int = DEMO_GRASPS, progress: bool = False,
-             report: Callable[[str], None] = print, sim_trials: int = DEMO_SIM_TRIALS) -> list[DemoObject]:
+             report: Callable[[str], None] = print, sim_trials: int = DEMO_SIM_TRIALS,
+             gripper: GripperGeometry | None = None) -> list[DemoObject]:
     from simgrasp.objects.model import make_object
     from simgrasp.pipeline import run_pairs
     from simgrasp.sampler import sample_grasps
@@ -71,7 +73,7 @@ def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int = DEMO_GR
         mesh, meta = load_shipped(name)
         ocfg = shipped_config(cfg, meta)
         obj = make_object(mesh, ocfg, name=name, mesh_path=str(meta.mesh_path), mass=meta.mass)
-        sampled = sample_grasps(obj, ocfg, object_rng(cfg.seed, name), count=grasps)
+        sampled = sample_grasps(obj, ocfg, object_rng(cfg.seed, name), count=grasps, gripper=gripper)
         grasps_path = run / f"{name}_grasps.npy"
         sampled.grasps.save(grasps_path)
         report(f"sampled {name}: {sampled.summary()}")
@@ -79,7 +81,7 @@ def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int = DEMO_GR
             report(f"  {name}: fewer than 2 grasps, no pairs")
             done.append(DemoObject(name, grasps_path, sampled.summary(), None, None))
             continue
-        result = run_pairs(obj, sampled.grasps, ocfg, progress=progress)
+        result = run_pairs(obj, sampled.grasps, ocfg, progress=progress, gripper=gripper)
         out = write_dataset(run / f"{name}.h5", result, ocfg, source=f"demo:shipped:{name}")
         print_summary(result, out)
         if sim_trials > 0 and len(result.pairs):

@@ -159,7 +159,10 @@ def load_grasps(path: str | Path, max_width: float) -> Grasps:
     try:
         array = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
-        raise InputError(path, f"cannot read grasp array ({str(exc).splitlines()[0]})") from None
+        text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if "pickle" in text:  # numpy's guess for any file without a .npy header
+            text = "no .npy header"
+        raise InputError(path, f"not an (N, 17) .npy grasp array ({text})") from None
     if not isinstance(array, np.ndarray):
         raise InputError(path, "expected a single .npy array, got an .npz archive")
     validate_grasp_array(array, str(path), max_width)
