@@ -16,13 +16,23 @@ import trimesh
 T = TypeVar("T")
 
 
-def mesh_key(mesh: trimesh.Trimesh, tag: str) -> str:
-    """32 hex digits from the tag (parameters, format version) and the mesh content."""
+def _mesh_hash(mesh: trimesh.Trimesh, tag: str = "") -> "hashlib._Hash":
     h = hashlib.sha256()
-    h.update(f"{tag}|".encode())
+    if tag:
+        h.update(f"{tag}|".encode())
     h.update(np.ascontiguousarray(mesh.vertices, dtype=np.float64).tobytes())
     h.update(np.ascontiguousarray(mesh.faces, dtype=np.int64).tobytes())
-    return h.hexdigest()[:32]
+    return h
+
+
+def mesh_key(mesh: trimesh.Trimesh, tag: str) -> str:
+    """32 hex digits from the tag (parameters, format version) and the mesh content."""
+    return _mesh_hash(mesh, tag).hexdigest()[:32]
+
+
+def mesh_sha256(mesh: trimesh.Trimesh) -> str:
+    """SHA-256 of the mesh content: float64 vertices (V, 3) then int64 faces (F, 3), C order."""
+    return _mesh_hash(mesh).hexdigest()
 
 
 def cached(cache_dir: str | Path | None, key: str, build: Callable[[], T],

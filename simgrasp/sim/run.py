@@ -15,6 +15,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import trimesh
 import yaml
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
@@ -25,6 +26,7 @@ from simgrasp.errors import InputError
 from simgrasp.fileio.atomic import atomic_output
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import GripperGeometry, gripper_for
+from simgrasp.objects.cache import mesh_sha256
 from simgrasp.objects.model import load_mesh
 from simgrasp.sim.decomposition import convex_parts
 from simgrasp.sim.scene import SimObject, build_scene
@@ -80,10 +82,12 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
             grasps = Grasps(np.asarray(h5["grasps"][()], dtype=np.float64).reshape(-1, 17))
             index = np.asarray(h5["pairs/index"][()]).reshape(-1, 2)
             passed = np.asarray(h5["pairs/fc/passed"][()], dtype=bool).reshape(-1)
+            stored_mesh = stored_object_mesh(o)
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
     check_sim_input(path, mass, com, inertia, friction, gravity, world, grasps, index, passed)
-    mesh = load_mesh(mesh_path, scale, cfg.object.repair)
+    mesh = stored_mesh if stored_mesh is not None else load_mesh(mesh_path, scale, cfg.object.repair)
+    check_mesh_unchanged(path, mesh_path, scale, mesh, cfg)
     parts = convex_parts(mesh, cfg.coacd, name=mesh_path)
     if world is None:
         world = gravity_aligned(gravity)
@@ -91,6 +95,33 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
         world = world.copy()
         world[:3, 3] = 0.0
     return SimInput(SimObject(parts, mass, com, inertia, friction), grasps, index.astype(np.int32), passed, world)
+
+
+def stored_object_mesh(group: h5py.Group) -> trimesh.Trimesh | None:
+    """The mesh the pipeline used, from /object/vertices and /object/faces (None in older files).
+
+    Checked against /object's mesh_sha256, so a damaged copy is refused rather than simulated.
+    """
+    if "vertices" not in group or "faces" not in group:
+        return None
+    mesh = trimesh.Trimesh(np.asarray(group["vertices"][()], np.float64), np.asarray(group["faces"][()], np.int64),
+                           process=False)
+    if "mesh_sha256" in group.attrs and mesh_sha256(mesh) != str(group.attrs["mesh_sha256"]):
+        raise ValueError("/object/vertices and /object/faces do not match /object mesh_sha256")
+    return mesh
+
+
+def check_mesh_unchanged(path: Path, mesh_path: str, scale: float, mesh: trimesh.Trimesh, cfg: Config) -> None:
+    """Refuse a file whose mesh file, still at its stored path, no longer holds the mesh it was made from."""
+    if not mesh_path or not Path(mesh_path).is_file():
+        return  # the file is self-contained: the stored mesh is simulated
+    try:
+        current = load_mesh(mesh_path, scale, cfg.object.repair)
+    except InputError:
+        current = None
+    if current is None or mesh_sha256(current) != mesh_sha256(mesh):
+        raise InputError(path, f"the mesh file {mesh_path} changed since this dataset was written "
+                         "(its content no longer matches /object mesh_sha256); rerun `simgrasp pairs` on it")
 
 
 def check_sim_input(path: Path, mass: float, com: NDArray[np.float64], inertia: NDArray[np.float64], friction: float,
@@ -279,7 +310,7 @@ def simulate_file(path: str | Path, cfg: Config | None = None, select: str = "pa
     if record_dir is not None and Path(record_dir).exists() and not Path(record_dir).is_dir():
         raise InputError(record_dir, "--record must be a directory, and this is a file")
     inp = read_sim_input(path, cfg)
-    gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
+    gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width, source=str(path))
     selected = select_pairs(inp.passed, select, cfg)
     summary = run_sim(inp, selected, cfg, gripper, None if record_dir is None else Path(record_dir), progress)
     write_sim(path, summary)

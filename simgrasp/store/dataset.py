@@ -1,19 +1,48 @@
-"""The HDF5 dataset file (schema in DESIGN.md), written atomically: a temp file, then a rename."""
+"""The HDF5 dataset file (schema in README 'Dataset format'), written atomically: a temp file, then a rename.
+
+Every dataset states its units (and frame, where it has one) as attributes, and every coded
+dataset its code table.
+"""
 
 from __future__ import annotations
 
 import datetime as dt
+from enum import IntEnum
 from pathlib import Path
 
 import h5py
 import numpy as np
 
 from simgrasp import SCHEMA_VERSION, __version__
+from simgrasp.collision.rules import Rule
 from simgrasp.config import Config
 from simgrasp.fileio.atomic import atomic_output
+from simgrasp.forceclosure.contacts import JawContact
+from simgrasp.forceclosure.problem import FCStatus
+from simgrasp.objects.cache import mesh_sha256
 from simgrasp.pipeline import PairsResult
 
 SIM_NOT_RUN = -1
+
+GRASP_COLUMNS = ("score", "width", "height", "depth", "r00", "r01", "r02", "r10", "r11", "r12", "r20", "r21",
+                 "r22", "tx", "ty", "tz", "object_id")
+
+
+def code_table(codes: type[IntEnum]) -> str:
+    """'0 ok, 1 missed, ...': an IntEnum as the text of a `codes` attribute."""
+    return ", ".join(f"{int(c)} {c.name.lower()}" for c in codes)
+
+
+def describe(dataset: h5py.Dataset | h5py.Group, units: str, frame: str | None = None,
+             codes: str | None = None, doc: str | None = None) -> None:
+    """The attributes every dataset carries: units and frame, its code table when it holds codes."""
+    dataset.attrs["units"] = units
+    if frame is not None:
+        dataset.attrs["frame"] = frame
+    if codes is not None:
+        dataset.attrs["codes"] = codes
+    if doc is not None:
+        dataset.attrs["doc"] = doc
 
 
 def write_dataset(path: str | Path, result: PairsResult, cfg: Config, source: str) -> Path:
@@ -35,40 +64,63 @@ def _fill(h5: h5py.File, result: PairsResult, cfg: Config, source: str) -> None:
     g_obj.attrs["name"] = obj.name
     g_obj.attrs["mesh_path"] = obj.mesh_path
     g_obj.attrs["scale"] = obj.scale
-    g_obj.create_dataset("mass", data=np.float64(obj.mass))
-    g_obj.create_dataset("com", data=obj.com)
-    g_obj.create_dataset("inertia", data=obj.inertia)
-    g_obj.create_dataset("friction", data=np.float64(obj.friction))
-    g_obj.create_dataset("gravity", data=obj.gravity)
+    g_obj.attrs["mesh_sha256"] = mesh_sha256(obj.mesh)
+    g_obj.attrs["frame"] = "object: the mesh frame, metres"
+    describe(g_obj.create_dataset("vertices", data=np.asarray(obj.mesh.vertices, np.float64)), "m", "object",
+             doc="(V, 3) the mesh as the pipeline used it (scaled, repaired, merged), so the file is self-contained")
+    describe(g_obj.create_dataset("faces", data=np.asarray(obj.mesh.faces, np.int32)), "1",
+             doc="(F, 3) vertex indices, outward winding")
+    describe(g_obj.create_dataset("mass", data=np.float64(obj.mass)), "kg")
+    describe(g_obj.create_dataset("com", data=obj.com), "m", "object", doc="(3,) centre of mass")
+    describe(g_obj.create_dataset("inertia", data=obj.inertia), "kg m^2", "object axes about the centre of mass")
+    describe(g_obj.create_dataset("friction", data=np.float64(obj.friction)), "1", doc="Coulomb coefficient mu")
+    describe(g_obj.create_dataset("gravity", data=obj.gravity), "1", "object",
+             doc="(3,) unit direction of gravity")
     if obj.world_T_object is not None:
-        g_obj.create_dataset("world_T_object", data=obj.world_T_object)
+        describe(g_obj.create_dataset("world_T_object", data=obj.world_T_object), "m", "world (table) <- object",
+                 doc="(4, 4) maps object-frame points into the world (table, z up) frame")
 
-    h5.create_dataset("grasps", data=result.grasps.array)
-    h5.create_dataset("grasp_jaw_status", data=result.grasp_contacts.status)
+    grasps = h5.create_dataset("grasps", data=result.grasps.array)
+    describe(grasps, "m (width, height, depth, t), 1 (score, R, object_id)", "object",
+             doc="(N, 17) GraspNet-1B rows after NMS; R's columns: approach x, closing y, z = x cross y")
+    grasps.attrs["columns"] = np.array(GRASP_COLUMNS, dtype=h5py.string_dtype())
+    describe(h5.create_dataset("grasp_jaw_status", data=result.grasp_contacts.status), "code",
+             codes=code_table(JawContact), doc="(N, 2) contact search per jaw")
     n_grasps = len(result.grasps)
     collision = result.collision.grasp_status if result.collision is not None else np.zeros(n_grasps, np.uint8)
-    h5.create_dataset("grasp_collision", data=collision.astype(np.uint8).reshape(n_grasps))
+    describe(h5.create_dataset("grasp_collision", data=collision.astype(np.uint8).reshape(n_grasps)), "code",
+             codes=code_table(Rule), doc="(N,) the first collision rule each grasp failed")
 
     m = len(result.pairs)
     g_pairs = h5.create_group("pairs")
-    g_pairs.create_dataset("index", data=result.pairs.index.astype(np.int32).reshape(m, 2))
-    g_pairs.create_dataset("d_c2c", data=result.pairs.d_c2c)
-    g_pairs.create_dataset("d_w2w", data=result.pairs.d_w2w)
-    g_pairs.create_dataset("contacts", data=result.contacts.reshape(m, 4, 3))
-    g_pairs.create_dataset("normals", data=result.normals.reshape(m, 4, 3))
+    describe(g_pairs.create_dataset("index", data=result.pairs.index.astype(np.int32).reshape(m, 2)), "1",
+             doc="(M, 2) rows of /grasps")
+    describe(g_pairs.create_dataset("d_c2c", data=result.pairs.d_c2c), "m",
+             doc="(M,) centre distance plus alpha times the closing-axis term")
+    describe(g_pairs.create_dataset("d_w2w", data=result.pairs.d_w2w), "m", doc="(M,) wrist distance")
+    describe(g_pairs.create_dataset("contacts", data=result.contacts.reshape(m, 4, 3)), "m", "object",
+             doc="(M, 4, 3) jaw contacts; 0, 1 of grasp index[:, 0], 2, 3 of index[:, 1]")
+    describe(g_pairs.create_dataset("normals", data=result.normals.reshape(m, 4, 3)), "1", "object",
+             doc="(M, 4, 3) unit normals pointing into the object")
 
     fc = result.fc
     g_fc = g_pairs.create_group("fc")
-    g_fc.create_dataset("loss", data=fc.loss)
-    g_fc.create_dataset("passed", data=fc.passed.astype(bool))
-    g_fc.create_dataset("forces", data=fc.forces.reshape(m, 4, 3))
-    g_fc.create_dataset("status", data=fc.status.astype(np.uint8))
-    g_fc.create_dataset("rank", data=fc.rank.astype(np.int8))
-    g_fc.create_dataset("quality", data=fc.quality)
-    g_fc.create_dataset("quality_status", data=fc.quality_status.astype(np.uint8))
+    describe(g_fc.create_dataset("loss", data=fc.loss), "N, N m (wrench residual norm)",
+             doc="(M,) min ||G f + w_ext||; see README 'Dataset format' for what a rejected pair's value bounds")
+    describe(g_fc.create_dataset("passed", data=fc.passed.astype(bool)), "1", doc="(M,) force closure against k m g")
+    describe(g_fc.create_dataset("forces", data=fc.forces.reshape(m, 4, 3)), "N", "object",
+             doc="(M, 4, 3) contact forces applied to the object")
+    describe(g_fc.create_dataset("status", data=fc.status.astype(np.uint8)), "code", codes=code_table(FCStatus),
+             doc="(M,) the solver's outcome for the decision")
+    describe(g_fc.create_dataset("rank", data=fc.rank.astype(np.int8)), "1", doc="(M,) rank of the grasp map G")
+    describe(g_fc.create_dataset("quality", data=fc.quality), "multiples of the object's weight",
+             doc="(M,) k*, the largest load along gravity the contacts hold (0 when rank(G) < 6)")
+    describe(g_fc.create_dataset("quality_status", data=fc.quality_status.astype(np.uint8)), "code",
+             codes=code_table(FCStatus), doc="(M,) the solver's outcome for k*")
 
     g_sim = g_pairs.create_group("sim")
-    g_sim.create_dataset("outcome", data=np.full(m, SIM_NOT_RUN, dtype=np.int8))
+    describe(g_sim.create_dataset("outcome", data=np.full(m, SIM_NOT_RUN, dtype=np.int8)), "code",
+             codes="-1 not run", doc="(M,) `simgrasp sim` fills it")
 
     g_stats = h5.create_group("stats")
     for key, value in result.stats.items():
