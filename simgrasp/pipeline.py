@@ -44,6 +44,15 @@ def pair_contacts(gc: GraspContacts, index: NDArray[np.int32]) -> tuple[NDArray[
     return contacts, normals
 
 
+def closed_widths(grasps: Grasps, gc: GraspContacts) -> NDArray[np.float64]:
+    """(N,) each gripper's finger gap once closed on its two contacts (along its closing axis).
+
+    A grasp without both contacts keeps its own width; its pairs are dropped at the contact stage.
+    """
+    gap = np.abs(np.einsum("ni,ni->n", gc.points[:, 1] - gc.points[:, 0], grasps.rotations[:, :, 1]))
+    return np.where(gc.ok, gap, grasps.widths)
+
+
 def without_distance_pruning(cfg: PairingConfig) -> PairingConfig:
     """The pairing config with every threshold off: all n(n-1)/2 pairs are kept."""
     inf = float("inf")
@@ -73,16 +82,16 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
     pairs = form_pairs(grasps, cfg.pairing if cfg.pairing.distance_pruning else without_distance_pruning(cfg.pairing))
     n_distance = len(pairs)
     lap("pairing")
-    collision = collision_stage(obj, grasps, pairs.index, cfg, gripper, scene)
+    gc = find_contacts(grasps, obj.sdf, cfg.contacts.tolerance, cfg.contacts.step_fraction)
+    lap("contacts")
+    collision = collision_stage(obj, grasps, pairs.index, cfg, gripper, scene, closed_widths(grasps, gc))
     pairs = pairs.subset(collision.keep)
     n_collision = len(pairs)
     lap("collision")
-    gc = find_contacts(grasps, obj.sdf, cfg.contacts.tolerance, cfg.contacts.step_fraction)
     grasp_ok = gc.ok
     keep = grasp_ok[pairs.index[:, 0]] & grasp_ok[pairs.index[:, 1]]
     pairs = pairs.subset(keep)
     contacts, normals = pair_contacts(gc, pairs.index)
-    lap("contacts")
     problem = make_problem(contacts, normals, obj.com, obj.mass, obj.gravity, obj.friction, cfg.force_closure)
     fc = solve_force_closure(problem, cfg.force_closure.solver, cfg.force_closure.quality, progress=progress,
                              cfg=cfg.force_closure)

@@ -200,23 +200,48 @@ def pair_rules(grasp_status: NDArray[np.uint8], index: NDArray[np.integer]) -> N
     return np.where(a == 0, b, np.where(b == 0, a, np.minimum(a, b))).astype(np.uint8)
 
 
+def grippers_collide_any_order(open_parts: GripperParts, closed_parts: GripperParts | None,
+                               index: NDArray[np.integer], clearance: float) -> NDArray[np.bool_]:
+    """(M,) the pair's grippers meet in some state: both open, both closed, or one of each.
+
+    Whichever gripper closes first, the pair must be free in every state it passes through.
+    closed_parts None: the open state only.
+    """
+    index = np.asarray(index).reshape(-1, 2)
+    if closed_parts is None:
+        return grippers_collide(open_parts, index, clearance)
+    n = len(open_parts)
+    both = open_parts.stacked(closed_parts)  # rows 0..N-1 open, N..2N-1 closed
+    a, b = index[:, :1], index[:, 1:]
+    states = np.concatenate([np.hstack([a, b]), np.hstack([a + n, b + n]),
+                             np.hstack([a, b + n]), np.hstack([a + n, b])])
+    return grippers_collide(both, states, clearance).reshape(4, -1).any(axis=0)
+
+
 def prune_collisions(grasps: Grasps, index: NDArray[np.integer], sdf: SDFGrid, gripper: GripperGeometry,
                      cfg: CollisionConfig, table: Plane | None = None,
-                     obstacles: Sequence[Obstacle] = ()) -> CollisionResult:
-    """Every rule on N grasps (object frame) and the M candidate pairs index (M, 2)."""
+                     obstacles: Sequence[Obstacle] = (),
+                     closed_widths: NDArray[np.float64] | None = None) -> CollisionResult:
+    """Every rule on N grasps (object frame) and the M candidate pairs index (M, 2).
+
+    closed_widths (N,): each gripper's finger gap once closed on its contacts; gripper against
+    gripper is then checked open, closed and mixed (`grippers_collide_any_order`).
+    """
     parts = gripper_parts(grasps, gripper, cfg.opening_margin)
     regions = closing_regions(grasps, gripper, cfg.opening_margin)
     grasp_status = check_grasps(parts, regions, sdf, cfg, table, obstacles)
     index = np.asarray(index).reshape(-1, 2)
     pair_status = pair_rules(grasp_status, index)
     free = np.flatnonzero(pair_status == Rule.FREE)
-    hit = grippers_collide(parts, index[free], cfg.clearance)
+    closed = None if closed_widths is None else gripper_parts(grasps, gripper, cfg.opening_margin, closed_widths)
+    hit = grippers_collide_any_order(parts, closed, index[free], cfg.clearance)
     pair_status[free[hit]] = Rule.GRIPPER_GRIPPER
     return CollisionResult(grasp_status, pair_status)
 
 
 def collision_stage(obj: ObjectModel, grasps: Grasps, index: NDArray[np.integer], cfg: Config,
-                    gripper: GripperGeometry, scene: CollisionScene | None = None) -> CollisionResult:
+                    gripper: GripperGeometry, scene: CollisionScene | None = None,
+                    closed_widths: NDArray[np.float64] | None = None) -> CollisionResult:
     """The pipeline's collision stage, as configured: off, or every rule on the distance-pruned pairs.
 
     gripper: resolved once where the pipeline starts (`simgrasp.gripper.geometry.gripper_for`).
@@ -230,4 +255,4 @@ def collision_stage(obj: ObjectModel, grasps: Grasps, index: NDArray[np.integer]
     if cfg.collision.table:
         table = scene.table if scene is not None and scene.table is not None else support_plane(obj.mesh.vertices, obj.gravity)
     obstacles = scene.obstacles if scene is not None else ()
-    return prune_collisions(grasps, index, obj.sdf, gripper, cfg.collision, table, obstacles)
+    return prune_collisions(grasps, index, obj.sdf, gripper, cfg.collision, table, obstacles, closed_widths)

@@ -99,6 +99,15 @@ class GripperParts:
         """The grippers of the given grasp rows."""
         return GripperParts(self.boxes.take(rows), self.wrist.take(rows))
 
+    def stacked(self, other: "GripperParts") -> "GripperParts":
+        """These N grippers, then the other's K: rows 0..N-1 and N..N+K-1."""
+        b, o = self.boxes, other.boxes
+        return GripperParts(
+            Boxes(np.concatenate([b.centre, o.centre]), np.concatenate([b.rotation, o.rotation]),
+                  np.concatenate([b.half, o.half])),
+            Capsules(np.concatenate([self.wrist.ends, other.wrist.ends]),
+                     np.concatenate([self.wrist.radius, other.wrist.radius])))
+
     def object_T_boxes(self) -> NDArray[np.float64]:
         """(N, 3, 4, 4) poses of finger 1, finger 2 and the palm."""
         return self.boxes.frame_T_box()
@@ -138,12 +147,16 @@ def _in_object(grasps: Grasps, local: NDArray[np.float64]) -> NDArray[np.float64
     return np.einsum("nij,nkj->nki", grasps.rotations, local) + grasps.translations[:, None, :]
 
 
-def gripper_parts(grasps: Grasps, gripper: GripperGeometry, margin: float) -> GripperParts:
-    """Fingers, palm and wrist proxy of each grasp's gripper, opened to `opening_widths`."""
+def gripper_parts(grasps: Grasps, gripper: GripperGeometry, margin: float,
+                  opening: NDArray[np.float64] | None = None) -> GripperParts:
+    """Fingers, palm and wrist proxy of each grasp's gripper, opened to `opening_widths`.
+
+    opening (N,): the finger gap to place them at instead, e.g. closed on the contacts.
+    """
     n = len(grasps)
     f, p, w = gripper.fingers, gripper.palm, gripper.wrist
     d = grasps.depths
-    half_open = 0.5 * opening_widths(grasps, gripper, margin)
+    half_open = 0.5 * (opening_widths(grasps, gripper, margin) if opening is None else np.asarray(opening))
     finger_x = d - 0.5 * f.length
     palm_back = d - f.length - p.depth
     local = np.zeros((n, 5, 3))
