@@ -1,0 +1,283 @@
+"""Bad input never crashes or lies: exit 2, one line naming the input, no partial file, nothing changed.
+
+Also: the file describes itself, a killed write leaves nothing behind, and two grippers are checked
+against each other in every open/closed state.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import trimesh
+import yaml
+from conftest import grasp_row
+
+from simgrasp.cli import main
+from simgrasp.collision.rules import grippers_collide_any_order
+from simgrasp.errors import InputError
+from simgrasp.fileio.atomic import atomic_output
+from simgrasp.grasps.array import Grasps
+from simgrasp.gripper.geometry import load_gripper
+from simgrasp.gripper.placement import gripper_parts
+from simgrasp.objects.model import load_mesh
+from simgrasp.objects.sdf import build_sdf
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def inputs(tmp_path, tall_box, perpendicular_pair):
+    mesh_path = tmp_path / "box.stl"
+    tall_box.export(mesh_path)
+    grasps_path = tmp_path / "grasps.npy"
+    perpendicular_pair.save(grasps_path)
+    config_path = tmp_path / "c.yaml"
+    config_path.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}}))
+    return mesh_path, grasps_path, config_path
+
+
+def one_line_error(capsys, code: int, *names: object) -> str:
+    """Exit code 2, a single stderr line that names every given input, no traceback."""
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("simgrasp: error:"), err
+    assert "Traceback" not in err
+    for name in names:
+        assert str(name) in lines[0], (name, lines[0])
+    return lines[0]
+
+
+def pairs(mesh, grasps, config, out, *extra) -> int:
+    return main(["pairs", "--mesh", str(mesh), "--grasps", str(grasps), "--config", str(config),
+                 "--out", str(out), "--no-progress", "--mass", "0.3", *extra])
+
+
+def test_a_mesh_in_millimetres_is_refused_with_the_scale_to_use(inputs, tmp_path, capsys):
+    _, grasps, config = inputs
+    big = tmp_path / "cube_mm.stl"
+    trimesh.creation.box((60.0, 60.0, 60.0)).export(big)  # a 60 mm cube stored as 60 m
+    out = tmp_path / "o.h5"
+    line = one_line_error(capsys, pairs(big, grasps, config, out), big)
+    assert "--scale 0.001" in line and "60 m across" in line
+    assert not out.exists()
+
+
+def test_an_sdf_grid_too_large_for_memory_names_the_spacing(inputs, tmp_path, capsys):
+    mesh, grasps, _ = inputs
+    config = tmp_path / "fine.yaml"
+    config.write_text(yaml.safe_dump({"sdf": {"spacing": 0.0003, "cache_dir": str(tmp_path / "cache")}}))
+    out = tmp_path / "o.h5"
+    line = one_line_error(capsys, pairs(mesh, grasps, config, out), mesh)
+    assert "raise sdf.spacing" in line
+    assert not out.exists()
+
+
+def open_cylinder(tmp_path: Path) -> Path:
+    """A cylinder without its top cap: one hole of 32 edges that fill_holes cannot close."""
+    cyl = trimesh.creation.cylinder(radius=0.03, height=0.08, sections=32)
+    top = cyl.triangles_center[:, 2] > 0.039
+    path = tmp_path / "open_cylinder.stl"
+    trimesh.Trimesh(cyl.vertices, cyl.faces[~top]).export(path)
+    return path
+
+
+def test_repair_closes_a_small_hole(tmp_path):
+    box = trimesh.creation.box((0.05, 0.05, 0.05))
+    path = tmp_path / "holed_box.stl"
+    trimesh.Trimesh(box.vertices, box.faces[1:]).export(path)  # one triangle missing
+    with pytest.raises(InputError, match="1 holes .*set object.repair: true"):
+        load_mesh(path)
+    repaired = load_mesh(path, repair=True)
+    assert repaired.is_watertight and repaired.volume == pytest.approx(0.05**3, rel=1e-6)  # STL stores float32
+
+
+def test_repair_that_cannot_close_says_what_is_open(tmp_path, inputs, capsys):
+    _, grasps, _ = inputs
+    path = open_cylinder(tmp_path)
+    config = tmp_path / "repair.yaml"
+    config.write_text(yaml.safe_dump({"object": {"repair": True}, "sdf": {"cache_dir": str(tmp_path / "c")}}))
+    line = one_line_error(capsys, pairs(path, grasps, config, tmp_path / "o.h5"), path)
+    assert "1 holes (32 open edges)" in line and "object.repair could not close" in line
+    assert "set object.repair: true" not in line
+
+
+def test_a_textured_obj_loads(tmp_path):
+    box = trimesh.creation.box((0.04, 0.04, 0.04))
+    uv = np.random.default_rng(0).random((len(box.vertices), 2))
+    image = trimesh.visual.texture.SimpleMaterial(image=__import__("PIL.Image").Image.new("RGB", (8, 8), "red"))
+    box.visual = trimesh.visual.TextureVisuals(uv=uv, material=image)
+    path = tmp_path / "textured.obj"
+    box.export(path)
+    assert load_mesh(path).volume == pytest.approx(0.04**3, rel=1e-6)
+
+
+def test_overlapping_bodies_are_merged_into_their_union(tmp_path):
+    """Two convex pieces crossing each other (as VHACD writes them): the SDF is negative inside both."""
+    a = trimesh.creation.box((0.08, 0.02, 0.02))
+    b = trimesh.creation.box((0.02, 0.08, 0.02))
+    path = tmp_path / "cross.stl"
+    trimesh.util.concatenate([a, b]).export(path)
+    mesh = load_mesh(path)
+    assert mesh.body_count == 1
+    assert mesh.volume == pytest.approx(2 * 0.08 * 0.02 * 0.02 - 0.02**3, rel=1e-6)
+    sdf = build_sdf(mesh, 0.002, 0.01)
+    inside = np.array([[0.0, 0.0, 0.0], [0.03, 0.0, 0.0], [0.0, -0.03, 0.0], [0.0, 0.0, 0.005]])
+    phi, _ = sdf.query(inside)
+    assert np.all(phi < -0.004)
+
+
+def test_unwritable_out_is_refused_before_any_work(inputs, tmp_path):
+    """Checked before the pipeline runs. As root, /proc is a folder nobody can create files in."""
+    mesh, grasps, config = inputs
+    if os.geteuid() == 0:
+        locked = Path("/proc")
+    else:
+        locked = tmp_path / "locked"
+        locked.mkdir()
+        locked.chmod(0o555)
+    out = locked / "simgrasp-test-o.h5"
+    proc = subprocess.run(
+        [sys.executable, "-m", "simgrasp.cli", "pairs", "--mesh", str(mesh), "--grasps", str(grasps),
+         "--config", str(config), "--mass", "0.3", "--out", str(out), "--no-progress"],
+        capture_output=True, text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(REPO)}, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "permission denied" in proc.stderr and str(out) in proc.stderr and "Traceback" not in proc.stderr
+    assert "time:" not in proc.stdout  # no stage ran
+    assert not out.exists()
+
+
+def test_read_only_package_and_home_cache_kernels_in_a_temporary_folder(tmp_path, monkeypatch):
+    """numba cannot cache beside the package or in HOME (/proc: unwritable even for root)."""
+    import simgrasp.fileio.numba_cache as numba_cache
+
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr(numba_cache, "PACKAGE_DIR", Path("/proc/simgrasp"))
+    monkeypatch.setattr(Path, "home", staticmethod(lambda: Path("/proc/home")))
+    monkeypatch.setattr(numba_cache.tempfile, "gettempdir", lambda: str(tmp_path))
+    note = numba_cache.ensure_numba_cache()
+    folder = Path(os.environ["NUMBA_CACHE_DIR"])
+    assert folder.parent == tmp_path and folder.is_dir()
+    assert note is not None and "read-only" in note and str(folder) in note
+    monkeypatch.setattr(numba_cache, "PACKAGE_DIR", REPO / "simgrasp")
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    assert numba_cache.ensure_numba_cache() is None  # a writable package: numba's own default
+
+
+def test_kernels_cache_in_numba_cache_dir(tmp_path):
+    """The folder ensure_numba_cache picks is where numba then writes its cache."""
+    code = ("import numpy as np\n"
+            "from simgrasp.collision.primitives import segment_segment_distance\n"
+            "p, q = np.array([[0.0, 0, 0]]), np.array([[1.0, 0, 0]])\n"
+            "print(segment_segment_distance(p, q, p + [0, 1, 0], q + [0, 1, 0])[0])\n")
+    env = {**os.environ, "PYTHONPATH": str(REPO), "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert float(proc.stdout.split()[-1]) == pytest.approx(1.0)
+    assert list((tmp_path / "numba").rglob("*.nbi"))
+
+
+def test_a_config_error_names_the_config_file(inputs, tmp_path, capsys):
+    mesh, grasps, _ = inputs
+    config = tmp_path / "wide.yaml"
+    config.write_text(yaml.safe_dump({"gripper": {"max_width": 0.5}}))
+    line = one_line_error(capsys, pairs(mesh, grasps, config, tmp_path / "o.h5"), config)
+    assert "gripper.max_width" in line and "<config>" not in line
+
+
+def test_random_bytes_are_not_a_grasp_array(inputs, tmp_path, capsys):
+    mesh, _, config = inputs
+    junk = tmp_path / "junk.npy"
+    junk.write_bytes(np.random.default_rng(1).bytes(4096))
+    line = one_line_error(capsys, pairs(mesh, junk, config, tmp_path / "o.h5"), junk)
+    assert "not an (N, 17) .npy grasp array" in line and "allow_pickle" not in line
+
+
+def test_a_killed_writer_leaves_a_temporary_that_the_next_write_removes(tmp_path):
+    target = tmp_path / "out.h5"
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = tmp_path / f".out.h5.{dead.pid}.x1y2.tmp"
+    stale.write_bytes(b"half a file")
+    live = tmp_path / f".out.h5.{os.getpid()}.other.tmp"  # a writer that is still running: kept
+    live.write_bytes(b"in progress")
+    with atomic_output(target) as tmp:
+        tmp.write_bytes(b"done")
+    assert target.read_bytes() == b"done"
+    assert not stale.exists() and live.exists()
+
+
+def test_the_file_describes_itself(inputs, tmp_path):
+    mesh, grasps, config = inputs
+    out = tmp_path / "box.h5"
+    assert pairs(mesh, grasps, config, out) == 0
+    with h5py.File(out) as h5:
+        datasets: list[h5py.Dataset] = []
+        h5.visititems(lambda _, node: datasets.append(node) if isinstance(node, h5py.Dataset) else None)
+        assert len(datasets) >= 20
+        for ds in datasets:
+            assert "units" in ds.attrs, ds.name
+        for name in ("grasp_jaw_status", "grasp_collision", "pairs/fc/status", "pairs/fc/quality_status",
+                     "pairs/sim/outcome"):
+            assert "codes" in h5[name].attrs, name
+        assert "6 gripper_gripper" in h5["grasp_collision"].attrs["codes"]
+        assert "5 cert_reject" in h5["pairs/fc/status"].attrs["codes"]
+        assert [c.decode() if isinstance(c, bytes) else c for c in h5["grasps"].attrs["columns"]][:4] == \
+            ["score", "width", "height", "depth"]
+        assert len(h5["grasps"].attrs["columns"]) == 17
+        assert h5["pairs/contacts"].attrs["frame"] == "object"
+        stored = trimesh.Trimesh(h5["object/vertices"][()], h5["object/faces"][()], process=False)
+    assert stored.volume == pytest.approx(trimesh.load(mesh).volume, rel=1e-9)
+
+
+def test_sim_refuses_a_replaced_mesh_and_runs_from_the_stored_one(inputs, tmp_path, capsys):
+    mesh, grasps, config = inputs
+    out = tmp_path / "box.h5"
+    assert pairs(mesh, grasps, config, out) == 0
+    before = out.read_bytes()
+    trimesh.creation.box((0.05, 0.05, 0.05)).export(mesh)  # another object at the same path
+    capsys.readouterr()
+    line = one_line_error(capsys, main(["sim", str(out), "--select", "1", "--no-progress"]), out, mesh)
+    assert "changed since" in line
+    assert out.read_bytes() == before
+    mesh.unlink()  # the original is gone: the file carries its own mesh
+    assert main(["sim", str(out), "--select", "1", "--no-progress"]) == 0
+    with h5py.File(out) as h5:
+        assert h5["pairs/sim/outcome"][0] in (0, 1)
+
+
+def crossing_grippers() -> tuple[Grasps, float, float]:
+    """Two grasps whose fingers interleave while open and overlap once either gripper closes.
+
+    Grasp A at the origin approaches along +x; grasp B faces it (approach −x) with its fingertips over
+    A's (over 5 of their 6 cm), shifted along y so that B's first finger sits where A's second finger ends up when A closes
+    to a 2 cm gap, and A's second finger between B's two.
+    """
+    g = load_gripper()
+    th, length = g.fingers.thickness, g.fingers.length
+    open_gap, closed_gap, depth = 0.08, 0.02, 0.02
+    shift = (open_gap / 2 + th / 2) + (closed_gap / 2 + th / 2)
+    a = grasp_row([0, 0, 0], [1, 0, 0], [0, 1, 0], open_gap, depth)
+    overlap = length - 0.01  # B's fingertips reach 1 cm short of A's palm and A's of B's
+    b = grasp_row([2 * depth - overlap, shift, 0], [-1, 0, 0], [0, -1, 0], open_gap, depth)
+    return Grasps(np.stack([a, b])), open_gap, closed_gap
+
+
+def test_two_grippers_that_overlap_only_once_closed_are_rejected():
+    grasps, open_gap, closed_gap = crossing_grippers()
+    g = load_gripper()
+    opened = gripper_parts(grasps, g, 0.0, np.full(2, open_gap))
+    closed = gripper_parts(grasps, g, 0.0, np.full(2, closed_gap))
+    index = np.array([[0, 1]])
+    assert not grippers_collide_any_order(opened, None, index, 0.0)[0]  # open: the old check passed it
+    assert grippers_collide_any_order(opened, closed, index, 0.0)[0]
+    # and each mixed state alone: A closed against B open, A open against B closed
+    for a_closed in (True, False):
+        mixed = gripper_parts(grasps, g, 0.0, np.array([closed_gap, open_gap] if a_closed else [open_gap, closed_gap]))
+        assert grippers_collide_any_order(mixed, None, index, 0.0)[0]
