@@ -281,3 +281,86 @@ def test_two_grippers_that_overlap_only_once_closed_are_rejected():
     for a_closed in (True, False):
         mixed = gripper_parts(grasps, g, 0.0, np.array([closed_gap, open_gap] if a_closed else [open_gap, closed_gap]))
         assert grippers_collide_any_order(mixed, None, index, 0.0)[0]
+
+
+def children_of(pid: int) -> list[int]:
+    """Live (not zombie) processes whose parent is `pid`, from /proc."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if fields[0] != "Z" and int(fields[1]) == pid:
+            found.append(int(stat.parent.name))
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.fixture
+def busy_file(tmp_path, tall_box):
+    """A tall box with eight face grasps along its height: enough pairs for two workers to be busy."""
+    mesh = tmp_path / "box.stl"
+    tall_box.export(mesh)
+    rows = [grasp_row([0, 0, z], [0, 1, 0] if i % 2 else [1, 0, 0], [1, 0, 0] if i % 2 else [0, 1, 0], 0.07)
+            for i, z in enumerate(np.linspace(-0.08, 0.08, 8))]
+    grasps = tmp_path / "grasps.npy"
+    Grasps(np.stack(rows)).save(grasps)
+    config = tmp_path / "c.yaml"
+    config.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "sdf")},
+                                      "coacd": {"cache_dir": str(tmp_path / "coacd")}, "sim": {"workers": 2}}))
+    out = tmp_path / "box.h5"
+    assert pairs(mesh, grasps, config, out) == 0
+    with h5py.File(out) as h5:
+        assert len(h5["pairs/index"]) >= 6
+    return out
+
+
+def start_sim(path: Path) -> tuple[subprocess.Popen, list[int]]:
+    """`simgrasp sim` in its own session, once both of its workers run."""
+    proc = subprocess.Popen([sys.executable, "-m", "simgrasp.cli", "sim", str(path), "--select", "all", "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            env={**os.environ, "PYTHONPATH": str(REPO)})
+    for _ in range(600):
+        workers = children_of(proc.pid)
+        if len(workers) >= 2:
+            return proc, workers
+        assert proc.poll() is None, proc.communicate()
+        __import__("time").sleep(0.1)
+    proc.kill()
+    raise AssertionError("the sim never started two workers")
+
+
+def wait_gone(pids: list[int], seconds: float = 10.0) -> list[int]:
+    for _ in range(int(seconds / 0.1)):
+        left = [p for p in pids if alive(p)]
+        if not left:
+            return []
+        __import__("time").sleep(0.1)
+    return left
+
+
+def test_kill_9_of_sim_leaves_no_worker_alive(busy_file):
+    before = busy_file.read_bytes()
+    proc, workers = start_sim(busy_file)
+    os.kill(proc.pid, 9)
+    proc.wait(timeout=10)
+    assert wait_gone(workers) == []
+    assert busy_file.read_bytes() == before
+
+
+def test_ctrl_c_of_sim_exits_130_and_keeps_the_file(busy_file):
+    before = busy_file.read_bytes()
+    proc, workers = start_sim(busy_file)
+    os.killpg(proc.pid, 2)  # SIGINT to the process group, as a terminal's Ctrl-C
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "interrupted" in err
+    assert wait_gone(workers) == []
+    assert busy_file.read_bytes() == before
+    assert not list(busy_file.parent.glob(".box.h5.*.tmp"))

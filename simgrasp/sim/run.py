@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import os
 import shutil
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +30,7 @@ from simgrasp.objects.model import load_mesh
 from simgrasp.sim.decomposition import convex_parts
 from simgrasp.sim.scene import SimObject, build_scene
 from simgrasp.sim.trial import HELD, SIM_ERROR, TrialResult, run_trial
+from simgrasp.sim.workers import worker_pool
 
 NOT_RUN = -1
 FIGURES = ("slip_close_translation", "slip_close_rotation", "slip_shake_translation", "slip_shake_rotation",
@@ -271,7 +271,7 @@ def run_sim(inp: SimInput, selected: NDArray[np.int64], cfg: Config, gripper: Gr
         for task in tasks:
             take(_trial_batch(task))
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with worker_pool(workers) as pool:
             for results in pool.map(_trial_batch, tasks):
                 take(results)
     bar.close()
