@@ -111,6 +111,15 @@ def stored_object_mesh(group: h5py.Group) -> trimesh.Trimesh | None:
     return mesh
 
 
+def same_geometry(a: trimesh.Trimesh, b: trimesh.Trimesh) -> bool:
+    """The same mesh content, or the same solid within float32 rounding (a mesh file stores float32)."""
+    if mesh_sha256(a) == mesh_sha256(b):
+        return True
+    return (len(a.vertices) == len(b.vertices) and len(a.faces) == len(b.faces)
+            and np.allclose(a.bounds, b.bounds, rtol=0.0, atol=1e-6)
+            and abs(a.volume - b.volume) <= 1e-5 * abs(b.volume) and abs(a.area - b.area) <= 1e-5 * b.area)
+
+
 def check_mesh_unchanged(path: Path, mesh_path: str, scale: float, mesh: trimesh.Trimesh, cfg: Config) -> None:
     """Refuse a file whose mesh file, still at its stored path, no longer holds the mesh it was made from."""
     if not mesh_path or not Path(mesh_path).is_file():
@@ -119,7 +128,7 @@ def check_mesh_unchanged(path: Path, mesh_path: str, scale: float, mesh: trimesh
         current = load_mesh(mesh_path, scale, cfg.object.repair)
     except InputError:
         current = None
-    if current is None or mesh_sha256(current) != mesh_sha256(mesh):
+    if current is None or not same_geometry(current, mesh):
         raise InputError(path, f"the mesh file {mesh_path} changed since this dataset was written "
                          "(its content no longer matches /object mesh_sha256); rerun `simgrasp pairs` on it")
 
