@@ -71,6 +71,17 @@ def _add_sim(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", action="store_true")
 
 
+def _add_generate(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("generate", help="a whole dataset from one run config (shards, manifest, resume)")
+    p.add_argument("run_config", help="run config YAML (README 'Generating datasets')")
+    p.add_argument("--out", required=True, help="run directory: manifest.json and shards/")
+    p.add_argument("--executor", choices=["local", "ray"], help="where shards run (default: the config's, local)")
+    p.add_argument("--workers", type=int, help="local processes (default: the config's; 0: one per core)")
+    p.add_argument("--resume", action="store_true", help="keep the shards already done, redo the rest")
+    p.add_argument("--force", action="store_true", help="with --resume: accept a changed config, recompute")
+    p.add_argument("--no-progress", action="store_true")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="simgrasp", description=__doc__)
     sub = parser.add_subparsers(dest="verb", required=True)
@@ -78,6 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_graspnet(sub)
     _add_sim(sub)
     _add_demo(sub)
+    _add_generate(sub)
     return parser
 
 
@@ -188,7 +200,21 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"pairs": cmd_pairs, "graspnet": cmd_graspnet, "sim": cmd_sim, "demo": cmd_demo}
+def cmd_generate(args: argparse.Namespace) -> int:
+    from simgrasp.generate.run import generate, summary_lines
+
+    summary = generate(args.run_config, args.out, args.executor, args.workers, args.resume, args.force,
+                       progress=not args.no_progress)
+    for line in summary_lines(summary):
+        print(line)
+    if summary.failed:
+        print(f"simgrasp: {len(summary.failed)} shards failed (see {summary.run_dir / 'manifest.json'})",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+COMMANDS = {"pairs": cmd_pairs, "graspnet": cmd_graspnet, "sim": cmd_sim, "demo": cmd_demo, "generate": cmd_generate}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -180,6 +180,10 @@ def _coerce(value: Any, hint: Any, where: str, source: str) -> Any:
         return value
     if origin is tuple:
         args = typing.get_args(hint)
+        if len(args) == 2 and args[1] is Ellipsis:  # tuple[X, ...]: any length
+            if not isinstance(value, (list, tuple)):
+                raise InputError(source, f"'{where}' must be a list")
+            return tuple(_coerce(v, args[0], where, source) for v in value)
         if not isinstance(value, (list, tuple)) or len(value) != len(args):
             raise InputError(source, f"'{where}' must be a list of {len(args)} numbers")
         return tuple(_coerce(v, a, where, source) for v, a in zip(value, args))
@@ -223,6 +227,13 @@ def _build(cls: type, data: dict[str, Any], prefix: str, source: str) -> Any:
         where = f"{prefix}.{key}" if prefix else key
         kwargs[key] = _coerce(value, hints[key], where, source)
     return cls(**kwargs)
+
+
+def typed_from_mapping(cls: type, data: dict[str, Any], source: str, prefix: str = "") -> Any:
+    """A frozen dataclass from a YAML mapping: unknown keys and wrong types are InputErrors naming the key."""
+    if not isinstance(data, dict):
+        raise InputError(source, f"'{prefix or 'top level'}' must be a mapping")
+    return _build(cls, data, prefix, source)
 
 
 def config_from_dict(data: dict[str, Any], source: str = "<config>") -> Config:

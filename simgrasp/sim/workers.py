@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import multiprocessing
 import os
 import signal
 import sys
@@ -36,6 +37,12 @@ def die_with_parent(parent_pid: int) -> None:
     threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True).start()
 
 
-def worker_pool(workers: int) -> ProcessPoolExecutor:
-    """A process pool of `workers` processes bound to this process's lifetime."""
-    return ProcessPoolExecutor(max_workers=workers, initializer=die_with_parent, initargs=(os.getpid(),))
+def worker_pool(workers: int, start_method: str | None = None) -> ProcessPoolExecutor:
+    """A process pool of `workers` processes bound to this process's lifetime.
+
+    start_method "spawn" for workers that run OpenMP code (numba's parallel kernels, CoACD): a
+    forked child of a process that already used GNU OpenMP aborts when it uses it again.
+    """
+    context = None if start_method is None else multiprocessing.get_context(start_method)
+    return ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=die_with_parent,
+                               initargs=(os.getpid(),))

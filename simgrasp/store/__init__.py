@@ -1,6 +1,7 @@
 """The HDF5 dataset file: the schema README documents, written atomically.
 
 - dataset: write_dataset
+- run: open_run (a generate run's shards and pairs as numpy arrays)
 
 May import: every stage up to simgrasp.pipeline.
 """

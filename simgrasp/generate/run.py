@@ -1,0 +1,116 @@
+"""`simgrasp generate`: a whole dataset from one run config, resumable, on a local pool or Ray."""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from simgrasp.errors import InputError
+from simgrasp.fileio.atomic import check_output_dir
+from simgrasp.generate.executors import Executor, LocalExecutor, RayExecutor
+from simgrasp.generate.manifest import Manifest, ShardState, read_manifest, software_versions
+from simgrasp.generate.shards import WORK_DIR, ShardSpec, plan_shards
+from simgrasp.generate.spec import LoadedRun, changed_keys, load_run
+
+
+@dataclass(frozen=True)
+class GenerateSummary:
+    run_dir: Path
+    manifest: Manifest
+    executor: str
+    workers: int
+    wall_s: float
+    ran: int  # shards computed in this invocation
+    kept: int  # shards kept from an earlier invocation (--resume)
+
+    @property
+    def failed(self) -> list[str]:
+        return [k for k, v in self.manifest.shards.items() if v.status != "done"]
+
+    def total(self, key: str) -> int:
+        return sum(int(v.counts.get(key, 0)) for v in self.manifest.shards.values())
+
+
+def make_executor(kind: str, workers: int, address: str, source: str) -> Executor:
+    if kind == "ray":
+        return RayExecutor(address, workers, source)
+    return LocalExecutor(workers)
+
+
+def _start_manifest(run: LoadedRun, run_dir: Path, resume: bool, force: bool,
+                    shards: list[ShardSpec]) -> Manifest:
+    old = read_manifest(run_dir)
+    if old is not None and not resume:
+        raise InputError(run_dir, "holds a run already: add --resume to finish it, or choose another --out")
+    if old is not None and old.config_sha256 != run.sha256 and not force:
+        changed = changed_keys(old.config, run.canonical)
+        raise InputError(run.source, f"differs from the run in {run_dir} in {', '.join(changed[:5])}; "
+                         "--resume --force recomputes it with the new config")
+    fresh = {s.id: ShardState() for s in shards}
+    if old is not None and old.config_sha256 == run.sha256:
+        for sid in fresh:
+            if old.is_done(sid, run_dir):
+                fresh[sid] = old.shards[sid]
+    return Manifest(run.canonical, run.sha256, run.spec.seed, software_versions(), fresh)
+
+
+def generate(config_path: str | Path, out: str | Path, executor: str | None = None, workers: int | None = None,
+             resume: bool = False, force: bool = False, progress: bool = True) -> GenerateSummary:
+    """Run every shard not already done; the manifest is rewritten after each one."""
+    start = time.perf_counter()
+    run = load_run(config_path)
+    run_dir = check_output_dir(out)
+    shards = plan_shards(run)
+    kind = executor or run.spec.executor.kind
+    n_workers = run.spec.executor.workers if workers is None else workers
+    if n_workers < 0:
+        raise InputError(None, f"--workers must be >= 0, got {n_workers}")
+    manifest = _start_manifest(run, run_dir, resume, force, shards)
+    todo = [s for s in shards if manifest.shards[s.id].status != "done"]
+    pool = make_executor(kind, n_workers, run.spec.executor.address, str(run.source))  # reachable, or exit 2
+    run_dir.mkdir(parents=True, exist_ok=True)
+    shutil.rmtree(run_dir / WORK_DIR, ignore_errors=True)  # half-written shards of a killed run
+    manifest.write(run_dir)
+    bar = tqdm(total=len(shards), initial=len(shards) - len(todo), desc="shards", unit="shard",
+               disable=not progress or not sys.stderr.isatty(), file=sys.stderr)
+    try:
+        for end in pool.run(todo, str(run_dir.resolve()), run.canonical, run.spec.executor.retries):
+            if end.output is not None:
+                manifest.record(end.output, end.attempts)
+            else:
+                manifest.fail(end.shard.id, end.error, end.attempts)
+            manifest.write(run_dir)
+            bar.update(1)
+            elapsed = max(time.perf_counter() - start, 1e-9)
+            pairs = sum(int(v.counts.get("fc_input", 0)) for v in manifest.shards.values())
+            trials = sum(int(v.counts.get("sim_run", 0)) for v in manifest.shards.values())
+            bar.set_postfix_str(f"{pairs / elapsed:.0f} pairs/s, {trials / elapsed:.1f} trials/s")
+    finally:
+        bar.close()
+        pool.close()
+    return GenerateSummary(run_dir, manifest, pool.name, pool.workers, time.perf_counter() - start,
+                           len(todo), len(shards) - len(todo))
+
+
+def summary_lines(summary: GenerateSummary) -> list[str]:
+    """The table printed at the end: one line per shard, then the totals."""
+    lines = [f"{'shard':48s} {'status':7s} {'grasps':>6s} {'pairs':>7s} {'passed':>7s} {'trials':>6s} "
+             f"{'held':>5s} {'time':>7s}"]
+    for sid, st in summary.manifest.shards.items():
+        c = st.counts
+        lines.append(f"{sid:48s} {st.status:7s} {c.get('grasps_after_nms', 0):6d} {c.get('fc_input', 0):7d} "
+                     f"{c.get('fc_passed', 0):7d} {c.get('sim_run', 0):6d} {c.get('sim_held', 0):5d} "
+                     f"{st.wall_s:6.1f}s" + (f"  {st.error}" if st.error else ""))
+    n = len(summary.manifest.shards)
+    wall = summary.wall_s
+    lines.append(f"{n - len(summary.failed)} of {n} shards done ({summary.kept} kept, {summary.ran} run) on "
+                 f"{summary.executor} x{summary.workers} in {wall:.1f} s: {summary.total('fc_input')} pairs, "
+                 f"{summary.total('fc_passed')} passed, {summary.total('sim_run')} trials, "
+                 f"{summary.total('sim_held')} held; {60 * summary.ran / max(wall, 1e-9):.1f} shards/min")
+    lines.append(f"wrote {summary.run_dir / 'manifest.json'}")
+    return lines

@@ -1,0 +1,165 @@
+"""Shards: the unit of work of `simgrasp generate`, one object (or one object of one scene frame).
+
+A shard runs sampling or loading of its grasps, then the analytic pipeline and the simulation of
+a seeded sample of pairs, and writes one HDF5 file. Everything random in it is seeded from the run
+seed and the shard's id (`shard_seed`), never from the worker that runs it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import os
+import time
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from simgrasp.config import Config
+from simgrasp.generate.spec import GraspNetEntry, LoadedRun, MeshEntry
+
+SHARD_DIR = "shards"
+WORK_DIR = ".work"  # shard files being written; renamed into SHARD_DIR once complete
+
+
+@dataclass(frozen=True)
+class ShardSpec:
+    """One shard. id: 'shipped/mug', 'mesh/<stem>' or 'graspnet/scene_0000/kinect/0000/obj_005'."""
+
+    id: str
+    kind: str  # shipped | mesh | graspnet
+    params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def file_name(self) -> str:
+        return self.id.replace("/", "__") + ".h5"
+
+
+@dataclass(frozen=True)
+class ShardOutput:
+    """What a finished shard reports to the driver."""
+
+    id: str
+    file: str  # relative to the run directory
+    sha256: str
+    counts: dict[str, int]
+    wall_s: float
+
+
+def shard_seed(run_seed: int, shard_id: str) -> int:
+    """The shard's seed: from the run seed and the shard's id only (a 32-bit integer)."""
+    return int(np.random.SeedSequence([run_seed, zlib.crc32(shard_id.encode())]).generate_state(1)[0])
+
+
+def file_sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _mesh_shard(i: int, entry: MeshEntry) -> ShardSpec:
+    if entry.shipped:
+        return ShardSpec(f"shipped/{entry.shipped}", "shipped", dataclasses.asdict(entry))
+    return ShardSpec(f"mesh/{i:03d}_{Path(entry.mesh).stem}", "mesh", dataclasses.asdict(entry))
+
+
+def _graspnet_shards(entry: GraspNetEntry) -> list[ShardSpec]:
+    from simgrasp.graspnet.reader import SceneLayout, read_object_list
+
+    shards = []
+    for scene in entry.scenes:
+        layout = SceneLayout(Path(entry.root), scene, entry.camera)
+        ids = read_object_list(layout.object_list)
+        keep = [o for o in ids if not entry.objects or o in entry.objects]
+        for ann in entry.annotations:
+            for obj in keep:
+                sid = f"graspnet/scene_{scene:04d}/{entry.camera}/{ann:04d}/obj_{obj:03d}"
+                shards.append(ShardSpec(sid, "graspnet", {"root": entry.root, "scene": scene, "ann": ann,
+                                                          "camera": entry.camera, "object": obj,
+                                                          "mass": entry.mass, "density": entry.density}))
+    return shards
+
+
+def plan_shards(run: LoadedRun) -> list[ShardSpec]:
+    """Every shard of the run, in a fixed order (the config's)."""
+    shards = [_mesh_shard(i, e) for i, e in enumerate(run.spec.objects)]
+    for entry in run.spec.graspnet:
+        shards += _graspnet_shards(entry)
+    ids = [s.id for s in shards]
+    if len(set(ids)) != len(ids):
+        dup = next(i for i in ids if ids.count(i) > 1)
+        raise ValueError(f"shard {dup} appears twice in the run")
+    return shards
+
+
+def _shard_config(cfg: Config, seed: int, cores: int) -> Config:
+    """The pipeline config of one shard: its own seed, and at most `cores` threads and sim processes."""
+    return dataclasses.replace(
+        cfg, seed=seed,
+        force_closure=dataclasses.replace(cfg.force_closure, threads=cores),
+        sim=dataclasses.replace(cfg.sim, workers=cores))
+
+
+def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: int) -> ShardOutput:
+    """Run one shard and write RUN/shards/<id>.h5 (through RUN/.work, renamed when complete)."""
+    from simgrasp.config import config_from_dict
+    from simgrasp.grasps.array import load_grasps
+    from simgrasp.objects.model import load_mesh, make_object
+    from simgrasp.objects.shipped import load_shipped, shipped_config
+    from simgrasp.pipeline import run_pairs
+    from simgrasp.sampler import sample_grasps
+    from simgrasp.sim.run import simulate_file
+    from simgrasp.store.dataset import write_dataset
+
+    start = time.perf_counter()
+    root = Path(run_dir)
+    seed = shard_seed(int(canonical["seed"]), shard.id)
+    cfg = _shard_config(config_from_dict(canonical["pipeline"], "run config (pipeline)"), seed, cores)
+    p = shard.params
+    scene = None
+    if shard.kind == "graspnet":
+        from simgrasp.graspnet.input import graspnet_input
+
+        gn = graspnet_input(p["root"], p["scene"], p["ann"], p["camera"], p["object"], cfg,
+                            mass=p["mass"] or None, density=p["density"] or None)
+        obj, grasps, scene, source = gn.obj, gn.grasps, gn.scene, gn.source
+    else:
+        if shard.kind == "shipped":
+            mesh, meta = load_shipped(p["shipped"])
+            cfg = shipped_config(cfg, meta)
+            name, mesh_path, mass = p["shipped"], str(meta.mesh_path), p["mass"] or meta.mass
+        else:
+            mesh = load_mesh(p["mesh"], p["scale"], cfg.object.repair)
+            name, mesh_path, mass = Path(p["mesh"]).stem, p["mesh"], p["mass"] or None
+        obj = make_object(mesh, cfg, name=name, mesh_path=mesh_path, scale=p["scale"], mass=mass,
+                          density=p["density"] or None)
+        if p["grasps"]:
+            grasps = load_grasps(p["grasps"], cfg.gripper.max_width)
+        else:
+            count = int(canonical["grasps"]["count"])
+            grasps = sample_grasps(obj, cfg, np.random.default_rng(seed), count=count).grasps
+        source = f"generate:{shard.id}"
+    work = root / WORK_DIR / shard.file_name
+    final = root / SHARD_DIR / shard.file_name
+    final.parent.mkdir(parents=True, exist_ok=True)
+    work.parent.mkdir(parents=True, exist_ok=True)
+    counts: dict[str, int] = {"grasps_in": len(grasps)}
+    if len(grasps) >= 2:
+        result = run_pairs(obj, grasps, cfg, scene=scene)
+        write_dataset(work, result, cfg, source=source)
+        counts.update({k: int(result.stats[k]) for k in ("grasps_after_nms", "fc_input", "fc_passed")})
+        trials = int(canonical["simulate"]["trials"])
+        if trials > 0 and len(result.pairs):
+            summary = simulate_file(work, cfg, str(trials), progress=False)
+            done = summary.outcome[summary.selected]
+            counts.update(sim_run=int(len(done)), sim_held=int((done == 1).sum()))
+        os.replace(work, final)
+    else:  # nothing to pair: a finished shard without a file
+        return ShardOutput(shard.id, "", "", counts, time.perf_counter() - start)
+    return ShardOutput(shard.id, str(final.relative_to(root)), file_sha256(final), counts,
+                       time.perf_counter() - start)

@@ -1,0 +1,234 @@
+"""The run config of `simgrasp generate`: what to make a dataset of, and how.
+
+A YAML mapping, every key checked (an unknown key or a wrong type is an InputError naming it):
+
+    seed: 0                       # the run seed; each shard's seed derives from it and the shard's id
+    config: {}                    # pipeline config: a mapping of overrides, or the path of a config YAML
+    objects:                      # shipped objects by name, and mesh files
+      - shipped: mug
+      - mesh: parts/bracket.obj   # relative paths are relative to the run config's folder
+        mass: 0.12                # or density: 2700 (kg/m^3); neither: config object.density
+        scale: 1.0
+        grasps: parts/bracket_grasps.npy   # an (N, 17) array; absent: the built-in sampler
+    graspnet:                     # GraspNet-1B frames: every object of each (scene, annotation)
+      - root: /data/graspnet
+        scenes: [0, 1]
+        annotations: [0]
+        camera: kinect
+        objects: []               # object ids to keep; empty: every object of the frame
+        density: 600
+    grasps:
+      count: 100                  # sampled grasps per object (after NMS)
+    simulate:
+      trials: 16                  # MuJoCo trials per shard, a balanced seeded sample; 0: none
+    executor:
+      kind: local                 # local | ray
+      workers: 0                  # local processes; 0: one per core
+      address: ""                 # ray: the cluster (else RAY_ADDRESS, else a local ray.init())
+      retries: 1                  # further attempts for a shard that raised or whose worker died
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from simgrasp.config import Config, config_from_dict, load_config, typed_from_mapping
+from simgrasp.errors import InputError
+from simgrasp.fileio.yaml_mapping import read_yaml_mapping
+
+
+@dataclass(frozen=True)
+class MeshEntry:
+    mesh: str = ""
+    shipped: str = ""
+    mass: float = 0.0  # kg; 0: from density
+    density: float = 0.0  # kg/m^3; 0: config object.density
+    scale: float = 1.0
+    grasps: str = ""  # (N, 17) .npy in the mesh frame; "": the built-in sampler
+
+
+@dataclass(frozen=True)
+class GraspNetEntry:
+    root: str = ""
+    scenes: tuple[int, ...] = ()
+    annotations: tuple[int, ...] = (0,)
+    camera: Literal["kinect", "realsense"] = "kinect"
+    objects: tuple[int, ...] = ()
+    mass: float = 0.0
+    density: float = 0.0
+
+
+@dataclass(frozen=True)
+class GraspsSpec:
+    count: int = 100
+
+
+@dataclass(frozen=True)
+class SimulateSpec:
+    trials: int = 16
+
+
+@dataclass(frozen=True)
+class ExecutorSpec:
+    kind: Literal["local", "ray"] = "local"
+    workers: int = 0
+    address: str = ""
+    retries: int = 1
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    seed: int = 0
+    config: Any = field(default_factory=dict)
+    objects: tuple[MeshEntry, ...] = ()
+    graspnet: tuple[GraspNetEntry, ...] = ()
+    grasps: GraspsSpec = field(default_factory=GraspsSpec)
+    simulate: SimulateSpec = field(default_factory=SimulateSpec)
+    executor: ExecutorSpec = field(default_factory=ExecutorSpec)
+
+
+@dataclass(frozen=True)
+class LoadedRun:
+    """The checked run config, the pipeline config it names, and its canonical form and hash."""
+
+    spec: RunSpec
+    pipeline: Config
+    canonical: dict[str, Any]  # what the manifest stores and `--resume` compares
+    sha256: str
+    source: Path
+
+
+def _int_list(value: Any, where: str, source: str) -> tuple[int, ...]:
+    if isinstance(value, int) and not isinstance(value, bool):
+        return (value,)
+    if not isinstance(value, list) or not all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        raise InputError(source, f"'{where}' must be an integer or a list of integers")
+    return tuple(value)
+
+
+def _entries(data: Any, cls: type, key: str, source: str) -> tuple[Any, ...]:
+    if data is None:
+        return ()
+    if not isinstance(data, list):
+        raise InputError(source, f"'{key}' must be a list")
+    out = []
+    for i, item in enumerate(data):
+        where = f"{key}[{i}]"
+        if not isinstance(item, dict):
+            raise InputError(source, f"'{where}' must be a mapping")
+        item = dict(item)
+        for name in ("scenes", "annotations", "objects"):
+            if name in item and cls is GraspNetEntry:
+                item[name] = list(_int_list(item[name], f"{where}.{name}", source))
+        out.append(typed_from_mapping(cls, item, source, where))
+    return tuple(out)
+
+
+def _resolve(path: str, base: Path) -> str:
+    p = Path(path).expanduser()
+    return str(p if p.is_absolute() else (base / p).resolve())
+
+
+def _pipeline_config(value: Any, base: Path, source: str) -> tuple[Config, Any]:
+    if isinstance(value, str):
+        path = Path(_resolve(value, base))
+        return load_config(path), str(path)
+    if isinstance(value, dict):
+        return config_from_dict(value, f"{source} (config)"), value
+    raise InputError(source, "'config' must be a mapping of pipeline settings or the path of a config YAML")
+
+
+def check_entries(spec: RunSpec, source: str) -> None:
+    """Every input exists before any work: shipped names, mesh files, grasp files, GraspNet roots."""
+    from simgrasp.objects.shipped import shipped_objects
+
+    shipped = None
+    for i, entry in enumerate(spec.objects):
+        where = f"objects[{i}]"
+        if bool(entry.mesh) == bool(entry.shipped):
+            raise InputError(source, f"'{where}' needs exactly one of 'mesh' or 'shipped'")
+        if entry.shipped:
+            shipped = shipped_objects() if shipped is None else shipped
+            if entry.shipped not in shipped:
+                raise InputError(source, f"'{where}.shipped': unknown object '{entry.shipped}' "
+                                 f"(shipped: {', '.join(shipped)})")
+        elif not Path(entry.mesh).is_file():
+            raise InputError(entry.mesh, f"mesh file not found ({source}: '{where}.mesh')")
+        if entry.grasps and not Path(entry.grasps).is_file():
+            raise InputError(entry.grasps, f"grasp file not found ({source}: '{where}.grasps')")
+        for name in ("mass", "density"):
+            if getattr(entry, name) < 0:
+                raise InputError(source, f"'{where}.{name}' must be > 0")
+        if entry.mass and entry.density:
+            raise InputError(source, f"'{where}': give mass or density, not both")
+        if not entry.scale > 0:
+            raise InputError(source, f"'{where}.scale' must be > 0")
+    for i, entry in enumerate(spec.graspnet):
+        where = f"graspnet[{i}]"
+        if not entry.root or not Path(entry.root).is_dir():
+            raise InputError(entry.root or source, f"GraspNet-1B root not found ({source}: '{where}.root')")
+        if not entry.scenes:
+            raise InputError(source, f"'{where}.scenes' must list at least one scene")
+    if not spec.objects and not spec.graspnet:
+        raise InputError(source, "the run names no input: add 'objects' or 'graspnet'")
+    if spec.grasps.count <= 0:
+        raise InputError(source, f"'grasps.count' must be > 0, got {spec.grasps.count}")
+    if spec.simulate.trials < 0:
+        raise InputError(source, f"'simulate.trials' must be >= 0, got {spec.simulate.trials}")
+    if spec.executor.workers < 0 or spec.executor.retries < 0:
+        raise InputError(source, "'executor.workers' and 'executor.retries' must be >= 0")
+
+
+def load_run(path: str | Path) -> LoadedRun:
+    """Read and check a run config; paths in it become absolute, relative to its folder."""
+    path = Path(path)
+    data = read_yaml_mapping(path, "run config", "run config not found")
+    source = str(path)
+    base = path.resolve().parent
+    known = {f.name for f in dataclasses.fields(RunSpec)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(source, f"unknown run config key '{unknown[0]}'")
+    pipeline, config_value = _pipeline_config(data.get("config", {}), base, source)
+    objects = _entries(data.get("objects"), MeshEntry, "objects", source)
+    objects = tuple(dataclasses.replace(o, mesh=_resolve(o.mesh, base) if o.mesh else "",
+                                        grasps=_resolve(o.grasps, base) if o.grasps else "") for o in objects)
+    graspnet = tuple(dataclasses.replace(g, root=_resolve(g.root, base) if g.root else "")
+                     for g in _entries(data.get("graspnet"), GraspNetEntry, "graspnet", source))
+    rest = {k: v for k, v in data.items() if k in ("seed", "grasps", "simulate", "executor")}
+    for key in ("grasps", "simulate", "executor"):
+        if key in rest and not isinstance(rest[key], dict):
+            raise InputError(source, f"'{key}' must be a mapping")
+    spec = typed_from_mapping(RunSpec, rest, source)
+    spec = dataclasses.replace(spec, config=config_value, objects=objects, graspnet=graspnet)
+    check_entries(spec, source)
+    canonical = {
+        "seed": spec.seed,
+        "pipeline": pipeline.to_dict(),
+        "objects": [dataclasses.asdict(o) for o in spec.objects],
+        "graspnet": [{**dataclasses.asdict(g), "scenes": list(g.scenes), "annotations": list(g.annotations),
+                      "objects": list(g.objects)} for g in spec.graspnet],
+        "grasps": dataclasses.asdict(spec.grasps),
+        "simulate": dataclasses.asdict(spec.simulate),
+    }  # the executor is not part of the dataset: the same run on another executor gives the same arrays
+    digest = hashlib.sha256(json.dumps(canonical, sort_keys=True).encode()).hexdigest()
+    return LoadedRun(spec, pipeline, canonical, digest, path)
+
+
+def changed_keys(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> list[str]:
+    """Dotted keys whose values differ between two canonical run configs."""
+    keys = sorted(set(old) | set(new))
+    out: list[str] = []
+    for key in keys:
+        where = f"{prefix}{key}"
+        a, b = old.get(key), new.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += changed_keys(a, b, where + ".")
+        elif a != b:
+            out.append(where)
+    return out
