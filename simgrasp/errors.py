@@ -13,6 +13,10 @@ class InputError(Exception):
         self.problem = problem
         super().__init__(self.one_line())
 
+    def __reduce__(self):  # type: ignore[no-untyped-def]
+        """Picklable, so an InputError raised in a worker process reaches the parent as itself."""
+        return (InputError, (self.source, self.problem))
+
     def one_line(self) -> str:
         text = self.problem if self.source is None else f"{self.source}: {self.problem}"
         return " ".join(text.split())

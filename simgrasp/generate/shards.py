@@ -85,9 +85,23 @@ def _graspnet_shards(entry: GraspNetEntry) -> list[ShardSpec]:
     return shards
 
 
+def _scene_shards(run: LoadedRun) -> list[ShardSpec]:
+    """Per composed scene: its export (images, poses, meshes), then one shard per object."""
+    from simgrasp.generate.scenes import scene_names, scene_seed
+
+    shards = []
+    for index in range(run.spec.scenes.count):
+        names = scene_names(run.spec.scenes, scene_seed(run.spec.seed, index))
+        shards.append(ShardSpec(f"scene/scene_{index:04d}", "scene", {"index": index}))
+        shards += [ShardSpec(f"scene/scene_{index:04d}/obj_{name}", "scene_object", {"index": index, "target": t})
+                   for t, name in enumerate(names)]
+    return shards
+
+
 def plan_shards(run: LoadedRun) -> list[ShardSpec]:
     """Every shard of the run, in a fixed order (the config's)."""
     shards = [_mesh_shard(i, e) for i, e in enumerate(run.spec.objects)]
+    shards += _scene_shards(run)
     for entry in run.spec.graspnet:
         shards += _graspnet_shards(entry)
     ids = [s.id for s in shards]
@@ -122,7 +136,22 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
     cfg = _shard_config(config_from_dict(canonical["pipeline"], "run config (pipeline)"), seed, cores)
     p = shard.params
     scene = None
-    if shard.kind == "graspnet":
+    views = None
+    if shard.kind == "scene":
+        return _export_scene_shard(shard, root, canonical, cfg, start)
+    if shard.kind == "scene_object":
+        from simgrasp.generate.scenes import collision_scene, compose_and_render, scenes_spec
+
+        views = compose_and_render(scenes_spec(canonical), p["index"], int(canonical["seed"]), cfg)
+        target = views.objects[p["target"]]
+        pose = views.scene.table_T_object[p["target"]]
+        cfg = dataclasses.replace(cfg, object=dataclasses.replace(cfg.object, friction=target.friction))
+        obj = make_object(target.mesh, cfg, name=target.name, mesh_path=target.name, mass=target.mass,
+                          gravity=pose[:3, :3].T @ np.array([0.0, 0.0, -1.0]), world_T_object=pose)
+        grasps = sample_grasps(obj, cfg, np.random.default_rng(seed), count=int(canonical["grasps"]["count"])).grasps
+        scene = collision_scene(views, p["target"], cfg)
+        source = f"generate:{shard.id}"
+    elif shard.kind == "graspnet":
         from simgrasp.graspnet.input import graspnet_input
 
         gn = graspnet_input(p["root"], p["scene"], p["ann"], p["camera"], p["object"], cfg,
@@ -152,6 +181,11 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
     if len(grasps) >= 2:
         result = run_pairs(obj, grasps, cfg, scene=scene)
         write_dataset(work, result, cfg, source=source)
+        if views is not None:
+            from simgrasp.generate.scenes import write_cameras
+
+            gc = result.grasp_contacts
+            write_cameras(str(work), views, p["target"], result.grasps, gc.points, gc.ok)
         counts.update({k: int(result.stats[k]) for k in ("grasps_after_nms", "fc_input", "fc_passed")})
         trials = int(canonical["simulate"]["trials"])
         if trials > 0 and len(result.pairs):
@@ -162,4 +196,31 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
     else:  # nothing to pair: a finished shard without a file
         return ShardOutput(shard.id, "", "", counts, time.perf_counter() - start)
     return ShardOutput(shard.id, str(final.relative_to(root)), file_sha256(final), counts,
+                       time.perf_counter() - start)
+
+
+def _export_scene_shard(shard: ShardSpec, root: Path, canonical: dict[str, Any], cfg: Config,
+                        start: float) -> ShardOutput:
+    """A composed scene's GraspNet-1B export under RUN/graspnet, and RUN/scenes/scene_NNNN.json."""
+    import json
+
+    from simgrasp.fileio.atomic import atomic_output
+    from simgrasp.generate.export import export_scene
+    from simgrasp.generate.scenes import compose_and_render, scenes_spec
+
+    index = int(shard.params["index"])
+    views = compose_and_render(scenes_spec(canonical), index, int(canonical["seed"]), cfg)
+    exported = export_scene(root / "graspnet", index, views.scene, views.objects, views.views, views.intrinsics,
+                            views.observations)
+    summary = root / "scenes" / f"scene_{index:04d}.json"
+    summary.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_output(summary) as tmp:
+        tmp.write_text(json.dumps({
+            "names": list(views.scene.names), "object_ids": list(exported.object_ids), "seed": views.scene.seed,
+            "table_T_object": views.scene.table_T_object.tolist(), "table_T_camera": views.views.tolist(),
+            "intrinsics": views.intrinsics.K.tolist(), "image_size": [views.intrinsics.width, views.intrinsics.height],
+            "graspnet_scene": str(exported.scene_dir.relative_to(root)), "attempts": views.scene.attempts,
+        }, indent=1))
+    counts = {"objects": len(views.scene.names), "views": len(views.views)}
+    return ShardOutput(shard.id, str(summary.relative_to(root)), file_sha256(summary), counts,
                        time.perf_counter() - start)

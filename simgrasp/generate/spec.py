@@ -10,6 +10,11 @@ A YAML mapping, every key checked (an unknown key or a wrong type is an InputErr
         mass: 0.12                # or density: 2700 (kg/m^3); neither: config object.density
         scale: 1.0
         grasps: parts/bracket_grasps.npy   # an (N, 17) array; absent: the built-in sampler
+    scenes:                       # composed cluttered scenes of shipped objects, rendered
+      count: 0
+      objects: 4
+      views: 4
+      camera: realsense           # kinect | realsense intrinsics
     graspnet:                     # GraspNet-1B frames: every object of each (scene, annotation)
       - root: /data/graspnet
         scenes: [0, 1]
@@ -82,11 +87,26 @@ class ExecutorSpec:
 
 
 @dataclass(frozen=True)
+class ScenesSpec:
+    """Composed cluttered scenes (README 'Composed scenes')."""
+
+    count: int = 0  # composed scenes
+    objects: int = 4  # objects per scene, drawn from `names`
+    names: tuple[str, ...] = ()  # the shipped objects to draw from; empty: all
+    views: int = 4  # cameras on the hemisphere
+    camera: Literal["kinect", "realsense"] = "realsense"
+    image_scale: float = 0.5  # render at this fraction of the sensor's 1280 x 720
+    radius: float = 0.6  # m, camera distance from the table centre
+    elevation_deg: tuple[float, float] = (35.0, 70.0)  # degrees above the table
+
+
+@dataclass(frozen=True)
 class RunSpec:
     seed: int = 0
     config: Any = field(default_factory=dict)
     objects: tuple[MeshEntry, ...] = ()
     graspnet: tuple[GraspNetEntry, ...] = ()
+    scenes: ScenesSpec = field(default_factory=ScenesSpec)
     grasps: GraspsSpec = field(default_factory=GraspsSpec)
     simulate: SimulateSpec = field(default_factory=SimulateSpec)
     executor: ExecutorSpec = field(default_factory=ExecutorSpec)
@@ -174,8 +194,16 @@ def check_entries(spec: RunSpec, source: str) -> None:
             raise InputError(entry.root or source, f"GraspNet-1B root not found ({source}: '{where}.root')")
         if not entry.scenes:
             raise InputError(source, f"'{where}.scenes' must list at least one scene")
-    if not spec.objects and not spec.graspnet:
-        raise InputError(source, "the run names no input: add 'objects' or 'graspnet'")
+    if not spec.objects and not spec.graspnet and spec.scenes.count == 0:
+        raise InputError(source, "the run names no input: add 'objects', 'graspnet' or 'scenes'")
+    sc = spec.scenes
+    if sc.count < 0 or sc.objects < 1 or sc.views < 1 or not sc.image_scale > 0 or not sc.radius > 0:
+        raise InputError(source, "'scenes': count >= 0, objects >= 1, views >= 1, image_scale and radius > 0")
+    if sc.names:
+        shipped = shipped_objects() if shipped is None else shipped
+        unknown = [n for n in sc.names if n not in shipped]
+        if unknown:
+            raise InputError(source, f"'scenes.names': unknown object '{unknown[0]}' (shipped: {', '.join(shipped)})")
     if spec.grasps.count <= 0:
         raise InputError(source, f"'grasps.count' must be > 0, got {spec.grasps.count}")
     if spec.simulate.trials < 0:
@@ -200,8 +228,8 @@ def load_run(path: str | Path) -> LoadedRun:
                                         grasps=_resolve(o.grasps, base) if o.grasps else "") for o in objects)
     graspnet = tuple(dataclasses.replace(g, root=_resolve(g.root, base) if g.root else "")
                      for g in _entries(data.get("graspnet"), GraspNetEntry, "graspnet", source))
-    rest = {k: v for k, v in data.items() if k in ("seed", "grasps", "simulate", "executor")}
-    for key in ("grasps", "simulate", "executor"):
+    rest = {k: v for k, v in data.items() if k in ("seed", "scenes", "grasps", "simulate", "executor")}
+    for key in ("scenes", "grasps", "simulate", "executor"):
         if key in rest and not isinstance(rest[key], dict):
             raise InputError(source, f"'{key}' must be a mapping")
     spec = typed_from_mapping(RunSpec, rest, source)
@@ -213,6 +241,8 @@ def load_run(path: str | Path) -> LoadedRun:
         "objects": [dataclasses.asdict(o) for o in spec.objects],
         "graspnet": [{**dataclasses.asdict(g), "scenes": list(g.scenes), "annotations": list(g.annotations),
                       "objects": list(g.objects)} for g in spec.graspnet],
+        "scenes": {**dataclasses.asdict(spec.scenes), "names": list(spec.scenes.names),
+                   "elevation_deg": list(spec.scenes.elevation_deg)},
         "grasps": dataclasses.asdict(spec.grasps),
         "simulate": dataclasses.asdict(spec.simulate),
     }  # the executor is not part of the dataset: the same run on another executor gives the same arrays

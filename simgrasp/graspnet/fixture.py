@@ -126,8 +126,10 @@ def write_sdfgen(path: Path, grid: SDFGrid) -> None:
     path.write_text("\n".join(lines) + "\n" + "\n".join(f"{v:.6f}" for v in values) + "\n")
 
 
-def annotation_xml(entries: list[tuple[int, str, str, NDArray[np.float64]]]) -> str:
-    """The annotation XML: per object obj_id, obj_name, obj_path, pos_in_world, ori_in_world (wxyz), 4 decimals."""
+def annotation_xml(entries: list[tuple[int, str, str, NDArray[np.float64]]], decimals: int = 4) -> str:
+    """The annotation XML: per object obj_id, obj_name, obj_path, pos_in_world, ori_in_world (wxyz).
+
+    GraspNet-1B writes 4 decimals; an export of exact poses asks for more."""
     parts = ["<scene>"]
     for object_id, name, obj_path, camera_T_object in entries:
         pos = camera_T_object[:3, 3]
@@ -136,8 +138,8 @@ def annotation_xml(entries: list[tuple[int, str, str, NDArray[np.float64]]]) -> 
         parts.append(f"    <obj_id>{object_id}</obj_id>")
         parts.append(f"    <obj_name>{name}</obj_name>")
         parts.append(f"    <obj_path>{obj_path}</obj_path>")
-        parts.append(f"    <pos_in_world>{pos[0]:.4f} {pos[1]:.4f} {pos[2]:.4f}</pos_in_world>")
-        parts.append(f"    <ori_in_world>{quat[0]:.4f} {quat[1]:.4f} {quat[2]:.4f} {quat[3]:.4f}</ori_in_world>")
+        parts.append(f"    <pos_in_world>{' '.join(f'{x:.{decimals}f}' for x in pos)}</pos_in_world>")
+        parts.append(f"    <ori_in_world>{' '.join(f'{x:.{decimals}f}' for x in quat)}</ori_in_world>")
         parts.append("  </obj>")
     parts.append("</scene>")
     return "\n".join(parts) + "\n"

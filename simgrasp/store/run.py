@@ -81,7 +81,7 @@ def read_shard(path: Path, shard_id: str = "") -> ShardData:
 @dataclass(frozen=True)
 class Run:
     root: Path
-    files: tuple[tuple[str, Path], ...]  # (shard id, file) of every done shard with pairs
+    files: tuple[tuple[str, Path], ...]  # (shard id, .h5 file) of every done shard with pairs
 
     def __iter__(self) -> Iterator[ShardData]:
         for sid, path in self.files:
@@ -115,5 +115,6 @@ def open_run(root: str | Path) -> Run:
         shards = json.loads(path.read_text())["shards"]
     except (ValueError, KeyError) as exc:
         raise InputError(path, f"not a simgrasp run manifest ({exc})") from None
-    files = tuple((sid, root / st["file"]) for sid, st in shards.items() if st.get("status") == "done" and st.get("file"))
+    files = tuple((sid, root / st["file"]) for sid, st in shards.items()
+                  if st.get("status") == "done" and str(st.get("file", "")).endswith(".h5"))
     return Run(root, files)
