@@ -19,6 +19,7 @@ from simgrasp.config import Config
 from simgrasp.generate.cameras import SENSORS, Intrinsics, hemisphere_views, project
 from simgrasp.generate.compose import ComposedScene, SceneObject, SceneSettings, compose_scene, scene_object
 from simgrasp.generate.render import Observation, render_views
+from simgrasp.generate.seeds import scene_seed
 from simgrasp.generate.spec import ScenesSpec
 from simgrasp.graspnet.labels import invert_rigid
 from simgrasp.grasps.array import Grasps
@@ -42,12 +43,6 @@ def scenes_spec(canonical: dict) -> ScenesSpec:  # type: ignore[type-arg]
     """The ScenesSpec of a canonical run config (as the manifest stores it)."""
     raw = dict(canonical["scenes"])
     return ScenesSpec(**{**raw, "names": tuple(raw["names"]), "elevation_deg": tuple(raw["elevation_deg"])})
-
-
-def scene_seed(run_seed: int, index: int) -> int:
-    from simgrasp.generate.shards import shard_seed
-
-    return shard_seed(run_seed, f"scene/{index:04d}")
 
 
 def scene_names(spec: ScenesSpec, seed: int) -> list[str]:

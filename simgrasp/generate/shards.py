@@ -11,7 +11,6 @@ import dataclasses
 import hashlib
 import os
 import time
-import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from simgrasp.config import Config
+from simgrasp.generate.seeds import scene_seed, shard_seed
 from simgrasp.generate.spec import GraspNetEntry, LoadedRun, MeshEntry
 
 SHARD_DIR = "shards"
@@ -47,11 +47,6 @@ class ShardOutput:
     sha256: str
     counts: dict[str, int]
     wall_s: float
-
-
-def shard_seed(run_seed: int, shard_id: str) -> int:
-    """The shard's seed: from the run seed and the shard's id only (a 32-bit integer)."""
-    return int(np.random.SeedSequence([run_seed, zlib.crc32(shard_id.encode())]).generate_state(1)[0])
 
 
 def file_sha256(path: Path) -> str:
@@ -87,7 +82,7 @@ def _graspnet_shards(entry: GraspNetEntry) -> list[ShardSpec]:
 
 def _scene_shards(run: LoadedRun) -> list[ShardSpec]:
     """Per composed scene: its export (images, poses, meshes), then one shard per object."""
-    from simgrasp.generate.scenes import scene_names, scene_seed
+    from simgrasp.generate.scenes import scene_names
 
     shards = []
     for index in range(run.spec.scenes.count):
