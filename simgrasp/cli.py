@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -32,6 +32,10 @@ def _add_pairs(sub: argparse._SubParsersAction) -> None:
     group.add_argument("--density", type=float, help="density in kg/m^3 (mass = density × volume)")
     p.add_argument("--config", help="YAML config (defaults: configs/default.yaml)")
     p.add_argument("--out", required=True, help="output HDF5 file")
+    p.add_argument("--record", metavar="DIR", help="write the analytic verdicts of some pairs as recordings here")
+    p.add_argument("--record-select", default="10", metavar="failed|passed|all|N",
+                   help="which pairs --record writes (default 10: a seeded sample, half passing)")
+    p.add_argument("--record-format", default="mcap,rrd", help="mcap (Foxglove), rrd (rerun) or both (default)")
     p.add_argument("--no-progress", action="store_true", help="hide progress bars")
 
 
@@ -63,7 +67,13 @@ def _add_sim(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--select", default="passing",
                    help="passing (default: every passing pair plus as many failing), all, or N (a seeded sample, "
                         "half passing where possible)")
-    p.add_argument("--record", help="directory for one trajectory .npz per trial")
+    p.add_argument("--record", metavar="DIR", help="write one recording per trial here, with index.json and "
+                                                 "outcomes.mcap")
+    p.add_argument("--record-format", default="mcap,rrd",
+                   help="comma-separated: mcap (Foxglove), rrd (rerun), npz (raw samples); default mcap,rrd")
+    p.add_argument("--record-select", default="all", metavar="all|dropped|held|disagree|N",
+                   help="which trials --record writes: all (default), an outcome name, disagree (analytic and "
+                        "dynamic labels differ) or N (a seeded sample)")
     p.add_argument("--config", help="YAML config")
     p.add_argument("--no-progress", action="store_true")
 
@@ -75,7 +85,16 @@ def build_parser() -> argparse.ArgumentParser:
     _add_graspnet(sub)
     _add_sim(sub)
     _add_demo(sub)
+    _add_replay(sub)
     return parser
+
+
+def _add_replay(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("replay", help="play a recording back (.rrd or .mcap, or a pair of a run or file)")
+    p.add_argument("path", help=".rrd or .mcap file, a recording directory, or a dataset file recorded by sim --record")
+    p.add_argument("--pair", type=int, help="the /pairs row whose recording to open (directory or dataset file)")
+    p.add_argument("--print", action="store_true", dest="force_print",
+                   help="describe the recording instead of opening the viewer")
 
 
 def cmd_pairs(args: argparse.Namespace) -> int:
@@ -87,6 +106,7 @@ def cmd_pairs(args: argparse.Namespace) -> int:
 
     cfg = load_config(args.config)
     check_output_file(args.out)
+    _check_verdict_record(args)
     if args.graspnet is not None or args.mesh is None or args.grasps is None:
         return _pairs_from_graspnet(args, cfg)
     grasps = load_grasps(args.grasps, cfg.gripper.max_width)
@@ -100,7 +120,31 @@ def cmd_pairs(args: argparse.Namespace) -> int:
     result = run_pairs(obj, grasps, cfg, progress=not args.no_progress)
     out = write_dataset(args.out, result, cfg, source=f"mesh:{args.mesh} grasps:{args.grasps}")
     print_summary(result, out)
+    _record_verdicts(args, out, cfg)
     return 0
+
+
+def _check_verdict_record(args: argparse.Namespace) -> None:
+    """Refuse bad --record options before the pipeline runs."""
+    if args.record is None:
+        return
+    from simgrasp.record.sink import parse_formats
+    from simgrasp.record.verdict import check_verdict_select
+
+    check_output_dir(args.record)
+    parse_formats(args.record_format, ("mcap", "rrd"))
+    check_verdict_select(args.record_select)
+
+
+def _record_verdicts(args: argparse.Namespace, out: Path, cfg: Config) -> None:
+    if args.record is None:
+        return
+    from simgrasp.record.sink import parse_formats
+    from simgrasp.record.verdict import record_verdicts
+
+    formats = parse_formats(args.record_format, ("mcap", "rrd"))
+    entries = record_verdicts(out, args.record, args.record_select, cfg, formats)
+    print(f"recorded {len(entries)} analytic verdicts in {Path(args.record) / 'index.json'}")
 
 
 def _pairs_from_graspnet(args: argparse.Namespace, cfg: Config) -> int:
@@ -125,6 +169,7 @@ def _pairs_from_graspnet(args: argparse.Namespace, cfg: Config) -> int:
     result = run_pairs(gn.obj, gn.grasps, cfg, progress=not args.no_progress, scene=gn.scene)
     out = write_dataset(args.out, result, cfg, source=gn.source)
     print_summary(result, out)
+    _record_verdicts(args, out, cfg)
     return 0
 
 
@@ -171,12 +216,28 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from simgrasp.sim.run import simulate_file
 
     cfg = None if args.config is None else load_config(args.config)
-    summary = simulate_file(args.file, cfg, args.select, args.record, progress=not args.no_progress)
+    recorder = None
+    if args.record is not None:
+        from simgrasp.record.trials import SimRecorder
+
+        check_output_dir(args.record)
+        recorder = SimRecorder(args.record, args.record_format, args.record_select)
+    summary = simulate_file(args.file, cfg, args.select, recorder, progress=not args.no_progress)
     print_sim_summary(Path(args.file), summary)
+    if recorder is not None:
+        print(f"recordings: {Path(args.record) / 'index.json'}, {Path(args.record) / 'outcomes.mcap'}")
     return 0
 
 
-COMMANDS = {"pairs": cmd_pairs, "graspnet": cmd_graspnet, "sim": cmd_sim, "demo": cmd_demo}
+def cmd_replay(args: argparse.Namespace) -> int:
+    from simgrasp.record.replay import replay
+
+    for line in replay(args.path, args.pair, args.force_print):
+        print(line)
+    return 0
+
+
+COMMANDS = {"pairs": cmd_pairs, "graspnet": cmd_graspnet, "sim": cmd_sim, "demo": cmd_demo, "replay": cmd_replay}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

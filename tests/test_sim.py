@@ -16,6 +16,7 @@ from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import load_gripper
 from simgrasp.objects.model import make_object
 from simgrasp.pipeline import run_pairs
+from simgrasp.record.trials import SimRecorder
 from simgrasp.sim.decomposition import convex_parts
 from simgrasp.sim.run import NOT_RUN, read_sim_input, run_sim, select_pairs, simulate_file
 from simgrasp.sim.scene import SimObject, build_scene
@@ -122,7 +123,7 @@ def test_sim_writes_outcomes_into_the_dataset(tmp_path, tall_box, perpendicular_
     obj = make_object(tall_box, sim_cfg, mesh_path=str(mesh_path), mass=0.5 * critical_mass())
     result = run_pairs(obj, grasps, sim_cfg)
     out = write_dataset(tmp_path / "box.h5", result, sim_cfg, source="test")
-    summary = simulate_file(out, sim_cfg, select="all", record_dir=tmp_path / "rec", progress=False)
+    summary = simulate_file(out, sim_cfg, select="all", recorder=SimRecorder(tmp_path / "rec", "npz"), progress=False)
     # two worker processes give exactly the serial answer
     parallel_cfg = dataclasses.replace(sim_cfg, sim=dataclasses.replace(sim_cfg.sim, workers=2))
     inp = read_sim_input(out, parallel_cfg)

@@ -12,6 +12,7 @@ import shutil
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import h5py
 import numpy as np
@@ -34,6 +35,7 @@ NOT_RUN = -1
 FIGURES = ("slip_close_translation", "slip_close_rotation", "slip_shake_translation", "slip_shake_rotation",
            "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time")
 BATCH = 8  # pairs per worker task at most (each task builds the scene once)
+OUTCOME_CODES = "-1 not run, 0 dropped, 1 held, 2 sim error"  # the table stored as /pairs/sim attr outcome_codes
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,23 @@ class SimSummary:
     outcome: NDArray[np.int8]  # (M,) over all pairs, NOT_RUN where not selected
     figures: dict[str, NDArray[np.float64]]
     errors: dict[int, str]
+
+
+class TrialRecorder(Protocol):
+    """The `sim --record` hook, implemented by simgrasp.record (a later stage). It is pickled into the
+    worker processes: `wants` says whether a trial samples its trajectory, `write` stores a finished
+    trial there; `start` and `finish` run in the calling process, before and after the trials."""
+
+    directory: Path
+
+    def start(self, path: Path, inp: SimInput, selected: NDArray[np.int64], cfg: Config,
+              gripper: GripperGeometry) -> None: ...
+
+    def wants(self, pair: int) -> bool: ...
+
+    def write(self, pair: int, result: TrialResult) -> None: ...
+
+    def finish(self, summary: SimSummary) -> None: ...
 
 
 def gravity_aligned(gravity: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -183,19 +202,19 @@ def select_pairs(passed: NDArray[np.bool_], select: str, cfg: Config) -> NDArray
 
 
 def _trial_batch(args: tuple) -> list[tuple[int, TrialResult]]:  # type: ignore[type-arg]
-    obj, grasps_arr, index, world, gripper, cfg, pairs, record_dir = args
+    obj, grasps_arr, index, world, gripper, cfg, pairs, recorder = args
     model, scene = build_scene(obj, gripper, cfg.sim, cfg.force_closure.fmax,
                                table_height(obj, world) if cfg.sim.table else None)
     out = []
     for p in pairs:
         rows = Grasps(grasps_arr[index[p]])
         try:
-            result = run_trial(model, scene, rows, world, gripper, cfg.sim, record=record_dir is not None,
-                               g=cfg.force_closure.g)
+            result = run_trial(model, scene, rows, world, gripper, cfg.sim,
+                               record=recorder is not None and recorder.wants(int(p)), g=cfg.force_closure.g)
         except Exception as exc:  # a simulator failure is recorded as a sim error, never a pass
             result = TrialResult(SIM_ERROR, *([np.nan] * 8), 0.0, f"{type(exc).__name__}: {exc}", None)
-        if record_dir is not None and result.trajectory is not None:
-            write_trajectory(Path(record_dir) / f"pair_{p:06d}.npz", result)
+        if recorder is not None and result.trajectory is not None:
+            recorder.write(int(p), result)
         out.append((int(p), _without_trajectory(result)))
     return out
 
@@ -206,17 +225,8 @@ def _without_trajectory(r: TrialResult) -> TrialResult:
     return replace(r, trajectory=None)
 
 
-def write_trajectory(path: Path, result: TrialResult) -> None:
-    tr = result.trajectory
-    assert tr is not None
-    path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, time=tr.time, object_pose=tr.object_pose, base_pose=tr.base_pose, fingers=tr.fingers,
-                        contact_count=tr.contact_count, contact_pos=tr.contact_pos, contact_force=tr.contact_force,
-                        phase=tr.phase, outcome=np.int8(result.outcome))
-
-
 def run_sim(inp: SimInput, selected: NDArray[np.int64], cfg: Config, gripper: GripperGeometry,
-            record_dir: Path | None = None, progress: bool = True) -> SimSummary:
+            recorder: TrialRecorder | None = None, progress: bool = True) -> SimSummary:
     m = len(inp.index)
     outcome = np.full(m, NOT_RUN, dtype=np.int8)
     figures = {name: np.full(m, np.nan) for name in FIGURES}
@@ -224,7 +234,7 @@ def run_sim(inp: SimInput, selected: NDArray[np.int64], cfg: Config, gripper: Gr
     workers = cfg.sim.workers or os.cpu_count() or 1
     size = max(1, min(BATCH, -(-len(selected) // workers)))
     batches = [selected[i : i + size] for i in range(0, len(selected), size)]
-    tasks = [(inp.obj, inp.grasps.array, inp.index, inp.world_T_object, gripper, cfg, b, record_dir) for b in batches]
+    tasks = [(inp.obj, inp.grasps.array, inp.index, inp.world_T_object, gripper, cfg, b, recorder) for b in batches]
     bar = tqdm(total=len(selected), desc="sim trials", unit="trial", disable=not progress)
 
     def take(results: list[tuple[int, TrialResult]]) -> None:
@@ -247,8 +257,9 @@ def run_sim(inp: SimInput, selected: NDArray[np.int64], cfg: Config, gripper: Gr
     return SimSummary(selected, outcome, figures, errors)
 
 
-def write_sim(path: Path, summary: SimSummary) -> None:
-    """Replace /pairs/sim/* and the sim counts in /stats, atomically."""
+def write_sim(path: Path, summary: SimSummary, record_dir: Path | None = None) -> None:
+    """Replace /pairs/sim/* and the sim counts in /stats, atomically; `record_dir` becomes the
+    string attribute /pairs/sim record_dir (absolute), where `sim --record` wrote index.json."""
     with atomic_output(path) as tmp:
         shutil.copyfile(path, tmp)
         with h5py.File(tmp, "r+") as h5:
@@ -258,7 +269,9 @@ def write_sim(path: Path, summary: SimSummary) -> None:
             g.create_dataset("outcome", data=summary.outcome)
             for name, values in summary.figures.items():
                 g.create_dataset(name, data=values)
-            g.attrs["outcome_codes"] = "-1 not run, 0 dropped, 1 held, 2 sim error"
+            g.attrs["outcome_codes"] = OUTCOME_CODES
+            if record_dir is not None:
+                g.attrs["record_dir"] = str(Path(record_dir).resolve())
             stats = h5.require_group("stats")
             run = summary.outcome != NOT_RUN
             stats.attrs["sim_run"] = int(run.sum())
@@ -268,21 +281,26 @@ def write_sim(path: Path, summary: SimSummary) -> None:
 
 
 def simulate_file(path: str | Path, cfg: Config | None = None, select: str = "passing",
-                  record_dir: str | Path | None = None, progress: bool = True) -> SimSummary:
-    """Simulate the selected pairs of a dataset file and store the outcomes in it.
+                  recorder: TrialRecorder | None = None, progress: bool = True) -> SimSummary:
+    """Simulate the selected pairs of a dataset file and store the outcomes in it; a `recorder`
+    (simgrasp.record) writes the trials' recordings.
 
     Without `cfg` the file's own stored config is used; a given config must agree with it on the
     gripper and on force_closure.fmax, which the simulated fingers squeeze with.
     """
     path = Path(path)
     cfg = sim_config(path, cfg)
-    if record_dir is not None and Path(record_dir).exists() and not Path(record_dir).is_dir():
-        raise InputError(record_dir, "--record must be a directory, and this is a file")
+    if recorder is not None and recorder.directory.exists() and not recorder.directory.is_dir():
+        raise InputError(recorder.directory, "--record must be a directory, and this is a file")
     inp = read_sim_input(path, cfg)
     gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
     selected = select_pairs(inp.passed, select, cfg)
-    summary = run_sim(inp, selected, cfg, gripper, None if record_dir is None else Path(record_dir), progress)
-    write_sim(path, summary)
+    if recorder is not None:
+        recorder.start(path, inp, selected, cfg, gripper)
+    summary = run_sim(inp, selected, cfg, gripper, recorder, progress)
+    if recorder is not None:
+        recorder.finish(summary)
+    write_sim(path, summary, None if recorder is None else recorder.directory)
     return summary
 
 
