@@ -6,8 +6,8 @@ Topics of a trial (log time = simulation time; the static topics at t = 0):
   (``object/hulls``), each gripper part in its moving frame (frame-locked);
 - ``/tf`` foxglove.FrameTransforms, one per sample: world → object, world → <side>/base,
   world → <side>/finger_k;
-- ``/contacts`` foxglove.SceneUpdate, one per sample: the object–gripper contacts as spheres and
-  their forces on the object as arrows (1 mm per N), world frame;
+- ``/contacts`` foxglove.SceneUpdate, one per sample: the forces on the object at the
+  object–gripper contacts, as arrows from the contact points (1 mm per N), world frame;
 - ``/analytic`` foxglove.SceneUpdate, once: the four analytic contacts, inward normals (2 cm) and
   optimal forces (1 mm per N), object frame;
 - ``/figures`` JSON (schema ``simgrasp.TrialFigures``), one per sample: phase, slip, finger
@@ -121,23 +121,40 @@ def _x_to(directions: NDArray[np.float64]) -> NDArray[np.float64]:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
-def arrows(origins: NDArray[np.float64], vectors: NDArray[np.float64], color: Sequence[float]) -> list[ArrowPrimitive]:
+def add_arrows(entity: SceneEntity, origins: NDArray[np.float64], vectors: NDArray[np.float64],
+               color: Sequence[float]) -> None:
+    """Arrows from each origin (N, 3) along each vector (N, 3); zero vectors are left out.
+
+    Fields are set in place (`add()`): building the nested messages by keyword costs several times more."""
     lengths = np.linalg.norm(vectors, axis=1)
     keep = lengths > 1e-6
-    out = []
-    for o, L, q in zip(origins[keep], lengths[keep], _x_to(vectors[keep])):
-        out.append(ArrowPrimitive(pose=_pose(o, q), shaft_length=0.8 * L, head_length=0.2 * L,
-                                  shaft_diameter=0.0015, head_diameter=0.004, color=_color(color)))
-    return out
+    rgba = _color(color)
+    for (ox, oy, oz), L, (qw, qx, qy, qz) in zip(origins[keep].tolist(), lengths[keep].tolist(),
+                                                 _x_to(vectors[keep]).tolist()):
+        a = entity.arrows.add()
+        a.pose.position.x, a.pose.position.y, a.pose.position.z = ox, oy, oz
+        o = a.pose.orientation
+        o.w, o.x, o.y, o.z = qw, qx, qy, qz
+        a.shaft_length, a.head_length, a.shaft_diameter, a.head_diameter = 0.8 * L, 0.2 * L, 0.0015, 0.004
+        a.color.CopyFrom(rgba)
 
 
-def spheres(points: NDArray[np.float64], size: float, color: Sequence[float]) -> list[SpherePrimitive]:
-    return [SpherePrimitive(pose=_pose(p), size=Vector3(x=size, y=size, z=size), color=_color(color)) for p in points]
+def add_spheres(entity: SceneEntity, points: NDArray[np.float64], size: float, color: Sequence[float]) -> None:
+    rgba = _color(color)
+    for x, y, z in points.tolist():
+        sphere = entity.spheres.add()
+        sphere.pose.position.x, sphere.pose.position.y, sphere.pose.position.z = x, y, z
+        sphere.pose.orientation.w = 1.0
+        sphere.size.x = sphere.size.y = sphere.size.z = size
+        sphere.color.CopyFrom(rgba)
 
 
 def triangles(part: Part) -> TriangleListPrimitive:
-    return TriangleListPrimitive(pose=_pose(), points=[Point3(x=x, y=y, z=z) for x, y, z in part.vertices],
-                                 color=_color(part.color), indices=part.faces.reshape(-1).tolist())
+    t = TriangleListPrimitive(pose=_pose(), color=_color(part.color), indices=part.faces.reshape(-1).tolist())
+    for x, y, z in part.vertices.tolist():
+        point = t.points.add()
+        point.x, point.y, point.z = x, y, z
+    return t
 
 
 def scene_update(parts: Sequence[Part], t_ns: int) -> SceneUpdate:
@@ -158,9 +175,9 @@ def analytic_entity(contacts: NDArray[np.float64], normals: NDArray[np.float64],
                     frame: str, text: str, t_ns: int) -> SceneEntity:
     e = SceneEntity(frame_id=frame, id="analytic_contacts", frame_locked=True)
     e.timestamp.FromNanoseconds(t_ns)
-    e.spheres.extend(spheres(contacts, 0.006, NORMAL_COLOR))
-    e.arrows.extend(arrows(contacts, NORMAL_LENGTH * normals, NORMAL_COLOR))
-    e.arrows.extend(arrows(contacts, FORCE_SCALE * forces, ANALYTIC_FORCE_COLOR))
+    add_spheres(e, contacts, 0.006, NORMAL_COLOR)
+    add_arrows(e, contacts, NORMAL_LENGTH * normals, NORMAL_COLOR)
+    add_arrows(e, contacts, FORCE_SCALE * forces, ANALYTIC_FORCE_COLOR)
     top = contacts.mean(axis=0) + np.array([0.0, 0.0, 0.05])
     e.texts.append(TextPrimitive(pose=_pose(top), billboard=True, font_size=14, scale_invariant=True,
                                  color=_color((1, 1, 1, 1)), text=text))
@@ -205,8 +222,7 @@ class McapSink:
                 c = int(s.contact_count[i])
                 e = SceneEntity(frame_id="world", id="sim_contacts")
                 e.timestamp.FromNanoseconds(t_ns)
-                e.spheres.extend(spheres(s.contact_pos[i, :c], 0.004, CONTACT_COLOR))
-                e.arrows.extend(arrows(s.contact_pos[i, :c], FORCE_SCALE * s.contact_force[i, :c], CONTACT_COLOR))
+                add_arrows(e, s.contact_pos[i, :c], FORCE_SCALE * s.contact_force[i, :c], CONTACT_COLOR)
                 out.proto("/contacts", SceneUpdate(entities=[e]), t_ns)
                 record: dict[str, Any] = {"time": float(t), "phase_name": phase_name(s.phase[i])}
                 record.update({n: clean(v[i]) for n, v in s.figures.items()})
@@ -232,9 +248,11 @@ class McapSink:
 
 def _transform(frame: str, p: NDArray[np.float64], t_ns: int) -> FrameTransform:
     """world → frame, from a pose [x y z qw qx qy qz]."""
-    f = FrameTransform(parent_frame_id="world", child_frame_id=frame, translation=Vector3(x=p[0], y=p[1], z=p[2]),
-                       rotation=Quaternion(w=p[3], x=p[4], y=p[5], z=p[6]))
+    f = FrameTransform(parent_frame_id="world", child_frame_id=frame)
     f.timestamp.FromNanoseconds(t_ns)
+    x, y, z, qw, qx, qy, qz = p.tolist()
+    f.translation.x, f.translation.y, f.translation.z = x, y, z
+    f.rotation.w, f.rotation.x, f.rotation.y, f.rotation.z = qw, qx, qy, qz
     return f
 
 

@@ -79,8 +79,8 @@ def describe_mcap(path: Path) -> list[str]:
     lines = [f"{path}: {_headline(info)}"]
     if summary is not None and summary.statistics is not None:
         st = summary.statistics
-        lines.append(f"  duration {(st.message_end_time - st.message_start_time) / 1e9:.3f} s, "
-                     f"{st.message_count} messages")
+        span = (st.message_end_time - st.message_start_time) / 1e9
+        lines.append(f"  {f'duration {span:.3f} s' if span > 0 else 'a static scene'}, {st.message_count} messages")
         for cid, channel in sorted(summary.channels.items(), key=lambda kv: kv[1].topic):
             schema = summary.schemas.get(channel.schema_id)
             count = st.channel_message_counts.get(cid, 0)

@@ -125,13 +125,15 @@ class RerunSink:
                                  columns=rr.Transform3D.columns(translation=p[:, :3], quaternion=p[:, [4, 5, 6, 3]]))
             for name, values in s.figures.items():
                 rec.send_columns(f"plots/{name}", indexes=_time(s.time), columns=rr.Scalars.columns(scalars=values))
-            for i, t in enumerate(s.time):
-                rec.set_time(TIMELINE, duration=float(t))
-                c = int(s.contact_count[i])
-                rec.log("world/contacts", rr.Arrows3D(origins=s.contact_pos[i, :c],
-                                                      vectors=FORCE_SCALE * s.contact_force[i, :c],
-                                                      colors=CONTACT_COLOR))
-                rec.log("world/contacts/points", rr.Points3D(s.contact_pos[i, :c], radii=0.002, colors=CONTACT_COLOR))
+            counts = s.contact_count.astype(np.int64)
+            active = np.arange(s.contact_pos.shape[1])[None, :] < counts[:, None]  # (T, C)
+            origins, forces = s.contact_pos[active], s.contact_force[active]  # sample-major, as partitioned
+            rec.send_columns("world/contacts", indexes=_time(s.time),
+                             columns=rr.Arrows3D.columns(origins=origins, vectors=FORCE_SCALE * forces).partition(counts))
+            rec.send_columns("world/contacts/points", indexes=_time(s.time),
+                             columns=rr.Points3D.columns(positions=origins).partition(counts))
+            rec.log("world/contacts", rr.Arrows3D.from_fields(colors=CONTACT_COLOR), static=True)
+            rec.log("world/contacts/points", rr.Points3D.from_fields(radii=0.002, colors=CONTACT_COLOR), static=True)
             for i, name in s.phase_changes():
                 rec.set_time(TIMELINE, duration=float(s.time[i]))
                 rec.log("log", rr.TextLog(f"phase: {name}", level=rr.TextLogLevel.INFO))
