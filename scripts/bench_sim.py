@@ -7,7 +7,8 @@ Samples grasps on the object, runs the analytic pipeline, then simulates a seede
 pairs with the default protocol (half passing, half failing where possible), first in one process,
 then in --workers processes. CoACD's decomposition is built (and cached) before timing.
 With --record it then runs the same trials in one process without and with `sim --record`, for
-each format (mcap, rrd, npz, and mcap+rrd, the default), and prints trials/s and the size per trial.
+each format (mcap, rrd, npz, and mcap+rrd, the default), best of --repeats interleaved runs, and
+prints trials per CPU second and the size per trial.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--record", action="store_true", help="also measure the cost of sim --record")
+    parser.add_argument("--repeats", type=int, default=3, help="--record: best of this many interleaved runs")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         base = dataclasses.replace(Config(seed=args.seed), sdf=SDFConfig(cache_dir=str(Path(tmp) / "sdf")),
@@ -73,7 +75,7 @@ def main() -> None:
             sim_time = float(np.nansum(summary.figures["sim_time"]))
             rows.append((workers, len(chosen) / wall, sim_time / wall, summary))
         if args.record:
-            recorded = bench_record(path, inp, chosen, cfg, gripper, Path(tmp))
+            recorded = bench_record(path, inp, chosen, cfg, gripper, Path(tmp), args.repeats)
     print(f"\n{'processes':>9}{'trials/s':>10}{'sim s / wall s':>16}")
     for workers, rate, ratio, _ in rows:
         print(f"{workers:>9}{rate:>10.1f}{ratio:>16.1f}")
@@ -83,37 +85,42 @@ def main() -> None:
     print(f"\noutcomes: held {int((out == 1).sum())}, dropped {int((out == 0).sum())}, sim error {int((out == 2).sum())}; "
           f"analytic and dynamic labels agree on {agree.mean():.0%}")
     if args.record:
-        print(f"\n{'sim --record, 1 process':<24}{'trials/s':>10}{'KB per trial':>14}")
+        print(f"\n{'sim --record, 1 process':<24}{'trials/CPU s':>13}{'KB per trial':>14}   (best of {args.repeats})")
         for formats, rate, size in recorded:
-            print(f"{formats:<24}{rate:>10.1f}{size / 1024 if size else float('nan'):>14.0f}")
+            print(f"{formats:<24}{rate:>13.2f}{size / 1024 if size else float('nan'):>14.0f}")
     print(f"protocol: {cfg.sim.approach_time + cfg.sim.close_time:.2f} s approach+close at most, "
           f"{cfg.sim.settle_time + cfg.sim.lift_time + 6 / cfg.sim.shake_frequency + cfg.sim.hold_time:.2f} s under load; "
           f"mean simulated {np.nanmean(s.figures['sim_time'][chosen]):.2f} s per trial")
 
 
-def bench_record(path: Path, inp, chosen, cfg, gripper, tmp: Path) -> list[tuple[str, float, float]]:  # type: ignore[no-untyped-def]
-    """Trials/s in one process without and with `sim --record` (start, trials, index.json and
-    outcomes.mcap included; the sinks imported beforehand), and the mean file size per trial."""
+def bench_record(path: Path, inp, chosen, cfg, gripper, tmp: Path, repeats: int) -> list[tuple[str, float, float]]:  # type: ignore[no-untyped-def]
+    """Trials per CPU second in one process without and with `sim --record` (start, trials,
+    index.json and outcomes.mcap included; the sinks imported beforehand; CPU time of the process,
+    rerun's writer thread included, so that other load on the machine does not count), best of
+    `repeats` interleaved runs, and the mean file size per trial."""
     from simgrasp.record.sink import FORMATS, sink_for
     from simgrasp.record.trials import SimRecorder
 
     for name in FORMATS:
         sink_for(name)  # import rerun and mcap once, outside the timing (about 1 s per process)
     wcfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, workers=1))
-    out = []
-    for formats in ("", "mcap", "rrd", "npz", "mcap,rrd"):
-        directory = tmp / f"rec_{formats.replace(',', '_')}"
-        recorder = SimRecorder(directory, formats, "all") if formats else None
-        t0 = time.perf_counter()
-        if recorder is not None:
-            recorder.start(path, inp, chosen, wcfg, gripper)
-        summary = run_sim(inp, chosen, wcfg, gripper, recorder, progress=False)
-        if recorder is not None:
-            recorder.finish(summary)
-        wall = time.perf_counter() - t0
-        size = sum(f.stat().st_size for f in directory.glob("pair_*")) if formats else 0
-        out.append((formats or "(no recording)", len(chosen) / wall, size / len(chosen)))
-    return out
+    variants = ("", "mcap", "rrd", "npz", "mcap,rrd")
+    best = dict.fromkeys(variants, 0.0)
+    size = dict.fromkeys(variants, 0.0)
+    for _ in range(repeats):
+        for formats in variants:
+            directory = tmp / f"rec_{formats.replace(',', '_')}"
+            recorder = SimRecorder(directory, formats, "all") if formats else None
+            t0 = time.process_time()
+            if recorder is not None:
+                recorder.start(path, inp, chosen, wcfg, gripper)
+            summary = run_sim(inp, chosen, wcfg, gripper, recorder, progress=False)
+            if recorder is not None:
+                recorder.finish(summary)
+            best[formats] = max(best[formats], len(chosen) / (time.process_time() - t0))
+            if formats:
+                size[formats] = sum(f.stat().st_size for f in directory.glob("pair_*")) / len(chosen)
+    return [(f or "(no recording)", best[f], size[f]) for f in variants]
 
 
 if __name__ == "__main__":
