@@ -68,6 +68,15 @@ def _add_sim(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", action="store_true")
 
 
+def _add_report(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("report", help="analytic against dynamic: DIR/index.html with tables, plots and pictures")
+    p.add_argument("paths", nargs="+", metavar="PATH", help="dataset files (.h5) or run directories")
+    p.add_argument("--out", help="output directory (default: RUN/report for a run directory, else report/ beside "
+                                 "the first file); an earlier report there is replaced")
+    p.add_argument("--format", default="", help="also write md (report.md) and/or json (report.json): md,json")
+    p.add_argument("--no-render", action="store_true", help="leave out the MuJoCo pictures of example pairs")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="simgrasp", description=__doc__)
     sub = parser.add_subparsers(dest="verb", required=True)
@@ -75,6 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_graspnet(sub)
     _add_sim(sub)
     _add_demo(sub)
+    _add_report(sub)
     return parser
 
 
@@ -176,7 +186,17 @@ def cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS = {"pairs": cmd_pairs, "graspnet": cmd_graspnet, "sim": cmd_sim, "demo": cmd_demo}
+def cmd_report(args: argparse.Namespace) -> int:
+    from simgrasp.report.build import write_report
+
+    result = write_report(args.paths, args.out, args.format, render=not args.no_render)
+    for note in result.notes:
+        print(f"note: {note}")
+    print(f"wrote {result.index}" + "".join(f", {p.name}" for p in result.written if p != result.index))
+    return 0
+
+
+COMMANDS = {"pairs": cmd_pairs, "graspnet": cmd_graspnet, "sim": cmd_sim, "demo": cmd_demo, "report": cmd_report}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

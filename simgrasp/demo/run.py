@@ -1,7 +1,8 @@
 """`simgrasp demo`: the embedded default, end to end, on the shipped objects with sampled grasps.
 
 For each object: load it (models/objects), sample antipodal grasps (simgrasp.sampler), save them as
-`<name>_grasps.npy`, run the analytic pipeline and write `<name>.h5`. Each object's grasps come from
+`<name>_grasps.npy`, run the analytic pipeline and write `<name>.h5`; at the end, the report of
+these files (`simgrasp report`) goes to `report/` in the run directory. Each object's grasps come from
 its own generator seeded by (config seed, object name), so they do not depend on which other
 objects run. Each object uses its own friction coefficient from its metadata.
 """
@@ -22,6 +23,7 @@ from simgrasp.pipeline import PairsResult
 
 DEMO_GRASPS = 100  # per object: keeps the pair count, and so the force-closure time, modest
 DEMO_SIM_TRIALS = 16  # per object: a seeded sample, half passing, for the MuJoCo double check
+REPORT_DIR = "report"  # in the run directory
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,7 @@ def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int = DEMO_GR
              report: Callable[[str], None] = print, sim_trials: int = DEMO_SIM_TRIALS) -> list[DemoObject]:
     from simgrasp.objects.model import make_object
     from simgrasp.pipeline import run_pairs
+    from simgrasp.report.build import check_report_dir, write_report
     from simgrasp.sampler import sample_grasps
     from simgrasp.sim.run import sim_summary_lines, simulate_file
     from simgrasp.store.dataset import write_dataset
@@ -65,6 +68,7 @@ def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int = DEMO_GR
 
     if grasps <= 0:
         raise InputError(None, f"--grasps must be > 0, got {grasps}")
+    check_report_dir(run / REPORT_DIR)
     run.mkdir(parents=True, exist_ok=True)
     done: list[DemoObject] = []
     for name in names:
@@ -90,4 +94,10 @@ def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int = DEMO_GR
     total = [d.result.stats for d in done if d.result is not None]
     report(f"demo: {len(done)} objects, {sum(s['fc_input'] for s in total)} pairs checked for force closure, "
            f"{sum(s['fc_passed'] for s in total)} passed; wrote {run}")
+    files = [d.h5_path for d in done if d.h5_path is not None]
+    if files:
+        written = write_report(files, run / REPORT_DIR, ("html", "md", "json"))
+        for note in written.notes:
+            report(f"  note: {note}")
+        report(f"report: {written.index}")
     return done

@@ -1,0 +1,275 @@
+"""What a report reads: dataset files (given, or found under run directories) and their recordings.
+
+Everything is read once, here, into `RunFile`s; the other modules of the report never open a file
+themselves, except the mesh (plots, render), which they load from `RunFile.mesh_path`.
+
+Outcome codes come from the file: the `outcome_codes` attribute of `/pairs/sim/outcome` (or of
+`/pairs/sim`), a table such as "-1 not run, 0 dropped, 1 held, 2 sim error". Code 1 is held and
+0 dropped whatever else the table holds; every other code is counted apart under its own name.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import h5py
+import numpy as np
+from numpy.typing import NDArray
+
+from simgrasp.errors import InputError
+
+NOT_RUN, DROPPED, HELD = -1, 0, 1
+DEFAULT_CODES = {NOT_RUN: "not run", DROPPED: "dropped", HELD: "held", 2: "sim error"}
+RECORD_INDEX = "index.json"
+
+
+@dataclass(frozen=True)
+class RunFile:
+    """One dataset file, as the report needs it (M pairs)."""
+
+    path: Path  # absolute
+    given: str  # the path as the user gave it (or as found under a run directory)
+    sha256: str
+    size: int  # bytes
+    name: str  # the object's name
+    attrs: dict[str, str]  # root attributes: schema_version, simgrasp_version, created, source
+    config_text: str  # the resolved YAML stored in the file
+    config: dict[str, Any]  # the same, parsed ({} where it is not a mapping)
+    stats: dict[str, int]  # /stats attributes
+    index: NDArray[np.int64]  # (M, 2)
+    d_c2c: NDArray[np.float64]  # (M,)
+    contacts: NDArray[np.float64]  # (M, 4, 3) object frame
+    passed: NDArray[np.bool_]  # (M,)
+    quality: NDArray[np.float64]  # (M,) k*, NaN where the file has none
+    outcome: NDArray[np.int64]  # (M,) sim codes, NOT_RUN where not simulated
+    codes: dict[int, str]  # the outcome table
+    figures: dict[str, NDArray[np.float64]]  # every other (M,) dataset under /pairs/sim
+    mesh_path: str
+    scale: float
+    gravity: NDArray[np.float64]  # (3,) object frame
+    world_T_object: NDArray[np.float64] | None
+    recordings: dict[int, dict[str, Path]] = field(default_factory=dict)  # pair -> format -> existing file
+    notes: tuple[str, ...] = ()  # what the reader had to assume or could not use
+
+    @property
+    def simulated(self) -> NDArray[np.bool_]:
+        return self.outcome != NOT_RUN
+
+    def code_name(self, code: int) -> str:
+        return self.codes.get(int(code), f"code {int(code)}")
+
+    def setting(self, *keys: str, default: Any = None) -> Any:
+        """A value of the stored config, e.g. setting('force_closure', 'k')."""
+        node: Any = self.config
+        for k in keys:
+            if not isinstance(node, dict) or k not in node:
+                return default
+            node = node[k]
+        return node
+
+
+def parse_outcome_codes(value: Any) -> dict[int, str] | None:
+    """The code table of an `outcome_codes` attribute, or None when it cannot be read.
+
+    Accepts the form simgrasp writes ("-1 not run, 0 dropped, 1 held, 2 sim error"), items
+    separated by commas, semicolons or new lines and written "CODE NAME", "CODE: NAME",
+    "CODE=NAME" or "NAME=CODE"; a JSON object (code -> name or name -> code); or an array of such items.
+    """
+    if isinstance(value, bytes):
+        value = value.decode("utf-8", "replace")
+    if isinstance(value, np.ndarray):
+        items = [v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v) for v in value.reshape(-1)]
+        return _parse_items(items)
+    if not isinstance(value, str):
+        return None
+    text = value.strip()
+    if text.startswith("{"):
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError:
+            return None
+        return _from_mapping(data) if isinstance(data, dict) else None
+    return _parse_items(re.split(r"[,;\n]", text))
+
+
+def _from_mapping(data: dict[Any, Any]) -> dict[int, str] | None:
+    table: dict[int, str] = {}
+    for k, v in data.items():
+        try:
+            table[int(k)] = str(v)
+        except (TypeError, ValueError):
+            try:
+                table[int(v)] = str(k)
+            except (TypeError, ValueError):
+                return None
+    return table or None
+
+
+_CODE_FIRST = re.compile(r"^\s*(-?\d+)\s*[:=]?\s*(\S.*?)\s*$")
+_NAME_FIRST = re.compile(r"^\s*(\S.*?)\s*[:=]\s*(-?\d+)\s*$")
+
+
+def _parse_items(items: Iterable[str]) -> dict[int, str] | None:
+    table: dict[int, str] = {}
+    for item in items:
+        if not item.strip():
+            continue
+        if m := _CODE_FIRST.match(item):
+            table[int(m.group(1))] = m.group(2)
+        elif m := _NAME_FIRST.match(item):
+            table[int(m.group(2))] = m.group(1)
+        else:
+            return None
+    return table or None
+
+
+def expand_paths(paths: Iterable[str | Path]) -> list[tuple[str, Path]]:
+    """(as given, absolute path) of every dataset file: the files given, and the .h5 files under
+    each directory given (recursively, sorted). A path that does not exist, a directory with no
+    .h5 file and a file given twice are bad input."""
+    found: list[tuple[str, Path]] = []
+    for p in paths:
+        path = Path(p)
+        if path.is_dir():
+            files = sorted(f for f in path.rglob("*.h5") if f.is_file())
+            if not files:
+                raise InputError(path, "no .h5 dataset file in this directory")
+            found += [(str(f), f.resolve()) for f in files]
+        elif path.is_file():
+            found.append((str(path), path.resolve()))
+        else:
+            raise InputError(path, "no such file or directory")
+    seen: set[Path] = set()
+    for given, resolved in found:
+        if resolved in seen:
+            raise InputError(given, "given twice")
+        seen.add(resolved)
+    return found
+
+
+def sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _text(value: Any) -> str:
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    return str(value)
+
+
+def read_run_file(path: Path, given: str | None = None) -> RunFile:
+    """Read one dataset file; a file that is not a simgrasp dataset is bad input naming it."""
+    notes: list[str] = []
+    try:
+        with h5py.File(path, "r") as h5:
+            attrs = {k: _text(h5.attrs[k]) for k in ("schema_version", "simgrasp_version", "created", "source")
+                     if k in h5.attrs}
+            config_text = _text(h5.attrs.get("config", ""))
+            obj = h5["object"]
+            name = _text(obj.attrs.get("name", path.stem))
+            mesh_path = _text(obj.attrs.get("mesh_path", ""))
+            scale = float(obj.attrs.get("scale", 1.0))
+            gravity = np.asarray(obj["gravity"][()], dtype=np.float64).reshape(3) if "gravity" in obj \
+                else np.array([0.0, 0.0, -1.0])
+            world = np.asarray(obj["world_T_object"][()], dtype=np.float64) if "world_T_object" in obj else None
+            stats = {k: int(v) for k, v in h5["stats"].attrs.items()} if "stats" in h5 else {}
+            pairs = h5["pairs"]
+            index = np.asarray(pairs["index"][()], dtype=np.int64).reshape(-1, 2)
+            m = len(index)
+            d_c2c = np.asarray(pairs["d_c2c"][()], dtype=np.float64).reshape(m)
+            contacts = np.asarray(pairs["contacts"][()], dtype=np.float64).reshape(m, 4, 3)
+            passed = np.asarray(pairs["fc/passed"][()], dtype=bool).reshape(m)
+            quality = (np.asarray(pairs["fc/quality"][()], dtype=np.float64).reshape(m) if "fc/quality" in pairs
+                       else np.full(m, np.nan))
+            outcome, codes, figures, record_dir = _read_sim(pairs, m, notes)
+    except (OSError, KeyError, ValueError, TypeError) as exc:
+        raise InputError(path, f"not a simgrasp dataset file ({type(exc).__name__}: {exc})") from None
+    config = _parse_config(config_text, notes)
+    recordings = read_recordings(path, record_dir, m, notes)
+    return RunFile(path=path, given=given or str(path), sha256=sha256(path), size=path.stat().st_size, name=name,
+                   attrs=attrs, config_text=config_text, config=config, stats=stats, index=index,
+                   d_c2c=d_c2c, contacts=contacts, passed=passed, quality=quality, outcome=outcome, codes=codes,
+                   figures=figures, mesh_path=mesh_path, scale=scale, gravity=gravity, world_T_object=world,
+                   recordings=recordings, notes=tuple(notes))
+
+
+def _read_sim(pairs: h5py.Group, m: int, notes: list[str]
+              ) -> tuple[NDArray[np.int64], dict[int, str], dict[str, NDArray[np.float64]], str | None]:
+    """Outcome codes (M,), their table, the other (M,) figures and the `record_dir` attribute."""
+    if "sim" not in pairs or "outcome" not in pairs["sim"]:
+        return np.full(m, NOT_RUN, dtype=np.int64), dict(DEFAULT_CODES), {}, None
+    sim = pairs["sim"]
+    outcome = np.asarray(sim["outcome"][()], dtype=np.int64).reshape(m)
+    raw = sim["outcome"].attrs.get("outcome_codes", sim.attrs.get("outcome_codes"))
+    codes = parse_outcome_codes(raw) if raw is not None else None
+    if codes is None:
+        codes = dict(DEFAULT_CODES)
+        if raw is not None or np.any(outcome != NOT_RUN):
+            notes.append("no readable outcome_codes table; assumed " +
+                         ", ".join(f"{c} {n}" for c, n in DEFAULT_CODES.items()))
+    figures = {}
+    for key, ds in sim.items():
+        if key == "outcome" or not isinstance(ds, h5py.Dataset):
+            continue
+        if ds.shape == (m,) and np.issubdtype(ds.dtype, np.number):
+            figures[key] = np.asarray(ds[()], dtype=np.float64)
+    record_dir = sim.attrs.get("record_dir")
+    return outcome, codes, figures, None if record_dir is None else _text(record_dir)
+
+
+def _parse_config(text: str, notes: list[str]) -> dict[str, Any]:
+    import yaml
+
+    try:
+        data = yaml.safe_load(text) if text else {}
+    except yaml.YAMLError:
+        notes.append("the stored config is not valid YAML")
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def read_recordings(h5_path: Path, record_dir: str | None, m: int, notes: list[str]) -> dict[int, dict[str, Path]]:
+    """pair -> {format: file} from `record_dir`/index.json, for the files that exist.
+
+    index.json: {"source": ..., "trials": [{"pair": i, "outcome": name, "files": {"mcap": ..., "rrd": ...}}]},
+    file names relative to the recording directory. A missing or unreadable index gives no links.
+    """
+    if not record_dir:
+        return {}
+    root = Path(record_dir)
+    if not root.is_absolute():
+        root = h5_path.parent / root
+    index_path = root / RECORD_INDEX
+    try:
+        data = json.loads(index_path.read_text())
+        trials = data["trials"]
+    except (OSError, ValueError, KeyError, TypeError):
+        notes.append(f"recordings: {index_path} cannot be read; no links to recordings")
+        return {}
+    out: dict[int, dict[str, Path]] = {}
+    for trial in trials if isinstance(trials, list) else []:
+        try:
+            pair = int(trial["pair"])
+            files = dict(trial["files"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        if not 0 <= pair < m:
+            continue
+        existing = {str(fmt): root / str(name) for fmt, name in files.items() if (root / str(name)).is_file()}
+        if existing:
+            out[pair] = existing
+    return out
+
+
+def collect(paths: Iterable[str | Path]) -> list[RunFile]:
+    """Every dataset file of the given paths, read."""
+    return [read_run_file(resolved, given) for given, resolved in expand_paths(paths)]

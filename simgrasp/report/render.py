@@ -1,0 +1,313 @@
+"""Offscreen pictures of example pairs, rendered with MuJoCo's renderer in the simulator's own scene.
+
+For a pair, two pictures of the scene `simgrasp.sim.scene.build_scene` compiles for the file
+(the object's CoACD hulls, both grippers), both from the same camera:
+- **at the grasp**: the object in its simulation pose, each gripper's base where
+  `simgrasp.gripper.placement.object_T_base` puts it for its grasp (as a trial places it), and each
+  finger closed onto its analytic contact (`/pairs/contacts`), which are drawn as small spheres;
+- **under load**: one frame of the pair's own trial, re-run here with `simgrasp.sim.trial.run_trial`
+  and the file's config (deterministic, so it replays the stored outcome): of the frames under the
+  10 g load while a gripper still touches the object, the one where the object has slipped farthest
+  relative to the grippers — the moment a dropped pair lets go, or a held pair's worst moment.
+
+The camera frames the object, the palms and the fingers from the view (15° steps of azimuth, four
+elevations) in which the two grippers stand farthest apart on the image and neither approaches along
+the line of sight. Offscreen rendering needs an OpenGL library:
+`simgrasp` picks MUJOCO_GL=egl (else osmesa) before mujoco is imported when the user has not set it
+(see simgrasp/__init__.py); `rendering_problem()` says why rendering does not work where it does not.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+from simgrasp.grasps.array import Grasps
+from simgrasp.gripper.geometry import gripper_for
+from simgrasp.gripper.placement import object_T_base
+from simgrasp.report.collect import RunFile
+from simgrasp.sim.run import read_sim_input, stored_config, table_height
+from simgrasp.sim.scene import build_scene
+from simgrasp.sim.trial import Trajectory, TrialResult, run_trial
+
+WIDTH, HEIGHT = 480, 360
+LOAD_PHASES = (2, 3, 4, 5)  # settle, lift, shake, hold (simgrasp.sim.trial.Trajectory.phase)
+PHASE_NAMES = {0: "approach", 1: "close", 2: "settle", 3: "lift", 4: "shake", 5: "hold"}
+GRIPPER_RGBA = ((0.22, 0.38, 0.70, 1.0), (0.20, 0.55, 0.42, 1.0))  # left, right
+CONTACT_RGBA = (0.90, 0.10, 0.55, 1.0)
+CONTACT_RADIUS = 0.003  # m
+BACKGROUND = (np.array([0.95, 0.96, 0.98]), np.array([0.80, 0.83, 0.87]))  # top, bottom of the image
+SYSTEM_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1 libopengl0"
+
+
+def gl_backend() -> str:
+    return os.environ.get("MUJOCO_GL", "") or "unset"
+
+
+@lru_cache(maxsize=1)
+def rendering_problem() -> str | None:
+    """None where MuJoCo can render offscreen in this process, else why it cannot (one line)."""
+    try:
+        model = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>")
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
+        with mujoco.Renderer(model, 8, 8) as renderer:
+            renderer.update_scene(data)
+            renderer.render()
+    except Exception as exc:  # the GL stack fails in many ways: missing library, no device, no context
+        text = " ".join(f"{type(exc).__name__}: {exc}".split())[:300]
+        return (f"MuJoCo cannot render offscreen here (MUJOCO_GL={gl_backend()}: {text}); "
+                f"install Mesa's EGL ({SYSTEM_PACKAGES}) or OSMesa (libosmesa6 with MUJOCO_GL=osmesa)")
+    return None
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A rendered picture and what it shows."""
+
+    image: NDArray[np.uint8]  # (H, W, 3)
+    object_mask: NDArray[np.bool_]  # (H, W) pixels of the object's hulls
+    background: NDArray[np.bool_]  # (H, W) pixels showing nothing
+    time: float | None  # s into the trial (under load only)
+    phase: str | None
+
+
+@dataclass(frozen=True)
+class View:
+    azimuth: float
+    elevation: float
+
+
+def _pose7(T: NDArray[np.float64]) -> NDArray[np.float64]:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(T[:3, :3]).reshape(9))
+    return np.concatenate([T[:3, 3], q])
+
+
+def _matrix(pose7: NDArray[np.float64]) -> NDArray[np.float64]:
+    T = np.eye(4)
+    w, x, y, z = pose7[3:]
+    T[:3, :3] = Rotation.from_quat([x, y, z, w]).as_matrix()
+    T[:3, 3] = pose7[:3]
+    return T
+
+
+def finger_positions(grasps: Grasps, contacts: NDArray[np.float64], max_opening: float) -> NDArray[np.float64]:
+    """(2, 2) slide-joint positions [gripper, finger] that put each jaw face on its contact:
+    finger 1 (jaw 1, −y) on contact 2g, finger 2 (+y) on contact 2g + 1 of grasp g."""
+    q = np.empty((2, 2))
+    for g in range(2):
+        t, y = grasps.translations[g], grasps.closing[g]
+        q[g, 0] = -(contacts[2 * g] - t) @ y
+        q[g, 1] = (contacts[2 * g + 1] - t) @ y
+    return np.clip(q, 0.0, 0.5 * max_opening)
+
+
+def load_frame(trajectory: Trajectory) -> int:
+    """The frame under load, while a gripper still touches the object, where the object has slipped
+    farthest relative to the left gripper's base since the load began (translation, plus 5 cm per rad)."""
+    frames = np.flatnonzero(np.isin(trajectory.phase, LOAD_PHASES))
+    if frames.size == 0:
+        return len(trajectory.time) - 1
+    touching = frames[trajectory.contact_count[frames] > 0]
+    candidates = touching if touching.size else frames
+
+    def relative(i: int) -> NDArray[np.float64]:
+        return np.linalg.inv(_matrix(trajectory.base_pose[i, 0])) @ _matrix(trajectory.object_pose[i])
+
+    ref = relative(int(frames[0]))
+    best, score = int(candidates[0]), -1.0
+    for i in candidates:
+        rel = relative(int(i))
+        cos = 0.5 * (float(np.trace(ref[:3, :3].T @ rel[:3, :3])) - 1.0)
+        s = float(np.linalg.norm(rel[:3, 3] - ref[:3, 3])) + 0.05 * math.acos(min(1.0, max(-1.0, cos)))
+        if s > score:
+            best, score = int(i), s
+    return best
+
+
+class PairRenderer:
+    """The scene of one dataset file, ready to render its pairs (a context manager; close() frees GL)."""
+
+    def __init__(self, f: RunFile, width: int = WIDTH, height: int = HEIGHT) -> None:
+        self.file = f
+        self.cfg = stored_config(f.path)
+        self.inp = read_sim_input(f.path, self.cfg)
+        self.gripper = gripper_for(self.cfg.gripper.model, self.cfg.gripper.max_width, str(f.path))
+        table = table_height(self.inp.obj, self.inp.world_T_object) if self.cfg.sim.table else None
+        self.model, self.index = build_scene(self.inp.obj, self.gripper, self.cfg.sim, self.cfg.force_closure.fmax,
+                                             table)
+        self._style(width, height)
+        self.data = mujoco.MjData(self.model)
+        self.renderer = mujoco.Renderer(self.model, height, width)
+
+    def __enter__(self) -> "PairRenderer":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.renderer.close()
+
+    def _style(self, width: int, height: int) -> None:
+        m = self.model
+        m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), width)
+        m.vis.global_.offheight = max(int(m.vis.global_.offheight), height)
+        m.vis.headlight.ambient[:] = 0.35
+        m.vis.headlight.diffuse[:] = 0.65
+        m.vis.headlight.specular[:] = 0.15
+        visual = self._visual_geoms()
+        for k, geoms in enumerate(visual):
+            m.geom_rgba[geoms] = GRIPPER_RGBA[k]
+        # the camera frames the object, the palms and the fingers; the wrist proxies may run out of the picture
+        hand = [g for g in np.concatenate(visual) if not (m.geom(int(g)).name or "").endswith("wrist_visual")]
+        self._framed = np.concatenate([self.index.object_geoms, np.asarray(hand, dtype=np.int64)])
+
+    def _visual_geoms(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """The drawn (group 2) geoms of the left and the right gripper."""
+        m = self.model
+        out = []
+        for base in self.index.base_body:
+            bodies = [b for b in range(m.nbody) if _below(m, b, base)]
+            out.append(np.flatnonzero(np.isin(m.geom_bodyid, bodies) & (m.geom_group == 2)))
+        return out[0], out[1]
+
+    def grasps(self, pair: int) -> Grasps:
+        return Grasps(self.inp.grasps.array[self.inp.index[pair]])
+
+    # --- state ----------------------------------------------------------------------------
+
+    def pose_at_grasp(self, pair: int) -> NDArray[np.float64]:
+        """Put the scene at the pair's grasps; returns the contacts (4, 3) in the world frame."""
+        d, ix, world = self.data, self.index, self.inp.world_T_object
+        rows = self.grasps(pair)
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[ix.object_qpos : ix.object_qpos + 7] = _pose7(world)
+        world_T_base = world @ object_T_base(rows, self.gripper)
+        q = finger_positions(rows, self.file.contacts[pair], self.gripper.max_opening)
+        for k in range(2):
+            d.qpos[ix.base_qpos[k] : ix.base_qpos[k] + 7] = _pose7(world_T_base[k])
+            d.qpos[ix.finger_qpos[k]] = q[k]
+        mujoco.mj_forward(self.model, d)
+        return self.file.contacts[pair] @ world[:3, :3].T + world[:3, 3]
+
+    def pose_from(self, trajectory: Trajectory, i: int) -> None:
+        d, ix = self.data, self.index
+        d.qpos[ix.object_qpos : ix.object_qpos + 7] = trajectory.object_pose[i]
+        for k in range(2):
+            d.qpos[ix.base_qpos[k] : ix.base_qpos[k] + 7] = trajectory.base_pose[i, k]
+            d.qpos[ix.finger_qpos[k]] = trajectory.fingers[i, k]
+        mujoco.mj_forward(self.model, d)
+
+    def trial(self, pair: int) -> TrialResult:
+        """The pair's trial with its trajectory, as `simgrasp sim` runs it (the file's config)."""
+        return run_trial(self.model, self.index, self.grasps(pair), self.inp.world_T_object, self.gripper,
+                         self.cfg.sim, record=True, g=self.cfg.force_closure.g)
+
+    # --- camera and pictures --------------------------------------------------------------
+
+    def choose_view(self, pair: int) -> View:
+        """Of the candidate views, the one where the grasp centres and gripper bases spread most on
+        the image, with less weight where a gripper approaches along the line of sight (hiding the object)."""
+        self.pose_at_grasp(pair)
+        world, rows = self.inp.world_T_object, self.grasps(pair)
+        points = np.vstack([rows.translations @ world[:3, :3].T + world[:3, 3],
+                            self.data.xpos[list(self.index.base_body)]])
+        approach = world[:3, :3] @ rows.approach.T  # (3, 2) world approach axes
+        diffs = (points[:, None] - points[None]).reshape(-1, 3)
+        best, best_score = View(45.0, -30.0), -1.0
+        for el in (-15.0, -30.0, -45.0, -60.0):
+            for az in np.arange(0.0, 360.0, 15.0):
+                f = _forward(az, el)
+                spread = np.linalg.norm(diffs - np.outer(diffs @ f, f), axis=1).sum()
+                # a gripper approaching along the line of sight stands in front of the object
+                hidden = np.prod(1.0 - 0.8 * np.maximum(0.0, f @ approach) ** 2)
+                score = spread * hidden * (1.0 - 0.002 * abs(el + 30.0))  # a slight preference for 30° down
+                if score > best_score + 1e-9:
+                    best, best_score = View(float(az), el), score
+        return best
+
+    def render(self, view: View, markers: NDArray[np.float64] | None = None) -> tuple[NDArray[np.uint8],
+                                                                                    NDArray[np.bool_],
+                                                                                    NDArray[np.bool_]]:
+        """The current state from `view`, framing the object, the palms and the fingers;
+        (image (H, W, 3), object mask (H, W), background mask (H, W))."""
+        m, d = self.model, self.data
+        centres, radii = d.geom_xpos[self._framed], m.geom_rbound[self._framed]
+        lo, hi = (centres - radii[:, None]).min(axis=0), (centres + radii[:, None]).max(axis=0)
+        centre = 0.5 * (lo + hi)
+        radius = float(np.max(np.linalg.norm(centres - centre, axis=1) + radii))
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = centre
+        cam.azimuth, cam.elevation = view.azimuth, view.elevation
+        cam.distance = 0.92 * radius / math.sin(math.radians(0.5 * m.vis.global_.fovy))
+        r = self.renderer
+        r.update_scene(d, camera=cam)
+        if markers is not None:
+            _add_spheres(r.scene, markers)
+        rgb = r.render().copy()
+        r.enable_segmentation_rendering()
+        try:
+            seg = r.render()
+        finally:
+            r.disable_segmentation_rendering()
+        background = seg[..., 1] == -1
+        obj = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(seg[..., 0], self.index.object_geoms)
+        t = np.linspace(0.0, 1.0, rgb.shape[0])[:, None, None]
+        fill = (255 * ((1 - t) * BACKGROUND[0] + t * BACKGROUND[1])).astype(np.uint8)
+        rgb = np.where(background[..., None], np.broadcast_to(fill, rgb.shape), rgb)
+        return rgb, obj, background
+
+    def at_grasp(self, pair: int, view: View) -> Frame:
+        contacts = self.pose_at_grasp(pair)
+        image, obj, bg = self.render(view, contacts)
+        return Frame(image, obj, bg, None, None)
+
+    def under_load(self, trajectory: Trajectory, view: View) -> Frame:
+        i = load_frame(trajectory)
+        self.pose_from(trajectory, i)
+        image, obj, bg = self.render(view)
+        return Frame(image, obj, bg, float(trajectory.time[i]), PHASE_NAMES.get(int(trajectory.phase[i]), "?"))
+
+
+def _forward(azimuth: float, elevation: float) -> NDArray[np.float64]:
+    """MuJoCo's free-camera viewing direction for azimuth and elevation in degrees."""
+    a, e = math.radians(azimuth), math.radians(elevation)
+    return np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
+
+
+def _below(model: mujoco.MjModel, body: int, root: int) -> bool:
+    while body > 0:
+        if body == root:
+            return True
+        body = int(model.body_parentid[body])
+    return False
+
+
+def _add_spheres(scene: mujoco.MjvScene, points: NDArray[np.float64]) -> None:
+    for p in points:
+        if scene.ngeom >= scene.maxgeom:
+            return
+        g = scene.geoms[scene.ngeom]
+        mujoco.mjv_initGeom(g, int(mujoco.mjtGeom.mjGEOM_SPHERE), np.array([CONTACT_RADIUS, 0.0, 0.0]),
+                            np.asarray(p, dtype=np.float64), np.eye(3).reshape(9), np.array(CONTACT_RGBA, np.float32))
+        g.segid = scene.ngeom
+        scene.ngeom += 1
+
+
+def save_png(path: Path, image: NDArray[np.uint8]) -> Path:
+    import matplotlib.image
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    matplotlib.image.imsave(path, image)
+    return path
