@@ -173,13 +173,12 @@ class PairRenderer:
         self._framed = np.concatenate([self.index.object_geoms, np.asarray(hand, dtype=np.int64)])
 
     def _visual_geoms(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        """The drawn (group 2) geoms of the left and the right gripper."""
+        """The drawn (group 2) geoms of the left and the right gripper: those on the bodies of its
+        collision geoms (`SceneIndex.gripper_geoms`)."""
         m = self.model
-        out = []
-        for base in self.index.base_body:
-            bodies = [b for b in range(m.nbody) if _below(m, b, base)]
-            out.append(np.flatnonzero(np.isin(m.geom_bodyid, bodies) & (m.geom_group == 2)))
-        return out[0], out[1]
+        left, right = (np.flatnonzero(np.isin(m.geom_bodyid, np.unique(m.geom_bodyid[geoms])) & (m.geom_group == 2))
+                       for geoms in self.index.gripper_geoms)
+        return left, right
 
     def grasps(self, pair: int) -> Grasps:
         return Grasps(self.inp.grasps.array[self.inp.index[pair]])
@@ -284,14 +283,6 @@ def _forward(azimuth: float, elevation: float) -> NDArray[np.float64]:
     """MuJoCo's free-camera viewing direction for azimuth and elevation in degrees."""
     a, e = math.radians(azimuth), math.radians(elevation)
     return np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
-
-
-def _below(model: mujoco.MjModel, body: int, root: int) -> bool:
-    while body > 0:
-        if body == root:
-            return True
-        body = int(model.body_parentid[body])
-    return False
 
 
 def _add_spheres(scene: mujoco.MjvScene, points: NDArray[np.float64]) -> None:
