@@ -10,29 +10,61 @@ from typing import Sequence
 
 import numpy as np
 
-from simgrasp.config import Config, load_config
+from simgrasp import __version__
+from simgrasp.config import Config, config_keys, load_config
 from simgrasp.errors import InputError
+from simgrasp.fileio import progress
 from simgrasp.fileio.atomic import atomic_output, check_output_dir, check_output_file
+
+CONFIG_HELP = ("YAML config; keys it leaves out keep their built-in defaults, which configs/default.yaml "
+               "lists and documents (here: {path})")
+
+
+def _config_help() -> str:
+    from simgrasp.fileio.models import default_config_path
+
+    return CONFIG_HELP.format(path=default_config_path())
+
+
+def _add_common(p: argparse.ArgumentParser, config_help: str | None = None) -> None:
+    p.add_argument("--config", help=config_help or _config_help())
+    p.add_argument("--no-progress", action="store_true",
+                   help="no status lines or progress bars on stderr (they are off anyway when stderr is not a terminal)")
+
+
+def _add_mass(p: argparse.ArgumentParser, note: str = "") -> None:
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--mass", type=float, help=f"object mass in kg{note}")
+    group.add_argument("--density", type=float, help=f"density in kg/m^3 (mass = density × volume){note}")
+
+
+def _add_sample(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sample", help="antipodal single-arm grasps for a mesh, with the built-in sampler")
+    p.add_argument("--mesh", required=True, help="object mesh, any format trimesh reads (m), closed")
+    p.add_argument("--out", required=True, help="output .npy: (N, 17) GraspGroup array in the mesh frame")
+    p.add_argument("--grasps", type=int, help="grasps to keep after NMS, the best by score (default: sampler.grasps)")
+    p.add_argument("--seed", type=int, help="seed of the sampler's generator (default: the config's seed)")
+    p.add_argument("--scale", type=float, default=1.0, help="mesh scale factor")
+    _add_mass(p, " (the sampled grasps do not depend on it)")
+    _add_common(p)
 
 
 def _add_pairs(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("pairs", help="the analytic pipeline for one object")
     p.add_argument("--mesh", help="object mesh, any format trimesh reads (m)")
-    p.add_argument("--grasps", help="(N, 17) GraspGroup .npy in the object frame")
+    p.add_argument("--grasps", help="(N, 17) GraspGroup .npy in the object frame (simgrasp sample writes one)")
     gn = p.add_argument_group("GraspNet-1B input (instead of --mesh/--grasps)")
     gn.add_argument("--graspnet", metavar="ROOT", help="GraspNet-1B root; needs --scene --ann --camera --object")
     gn.add_argument("--scene", type=int, help="scene id N (scenes/scene_NNNN)")
     gn.add_argument("--ann", type=int, help="annotation (frame) id K, 0..255")
     gn.add_argument("--camera", choices=["kinect", "realsense"], help="camera")
-    gn.add_argument("--object", type=int, help="object id (0-based, as in object_id_list.txt)")
+    gn.add_argument("--object", type=int,
+                    help="GraspNet object id (models/XXX), one of the ids the scene's object_id_list.txt lists")
     gn.add_argument("--dataset-sdf", action="store_true", help="use models/XXX/textured.sdf instead of simgrasp's SDF")
     p.add_argument("--scale", type=float, default=1.0, help="mesh scale factor")
-    group = p.add_mutually_exclusive_group()
-    group.add_argument("--mass", type=float, help="object mass in kg")
-    group.add_argument("--density", type=float, help="density in kg/m^3 (mass = density × volume)")
-    p.add_argument("--config", help="YAML config (defaults: configs/default.yaml)")
+    _add_mass(p)
     p.add_argument("--out", required=True, help="output HDF5 file")
-    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    _add_common(p)
 
 
 def _add_demo(sub: argparse._SubParsersAction) -> None:
@@ -40,12 +72,12 @@ def _add_demo(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("demo", help="the built-in default, end to end, on the shipped objects")
     p.add_argument("--out", required=True, help="output run directory")
-    p.add_argument("--config", help="YAML config")
     p.add_argument("--grasps", type=int, default=DEMO_GRASPS, help="sampled grasps per object (after NMS)")
-    p.add_argument("--objects", help="comma-separated shipped object names (default: all of models/objects)")
+    p.add_argument("--objects", help="comma-separated shipped object names (default: every shipped object)")
     p.add_argument("--sim", type=int, default=DEMO_SIM_TRIALS,
-                   help="MuJoCo trials per object, half passing where possible (0: no simulation)")
-    p.add_argument("--no-progress", action="store_true")
+                   help="MuJoCo trials per object, half passing where the object has that many failing pairs "
+                        "(0: no simulation)")
+    _add_common(p)
 
 
 def _add_graspnet(sub: argparse._SubParsersAction) -> None:
@@ -55,27 +87,61 @@ def _add_graspnet(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ann", type=int, required=True, help="annotation (frame) id K")
     p.add_argument("--camera", choices=["kinect", "realsense"], required=True)
     p.add_argument("--out", required=True, help="output .npy: (N, 17) float32, camera frame")
+    p.add_argument("--no-progress", action="store_true", help="no status lines or progress bars on stderr")
 
 
 def _add_sim(sub: argparse._SubParsersAction) -> None:
+    from simgrasp.sim.run import DEFAULT_SELECT
+
     p = sub.add_parser("sim", help="the dynamic double check in MuJoCo; writes /pairs/sim/* into the file")
     p.add_argument("file", help="dataset file written by `simgrasp pairs` or `simgrasp demo`")
-    p.add_argument("--select", default="passing",
-                   help="passing (default: every passing pair plus as many failing), all, or N (a seeded sample, "
-                        "half passing where possible)")
+    p.add_argument("--select", default=DEFAULT_SELECT,
+                   help=f"N (default {DEFAULT_SELECT}): a seeded sample of N pairs, half passing where possible, a "
+                        "larger N keeping every pair of a smaller one; passing: every passing pair plus as many "
+                        "failing; all: every pair")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the stored trials; without it, pairs already simulated with the same config are "
+                        "kept and skipped, and stored trials of another config make the run refuse")
     p.add_argument("--record", help="directory for one trajectory .npz per trial")
-    p.add_argument("--config", help="YAML config")
-    p.add_argument("--no-progress", action="store_true")
+    _add_common(p, "YAML config, instead of the one stored in the file; it must agree with that on "
+                   "gripper.model and force_closure.fmax")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="simgrasp", description=__doc__)
-    sub = parser.add_subparsers(dest="verb", required=True)
+    parser = argparse.ArgumentParser(
+        prog="simgrasp", description="Physics-validated dual-arm grasp pairs from single-arm parallel-jaw grasps.",
+        epilog="Start with `simgrasp demo --out runs/demo`. Exit status: 0 success, 2 bad input (one line naming "
+               "the file), 1 internal failure (SIMGRASP_DEBUG=1 shows the traceback).")
+    parser.add_argument("--version", action="version", version=f"simgrasp {__version__}")
+    sub = parser.add_subparsers(dest="verb", metavar="VERB", title="verbs (simgrasp VERB --help for each)")
+    _add_sample(sub)
     _add_pairs(sub)
-    _add_graspnet(sub)
     _add_sim(sub)
+    _add_graspnet(sub)
     _add_demo(sub)
     return parser
+
+
+def cmd_sample(args: argparse.Namespace) -> int:
+    from simgrasp.objects.model import load_mesh, make_object
+    from simgrasp.sampler import sample_grasps
+
+    cfg = load_config(args.config)
+    check_output_file(args.out)
+    if args.grasps is not None and args.grasps <= 0:
+        raise InputError(None, f"--grasps must be > 0, got {args.grasps}")
+    mesh = load_mesh(args.mesh, args.scale, cfg.object.repair)
+    obj = make_object(mesh, cfg, name=Path(args.mesh).stem, mesh_path=str(Path(args.mesh).resolve()),
+                      scale=args.scale, mass=args.mass, density=args.density)
+    _compile_kernels()
+    seed = cfg.seed if args.seed is None else args.seed
+    sampled = sample_grasps(obj, cfg, np.random.default_rng(seed), count=args.grasps)
+    if len(sampled.grasps) == 0:
+        raise InputError(args.mesh, "the sampler found no collision-free antipodal grasp for the gripper")
+    out = write_npy_atomic(args.out, sampled.grasps.array)
+    print(f"sampled {obj.name} (seed {seed}): {sampled.summary()}")
+    print(f"wrote {out}")
+    return 0
 
 
 def cmd_pairs(args: argparse.Namespace) -> int:
@@ -97,7 +163,8 @@ def cmd_pairs(args: argparse.Namespace) -> int:
     mesh = load_mesh(args.mesh, args.scale, cfg.object.repair)
     obj = make_object(mesh, cfg, name=Path(args.mesh).stem, mesh_path=str(Path(args.mesh).resolve()),
                       scale=args.scale, mass=args.mass, density=args.density)
-    result = run_pairs(obj, grasps, cfg, progress=not args.no_progress)
+    _compile_kernels()
+    result = run_pairs(obj, grasps, cfg, progress=progress.enabled())
     out = write_dataset(args.out, result, cfg, source=f"mesh:{args.mesh} grasps:{args.grasps}")
     print_summary(result, out)
     return 0
@@ -122,7 +189,8 @@ def _pairs_from_graspnet(args: argparse.Namespace, cfg: Config) -> int:
                         mass=args.mass, density=args.density, dataset_sdf=args.dataset_sdf)
     if gn.dropped_too_wide:
         print(f"left out {gn.dropped_too_wide} grasps wider than gripper.max_width {cfg.gripper.max_width} m")
-    result = run_pairs(gn.obj, gn.grasps, cfg, progress=not args.no_progress, scene=gn.scene)
+    _compile_kernels()
+    result = run_pairs(gn.obj, gn.grasps, cfg, progress=progress.enabled(), scene=gn.scene)
     out = write_dataset(args.out, result, cfg, source=gn.source)
     print_summary(result, out)
     return 0
@@ -148,6 +216,13 @@ def write_npy_atomic(path: str | Path, array: np.ndarray) -> Path:
     return path
 
 
+def _compile_kernels() -> None:
+    """numba's first compilation under a status line, when progress is shown (simgrasp.demo.kernels)."""
+    from simgrasp.demo.kernels import compile_kernels_visibly
+
+    compile_kernels_visibly()
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from simgrasp.demo.run import demo_names, run_demo
 
@@ -155,8 +230,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if args.sim < 0:
         raise InputError(None, f"--sim must be >= 0, got {args.sim}")
     check_output_dir(args.out)
-    run_demo(Path(args.out), demo_names(args.objects), cfg, args.grasps, progress=not args.no_progress,
-             sim_trials=args.sim)
+    names = demo_names(args.objects)
+    _compile_kernels()
+    run_demo(Path(args.out), names, cfg, args.grasps, progress=progress.enabled(), sim_trials=args.sim,
+             keep_friction="object.friction" in config_keys(args.config))
     return 0
 
 
@@ -171,17 +248,22 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from simgrasp.sim.run import simulate_file
 
     cfg = None if args.config is None else load_config(args.config)
-    summary = simulate_file(args.file, cfg, args.select, args.record, progress=not args.no_progress)
+    summary = simulate_file(args.file, cfg, args.select, args.record, progress=progress.enabled(),
+                            overwrite=args.overwrite, report=print)
     print_sim_summary(Path(args.file), summary)
     return 0
 
 
-COMMANDS = {"pairs": cmd_pairs, "graspnet": cmd_graspnet, "sim": cmd_sim, "demo": cmd_demo}
+COMMANDS = {"sample": cmd_sample, "pairs": cmd_pairs, "graspnet": cmd_graspnet, "sim": cmd_sim, "demo": cmd_demo}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.verb is None:  # no verb: say which there are
+        parser.print_help(sys.stderr)
+        return 2
+    progress.set_enabled(not args.no_progress)
     try:
         return COMMANDS[args.verb](args)
     except InputError as exc:

@@ -1,4 +1,7 @@
-"""Typed configuration, loaded from YAML. Every field is documented in configs/default.yaml.
+"""Typed configuration, loaded from YAML.
+
+The defaults are the dataclass fields below, the one source of truth; configs/default.yaml lists
+every key with the same value and documents it (a test holds them equal, key by key).
 
 Unknown keys and wrong types are input errors, so a typo never silently falls back to a default.
 """
@@ -239,6 +242,24 @@ def load_config(path: str | Path | None) -> Config:
 
     path = Path(path)
     return config_from_dict(read_yaml_mapping(path, "config", "config file not found"), str(path))
+
+
+def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mappings by dotted key: {'object': {'friction': 0.4}} -> {'object.friction': 0.4}."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        dotted = f"{prefix}{key}"
+        out.update(flatten(value, f"{dotted}.") if isinstance(value, dict) else {dotted: value})
+    return out
+
+
+def config_keys(path: str | Path | None) -> frozenset[str]:
+    """The dotted keys a config file sets itself ('object.friction', 'seed'), not the defaulted ones."""
+    if path is None:
+        return frozenset()
+    from simgrasp.fileio.yaml_mapping import read_yaml_mapping
+
+    return frozenset(flatten(read_yaml_mapping(Path(path), "config", "config file not found")))
 
 
 def validate_config(cfg: Config, source: str) -> None:

@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from simgrasp.collision.rules import check_grasps, support_plane
 from simgrasp.config import Config
+from simgrasp.fileio import progress
 from simgrasp.forceclosure.contacts import find_contacts
 from simgrasp.grasps.array import Grasps
 from simgrasp.grasps.nms import grasp_nms
@@ -253,13 +254,16 @@ def sample_grasps(obj: ObjectModel, cfg: Config, rng: np.random.Generator, count
     target = cfg.sampler.grasps if count is None else count
     rounds: list[_Round] = []
     kept = Grasps(np.zeros((0, 17)))
-    for _ in range(cfg.sampler.max_rounds):
-        rounds.append(_one_round(obj, cfg, rng, gripper, object_id))
-        pool = Grasps(np.concatenate([r.grasps.array for r in rounds]))
-        before = len(kept)
-        kept = grasp_nms(pool, cfg.nms.translation, cfg.nms.rotation_deg) if len(pool) else pool
-        if len(kept) >= target or (len(rounds) > 1 and len(kept) - before < SATURATION * target):
-            break
+    with progress.bar(target, f"sampling {obj.name}", unit="grasp", leave=False) as shown:
+        for _ in range(cfg.sampler.max_rounds):
+            rounds.append(_one_round(obj, cfg, rng, gripper, object_id))
+            pool = Grasps(np.concatenate([r.grasps.array for r in rounds]))
+            before = len(kept)
+            kept = grasp_nms(pool, cfg.nms.translation, cfg.nms.rotation_deg) if len(pool) else pool
+            shown.set_postfix_str(f"round {len(rounds)} of at most {cfg.sampler.max_rounds}", refresh=False)
+            shown.update(min(len(kept), target) - shown.n)
+            if len(kept) >= target or (len(rounds) > 1 and len(kept) - before < SATURATION * target):
+                break
     return SampledGrasps(
         grasps=kept[: min(target, len(kept))],
         rounds=len(rounds),

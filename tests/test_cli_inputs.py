@@ -174,11 +174,42 @@ def test_grasps_round_trip_like_graspgroup(tmp_path, perpendicular_pair):
 
 
 def test_default_yaml_documents_exactly_the_defaults():
+    """The compiled defaults are the source of truth; configs/default.yaml lists each with its value."""
     from pathlib import Path
 
+    from simgrasp.config import flatten
+
     path = Path(__file__).resolve().parents[1] / "configs" / "default.yaml"
+    in_yaml = flatten(yaml.safe_load(path.read_text()))
+    compiled = flatten(Config().to_dict())
+    assert sorted(set(compiled) - set(in_yaml)) == [], "keys with a default that default.yaml does not list"
+    assert sorted(set(in_yaml) - set(compiled)) == [], "keys in default.yaml that Config does not have"
+    differ = [f"{key}: yaml {in_yaml[key]!r}, compiled {compiled[key]!r}" for key in compiled
+              if not (in_yaml[key] == compiled[key] and type(in_yaml[key]) is type(compiled[key]))]
+    assert differ == []
     assert load_config(path) == Config()
-    assert yaml.safe_load(path.read_text()).keys() == Config().to_dict().keys()
+
+
+def test_a_config_that_sets_the_friction_wins_over_each_shipped_object(tmp_path, capsys):
+    config = tmp_path / "c.yaml"
+    config.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}, "object": {"friction": 0.55}}))
+    assert main(["demo", "--out", str(tmp_path / "run"), "--config", str(config), "--grasps", "10",
+                 "--objects", "box", "--sim", "0", "--no-progress"]) == 0
+    assert "object.friction 0.55 from the config, for every object" in capsys.readouterr().out
+    with h5py.File(tmp_path / "run" / "box.h5") as h5:
+        assert h5["object/friction"][()] == 0.55
+    config.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}}))
+    assert main(["demo", "--out", str(tmp_path / "run2"), "--config", str(config), "--grasps", "10",
+                 "--objects", "box", "--sim", "0", "--no-progress"]) == 0
+    assert "from the config" not in capsys.readouterr().out
+    with h5py.File(tmp_path / "run2" / "box.h5") as h5:
+        assert h5["object/friction"][()] == 0.4  # the box's own, from its metadata
+
+
+def test_tiny_masses_keep_their_digits():
+    from simgrasp.summary import format_mass
+
+    assert format_mass(2.5e-5) == "2.5e-05 kg" and format_mass(0.2534) == "0.2534 kg" and format_mass(1.0) == "1 kg"
 
 
 def test_unknown_config_key_is_an_input_error(tmp_path):
@@ -193,6 +224,10 @@ def test_demo_runs_end_to_end(tmp_path, capsys):
     config.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}}))
     assert main(["demo", "--out", str(tmp_path / "run"), "--config", str(config), "--grasps", "30",
                  "--objects", "box,mug", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "sim: 16 pairs: " in out and " failing; 16 trials to run, " in out  # how many negatives there were
+    assert "demo: 32 pairs simulated" in out and out.rstrip().splitlines()[-1].strip().startswith("agreement ")
+    assert "kept by distance" in out and "removed by collision" in out
     for name in ("box", "mug"):
         assert load_grasps(tmp_path / "run" / f"{name}_grasps.npy", 0.1).array.shape == (30, 17)
         with h5py.File(tmp_path / "run" / f"{name}.h5") as h5:

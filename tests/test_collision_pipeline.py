@@ -100,7 +100,7 @@ def test_the_funnel_on_a_mug_is_printed_and_stored(kind, tmp_path, capsys):
     assert stats["pairs_after_distance"] - removed == stats["pairs_after_collision"]
     assert stats["pairs_after_collision"] - stats["pruned_contact"] == stats["fc_input"]
     assert stored_pairs <= {(0, 5), (1, 5)}
-    funnel = (f"pairs formed 15 -> distance-pruned {stats['pairs_after_distance']} -> collision-pruned 2")
+    funnel = (f"pairs formed 15 -> kept by distance {stats['pairs_after_distance']} -> kept by collision 2")
     assert funnel in printed
     assert "gripper-gripper 1 pairs; 3 of 6 grasps rejected" in printed
     assert f"table {stats['pruned_collision_table']}" in printed

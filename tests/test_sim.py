@@ -232,3 +232,104 @@ def test_sim_uses_the_files_own_config_and_refuses_a_conflicting_one(box_file, s
     other = dataclasses.replace(sim_cfg, force_closure=dataclasses.replace(sim_cfg.force_closure, fmax=30.0))
     with pytest.raises(InputError, match="made with force_closure.fmax 60.0 N"):
         sim_config(box_file, other)
+
+
+def test_the_default_selection_is_a_bounded_balanced_nested_sample(sim_cfg):
+    from simgrasp.sim.run import DEFAULT_SELECT, describe_selection
+
+    assert DEFAULT_SELECT == "200"
+    passed = np.zeros(1787, dtype=bool)
+    passed[::3] = True  # 596 passing, 1191 failing
+    sel = select_pairs(passed, DEFAULT_SELECT, sim_cfg)
+    assert len(sel) == 200 and np.count_nonzero(passed[sel]) == 100
+    assert describe_selection(passed, sel) == "200 pairs: 100 of 596 passing, 100 of 1191 failing"
+    few = np.ones(1000, dtype=bool)
+    few[:29] = False  # 29 failing pairs: all of them, and passing ones for the rest
+    sel_few = select_pairs(few, DEFAULT_SELECT, sim_cfg)
+    assert len(sel_few) == 200 and np.count_nonzero(~few[sel_few]) == 29
+    small = select_pairs(passed, "50", sim_cfg)
+    assert set(small) <= set(sel) <= set(select_pairs(passed, "400", sim_cfg))  # nested
+    only_passing = np.ones(40, dtype=bool)
+    assert describe_selection(only_passing, select_pairs(only_passing, "16", sim_cfg)).endswith("0 of 0 failing")
+
+
+@pytest.fixture
+def six_pair_file(tmp_path, tall_box, sim_cfg):
+    """Four grasps on the tall box, six pairs, labels set by hand: three passing, three failing."""
+    mesh_path = tmp_path / "box.stl"
+    tall_box.export(mesh_path)
+    rows = [grasp_row([0, 0, z], x=[0, 1, 0], y=[1, 0, 0], width=0.07) for z in (-0.06, -0.02, 0.02, 0.06)]
+    cfg = dataclasses.replace(sim_cfg, pairing=dataclasses.replace(sim_cfg.pairing, distance_pruning=False),
+                              collision=dataclasses.replace(sim_cfg.collision, enabled=False))
+    obj = make_object(tall_box, cfg, mesh_path=str(mesh_path), mass=0.5 * critical_mass())
+    out = write_dataset(tmp_path / "six.h5", run_pairs(obj, Grasps(np.stack(rows)), cfg), cfg, source="test")
+    with h5py.File(out, "r+") as h5:
+        assert len(h5["pairs/index"]) == 6
+        h5["pairs/fc/passed"][...] = [True, False, True, False, True, False]
+    return out, cfg
+
+
+def test_a_rerun_merges_with_the_stored_trials(six_pair_file):
+    from simgrasp.errors import InputError
+
+    path, cfg = six_pair_file
+    first = simulate_file(path, cfg, select="2", progress=False)
+    with h5py.File(path) as h5:
+        stored = h5["pairs/sim/outcome"][()]
+        slip = h5["pairs/sim/final_slip_translation"][()]
+    assert np.count_nonzero(stored != NOT_RUN) == 2 and len(first.simulated_now) == 2
+    plan: list[str] = []
+    second = simulate_file(path, cfg, select="4", progress=False, report=plan.append)
+    assert "2 already simulated with this config, skipped; 2 trials to run, " in plan[0] and " on 1 process" in plan[0]
+    assert len(second.simulated_now) == 2 and not set(second.simulated_now) & set(first.selected)
+    with h5py.File(path) as h5:
+        merged = h5["pairs/sim/outcome"][()]
+        assert h5["stats"].attrs["sim_run"] == 4 == np.count_nonzero(merged != NOT_RUN)
+        kept = stored != NOT_RUN
+        assert np.array_equal(merged[kept], stored[kept])  # the first two trials are kept, not re-run
+        assert np.array_equal(h5["pairs/sim/final_slip_translation"][()][kept], slip[kept])
+    before = path.read_bytes()
+    again = simulate_file(path, cfg, select="4", progress=False)  # nothing new: the file is left as it was
+    assert len(again.simulated_now) == 0 and path.read_bytes() == before
+    # workers do not change a trial: still the same config
+    assert len(simulate_file(path, dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, workers=2)),
+                             select="4", progress=False).simulated_now) == 0
+    other = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, hold_time=0.2))
+    with pytest.raises(InputError, match=r"holds 4 simulated trials from another config \(they ran with "
+                                         r"sim.hold_time 0.3, now 0.2\); --overwrite replaces them"):
+        simulate_file(path, other, select="4", progress=False)
+    assert path.read_bytes() == before
+    replaced = simulate_file(path, other, select="1", progress=False, overwrite=True)
+    with h5py.File(path) as h5:
+        assert h5["stats"].attrs["sim_run"] == 1 == len(replaced.simulated_now)
+
+
+def test_the_summary_prints_the_table_and_the_agreement(six_pair_file, capsys):
+    from simgrasp.cli import main
+    from simgrasp.sim.run import Agreement, file_agreement, parse_outcome_codes
+
+    path, cfg = six_pair_file
+    assert main(["sim", str(path), "--select", "all", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    assert lines[0].startswith("sim: 6 pairs: 3 of 3 passing, 3 of 3 failing; 6 trials to run, ")
+    with h5py.File(path) as h5:
+        outcome = h5["pairs/sim/outcome"][()]
+        passed = h5["pairs/fc/passed"][()]
+        assert parse_outcome_codes(h5["pairs/sim/outcome"].attrs["outcome_codes"])[HELD] == "held"
+    held = outcome == HELD
+    agree = int(np.count_nonzero(held == passed))
+    assert f"agreement {agree} of 6 ({100 * agree / 6:.0f} %)" in out
+    row = next(line for line in lines if "analytic passed" in line).split()
+    assert [int(v) for v in row[2:]] == [int(np.count_nonzero(passed & held)), int(np.count_nonzero(passed & ~held))]
+    # an outcome the table does not count is listed apart, by the name the file gives it
+    with h5py.File(path, "r+") as h5:
+        h5["pairs/sim/outcome"][0] = 3
+        h5["pairs/sim/outcome"].attrs["outcome_codes"] = "-1 not run, 0 dropped, 1 held, 2 sim error, 3 supported"
+    agreement = file_agreement(path)
+    assert agreement.other == {"supported": 1} and agreement.table.sum() == 5
+    assert "apart from the table: supported 1" in agreement.lines()[-1]
+    total = agreement + agreement
+    assert total.trials == 12 and total.other == {"supported": 2}
+    empty = Agreement.of(np.zeros(0, bool), np.zeros(0, np.int8), {})
+    assert empty.lines()[-1] == "agreement: no trial was held or dropped"

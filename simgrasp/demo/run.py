@@ -3,7 +3,9 @@
 For each object: load it (models/objects), sample antipodal grasps (simgrasp.sampler), save them as
 `<name>_grasps.npy`, run the analytic pipeline and write `<name>.h5`. Each object's grasps come from
 its own generator seeded by (config seed, object name), so they do not depend on which other
-objects run. Each object uses its own friction coefficient from its metadata.
+objects run. Each object uses its own friction coefficient from its metadata, unless the config
+sets object.friction itself (`keep_friction`). With simulation, each object's summary has the
+analytic-against-simulated table, and the last lines the table over every object.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from simgrasp.objects.shipped import load_shipped, objects_dir, shipped_config, 
 from simgrasp.pipeline import PairsResult
 
 DEMO_GRASPS = 100  # per object: keeps the pair count, and so the force-closure time, modest
-DEMO_SIM_TRIALS = 16  # per object: a seeded sample, half passing, for the MuJoCo double check
+DEMO_SIM_TRIALS = 16  # per object: a seeded sample, half passing where possible, for the MuJoCo double check
 
 
 @dataclass(frozen=True)
@@ -55,21 +57,26 @@ def demo_names(objects: str | None) -> list[str]:
 
 
 def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int = DEMO_GRASPS, progress: bool = False,
-             report: Callable[[str], None] = print, sim_trials: int = DEMO_SIM_TRIALS) -> list[DemoObject]:
+             report: Callable[[str], None] = print, sim_trials: int = DEMO_SIM_TRIALS,
+             keep_friction: bool = False) -> list[DemoObject]:
+    """The demo over `names`; `keep_friction`: the config's object.friction for every object."""
     from simgrasp.objects.model import make_object
     from simgrasp.pipeline import run_pairs
     from simgrasp.sampler import sample_grasps
-    from simgrasp.sim.run import sim_summary_lines, simulate_file
+    from simgrasp.sim.run import Agreement, file_agreement, sim_summary_lines, simulate_file
     from simgrasp.store.dataset import write_dataset
     from simgrasp.summary import print_summary
 
     if grasps <= 0:
         raise InputError(None, f"--grasps must be > 0, got {grasps}")
     run.mkdir(parents=True, exist_ok=True)
+    if keep_friction:
+        report(f"object.friction {cfg.object.friction} from the config, for every object (not each object's own)")
     done: list[DemoObject] = []
+    agreement: Agreement | None = None
     for name in names:
         mesh, meta = load_shipped(name)
-        ocfg = shipped_config(cfg, meta)
+        ocfg = shipped_config(cfg, meta, keep_friction)
         obj = make_object(mesh, ocfg, name=name, mesh_path=str(meta.mesh_path), mass=meta.mass)
         sampled = sample_grasps(obj, ocfg, object_rng(cfg.seed, name), count=grasps)
         grasps_path = run / f"{name}_grasps.npy"
@@ -83,11 +90,16 @@ def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int = DEMO_GR
         out = write_dataset(run / f"{name}.h5", result, ocfg, source=f"demo:shipped:{name}")
         print_summary(result, out)
         if sim_trials > 0 and len(result.pairs):
-            summary = simulate_file(out, ocfg, str(sim_trials), progress=progress)
+            summary = simulate_file(out, ocfg, str(sim_trials), progress=progress, report=lambda s: report(f"  {s}"))
             for line in sim_summary_lines(out, summary):
                 report(f"  {line}")
+            agreement = file_agreement(out) if agreement is None else agreement + file_agreement(out)
         done.append(DemoObject(name, grasps_path, sampled.summary(), out, result))
     total = [d.result.stats for d in done if d.result is not None]
     report(f"demo: {len(done)} objects, {sum(s['fc_input'] for s in total)} pairs checked for force closure, "
            f"{sum(s['fc_passed'] for s in total)} passed; wrote {run}")
+    if agreement is not None:
+        report(f"demo: {agreement.trials} pairs simulated, analytic label against simulation over all objects:")
+        for line in agreement.lines():
+            report(f"  {line}")
     return done

@@ -1,4 +1,10 @@
-"""Where the shipped models (grippers, objects) are: one place for every stage that reads them."""
+"""Where the shipped data is: the models (grippers, objects) and the default config. One place
+for every stage that reads them.
+
+In a source checkout or an editable install they are the repository's top-level `models/` and
+`configs/`; a wheel carries copies of both as `simgrasp/_data/` (setup.py makes them), which wins
+when present. `$SIMGRASP_MODELS` overrides the models folder.
+"""
 
 from __future__ import annotations
 
@@ -6,9 +12,22 @@ import os
 from pathlib import Path
 
 MODELS_ENV = "SIMGRASP_MODELS"  # overrides the models folder
+PACKAGE = Path(__file__).resolve().parents[1]  # the simgrasp package folder
+PACKAGED = PACKAGE / "_data"  # a wheel's copy of models/ and configs/
+REPOSITORY = PACKAGE.parent  # a source checkout: models/ and configs/ beside simgrasp/
+
+
+def data_root() -> Path:
+    """The folder that holds `models/` and `configs/`: the wheel's copy, else the repository."""
+    return PACKAGED if (PACKAGED / "models").is_dir() else REPOSITORY
 
 
 def models_dir() -> Path:
-    """`$SIMGRASP_MODELS`, else the repository's `models/` beside the simgrasp package."""
+    """`$SIMGRASP_MODELS`, else the shipped `models/` (see the module doc)."""
     env = os.environ.get(MODELS_ENV)
-    return Path(env).expanduser() if env else Path(__file__).resolve().parents[2] / "models"
+    return Path(env).expanduser() if env else data_root() / "models"
+
+
+def default_config_path() -> Path:
+    """The shipped `configs/default.yaml`: every config key with its default, documented."""
+    return data_root() / "configs" / "default.yaml"

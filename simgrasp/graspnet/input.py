@@ -93,7 +93,8 @@ def scene_around(frame: GraspNetFrame, target: GraspNetObject, target_mesh, cfg:
         mesh = load_mesh(other.mesh_path, 1.0, cfg.object.repair)
         in_table = mesh.vertices @ other.table_T_object[:3, :3].T + other.table_T_object[:3, 3]
         lowest = min(lowest, float(in_table[:, 2].min()))
-        obstacles.append(Obstacle(sdf=cached_sdf(mesh, cfg.sdf.spacing, cfg.sdf.padding, cfg.sdf.cache_dir),
+        obstacles.append(Obstacle(sdf=cached_sdf(mesh, cfg.sdf.spacing, cfg.sdf.padding, cfg.sdf.cache_dir,
+                                                  f"neighbour {other.object_id:03d}"),
                                   object_T_obstacle=object_T_table @ other.table_T_object,
                                   name=f"{other.object_id:03d}"))
     table = Plane(point=object_T_table[:3, :3] @ np.array([0.0, 0.0, lowest]) + object_T_table[:3, 3],

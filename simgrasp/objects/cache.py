@@ -13,6 +13,8 @@ from typing import Callable, TypeVar
 import numpy as np
 import trimesh
 
+from simgrasp.fileio.progress import status
+
 T = TypeVar("T")
 
 
@@ -26,15 +28,18 @@ def mesh_key(mesh: trimesh.Trimesh, tag: str) -> str:
 
 
 def cached(cache_dir: str | Path | None, key: str, build: Callable[[], T],
-           read: Callable[[Path], T | None], write: Callable[[Path, T], None]) -> T:
-    """The entry `key` from `cache_dir` when readable, else `build()` stored there. No dir: no cache."""
-    if not cache_dir:
-        return build()
-    path = Path(cache_dir).expanduser() / f"{key}.npz"
-    if path.is_file():
-        value = read(path)
-        if value is not None:
-            return value
-    value = build()
-    write(path, value)
+           read: Callable[[Path], T | None], write: Callable[[Path, T], None], what: str = "building") -> T:
+    """The entry `key` from `cache_dir` when readable, else `build()` stored there. No dir: no cache.
+
+    A build shows the status line `what` (simgrasp.fileio.progress), a cache hit nothing."""
+    if cache_dir:
+        path = Path(cache_dir).expanduser() / f"{key}.npz"
+        if path.is_file():
+            value = read(path)
+            if value is not None:
+                return value
+    with status(what):
+        value = build()
+    if cache_dir:
+        write(path, value)
     return value

@@ -110,7 +110,7 @@ def make_object(
     if not (np.all(np.isfinite(g)) and norm > 0):
         raise InputError(mesh_path or None, "gravity direction must be a finite non-zero vector")
     if sdf is None:
-        sdf = cached_sdf(mesh, cfg.sdf.spacing, cfg.sdf.padding, cfg.sdf.cache_dir)
+        sdf = cached_sdf(mesh, cfg.sdf.spacing, cfg.sdf.padding, cfg.sdf.cache_dir, name)
     return ObjectModel(
         name=name,
         mesh=mesh,

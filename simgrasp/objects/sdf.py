@@ -116,10 +116,12 @@ def _write_atomic(path: Path, grid: SDFGrid) -> None:
         np.savez(fh, values=grid.values, origin=grid.origin, spacing=np.float64(grid.spacing))
 
 
-def cached_sdf(mesh: trimesh.Trimesh, spacing: float, padding: float, cache_dir: str | Path | None) -> SDFGrid:
+def cached_sdf(mesh: trimesh.Trimesh, spacing: float, padding: float, cache_dir: str | Path | None,
+               name: str = "") -> SDFGrid:
     """The mesh's SDF grid, from the cache keyed by mesh content and resolution when possible."""
+    what = f"building the SDF{f' of {name}' if name else ''} ({spacing * 1000:g} mm grid, cached afterwards)"
     return cached(cache_dir, mesh_cache_key(mesh, spacing, padding),
-                  lambda: build_sdf(mesh, spacing, padding), _read_cached, _write_atomic)
+                  lambda: build_sdf(mesh, spacing, padding), _read_cached, _write_atomic, what)
 
 
 def read_sdfgen(path: str | Path) -> SDFGrid:

@@ -114,6 +114,9 @@ def load_shipped(name: str) -> tuple[trimesh.Trimesh, ObjectMetadata]:
     return load_mesh(meta.mesh_path), meta
 
 
-def shipped_config(cfg: Config, meta: ObjectMetadata) -> Config:
-    """`cfg` with the object's own friction coefficient (object.friction) from its metadata."""
+def shipped_config(cfg: Config, meta: ObjectMetadata, keep_friction: bool = False) -> Config:
+    """`cfg` with the object's own friction coefficient (object.friction) from its metadata, unless
+    `keep_friction` (a config that sets object.friction itself wins)."""
+    if keep_friction:
+        return cfg
     return dataclasses.replace(cfg, object=dataclasses.replace(cfg.object, friction=meta.friction))

@@ -3,7 +3,8 @@
 - decomposition: convex_parts (CoACD, cached)
 - scene: build_scene (mujoco.MjSpec)
 - trial: run_trial, TrialResult, Trajectory
-- run: simulate_file, run_sim, select_pairs, sim_summary_lines
+- run: simulate_file, run_sim, select_pairs (bounded by default), merge_trials (re-runs), Agreement,
+  sim_summary_lines
 
 May import: simgrasp.errors, simgrasp.config, simgrasp.fileio, simgrasp.objects, simgrasp.grasps, simgrasp.gripper.
 """

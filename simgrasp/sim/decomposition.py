@@ -100,4 +100,5 @@ def _write_atomic(path: Path, parts: ConvexParts) -> None:
 
 def convex_parts(mesh: trimesh.Trimesh, cfg: CoACDConfig, name: str = "mesh") -> ConvexParts:
     """The mesh's convex decomposition, from the cache when it holds a readable copy."""
-    return cached(cfg.cache_dir, cache_key(mesh, cfg), lambda: run_coacd(mesh, cfg, name), _read, _write_atomic)
+    what = f"decomposing {Path(name).name} into convex hulls (CoACD, cached afterwards)"
+    return cached(cfg.cache_dir, cache_key(mesh, cfg), lambda: run_coacd(mesh, cfg, name), _read, _write_atomic, what)

@@ -8,10 +8,12 @@ atomically: a copy is written next to it and renamed over it.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import h5py
 import numpy as np
@@ -20,7 +22,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
-from simgrasp.config import Config, config_from_dict
+from simgrasp.config import Config, config_from_dict, flatten
 from simgrasp.errors import InputError
 from simgrasp.fileio.atomic import atomic_output
 from simgrasp.grasps.array import Grasps
@@ -28,12 +30,19 @@ from simgrasp.gripper.geometry import GripperGeometry, gripper_for
 from simgrasp.objects.model import load_mesh
 from simgrasp.sim.decomposition import convex_parts
 from simgrasp.sim.scene import SimObject, build_scene
-from simgrasp.sim.trial import HELD, SIM_ERROR, TrialResult, run_trial
+from simgrasp.sim.trial import DROPPED, HELD, SIM_ERROR, TrialResult, run_trial
 
 NOT_RUN = -1
+OUTCOME_CODES = "-1 not run, 0 dropped, 1 held, 2 sim error"  # the code table, stored with /pairs/sim/outcome
 FIGURES = ("slip_close_translation", "slip_close_rotation", "slip_shake_translation", "slip_shake_rotation",
            "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time")
 BATCH = 8  # pairs per worker task at most (each task builds the scene once)
+DEFAULT_SELECT = "200"  # `simgrasp sim` without --select: a bounded, balanced, seeded sample
+SECONDS_PER_TRIAL = 0.15  # one process, the shipped mug (23 hulls), README's machine: the estimate only
+# the config a trial's outcome depends on (the object's mass, friction and pairs come from the file) ...
+TRIAL_CONFIG = ("sim", "coacd", "gripper", "force_closure.fmax", "force_closure.g", "object.repair")
+# ... less what only selects, schedules, records or caches trials: stored trials stay valid when these change
+TRIAL_CONFIG_IGNORED = ("sim.workers", "sim.negatives", "sim.record_rate", "coacd.cache_dir")
 
 
 @dataclass(frozen=True)
@@ -50,9 +59,14 @@ class SimInput:
 @dataclass(frozen=True)
 class SimSummary:
     selected: NDArray[np.int64]
-    outcome: NDArray[np.int8]  # (M,) over all pairs, NOT_RUN where not selected
+    outcome: NDArray[np.int8]  # (M,) over all pairs, NOT_RUN where not simulated
     figures: dict[str, NDArray[np.float64]]
     errors: dict[int, str]
+    ran: NDArray[np.int64] | None = None  # the selected pairs this run simulated (None: all; the rest were stored)
+
+    @property
+    def simulated_now(self) -> NDArray[np.int64]:
+        return self.selected if self.ran is None else self.ran
 
 
 def gravity_aligned(gravity: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -154,7 +168,10 @@ def table_height(obj: SimObject, world_T_object: NDArray[np.float64]) -> float:
 
 def select_pairs(passed: NDArray[np.bool_], select: str, cfg: Config) -> NDArray[np.int64]:
     """'passing': every passing pair plus an equal seeded sample of failing ones ('sim.negatives');
-    'all': every pair; an integer N: a seeded sample of N pairs, half of them passing where possible."""
+    'all': every pair; an integer N: a seeded sample of N pairs, half of them passing where possible.
+
+    The samples of N are nested: a larger N keeps every pair of a smaller one (same seed), so a
+    re-run with a larger N only adds trials to the stored ones."""
     rng = np.random.default_rng(cfg.seed)
     m = len(passed)
     if select == "all":
@@ -174,12 +191,130 @@ def select_pairs(passed: NDArray[np.bool_], select: str, cfg: Config) -> NDArray
     if count < 1:
         raise InputError(None, f"--select N needs N >= 1, got {count}")
     count = min(count, m)
-    pos = np.flatnonzero(passed)
-    neg = np.flatnonzero(~passed)
+    pos = rng.permutation(np.flatnonzero(passed))  # one seeded order each, whatever N is
+    neg = rng.permutation(np.flatnonzero(~passed))
     n_pos = min(len(pos), max(count - len(neg), count // 2))
-    chosen = np.concatenate([rng.choice(pos, size=n_pos, replace=False),
-                             rng.choice(neg, size=count - n_pos, replace=False)])
-    return np.sort(chosen)
+    return np.sort(np.concatenate([pos[:n_pos], neg[: count - n_pos]])).astype(np.int64)
+
+
+def describe_selection(passed: NDArray[np.bool_], selected: NDArray[np.int64]) -> str:
+    """'16 pairs: 8 of 40 passing, 8 of 12 failing': how many of each label there were to choose from."""
+    n_pos = int(np.count_nonzero(passed[selected]))
+    total_pos = int(np.count_nonzero(passed))
+    return (f"{len(selected)} pairs: {n_pos} of {total_pos} passing, {len(selected) - n_pos} of "
+            f"{len(passed) - total_pos} failing")
+
+
+def plan_line(passed: NDArray[np.bool_], selected: NDArray[np.int64], to_run: NDArray[np.int64], cfg: Config) -> str:
+    """What a run will do, said before it starts: the selection, what it skips, the trials and their time."""
+    plan = f"sim: {describe_selection(passed, selected)}"
+    if len(selected) > len(to_run):
+        plan += f"; {len(selected) - len(to_run)} already simulated with this config, skipped"
+    if not len(to_run):
+        return f"{plan}; nothing new to simulate"
+    return f"{plan}; {len(to_run)} trials to run, {estimated_time(len(to_run), cfg)}"
+
+
+def estimated_time(trials: int, cfg: Config) -> str:
+    """A rough wall time for `trials` trials on sim.workers processes (SECONDS_PER_TRIAL each)."""
+    workers = cfg.sim.workers or os.cpu_count() or 1
+    size = max(1, min(BATCH, -(-trials // workers)))  # the batches run_sim makes
+    workers = 1 if workers == 1 else max(1, min(workers, -(-trials // size)))
+    seconds = trials * SECONDS_PER_TRIAL / workers
+    when = "under 1 s" if seconds < 1 else f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.0f} min"
+    return f"{'' if seconds < 1 else 'about '}{when} on {workers} process{'es' if workers > 1 else ''}"
+
+
+# ----------------------------------------------------------------------------------------------
+# stored trials: merge with a re-run, or refuse one with another config
+
+
+def trial_config(cfg: Config) -> str:
+    """The config that decides a trial's outcome, as YAML: TRIAL_CONFIG less TRIAL_CONFIG_IGNORED."""
+    full = flatten(cfg.to_dict())
+    kept = {key: value for key, value in full.items()
+            if any(key == k or key.startswith(f"{k}.") for k in TRIAL_CONFIG)
+            and not any(key == k or key.startswith(f"{k}.") for k in TRIAL_CONFIG_IGNORED)}
+    return yaml.safe_dump(kept, sort_keys=True)
+
+
+def _config_difference(stored: str, current: str) -> str:
+    """The first config key whose value differs, for the refusal message."""
+    try:
+        a, b = yaml.safe_load(stored), yaml.safe_load(current)
+    except yaml.YAMLError:
+        return "another config"
+    if not (isinstance(a, dict) and isinstance(b, dict)):
+        return "another config"
+    for key in sorted(set(a) | set(b)):
+        if a.get(key) != b.get(key):
+            return f"{key} {a.get(key)!r}, now {b.get(key)!r}"
+    return "another config"
+
+
+@dataclass(frozen=True)
+class StoredTrials:
+    """What a dataset file holds before a run: the analytic labels and the stored sim results."""
+
+    passed: NDArray[np.bool_]  # (M,)
+    outcome: NDArray[np.int8]  # (M,), NOT_RUN where not simulated
+    figures: dict[str, NDArray[np.float64]]
+    config: str | None  # trial_config() of the stored trials; None when the file does not say
+    names: dict[int, str]  # the outcome code table (outcome_names)
+
+
+def read_stored_trials(path: Path) -> StoredTrials:
+    try:
+        with h5py.File(path, "r") as h5:
+            passed = np.asarray(h5["pairs/fc/passed"][()], dtype=bool).reshape(-1)
+            m = len(passed)
+            g = h5["pairs/sim"] if "pairs/sim" in h5 else None
+            outcome = np.full(m, NOT_RUN, dtype=np.int8)
+            figures = {name: np.full(m, np.nan) for name in FIGURES}
+            config = None
+            if g is not None and "outcome" in g and g["outcome"].shape == (m,):
+                outcome = np.asarray(g["outcome"][()], dtype=np.int8)
+                for name in FIGURES:
+                    if name in g and g[name].shape == (m,):
+                        figures[name] = np.asarray(g[name][()], dtype=np.float64)
+                if "trial_config" in g.attrs:
+                    config = _text(g.attrs["trial_config"])
+            names = outcome_names(h5)
+    except (OSError, KeyError, ValueError, TypeError) as exc:
+        raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
+    return StoredTrials(passed, outcome, figures, config, names)
+
+
+def _text(value: object) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def trials_to_run(path: Path, stored: StoredTrials, selected: NDArray[np.int64], cfg: Config,
+                  overwrite: bool) -> tuple[NDArray[np.int64], StoredTrials | None]:
+    """The selected pairs still to simulate, and the stored trials they join (None: start afresh).
+
+    Stored trials run with the same trial_config() are kept and their pairs skipped; trials run
+    with another config are refused unless `overwrite`, which replaces them all."""
+    done = stored.outcome != NOT_RUN
+    if overwrite or not done.any():
+        return selected, None
+    current = trial_config(cfg)
+    if stored.config != current:
+        why = ("no config is stored with them (an earlier simgrasp)" if stored.config is None
+               else f"they ran with {_config_difference(stored.config, current)}")
+        raise InputError(path, f"holds {int(done.sum())} simulated trials from another config ({why}); "
+                               "--overwrite replaces them")
+    return selected[~done[selected]], stored
+
+
+def merge_trials(stored: StoredTrials | None, new: SimSummary, selected: NDArray[np.int64]) -> SimSummary:
+    """The new trials over the stored ones: the file's results after this run."""
+    if stored is None:
+        return SimSummary(selected, new.outcome, new.figures, new.errors, ran=new.selected)
+    ran = new.outcome != NOT_RUN
+    outcome = np.where(ran, new.outcome, stored.outcome).astype(np.int8)
+    figures = {name: np.where(ran, new.figures[name], stored.figures[name]) for name in FIGURES}
+    return SimSummary(selected, outcome, figures, new.errors, ran=new.selected)
 
 
 def _trial_batch(args: tuple) -> list[tuple[int, TrialResult]]:  # type: ignore[type-arg]
@@ -247,18 +382,20 @@ def run_sim(inp: SimInput, selected: NDArray[np.int64], cfg: Config, gripper: Gr
     return SimSummary(selected, outcome, figures, errors)
 
 
-def write_sim(path: Path, summary: SimSummary) -> None:
-    """Replace /pairs/sim/* and the sim counts in /stats, atomically."""
+def write_sim(path: Path, summary: SimSummary, config: str = "") -> None:
+    """Replace /pairs/sim/* and the sim counts in /stats, atomically; `config`: trial_config() of the trials."""
     with atomic_output(path) as tmp:
         shutil.copyfile(path, tmp)
         with h5py.File(tmp, "r+") as h5:
             if "pairs/sim" in h5:
                 del h5["pairs/sim"]
             g = h5.create_group("pairs/sim")
-            g.create_dataset("outcome", data=summary.outcome)
+            outcome = g.create_dataset("outcome", data=summary.outcome)
             for name, values in summary.figures.items():
                 g.create_dataset(name, data=values)
-            g.attrs["outcome_codes"] = "-1 not run, 0 dropped, 1 held, 2 sim error"
+            outcome.attrs["outcome_codes"] = OUTCOME_CODES
+            g.attrs["outcome_codes"] = OUTCOME_CODES
+            g.attrs["trial_config"] = config
             stats = h5.require_group("stats")
             run = summary.outcome != NOT_RUN
             stats.attrs["sim_run"] = int(run.sum())
@@ -267,30 +404,116 @@ def write_sim(path: Path, summary: SimSummary) -> None:
             stats.attrs["sim_error"] = int((summary.outcome == SIM_ERROR).sum())
 
 
-def simulate_file(path: str | Path, cfg: Config | None = None, select: str = "passing",
-                  record_dir: str | Path | None = None, progress: bool = True) -> SimSummary:
+def simulate_file(path: str | Path, cfg: Config | None = None, select: str = DEFAULT_SELECT,
+                  record_dir: str | Path | None = None, progress: bool = True, overwrite: bool = False,
+                  report: Callable[[str], None] | None = None) -> SimSummary:
     """Simulate the selected pairs of a dataset file and store the outcomes in it.
 
     Without `cfg` the file's own stored config is used; a given config must agree with it on the
-    gripper and on force_closure.fmax, which the simulated fingers squeeze with.
+    gripper and on force_closure.fmax, which the simulated fingers squeeze with. Trials already
+    stored with the same config are kept and not run again; stored trials of another config make
+    the run refuse, unless `overwrite` replaces them. `report` gets the plan before any trial runs:
+    how many trials, out of how many passing and failing pairs, and an estimated time.
     """
     path = Path(path)
     cfg = sim_config(path, cfg)
     if record_dir is not None and Path(record_dir).exists() and not Path(record_dir).is_dir():
         raise InputError(record_dir, "--record must be a directory, and this is a file")
+    stored = read_stored_trials(path)
+    selected = select_pairs(stored.passed, select, cfg)
+    to_run, base = trials_to_run(path, stored, selected, cfg, overwrite)
+    if report is not None:
+        report(plan_line(stored.passed, selected, to_run, cfg))
+    if not len(to_run):  # every selected pair is stored already: the file stays as it is
+        return SimSummary(selected, stored.outcome, stored.figures, {}, ran=to_run)
     inp = read_sim_input(path, cfg)
     gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
-    selected = select_pairs(inp.passed, select, cfg)
-    summary = run_sim(inp, selected, cfg, gripper, None if record_dir is None else Path(record_dir), progress)
-    write_sim(path, summary)
+    new = run_sim(inp, to_run, cfg, gripper, None if record_dir is None else Path(record_dir), progress)
+    summary = merge_trials(base, new, selected)
+    write_sim(path, summary, trial_config(cfg))
     return summary
 
 
+# ----------------------------------------------------------------------------------------------
+# the summary: analytic label against simulated outcome
+
+
+def parse_outcome_codes(text: str) -> dict[int, str]:
+    """'-1 not run, 0 dropped, 1 held, 2 sim error' -> {-1: 'not run', 0: 'dropped', ...}."""
+    return {int(code): name.strip() for code, name in re.findall(r"(-?\d+)\s*[:=]?\s*([^,;:=\d][^,;]*)", text)}
+
+
+def outcome_names(h5: h5py.File) -> dict[int, str]:
+    """The code table of /pairs/sim/outcome (its `outcome_codes` attribute; older files: the group's)."""
+    for holder in ("pairs/sim/outcome", "pairs/sim"):
+        if holder in h5 and "outcome_codes" in h5[holder].attrs:
+            names = parse_outcome_codes(_text(h5[holder].attrs["outcome_codes"]))
+            if names:
+                return names
+    return parse_outcome_codes(OUTCOME_CODES)
+
+
+@dataclass(frozen=True)
+class Agreement:
+    """Analytic labels against simulated outcomes, over simulated pairs: the 2 x 2 table counts only
+    held and dropped; every other outcome (sim error, and any the simulator adds) is counted apart."""
+
+    table: NDArray[np.int64]  # (2, 2): rows analytic passed, failed; columns held, dropped
+    other: dict[str, int]  # outcome name -> trials
+
+    @staticmethod
+    def of(passed: NDArray[np.bool_], outcome: NDArray[np.integer], names: dict[int, str]) -> Agreement:
+        held, dropped = outcome == HELD, outcome == DROPPED
+        table = np.array([[np.count_nonzero(passed & held), np.count_nonzero(passed & dropped)],
+                          [np.count_nonzero(~passed & held), np.count_nonzero(~passed & dropped)]], dtype=np.int64)
+        other = {}
+        for code in sorted(set(np.unique(outcome).tolist()) - {NOT_RUN, HELD, DROPPED}):
+            other[names.get(int(code), f"outcome {code}")] = int(np.count_nonzero(outcome == code))
+        return Agreement(table, other)
+
+    def __add__(self, more: Agreement) -> Agreement:
+        other = dict(self.other)
+        for name, count in more.other.items():
+            other[name] = other.get(name, 0) + count
+        return Agreement(self.table + more.table, other)
+
+    @property
+    def trials(self) -> int:
+        return int(self.table.sum()) + sum(self.other.values())
+
+    def lines(self) -> list[str]:
+        t = self.table
+        counted = int(t.sum())
+        agree = int(t[0, 0] + t[1, 1])
+        lines = [f"{'':18}{'sim held':>10}{'sim dropped':>13}",
+                 f"{'analytic passed':18}{t[0, 0]:>10}{t[0, 1]:>13}",
+                 f"{'analytic failed':18}{t[1, 0]:>10}{t[1, 1]:>13}"]
+        verdict = (f"agreement {agree} of {counted} ({100 * agree / counted:.0f} %)" if counted
+                   else "agreement: no trial was held or dropped")
+        if self.other:
+            verdict += "; apart from the table: " + ", ".join(f"{n} {c}" for n, c in self.other.items())
+        return lines + [verdict]
+
+
+def file_agreement(path: Path) -> Agreement:
+    """The Agreement over every simulated pair stored in a dataset file."""
+    stored = read_stored_trials(path)
+    run = stored.outcome != NOT_RUN
+    return Agreement.of(stored.passed[run], stored.outcome[run], stored.names)
+
+
 def sim_summary_lines(path: Path, summary: SimSummary) -> list[str]:
-    """A short human summary: counts per outcome, and agreement with the analytic label."""
-    out = summary.outcome[summary.selected]
-    lines = [f"simulated {len(out)} pairs of {path}: held {int((out == HELD).sum())}, "
-             f"dropped {int((out == 0).sum())}, sim error {int((out == SIM_ERROR).sum())}"]
+    """A short human summary: what this run simulated, and for every trial the file holds, the
+    outcomes against the analytic label (the 2 x 2 table and the agreement)."""
+    now = summary.simulated_now
+    skipped = len(summary.selected) - len(now)
+    lines = [f"simulated {len(now)} pairs of {path}"
+             + (f" ({skipped} selected pairs already simulated, kept)" if skipped else "")]
+    agreement = file_agreement(path) if (summary.outcome != NOT_RUN).any() else None
+    if agreement is not None:
+        if agreement.trials != len(now):
+            lines.append(f"the file holds {agreement.trials} trials:")
+        lines += [f"  {line}" for line in agreement.lines()]
     for p, err in list(summary.errors.items())[:3]:
         lines.append(f"  pair {p}: {err}")
     return lines

@@ -1,0 +1,75 @@
+"""Numba's first compilation, made visible: one status line instead of a silent half minute.
+
+The compiled kernels are cached on disk (numba `cache=True`), so only the first run after an
+install or an upgrade compiles them. When progress is shown and a kernel the pipeline calls is
+neither compiled in this process nor in numba's cache, `compile_kernels_visibly` runs the analytic
+pipeline once on a tiny box under the status line "compiling kernels, once ..."; the real run then
+finds them compiled.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from simgrasp.config import Config
+from simgrasp.fileio import progress
+
+COMPILE_SECONDS = 30  # a first compilation of every kernel, measured on a 2-core machine (README)
+
+
+def entry_kernels() -> dict[str, Any]:
+    """The compiled functions the pipeline calls from Python, by name (the others are compiled into these)."""
+    from simgrasp.collision import pairs, sdf
+    from simgrasp.forceclosure import capacity, fast
+
+    return {
+        "collision.sdf._boxes_below": sdf._boxes_below,
+        "collision.sdf._capsules_below": sdf._capsules_below,
+        "collision.sdf._boxes_touch": sdf._boxes_touch,
+        "collision.pairs._pairs_collide": pairs._pairs_collide,
+        "forceclosure.fast._decide_batch": fast._decide_batch,
+        "forceclosure.capacity.capacity_batch": capacity.capacity_batch,
+    }
+
+
+def _ready(kernel: Any) -> bool:
+    """Compiled in this process, or loadable from numba's on-disk cache (unknown: assume ready)."""
+    if kernel.signatures:
+        return True
+    try:
+        return bool(kernel._cache._cache_file._load_index())  # numba's index: empty when missing or stale
+    except Exception:  # another numba layout: say nothing rather than something wrong
+        return True
+
+
+def kernels_to_compile() -> list[str]:
+    """Names of the entry kernels that the next run would have to compile."""
+    return [name for name, kernel in entry_kernels().items() if not _ready(kernel)]
+
+
+def compile_kernels() -> None:
+    """Run the analytic pipeline once on a tiny box, so that every entry kernel is compiled and cached.
+
+    The built-in defaults, whatever the run's config: the kernels' types do not depend on it, and
+    every stage runs (distance pruning off, so pairs reach the gripper-gripper test and force closure)."""
+    from simgrasp.demo.data import box_face_grasps, demo_box
+    from simgrasp.objects.model import make_object
+    from simgrasp.objects.sdf import build_sdf
+    from simgrasp.pipeline import run_pairs
+
+    defaults = Config()
+    cfg = dataclasses.replace(defaults, pairing=dataclasses.replace(defaults.pairing, distance_pruning=False))
+    extents = (0.06, 0.08, 0.14)
+    mesh = demo_box(extents)
+    obj = make_object(mesh, cfg, name="warm-up box", mass=0.1, sdf=build_sdf(mesh, 0.004, 0.02))
+    run_pairs(obj, box_face_grasps(extents, 6, np.random.default_rng(0)), cfg)
+
+
+def compile_kernels_visibly() -> None:
+    """With progress shown: compile what is not compiled yet, under one status line."""
+    if progress.enabled() and kernels_to_compile():
+        with progress.status(f"compiling kernels, once per install (numba, about {COMPILE_SECONDS} s)"):
+            compile_kernels()

@@ -1,0 +1,97 @@
+"""Long work shows itself on a terminal's stderr, and nowhere else."""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+import trimesh
+
+from simgrasp.cli import main
+from simgrasp.demo import kernels
+from simgrasp.fileio import progress
+from simgrasp.objects.cache import cached
+
+
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.fixture
+def terminal(monkeypatch):
+    """stderr is a terminal, progress allowed; put back as it was afterwards."""
+    stream = Terminal()
+    monkeypatch.setattr(progress, "_stderr", lambda: stream)
+    monkeypatch.setitem(progress._state, "allowed", True)
+    monkeypatch.setitem(progress._state, "open", "")
+    return stream
+
+
+def test_a_status_line_on_a_terminal_only(terminal, monkeypatch):
+    with progress.status("building something"):
+        pass
+    assert terminal.getvalue().startswith("building something ...") and terminal.getvalue().endswith(" s\n")
+    progress.set_enabled(False)  # --no-progress
+    with progress.status("quiet"):
+        pass
+    assert "quiet" not in terminal.getvalue()
+    progress.set_enabled(True)
+    plain = io.StringIO()  # not a terminal: a pipe, a file, a test's capture
+    monkeypatch.setattr(progress, "_stderr", lambda: plain)
+    with progress.status("piped"):
+        pass
+    assert plain.getvalue() == ""
+
+
+def test_a_nested_line_ends_the_open_one_first(terminal):
+    with progress.status("outer"):
+        with progress.status("inner"):
+            pass
+    lines = terminal.getvalue().splitlines()
+    assert lines[0] == "outer ..." and lines[1].startswith("inner ... ") and lines[2].startswith("outer: ")
+
+
+def test_a_cache_build_shows_itself_and_a_hit_does_not(terminal, tmp_path):
+    def write(path, value):
+        np.save(path.with_suffix(".npy"), value)
+        path.with_suffix(".npy").rename(path)
+
+    build = lambda: np.arange(3)  # noqa: E731
+    read = lambda path: np.load(path)  # noqa: E731
+    cached(tmp_path, "k", build, read, write, "building the thing")
+    assert "building the thing ..." in terminal.getvalue()
+    terminal.truncate(0)
+    terminal.seek(0)
+    cached(tmp_path, "k", build, read, write, "building the thing")
+    assert terminal.getvalue() == ""
+
+
+def test_sample_shows_the_sdf_build_and_the_sampling_unless_told_not_to(terminal, tmp_path, monkeypatch):
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))  # an empty SDF cache
+    trimesh.creation.box(extents=(0.05, 0.06, 0.08)).export(tmp_path / "b.obj")
+    argv = ["sample", "--mesh", str(tmp_path / "b.obj"), "--grasps", "5", "--out", str(tmp_path / "g.npy")]
+    assert main(argv + ["--no-progress"]) == 0
+    assert terminal.getvalue() == ""
+    monkeypatch.setenv("HOME", str(tmp_path / "home2"))
+    assert main(argv) == 0
+    shown = terminal.getvalue()
+    assert "building the SDF of b (2 mm grid, cached afterwards) ..." in shown and "sampling b" in shown
+
+
+def test_the_first_compilation_gets_one_status_line(terminal, monkeypatch):
+    calls = []
+    monkeypatch.setattr(kernels, "kernels_to_compile", lambda: ["forceclosure.fast._decide_batch"])
+    monkeypatch.setattr(kernels, "compile_kernels", lambda: calls.append(1))
+    kernels.compile_kernels_visibly()
+    assert calls == [1] and terminal.getvalue().startswith("compiling kernels, once per install (numba, about ")
+    monkeypatch.setattr(kernels, "kernels_to_compile", lambda: [])
+    kernels.compile_kernels_visibly()
+    assert len(calls) == 1  # compiled already: nothing to say, nothing to do
+
+
+def test_the_warm_up_reaches_every_entry_kernel():
+    kernels.compile_kernels()
+    assert all(k.signatures for k in kernels.entry_kernels().values())
+    assert kernels.kernels_to_compile() == []
