@@ -250,7 +250,7 @@ def test_a_run_without_record_writes_no_recording_and_imports_no_recorder(record
     h5 = work / "box.h5"
     h5.write_bytes(Path(recorded["h5"]).read_bytes())
     code = ("import sys; from simgrasp.cli import main; rc = main(['sim', sys.argv[1], '--select', '1', "
-            "'--no-progress']); loaded = sorted(m for m in sys.modules if m.split('.')[0] in ('rerun', 'mcap', "
+            "'--overwrite', '--no-progress']); loaded = sorted(m for m in sys.modules if m.split('.')[0] in ('rerun', 'mcap', "
             "'mcap_protobuf', 'foxglove_schemas_protobuf') or m.startswith('simgrasp.record')); "
             "print(rc, loaded)")
     out = subprocess.run([sys.executable, "-c", code, str(h5)], capture_output=True, text=True, cwd=work, check=True)

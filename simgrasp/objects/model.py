@@ -174,7 +174,7 @@ def make_object(
         raise InputError(mesh_path or None, "gravity direction must be a finite non-zero vector")
     if sdf is None:
         check_sdf_size(mesh, cfg.sdf.spacing, cfg.sdf.padding, mesh_path or name)
-        sdf = cached_sdf(mesh, cfg.sdf.spacing, cfg.sdf.padding, cfg.sdf.cache_dir)
+        sdf = cached_sdf(mesh, cfg.sdf.spacing, cfg.sdf.padding, cfg.sdf.cache_dir, name)
     return ObjectModel(
         name=name,
         mesh=mesh,
