@@ -76,15 +76,15 @@ def _add_pairs(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_demo(sub: argparse._SubParsersAction) -> None:
-    from simgrasp.demo.run import DEMO_GRASPS, DEMO_SIM_TRIALS
-
-    p = sub.add_parser("demo", help="the built-in default, end to end, on the shipped objects")
-    p.add_argument("--out", required=True, help="output run directory")
-    p.add_argument("--grasps", type=int, default=DEMO_GRASPS, help="sampled grasps per object (after NMS)")
+    p = sub.add_parser("demo", help="the built-in default, end to end: a generate run of configs/demo.yaml")
+    p.add_argument("--out", required=True, help="output run directory (run again: the done shards are kept)")
+    p.add_argument("--grasps", type=int, help="sampled grasps per object, after NMS (configs/demo.yaml: 100)")
     p.add_argument("--objects", help="comma-separated shipped object names (default: every shipped object)")
-    p.add_argument("--sim", type=int, default=DEMO_SIM_TRIALS,
-                   help="MuJoCo trials per object, half passing where the object has that many failing pairs "
-                        "(0: no simulation)")
+    p.add_argument("--sim", type=int, help="MuJoCo trials per object, half passing where the object has that many "
+                                           "failing pairs (0: no simulation; configs/demo.yaml: 16)")
+    p.add_argument("--scenes", type=int, help="composed cluttered scenes, rendered (configs/demo.yaml: 2; "
+                                              "0 when --objects is given)")
+    p.add_argument("--workers", type=int, help="local processes (default: one per core)")
     _add_common(p)
 
 
@@ -302,14 +302,16 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from simgrasp.demo.run import demo_names, run_demo
 
     cfg: Config = load_config(args.config)
-    gripper = configured_gripper(cfg, args.config)
-    if args.sim < 0:
-        raise InputError(None, f"--sim must be >= 0, got {args.sim}")
+    configured_gripper(cfg, args.config)  # a gripper the config cannot have is refused before any work
+    for name in ("sim", "scenes", "workers"):
+        if getattr(args, name) is not None and getattr(args, name) < 0:
+            raise InputError(None, f"--{name} must be >= 0, got {getattr(args, name)}")
     check_output_dir(args.out)
     names = demo_names(args.objects)
     _compile_kernels()
+    scenes = args.scenes if args.scenes is not None else (0 if args.objects else None)
     run_demo(Path(args.out), names, cfg, args.grasps, progress=progress.enabled(), sim_trials=args.sim,
-             gripper=gripper, keep_friction="object.friction" in config_keys(args.config))
+             scenes=scenes, keep_friction="object.friction" in config_keys(args.config), workers=args.workers)
     return 0
 
 

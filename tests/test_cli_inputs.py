@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 
@@ -222,20 +223,26 @@ def test_unknown_config_key_is_an_input_error(tmp_path):
 def test_demo_runs_end_to_end(tmp_path, capsys):
     config = tmp_path / "c.yaml"
     config.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}}))
-    assert main(["demo", "--out", str(tmp_path / "run"), "--config", str(config), "--grasps", "30",
-                 "--objects", "box,mug", "--no-progress"]) == 0
+    run = tmp_path / "run"
+    argv = ["demo", "--out", str(run), "--config", str(config), "--grasps", "30", "--objects", "box,mug",
+            "--no-progress"]
+    assert main(argv) == 0
     out = capsys.readouterr().out
-    assert "sim: 16 pairs: " in out and " failing; 16 trials to run, " in out  # how many negatives there were
     last = out.rstrip().splitlines()
+    assert "2 of 2 shards done (0 kept, 2 run)" in out
     assert "demo: 32 pairs simulated" in out and last[-2].strip().startswith("agreement ")
     assert last[-1].startswith("report: ")  # the report comes last
     assert "kept by distance" in out and "removed by collision" in out
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert sorted(manifest["shards"]) == ["shipped/box", "shipped/mug"]  # --objects: no composed scenes
     for name in ("box", "mug"):
-        assert load_grasps(tmp_path / "run" / f"{name}_grasps.npy", 0.1).array.shape == (30, 17)
-        with h5py.File(tmp_path / "run" / f"{name}.h5") as h5:
-            assert h5["stats"].attrs["fc_input"] > 0
+        assert load_grasps(run / "grasps" / f"{name}_grasps.npy", 0.1).array.shape == (30, 17)
+        with h5py.File(run / "shards" / f"shipped__{name}.h5") as h5:
+            assert h5["stats"].attrs["fc_input"] > 0 and h5["stats"].attrs["sim_run"] == 16
             assert h5["pairs/fc/passed"].shape == h5["pairs/fc/loss"].shape
             assert h5["object"].attrs["name"] == name
+    assert main(argv) == 0  # again: the run is resumed, nothing is recomputed
+    assert "2 of 2 shards done (2 kept, 0 run)" in capsys.readouterr().out
     assert main(["demo", "--out", str(tmp_path / "run2"), "--objects", "teapot"]) == 2
     assert "unknown object 'teapot'" in capsys.readouterr().err
 

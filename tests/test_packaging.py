@@ -74,7 +74,8 @@ def test_the_wheel_installs_and_runs_the_demo_from_elsewhere(tmp_path):
     assert _run([simgrasp, "--version"], elsewhere, env).stdout.strip() == f"simgrasp {__version__}"
     demo = _run([simgrasp, "demo", "--objects", "box", "--grasps", "20", "--sim", "2", "--out", "run"], elsewhere, env)
     assert "demo: 1 objects" in demo.stdout and "agreement" in demo.stdout
-    assert (elsewhere / "run" / "box.h5").is_file() and (elsewhere / "run" / "box_grasps.npy").is_file()
+    assert (elsewhere / "run" / "shards" / "shipped__box.h5").is_file()
+    assert (elsewhere / "run" / "grasps" / "box_grasps.npy").is_file()
 
 
 def test_a_source_checkout_reads_the_repository_folders():

@@ -91,7 +91,7 @@ def test_the_demo_writes_its_report_and_the_counts_equal_the_files(demo_run):
     assert [o["label"] for o in data["objects"]] == list(OBJECTS)
     total: dict[str, int] = {}
     for name, entry in zip(OBJECTS, data["objects"]):
-        direct = direct_counts(demo_run / f"{name}.h5")
+        direct = direct_counts(demo_run / "shards" / f"shipped__{name}.h5")
         assert reported_counts(entry) == direct, name
         assert direct["simulated"] == 4
         for k, v in direct.items():
@@ -239,10 +239,10 @@ def test_html_parses_and_references_only_existing_files(demo_run):
                if "](" in line]
     assert_local_files(out, md_refs)
     data = report_json(out)
-    assert {p["sha256"] for p in data["provenance"]["inputs"]} == {read_run_file(demo_run / f"{n}.h5").sha256
+    assert {p["sha256"] for p in data["provenance"]["inputs"]} == {read_run_file(demo_run / "shards" / f"shipped__{n}.h5").sha256
                                                                  for n in OBJECTS}
     configs = data["provenance"]["configs"]
-    assert sorted(f for c in configs for f in c["files"]) == sorted(str(demo_run / f"{n}.h5") for n in OBJECTS)
+    assert sorted(f for c in configs for f in c["files"]) == sorted(str(demo_run / "shards" / f"shipped__{n}.h5") for n in OBJECTS)
     assert all("force_closure:" in c["text"] for c in configs)
 
 
@@ -257,7 +257,7 @@ def test_rendered_pictures_show_the_object(demo_run):
     rendering_required()
     from simgrasp.report.render import PairRenderer
 
-    f = read_run_file(demo_run / "mug.h5")
+    f = read_run_file(demo_run / "shards" / "shipped__mug.h5")
     pair = int(np.flatnonzero(f.simulated)[0])
     with PairRenderer(f) as r:
         view = r.choose_view(pair)
@@ -285,12 +285,14 @@ def test_rendered_pictures_show_the_object(demo_run):
 
 def test_a_picture_links_to_its_recording_and_new_outcomes_are_counted_apart(demo_run, tmp_path):
     path = tmp_path / "mug.h5"
-    shutil.copyfile(demo_run / "mug.h5", path)
+    shutil.copyfile(demo_run / "shards" / "shipped__mug.h5", path)
     with h5py.File(path, "r+") as h5:
         outcome = h5["pairs/sim/outcome"][()]
         passed = h5["pairs/fc/passed"][()]
         not_run = np.flatnonzero(outcome == -1)
         outcome[not_run[:3]] = [3, 3, 4]  # outcomes a newer simulator stores
+        dropped = next(int(p) for p in not_run[3:] if passed[p])
+        outcome[dropped] = 0  # an analytic pass the simulator dropped: a second example, with a pair
         h5["pairs/sim/outcome"][...] = outcome
         h5["pairs/sim/outcome"].attrs["outcome_codes"] = \
             "-1 not run, 0 dropped, 1 held, 2 sim error, 3 supported, 4 pushed"

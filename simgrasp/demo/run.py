@@ -1,12 +1,11 @@
-"""`simgrasp demo`: the embedded default, end to end, on the shipped objects with sampled grasps.
+"""`simgrasp demo`: the embedded default, a built-in `simgrasp generate` run, end to end.
 
-For each object: load it (models/objects), sample antipodal grasps (simgrasp.sampler), save them as
-`<name>_grasps.npy`, run the analytic pipeline and write `<name>.h5`; at the end, the report of
-these files (`simgrasp report`) goes to `report/` in the run directory. Each object's grasps come from
-its own generator seeded by (config seed, object name), so they do not depend on which other
-objects run. Each object uses its own friction coefficient from its metadata, unless the config
-sets object.friction itself (`keep_friction`). With simulation, each object's summary has the
-analytic-against-simulated table, and the last lines the table over every object.
+The run config is `configs/demo.yaml`: every shipped object (or `--objects`) as a shard with
+sampled grasps, the analytic pipeline and a seeded sample of MuJoCo trials, plus composed
+cluttered scenes, rendered. The demo then prints each object's funnel and its table of analytic
+labels against simulated outcomes, the table over every object, and writes the report of the run
+to `report/` in the run directory. Running it again into the same directory keeps the shards that
+are done (the run is resumed), and recomputes them all if the settings changed.
 """
 
 from __future__ import annotations
@@ -14,32 +13,34 @@ from __future__ import annotations
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
+import h5py
 import numpy as np
 
 from simgrasp.config import Config
 from simgrasp.errors import InputError
-from simgrasp.gripper.geometry import GripperGeometry
-from simgrasp.objects.shipped import load_shipped, objects_dir, shipped_config, shipped_objects
-from simgrasp.pipeline import PairsResult
+from simgrasp.objects.shipped import objects_dir, shipped_objects
 
-DEMO_GRASPS = 100  # per object: keeps the pair count, and so the force-closure time, modest
-DEMO_SIM_TRIALS = 16  # per object: a seeded sample, half passing where possible, for the MuJoCo double check
 REPORT_DIR = "report"  # in the run directory
+
+
+def _demo_defaults() -> dict[str, Any]:
+    from simgrasp.fileio.models import demo_config_path
+    from simgrasp.fileio.yaml_mapping import read_yaml_mapping
+
+    return read_yaml_mapping(demo_config_path(), "demo run config", "demo run config not found")
 
 
 @dataclass(frozen=True)
 class DemoObject:
     name: str
-    grasps_path: Path
-    sampler_summary: str
-    h5_path: Path | None  # None when no grasp was found
-    result: PairsResult | None
+    h5_path: Path
+    stats: dict[str, int]
 
 
 def object_rng(seed: int, name: str) -> np.random.Generator:
-    """The generator for one object's grasps: depends on the seed and the name only."""
+    """A generator from a seed and an object's name only (the benchmarks' sampling)."""
     return np.random.default_rng([seed, zlib.crc32(name.encode())])
 
 
@@ -59,58 +60,83 @@ def demo_names(objects: str | None) -> list[str]:
     return names
 
 
-def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int = DEMO_GRASPS, progress: bool = False,
-             report: Callable[[str], None] = print, sim_trials: int = DEMO_SIM_TRIALS,
-             gripper: GripperGeometry | None = None, keep_friction: bool = False) -> list[DemoObject]:
-    """The demo over `names`; `keep_friction`: the config's object.friction for every object."""
-    from simgrasp.objects.model import make_object
-    from simgrasp.pipeline import run_pairs
-    from simgrasp.report.build import check_report_dir, write_report
-    from simgrasp.sampler import sample_grasps
-    from simgrasp.sim.run import Agreement, file_agreement, sim_summary_lines, simulate_file
-    from simgrasp.store.dataset import write_dataset
-    from simgrasp.summary import print_summary
+def demo_run_config(names: Sequence[str], cfg: Config, grasps: int | None, sim_trials: int | None,
+                    scenes: int | None, keep_friction: bool) -> dict[str, Any]:
+    """configs/demo.yaml with the demo's options: its objects, the pipeline config, the counts."""
+    data = _demo_defaults()
+    data["config"] = cfg.to_dict()
+    friction = cfg.object.friction if keep_friction else 0.0
+    data["objects"] = [{"shipped": n, "friction": friction} for n in names]
+    if grasps is not None:
+        data.setdefault("grasps", {})["count"] = grasps
+    if sim_trials is not None:
+        data.setdefault("simulate", {})["trials"] = sim_trials
+    if scenes is not None:
+        data.setdefault("scenes", {})["count"] = scenes
+    return data
 
-    if grasps <= 0:
+
+def _object_lines(shard: DemoObject, agreement: Any) -> list[str]:
+    from simgrasp.summary import funnel_lines
+
+    s = shard.stats
+    lines = [f"object {shard.name}: grasps in {s['grasps_in']} -> after NMS {s['grasps_after_nms']}"]
+    lines += [f"  {line}" for line in funnel_lines(s)]
+    lines.append(f"  force closure: {s['fc_input']} pairs, {s['fc_passed']} passed")
+    if agreement is not None:
+        lines += [f"  {line}" for line in agreement.lines()]
+    return lines
+
+
+def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int | None = None, progress: bool = False,
+             report: Callable[[str], None] = print, sim_trials: int | None = None, scenes: int | None = None,
+             keep_friction: bool = False, workers: int | None = None) -> list[DemoObject]:
+    """The demo over `names` (composed scenes: `scenes`, default configs/demo.yaml's)."""
+    from simgrasp.generate.run import generate, summary_lines
+    from simgrasp.generate.spec import run_from_mapping
+    from simgrasp.report.build import check_report_dir, write_report
+    from simgrasp.sim.run import file_agreement
+
+    if grasps is not None and grasps <= 0:
         raise InputError(None, f"--grasps must be > 0, got {grasps}")
     check_report_dir(run / REPORT_DIR)
-    run.mkdir(parents=True, exist_ok=True)
     if keep_friction:
         report(f"object.friction {cfg.object.friction} from the config, for every object (not each object's own)")
+    from simgrasp.fileio.models import demo_config_path
+
+    loaded = run_from_mapping(demo_run_config(names, cfg, grasps, sim_trials, scenes, keep_friction),
+                              demo_config_path())
+    summary = generate(loaded, run, workers=workers, resume=True, force=True, progress=progress)
+    for line in summary_lines(summary):
+        report(line)
     done: list[DemoObject] = []
-    agreement: Agreement | None = None
-    for name in names:
-        mesh, meta = load_shipped(name)
-        ocfg = shipped_config(cfg, meta, keep_friction)
-        obj = make_object(mesh, ocfg, name=name, mesh_path=str(meta.mesh_path), mass=meta.mass)
-        sampled = sample_grasps(obj, ocfg, object_rng(cfg.seed, name), count=grasps, gripper=gripper)
-        grasps_path = run / f"{name}_grasps.npy"
-        sampled.grasps.save(grasps_path)
-        report(f"sampled {name}: {sampled.summary()}")
-        if len(sampled.grasps) < 2:
-            report(f"  {name}: fewer than 2 grasps, no pairs")
-            done.append(DemoObject(name, grasps_path, sampled.summary(), None, None))
+    total = None
+    for sid, state in summary.manifest.shards.items():
+        if state.status != "done" or not state.file.endswith(".h5"):
             continue
-        result = run_pairs(obj, sampled.grasps, ocfg, progress=progress, gripper=gripper)
-        out = write_dataset(run / f"{name}.h5", result, ocfg, source=f"demo:shipped:{name}")
-        print_summary(result, out)
-        if sim_trials > 0 and len(result.pairs):
-            summary = simulate_file(out, ocfg, str(sim_trials), progress=progress, report=lambda s: report(f"  {s}"))
-            for line in sim_summary_lines(out, summary):
-                report(f"  {line}")
-            agreement = file_agreement(out) if agreement is None else agreement + file_agreement(out)
-        done.append(DemoObject(name, grasps_path, sampled.summary(), out, result))
-    total = [d.result.stats for d in done if d.result is not None]
-    report(f"demo: {len(done)} objects, {sum(s['fc_input'] for s in total)} pairs checked for force closure, "
-           f"{sum(s['fc_passed'] for s in total)} passed; wrote {run}")
-    if agreement is not None:
-        report(f"demo: {agreement.trials} pairs simulated, analytic label against simulation over all objects:")
-        for line in agreement.lines():
+        path = run / state.file
+        with h5py.File(path, "r") as h5:
+            stats = {k: int(v) for k, v in h5["stats"].attrs.items()}
+            name = str(h5["object"].attrs["name"])
+        shard = DemoObject(f"{name} ({sid})" if sid.startswith("scene/") else name, path, stats)
+        agreement = file_agreement(path) if stats.get("sim_run", 0) else None
+        if agreement is not None:
+            total = agreement if total is None else total + agreement
+        for line in _object_lines(shard, agreement):
+            report(line)
+        done.append(shard)
+    report(f"demo: {len(done)} objects, {sum(d.stats['fc_input'] for d in done)} pairs checked for force closure, "
+           f"{sum(d.stats['fc_passed'] for d in done)} passed; wrote {run}")
+    if total is not None:
+        report(f"demo: {total.trials} pairs simulated, analytic label against simulation over all objects:")
+        for line in total.lines():
             report(f"  {line}")
-    files = [d.h5_path for d in done if d.h5_path is not None]
-    if files:
-        written = write_report(files, run / REPORT_DIR, ("html", "md", "json"))
+    if done:
+        written = write_report([d.h5_path for d in done], run / REPORT_DIR, ("html", "md", "json"))
         for note in written.notes:
             report(f"  note: {note}")
         report(f"report: {written.index}")
+    if summary.failed:
+        raise RuntimeError(f"{len(summary.failed)} demo shards failed: {', '.join(summary.failed)} "
+                           f"(see {run / 'manifest.json'})")
     return done

@@ -31,3 +31,8 @@ def models_dir() -> Path:
 def default_config_path() -> Path:
     """The shipped `configs/default.yaml`: every config key with its default, documented."""
     return data_root() / "configs" / "default.yaml"
+
+
+def demo_config_path() -> Path:
+    """The shipped `configs/demo.yaml`: the run config of `simgrasp demo`."""
+    return data_root() / "configs" / "demo.yaml"

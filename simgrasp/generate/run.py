@@ -59,11 +59,14 @@ def _start_manifest(run: LoadedRun, run_dir: Path, resume: bool, force: bool,
     return Manifest(run.canonical, run.sha256, run.spec.seed, software_versions(), fresh)
 
 
-def generate(config_path: str | Path, out: str | Path, executor: str | None = None, workers: int | None = None,
+def generate(config: str | Path | LoadedRun, out: str | Path, executor: str | None = None, workers: int | None = None,
              resume: bool = False, force: bool = False, progress: bool = True) -> GenerateSummary:
-    """Run every shard not already done; the manifest is rewritten after each one."""
+    """Run every shard not already done; the manifest is rewritten after each one.
+
+    config: a run config file, or one already checked (`spec.run_from_mapping`).
+    """
     start = time.perf_counter()
-    run = load_run(config_path)
+    run = config if isinstance(config, LoadedRun) else load_run(config)
     run_dir = check_output_dir(out)
     shards = plan_shards(run)
     kind = executor or run.spec.executor.kind

@@ -23,6 +23,7 @@ from simgrasp.generate.spec import GraspNetEntry, LoadedRun, MeshEntry
 
 SHARD_DIR = "shards"
 WORK_DIR = ".work"  # shard files being written; renamed into SHARD_DIR once complete
+GRASPS_DIR = "grasps"  # sampled grasps, one .npy per object
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,17 @@ def plan_shards(run: LoadedRun) -> list[ShardSpec]:
     return shards
 
 
+def save_grasps(root: Path, name: str, grasps: Any) -> Path:
+    """RUN/grasps/<name>_grasps.npy: a shard's sampled grasps, reusable with `simgrasp pairs --grasps`."""
+    from simgrasp.fileio.atomic import atomic_output
+
+    path = root / GRASPS_DIR / f"{name}_grasps.npy"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_output(path) as tmp, open(tmp, "wb") as fh:
+        np.save(fh, grasps.array)
+    return path
+
+
 def _shard_config(cfg: Config, seed: int, cores: int) -> Config:
     """The pipeline config of one shard: its own seed, and at most `cores` threads and sim processes."""
     return dataclasses.replace(
@@ -144,6 +156,7 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
         obj = make_object(target.mesh, cfg, name=target.name, mesh_path=target.name, mass=target.mass,
                           gravity=pose[:3, :3].T @ np.array([0.0, 0.0, -1.0]), world_T_object=pose)
         grasps = sample_grasps(obj, cfg, np.random.default_rng(seed), count=int(canonical["grasps"]["count"])).grasps
+        save_grasps(root, shard.file_name[:-3], grasps)
         scene = collision_scene(views, p["target"], cfg)
         source = f"generate:{shard.id}"
     elif shard.kind == "graspnet":
@@ -155,11 +168,13 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
     else:
         if shard.kind == "shipped":
             mesh, meta = load_shipped(p["shipped"])
-            cfg = shipped_config(cfg, meta)
+            cfg = shipped_config(cfg, meta)  # the object's own friction ...
             name, mesh_path, mass = p["shipped"], str(meta.mesh_path), p["mass"] or meta.mass
         else:
             mesh = load_mesh(p["mesh"], p["scale"], cfg.object.repair)
             name, mesh_path, mass = Path(p["mesh"]).stem, p["mesh"], p["mass"] or None
+        if p["friction"]:  # ... unless the run config gives one
+            cfg = dataclasses.replace(cfg, object=dataclasses.replace(cfg.object, friction=p["friction"]))
         obj = make_object(mesh, cfg, name=name, mesh_path=mesh_path, scale=p["scale"], mass=mass,
                           density=p["density"] or None)
         if p["grasps"]:
@@ -167,6 +182,7 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
         else:
             count = int(canonical["grasps"]["count"])
             grasps = sample_grasps(obj, cfg, np.random.default_rng(seed), count=count).grasps
+            save_grasps(root, name, grasps)
         source = f"generate:{shard.id}"
     work = root / WORK_DIR / shard.file_name
     final = root / SHARD_DIR / shard.file_name

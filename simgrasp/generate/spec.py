@@ -8,6 +8,7 @@ A YAML mapping, every key checked (an unknown key or a wrong type is an InputErr
       - shipped: mug
       - mesh: parts/bracket.obj   # relative paths are relative to the run config's folder
         mass: 0.12                # or density: 2700 (kg/m^3); neither: config object.density
+        friction: 0.5             # mu; absent: a shipped object's own, else config object.friction
         scale: 1.0
         grasps: parts/bracket_grasps.npy   # an (N, 17) array; absent: the built-in sampler
     scenes:                       # composed cluttered scenes of shipped objects, rendered
@@ -55,6 +56,7 @@ class MeshEntry:
     density: float = 0.0  # kg/m^3; 0: config object.density
     scale: float = 1.0
     grasps: str = ""  # (N, 17) .npy in the mesh frame; "": the built-in sampler
+    friction: float = 0.0  # Coulomb mu; 0: a shipped object's own, else config object.friction
 
 
 @dataclass(frozen=True)
@@ -181,7 +183,7 @@ def check_entries(spec: RunSpec, source: str) -> None:
             raise InputError(entry.mesh, f"mesh file not found ({source}: '{where}.mesh')")
         if entry.grasps and not Path(entry.grasps).is_file():
             raise InputError(entry.grasps, f"grasp file not found ({source}: '{where}.grasps')")
-        for name in ("mass", "density"):
+        for name in ("mass", "density", "friction"):
             if getattr(entry, name) < 0:
                 raise InputError(source, f"'{where}.{name}' must be > 0")
         if entry.mass and entry.density:
@@ -215,7 +217,11 @@ def check_entries(spec: RunSpec, source: str) -> None:
 def load_run(path: str | Path) -> LoadedRun:
     """Read and check a run config; paths in it become absolute, relative to its folder."""
     path = Path(path)
-    data = read_yaml_mapping(path, "run config", "run config not found")
+    return run_from_mapping(read_yaml_mapping(path, "run config", "run config not found"), path)
+
+
+def run_from_mapping(data: dict[str, Any], path: Path) -> LoadedRun:
+    """Check a run config given as a mapping; `path` names it in errors and anchors relative paths."""
     source = str(path)
     base = path.resolve().parent
     known = {f.name for f in dataclasses.fields(RunSpec)}
@@ -247,7 +253,7 @@ def load_run(path: str | Path) -> LoadedRun:
         "simulate": dataclasses.asdict(spec.simulate),
     }  # the executor is not part of the dataset: the same run on another executor gives the same arrays
     digest = hashlib.sha256(json.dumps(canonical, sort_keys=True).encode()).hexdigest()
-    return LoadedRun(spec, pipeline, canonical, digest, path)
+    return LoadedRun(spec, pipeline, canonical, digest, Path(path))
 
 
 def changed_keys(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> list[str]:
