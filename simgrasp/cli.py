@@ -99,7 +99,7 @@ def _add_graspnet(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_sim(sub: argparse._SubParsersAction) -> None:
-    from simgrasp.sim.run import DEFAULT_SELECT
+    from simgrasp.sim import DEFAULT_SELECT
 
     p = sub.add_parser("sim", help="the dynamic double check in MuJoCo; writes /pairs/sim/* into the file")
     p.add_argument("file", help="dataset file written by `simgrasp pairs` or `simgrasp demo`")

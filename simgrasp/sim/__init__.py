@@ -8,3 +8,5 @@
 
 May import: simgrasp.errors, simgrasp.config, simgrasp.fileio, simgrasp.objects, simgrasp.grasps, simgrasp.gripper.
 """
+
+DEFAULT_SELECT = "200"  # `simgrasp sim` without --select: a bounded, balanced, seeded sample (here, so --help is quick)

@@ -29,6 +29,7 @@ from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import GripperGeometry, gripper_for
 from simgrasp.objects.cache import mesh_sha256
 from simgrasp.objects.model import load_mesh
+from simgrasp.sim import DEFAULT_SELECT
 from simgrasp.sim.decomposition import convex_parts
 from simgrasp.sim.scene import SimObject, build_scene
 from simgrasp.sim.trial import DROPPED, HELD, SIM_ERROR, TrialResult, run_trial
@@ -39,7 +40,6 @@ OUTCOME_CODES = "-1 not run, 0 dropped, 1 held, 2 sim error"  # the code table, 
 FIGURES = ("slip_close_translation", "slip_close_rotation", "slip_shake_translation", "slip_shake_rotation",
            "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time")
 BATCH = 8  # pairs per worker task at most (each task builds the scene once)
-DEFAULT_SELECT = "200"  # `simgrasp sim` without --select: a bounded, balanced, seeded sample
 SECONDS_PER_TRIAL = 0.15  # one process, the shipped mug (23 hulls), README's machine: the estimate only
 # the config a trial's outcome depends on (the object's mass, friction and pairs come from the file) ...
 TRIAL_CONFIG = ("sim", "coacd", "gripper", "force_closure.fmax", "force_closure.g", "object.repair")
