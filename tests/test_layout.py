@@ -31,8 +31,8 @@ STAGES = (
     "record",
     "report",
     "summary",
-    "demo",
     "generate",
+    "demo",
     "cli",
 )
 
