@@ -197,13 +197,13 @@ def test_a_config_that_sets_the_friction_wins_over_each_shipped_object(tmp_path,
     assert main(["demo", "--out", str(tmp_path / "run"), "--config", str(config), "--grasps", "10",
                  "--objects", "box", "--sim", "0", "--no-progress"]) == 0
     assert "object.friction 0.55 from the config, for every object" in capsys.readouterr().out
-    with h5py.File(tmp_path / "run" / "box.h5") as h5:
+    with h5py.File(tmp_path / "run" / "shards" / "shipped__box.h5") as h5:
         assert h5["object/friction"][()] == 0.55
     config.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}}))
     assert main(["demo", "--out", str(tmp_path / "run2"), "--config", str(config), "--grasps", "10",
                  "--objects", "box", "--sim", "0", "--no-progress"]) == 0
     assert "from the config" not in capsys.readouterr().out
-    with h5py.File(tmp_path / "run2" / "box.h5") as h5:
+    with h5py.File(tmp_path / "run2" / "shards" / "shipped__box.h5") as h5:
         assert h5["object/friction"][()] == 0.4  # the box's own, from its metadata
 
 
