@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 import trimesh
+import yaml
 
 from simgrasp.config import Config, SDFConfig
 from simgrasp.grasps.array import Grasps
@@ -46,3 +47,15 @@ def perpendicular_pair() -> Grasps:
     g1 = grasp_row([0, 0, 0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07, score=0.9)
     g2 = grasp_row([0, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07, score=0.8)
     return Grasps(np.stack([g1, g2]))
+
+
+@pytest.fixture
+def inputs(tmp_path, tall_box, perpendicular_pair):
+    """A box mesh, two grasps and a config with a private SDF cache, as files: (mesh, grasps, config)."""
+    mesh_path = tmp_path / "box.stl"
+    tall_box.export(mesh_path)
+    grasps_path = tmp_path / "grasps.npy"
+    perpendicular_pair.save(grasps_path)
+    config_path = tmp_path / "c.yaml"
+    config_path.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}}))
+    return mesh_path, grasps_path, config_path

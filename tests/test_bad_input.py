@@ -31,17 +31,6 @@ from simgrasp.objects.sdf import build_sdf
 REPO = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture
-def inputs(tmp_path, tall_box, perpendicular_pair):
-    mesh_path = tmp_path / "box.stl"
-    tall_box.export(mesh_path)
-    grasps_path = tmp_path / "grasps.npy"
-    perpendicular_pair.save(grasps_path)
-    config_path = tmp_path / "c.yaml"
-    config_path.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}}))
-    return mesh_path, grasps_path, config_path
-
-
 def one_line_error(capsys, code: int, *names: object) -> str:
     """Exit code 2, a single stderr line that names every given input, no traceback."""
     err = capsys.readouterr().err

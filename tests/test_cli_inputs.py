@@ -19,17 +19,6 @@ from simgrasp.errors import InputError
 from simgrasp.grasps.array import Grasps, load_grasps
 
 
-@pytest.fixture
-def inputs(tmp_path, tall_box, perpendicular_pair):
-    mesh_path = tmp_path / "box.stl"
-    tall_box.export(mesh_path)
-    grasps_path = tmp_path / "grasps.npy"
-    perpendicular_pair.save(grasps_path)
-    config_path = tmp_path / "c.yaml"
-    config_path.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}}))
-    return mesh_path, grasps_path, config_path
-
-
 def run_pairs_cli(mesh, grasps, config, out, *extra):
     return main(["pairs", "--mesh", str(mesh), "--grasps", str(grasps), "--config", str(config),
                  "--out", str(out), "--no-progress", *extra])

@@ -16,9 +16,9 @@ import pytest
 import yaml
 
 from simgrasp.cli import main
+from simgrasp.fileio.digest import file_sha256
 from simgrasp.generate.run import generate
 from simgrasp.generate.seeds import shard_seed
-from simgrasp.generate.shards import file_sha256
 from simgrasp.store.run import open_run
 
 REPO = Path(__file__).resolve().parents[1]

@@ -14,7 +14,8 @@ from typing import Any
 
 from simgrasp.errors import InputError
 from simgrasp.fileio.atomic import atomic_output
-from simgrasp.generate.shards import ShardOutput, file_sha256
+from simgrasp.fileio.digest import file_sha256
+from simgrasp.generate.shards import ShardOutput
 
 MANIFEST = "manifest.json"
 MANIFEST_VERSION = 1

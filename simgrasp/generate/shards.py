@@ -8,7 +8,6 @@ seed and the shard's id (`shard_seed`), never from the worker that runs it.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import os
 import time
 from dataclasses import dataclass, field
@@ -18,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from simgrasp.config import Config
+from simgrasp.fileio.digest import file_sha256
 from simgrasp.generate.seeds import scene_seed, shard_seed
 from simgrasp.generate.spec import GraspNetEntry, LoadedRun, MeshEntry
 
@@ -48,14 +48,6 @@ class ShardOutput:
     sha256: str
     counts: dict[str, int]
     wall_s: float
-
-
-def file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 def _mesh_shard(i: int, entry: MeshEntry) -> ShardSpec:

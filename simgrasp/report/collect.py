@@ -10,7 +10,6 @@ Outcome codes come from the file: the `outcome_codes` attribute of `/pairs/sim/o
 
 from __future__ import annotations
 
-import hashlib
 import json
 import re
 from dataclasses import dataclass, field
@@ -22,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.errors import InputError
+from simgrasp.fileio.digest import file_sha256
 
 NOT_RUN, DROPPED, HELD = -1, 0, 1
 DEFAULT_CODES = {NOT_RUN: "not run", DROPPED: "dropped", HELD: "held", 2: "sim error"}
@@ -152,14 +152,6 @@ def expand_paths(paths: Iterable[str | Path]) -> list[tuple[str, Path]]:
     return found
 
 
-def sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
 def _text(value: Any) -> str:
     if isinstance(value, bytes):
         return value.decode("utf-8", "replace")
@@ -195,7 +187,7 @@ def read_run_file(path: Path, given: str | None = None) -> RunFile:
         raise InputError(path, f"not a simgrasp dataset file ({type(exc).__name__}: {exc})") from None
     config = _parse_config(config_text, notes)
     recordings = read_recordings(path, record_dir, m, notes)
-    return RunFile(path=path, given=given or str(path), sha256=sha256(path), size=path.stat().st_size, name=name,
+    return RunFile(path=path, given=given or str(path), sha256=file_sha256(path), size=path.stat().st_size, name=name,
                    attrs=attrs, config_text=config_text, config=config, stats=stats, index=index,
                    d_c2c=d_c2c, contacts=contacts, passed=passed, quality=quality, outcome=outcome, codes=codes,
                    figures=figures, mesh_path=mesh_path, scale=scale, gravity=gravity, world_T_object=world,
