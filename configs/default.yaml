@@ -27,14 +27,30 @@ pairing:
   chunk_rows: 256            # grasps per row block when forming pairs; bounds memory at chunk_rows x N
   distance_pruning: true     # false: skip the d_c2c / d_w2w thresholds, every pair goes to the collision checks
 
-contacts:
-  tolerance: 0.0001          # m, bisection refines each jaw's zero crossing to this
-  step_fraction: 0.5         # march step along the jaw line, as a fraction of sdf.spacing
+contacts:                    # where each jaw touches the object (simgrasp.forceclosure.contacts); README "Pipeline"
+  tolerance: 0.0001          # m, bisection refines each zero crossing to this
+  step_fraction: 0.5         # march step along each line, as a fraction of sdf.spacing
+  jaw: pad                   # pad: the finger's flat jaw face (length x height) closes on the object and touches
+                             # where both jaws press a common patch; line: the jaw line only (a point finger)
+  pad_spacing: 0.002         # m, spacing of the parallel lines that cover the jaw face
+  pad_tolerance: 0.0005      # m, crossings this close to the first touch of both jaws form the contact patch
+  max_lag: 0.003             # m, a grasp whose jaws meet the common patch this far after one of them first touches
+                             # elsewhere would push or turn the object while closing: unbalanced, no contacts
+  normals: pad               # pad: the jaw face's normal (a flat jaw presses along it once the object seats);
+                             # seat: that where the object can seat on the jaw, else the mesh normal (an edge
+                             # contact); mesh: the closest triangle facing the jaw, smoothed over its
+                             # neighbours; sdf: -grad(phi) (bent on thin walls)
+  feature_angle_deg: 30.0    # degrees, mesh normals: neighbouring faces that turn less than this are smoothed together
+  seat_angle_deg: 5.0        # degrees, seat normals: the object seats flat on the jaw where its surface under the jaw
+  seat_depth: 0.01           # m, within seat_depth of the first touch, turns this parallel to it; else the contact
+                             # keeps its own normal (a tilted flat face on the jaw's edge)
 
 force_closure:
   k: 10.0                    # the load is k x the object's weight, along gravity
   g: 9.81                    # m/s^2
-  fmax: 60.0                 # N, cap on the norm of each contact force
+  fmax: null                 # N, the force limit F; null: the gripper's squeeze force (actuator.squeeze_force, 60 N)
+  force_limit: normal        # normal: each jaw's normal force at most F, friction on top (|f_t| <= mu f_n) -- the
+                             # squeezing parallel jaw; norm: each contact force's norm at most F (point contacts)
   eps: 1.0e-5                # a pair passes when min |G f + w_ext| < eps
   rank_tol: 1.0e-6           # rank(G) = 6 needs every singular value > rank_tol x the largest
   solver: fast               # fast: batched certified first-order solver (numba); reference: cvxpy + Clarabel
@@ -51,7 +67,8 @@ gripper:
 collision:                   # exact checks after distance pruning (simgrasp.collision.rules); README "Gripper and collision"
   enabled: true              # false: skip them all, every distance-pruned pair goes on to the contacts
   opening_margin: 0.01       # m, each gripper is placed open at width + opening_margin (capped at max_opening)
-  penetration_tolerance: 0.002   # m, a part may sink this deep into the object, the table or a neighbour
+  penetration_tolerance: 0.0005  # m, a part may sink this deep into the object, the table or a neighbour (the
+                                 # simulator's hulls lie within ~1 mm of the mesh: a deeper graze is a collision there)
   clearance: 0.0             # m, two grippers of a pair must stay this far apart (0: they may touch)
   approach_distance: 0.10    # m, the gripper's straight path back along -x over this distance must be free too
   table: false               # also check a table plane: a scene's table, else a plane under the object along gravity
@@ -68,8 +85,8 @@ sampler:                     # the built-in antipodal grasp sampler (simgrasp.sa
   contact_match: 0.001       # m, the SDF jaw contacts must lie within this of the ray-cast contacts
 
 coacd:                       # convex decomposition of the object for the simulator (simgrasp.sim.decomposition)
-  threshold: 0.05            # CoACD concavity threshold; lower gives more, tighter hulls
-  max_convex_hull: 32        # at most this many hulls (-1: no limit)
+  threshold: 0.03            # CoACD concavity threshold; lower gives more, tighter hulls (mug: within 0.9 mm)
+  max_convex_hull: 64        # at most this many hulls (-1: no limit)
   preprocess_mode: auto      # CoACD's manifold preprocessing: auto, on or off
   preprocess_resolution: 30  # voxel resolution of that preprocessing
   resolution: 1000           # surface samples per hull for the concavity metric
@@ -88,17 +105,23 @@ sim:                         # the dynamic double check in MuJoCo (simgrasp.sim.
   opening_margin: 0.01       # m, each gripper starts open at width + margin
   backoff: 0.05              # m, and backed off this far along -approach
   approach_time: 0.15        # s
-  close_time: 0.5            # s, at most, to close at the force limit and settle
+  close_speed: 0.05          # m/s, each jaw's speed while closing, until both of a gripper's pads touch (no impact)
+  squeeze_time: 0.1          # s, then the squeeze force rises smoothly to F (the actuator's limit) in this time
+  squeeze_settle: 0.05       # s, closing ends once all four pads press at F and the fingers are still this long
+  close_time: 0.6            # s, at most, for the whole closing
   settle_time: 0.1           # s, after gravity becomes gravity_scale x g
   gravity_scale: 10.0        # the load, in g, during settle, lift, shake and hold
   lift_height: 0.10          # m
   lift_time: 0.3             # s
-  shake_translation: 0.02    # m, one sine period along each of x, y, z ...
+  shake_translation: 0.02    # m, one minimum-jerk period (0, +A, -A, 0) along each of x, y, z ...
   shake_rotation_deg: 15.0   # degrees, ... then about each of x, y, z through the grasp midpoint
-  shake_frequency: 5.0       # Hz, so the shake lasts 6 / shake_frequency s
+  shake_frequency: 3.25      # Hz, so the shake lasts 6 / shake_frequency s; peaks 2 g and 256 rad/s^2 commanded
   hold_time: 0.3             # s
-  slip_translation: 0.02     # m, "held": final slip relative to the grippers below this ...
-  slip_rotation_deg: 20.0    # degrees, ... and this, and both grippers still touch the object
+  push_translation: 0.01     # m, "pushed": closing moved the object more than this ...
+  push_rotation_deg: 10.0    # degrees, ... or turned it more than this
+  slip_translation: 0.02     # m, "dropped": a gripper's analytic contact point moved this far in its frame ...
+  slip_rotation_deg: 20.0    # degrees, ... or the object turned this far relative to a gripper (or a gripper lost grip)
+  support_fraction: 0.1      # "supported": palm, wrist or fingertips carried more than this share of k m g under load
   record_rate: 50.0          # Hz, trajectory samples kept per trial with --record
   negatives: equal           # default selection: every passing pair plus as many failing ones (equal) or none
   workers: 0                 # trial processes; 0 uses every core

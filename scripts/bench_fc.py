@@ -27,6 +27,7 @@ from simgrasp.forceclosure.contacts import find_contacts
 from simgrasp.forceclosure.fast import FastSettings, solve_fast
 from simgrasp.forceclosure.problem import FCProblem, make_problem, problem_matrices
 from simgrasp.forceclosure.reference import solve_reference
+from simgrasp.gripper.geometry import gripper_for, squeeze_force
 from simgrasp.pipeline import pair_contacts
 
 
@@ -37,7 +38,9 @@ def all_pairs_problem(name: str, n_grasps: int, seed: int, cache: Path) -> FCPro
     keep = np.flatnonzero(gc.ok)
     i, j = np.triu_indices(len(keep), k=1)
     contacts, normals = pair_contacts(gc, np.stack([keep[i], keep[j]], axis=1))
-    return make_problem(contacts, normals, obj.com, obj.mass, obj.gravity, obj.friction, cfg.force_closure)
+    gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
+    return make_problem(contacts, normals, obj.com, obj.mass, obj.gravity, obj.friction, cfg.force_closure,
+                        fmax=squeeze_force(gripper, cfg.force_closure.fmax))
 
 
 def per_pair_cvxpy(problem: FCProblem, count: int) -> tuple[float, np.ndarray]:
@@ -49,7 +52,8 @@ def per_pair_cvxpy(problem: FCProblem, count: int) -> tuple[float, np.ndarray]:
         f = cp.Variable(12)
         cons = []
         for i in range(4):
-            cons += [cp.SOC(problem.mu * f[3 * i + 2], f[3 * i : 3 * i + 2]), cp.norm(f[3 * i : 3 * i + 3]) <= problem.fmax]
+            cap = f[3 * i + 2] <= problem.fmax if problem.force_limit == "normal" else cp.norm(f[3 * i : 3 * i + 3]) <= problem.fmax
+            cons += [cp.SOC(problem.mu * f[3 * i + 2], f[3 * i : 3 * i + 2]), cap]
         prob = cp.Problem(cp.Minimize(cp.norm(grasp[k] @ f + problem.wrench)), cons)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

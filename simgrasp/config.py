@@ -54,13 +54,24 @@ class PairingConfig:
 class ContactConfig:
     tolerance: float = 1e-4  # m, bisection refinement of the zero crossing
     step_fraction: float = 0.5  # march step as a fraction of the SDF spacing
+    jaw: Literal["pad", "line"] = "pad"  # pad: the finger's flat jaw face touches; line: the jaw line (point finger)
+    pad_spacing: float = 0.002  # m, spacing of the lines that cover the jaw face
+    pad_tolerance: float = 0.0005  # m, crossings this close to the first touch form the contact
+    max_lag: float = 0.003  # m, jaws whose common contact lags a first touch by more than this are unbalanced
+    normals: Literal["pad", "seat", "mesh", "sdf"] = "pad"  # pad: the jaw face's normal (jaw: pad only); seat: the
+    # face's where the object seats on it, else the mesh's; mesh: the
+    # closest facing triangle's smoothed normal; sdf: -grad(phi)
+    feature_angle_deg: float = 30.0  # degrees, faces that turn less than this are smoothed together
+    seat_angle_deg: float = 5.0  # degrees, pad normals: the object seats on the jaw face where its surface is this parallel
+    seat_depth: float = 0.01  # m, ... within this of the jaw's first touch
 
 
 @dataclass(frozen=True)
 class ForceClosureConfig:
     k: float = 10.0  # external load is k * m * g along gravity
     g: float = 9.81  # m/s^2
-    fmax: float = 60.0  # N, cap on each contact force's norm
+    fmax: float | None = None  # N, the force limit F; None: the gripper's squeeze force (actuator.squeeze_force)
+    force_limit: Literal["normal", "norm"] = "normal"  # normal: 0 <= f_n <= F per jaw; norm: |f| <= F
     eps: float = 1e-5  # pass when the wrench residual is below eps
     rank_tol: float = 1e-6  # relative singular-value threshold for rank(G) = 6
     solver: Literal["reference", "fast"] = "fast"
@@ -80,7 +91,7 @@ class GripperConfig:
 class CollisionConfig:
     enabled: bool = True  # the exact collision checks after distance pruning
     opening_margin: float = 0.01  # m, the gripper closes from width + margin (capped at its max opening)
-    penetration_tolerance: float = 0.002  # m, deepest allowed penetration of the object, table or scene
+    penetration_tolerance: float = 0.0005  # m, deepest allowed penetration of the object, table or scene
     clearance: float = 0.0  # m, the two grippers must stay this far apart
     approach_distance: float = 0.10  # m, the gripper's path back along -x that must be free too
     table: bool = False  # check a table plane (a scene's table, else a plane under the object along gravity)
@@ -100,8 +111,8 @@ class SamplerConfig:
 
 @dataclass(frozen=True)
 class CoACDConfig:
-    threshold: float = 0.05  # CoACD concavity threshold: lower gives more, tighter hulls
-    max_convex_hull: int = 32  # at most this many hulls (-1: no limit)
+    threshold: float = 0.03  # CoACD concavity threshold: lower gives more, tighter hulls
+    max_convex_hull: int = 64  # at most this many hulls (-1: no limit)
     preprocess_mode: Literal["auto", "on", "off"] = "auto"  # CoACD's manifold preprocessing
     preprocess_resolution: int = 30  # voxel resolution of that preprocessing
     resolution: int = 1000  # surface samples per hull for the concavity metric
@@ -122,17 +133,23 @@ class SimConfig:
     opening_margin: float = 0.01  # m, grippers start open at width + margin
     backoff: float = 0.05  # m, grippers start this far back along -approach
     approach_time: float = 0.15  # s
-    close_time: float = 0.5  # s, the longest the fingers may take to close and settle
+    close_speed: float = 0.05  # m/s, each jaw's speed while closing, before it touches (no impact)
+    squeeze_time: float = 0.1  # s, the squeeze force rises from contact to F in this time
+    squeeze_settle: float = 0.05  # s, closing ends once all pads press at F and the fingers are still this long
+    close_time: float = 0.6  # s, the longest closing may take
     settle_time: float = 0.1  # s, after gravity becomes gravity_scale x g
     gravity_scale: float = 10.0  # the load during lift, shake and hold, in g
     lift_height: float = 0.10  # m
     lift_time: float = 0.3  # s
     shake_translation: float = 0.02  # m, amplitude along each of x, y, z
     shake_rotation_deg: float = 15.0  # degrees, amplitude about each of x, y, z
-    shake_frequency: float = 5.0  # Hz; one period per axis, six axes in turn
+    shake_frequency: float = 3.25  # Hz; one period per axis, six axes in turn (peaks 2 g and 256 rad/s²)
     hold_time: float = 0.3  # s
-    slip_translation: float = 0.02  # m, "held": final slip relative to the grippers below this ...
-    slip_rotation_deg: float = 20.0  # degrees ... and this, and both grippers still touch the object
+    push_translation: float = 0.01  # m, "pushed": closing moved the object more than this ...
+    push_rotation_deg: float = 10.0  # degrees ... or turned it more than this
+    slip_translation: float = 0.02  # m, "dropped": a contact point slipped this far in its gripper's frame ...
+    slip_rotation_deg: float = 20.0  # degrees ... or the object turned this far relative to a gripper
+    support_fraction: float = 0.1  # "supported": palm, wrist or fingertips carried more than this share of the load
     record_rate: float = 50.0  # Hz, trajectory samples kept per trial
     negatives: Literal["equal", "none"] = "equal"  # default selection adds as many failing pairs as passing
     workers: int = 0  # processes; 0 uses every core
@@ -207,6 +224,11 @@ def _coerce(value: Any, hint: Any, where: str, source: str) -> Any:
             raise InputError(source, f"'{where}' must be a string, got {value!r}")
         return value
     if isinstance(hint, types.UnionType):
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        if value is None and len(args) < len(typing.get_args(hint)):
+            return None
+        if len(args) == 1:
+            return _coerce(value, args[0], where, source)
         return value
     return value
 
@@ -247,10 +269,13 @@ def validate_config(cfg: Config, source: str) -> None:
         "sdf.spacing": cfg.sdf.spacing,
         "force_closure.k": cfg.force_closure.k,
         "force_closure.g": cfg.force_closure.g,
-        "force_closure.fmax": cfg.force_closure.fmax,
         "force_closure.eps": cfg.force_closure.eps,
         "contacts.tolerance": cfg.contacts.tolerance,
         "contacts.step_fraction": cfg.contacts.step_fraction,
+        "contacts.pad_spacing": cfg.contacts.pad_spacing,
+        "contacts.feature_angle_deg": cfg.contacts.feature_angle_deg,
+        "contacts.seat_angle_deg": cfg.contacts.seat_angle_deg,
+        "contacts.seat_depth": cfg.contacts.seat_depth,
         "gripper.max_width": cfg.gripper.max_width,
         "pairing.chunk_rows": cfg.pairing.chunk_rows,
         "sampler.grasps": cfg.sampler.grasps,
@@ -265,6 +290,11 @@ def validate_config(cfg: Config, source: str) -> None:
     for name, value in positive.items():
         if not value > 0:
             raise InputError(source, f"'{name}' must be > 0, got {value}")
+    if cfg.contacts.normals in ("pad", "seat") and cfg.contacts.jaw != "pad":
+        raise InputError(source, f"'contacts.normals: {cfg.contacts.normals}' needs 'contacts.jaw: pad' (a jaw line "
+                         "has no face); use 'mesh' or 'sdf'")
+    if cfg.force_closure.fmax is not None and not cfg.force_closure.fmax > 0:
+        raise InputError(source, f"'force_closure.fmax' must be > 0 or null, got {cfg.force_closure.fmax}")
     if not cfg.object.friction > 0:
         raise InputError(source, f"'object.friction' must be > 0, got {cfg.object.friction}")
     if not cfg.collision.penetration_tolerance > 0:
@@ -275,8 +305,9 @@ def validate_config(cfg: Config, source: str) -> None:
             raise InputError(source, f"'collision.{name}' must be >= 0, got {getattr(cfg.collision, name)}")
     if not cfg.gripper.model:
         raise InputError(source, "'gripper.model' must name a gripper")
-    sim_positive = ("timestep", "iterations", "impratio", "approach_time", "close_time", "gravity_scale",
-                    "lift_time", "shake_frequency", "hold_time", "slip_translation", "slip_rotation_deg", "record_rate")
+    sim_positive = ("timestep", "iterations", "impratio", "approach_time", "close_speed", "squeeze_time", "close_time",
+                    "gravity_scale", "lift_time", "shake_frequency", "hold_time", "push_translation",
+                    "push_rotation_deg", "slip_translation", "slip_rotation_deg", "support_fraction", "record_rate")
     for name in sim_positive:
         if not getattr(cfg.sim, name) > 0:
             raise InputError(source, f"'sim.{name}' must be > 0, got {getattr(cfg.sim, name)}")
@@ -299,6 +330,9 @@ def validate_config(cfg: Config, source: str) -> None:
         "sim.shake_translation": cfg.sim.shake_translation,
         "sim.shake_rotation_deg": cfg.sim.shake_rotation_deg,
         "sim.opening_margin": cfg.sim.opening_margin,
+        "sim.squeeze_settle": cfg.sim.squeeze_settle,
+        "contacts.pad_tolerance": cfg.contacts.pad_tolerance,
+        "contacts.max_lag": cfg.contacts.max_lag,
     }
     for name, value in non_negative.items():
         if not value >= 0:

@@ -11,13 +11,14 @@ from numpy.typing import NDArray
 
 from simgrasp.collision.rules import CollisionResult, CollisionScene, collision_stage
 from simgrasp.config import Config, PairingConfig
-from simgrasp.forceclosure.contacts import GraspContacts, JawContact, find_contacts
+from simgrasp.forceclosure.contacts import GraspContacts, JawContact, PadFace, jaw_contacts
 from simgrasp.forceclosure.problem import FCResult, FCStatus, make_problem
 from simgrasp.forceclosure.solve import solve_force_closure
 from simgrasp.grasps.array import Grasps
 from simgrasp.grasps.nms import grasp_nms
 from simgrasp.grasps.pairing import PairSet, form_pairs
-from simgrasp.gripper.geometry import GripperGeometry, gripper_for
+from simgrasp.gripper.geometry import GripperGeometry, gripper_for, squeeze_force
+from simgrasp.gripper.placement import opening_widths
 from simgrasp.objects.model import ObjectModel
 
 
@@ -35,6 +36,9 @@ class PairsResult:
     stats: dict[str, int]
     timings: dict[str, float] = field(default_factory=dict)  # seconds per stage
     collision: CollisionResult | None = None  # per-grasp status (N,); pair_status covers the distance-pruned pairs
+    patches: NDArray[np.float64] | None = None  # (M, 4, V, 3) the jaws' patch points (pad model)
+    fmax: float = float("nan")  # N, the force limit F used by force closure (the gripper's squeeze force)
+    force_limit: str = "normal"  # which limit: "normal" (0 ≤ f_n ≤ F per jaw) or "norm" (‖f‖ ≤ F)
 
 
 def pair_contacts(gc: GraspContacts, index: NDArray[np.int32]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -42,6 +46,13 @@ def pair_contacts(gc: GraspContacts, index: NDArray[np.int32]) -> tuple[NDArray[
     contacts = np.concatenate([gc.points[index[:, 0]], gc.points[index[:, 1]]], axis=1)
     normals = np.concatenate([gc.normals[index[:, 0]], gc.normals[index[:, 1]]], axis=1)
     return contacts, normals
+
+
+def pair_patches(gc: GraspContacts, index: NDArray[np.int32]) -> NDArray[np.float64] | None:
+    """(M, 4, V, 3) the jaws' patch points in pair_contacts order; None for point contacts."""
+    if gc.patches is None:
+        return None
+    return np.concatenate([gc.patches[index[:, 0]], gc.patches[index[:, 1]]], axis=1)
 
 
 def without_distance_pruning(cfg: PairingConfig) -> PairingConfig:
@@ -77,13 +88,17 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
     pairs = pairs.subset(collision.keep)
     n_collision = len(pairs)
     lap("collision")
-    gc = find_contacts(grasps, obj.sdf, cfg.contacts.tolerance, cfg.contacts.step_fraction)
+    gc = jaw_contacts(grasps, obj.sdf, obj.mesh, cfg.contacts, PadFace(gripper.fingers.length, gripper.fingers.height),
+                      opening_widths(grasps, gripper, cfg.collision.opening_margin))
     grasp_ok = gc.ok
     keep = grasp_ok[pairs.index[:, 0]] & grasp_ok[pairs.index[:, 1]]
     pairs = pairs.subset(keep)
     contacts, normals = pair_contacts(gc, pairs.index)
+    patches = pair_patches(gc, pairs.index)
     lap("contacts")
-    problem = make_problem(contacts, normals, obj.com, obj.mass, obj.gravity, obj.friction, cfg.force_closure)
+    force = squeeze_force(gripper, cfg.force_closure.fmax)
+    problem = make_problem(contacts, normals, obj.com, obj.mass, obj.gravity, obj.friction, cfg.force_closure,
+                           fmax=force, patches=patches)
     fc = solve_force_closure(problem, cfg.force_closure.solver, cfg.force_closure.quality, progress=progress,
                              cfg=cfg.force_closure)
     lap("force_closure")
@@ -101,6 +116,7 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
         "contact_missed_jaws": int(np.count_nonzero(jaw == JawContact.MISSED)),
         "contact_start_inside_jaws": int(np.count_nonzero(jaw == JawContact.STARTS_INSIDE)),
         "contact_no_normal_jaws": int(np.count_nonzero(jaw == JawContact.NO_NORMAL)),
+        "contact_unbalanced_jaws": int(np.count_nonzero(jaw == JawContact.UNBALANCED)),
         "pruned_contact": n_collision - len(pairs),
         "fc_input": len(pairs),
         "fc_rank_deficient": int(np.count_nonzero(fc.rank < 6)),
@@ -111,4 +127,5 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
         "sim_run": 0,
         "sim_held": 0,
     }
-    return PairsResult(obj, grasps, gc, pairs, contacts, normals, fc, stats, timings, collision)
+    return PairsResult(obj, grasps, gc, pairs, contacts, normals, fc, stats, timings, collision,
+                       patches=problem.patches, fmax=force, force_limit=cfg.force_closure.force_limit)

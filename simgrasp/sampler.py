@@ -41,11 +41,11 @@ from numpy.typing import NDArray
 
 from simgrasp.collision.rules import check_grasps, support_plane
 from simgrasp.config import Config
-from simgrasp.forceclosure.contacts import find_contacts
+from simgrasp.forceclosure.contacts import PadFace, find_contacts, jaw_contacts
 from simgrasp.grasps.array import Grasps
 from simgrasp.grasps.nms import grasp_nms
 from simgrasp.gripper.geometry import GripperGeometry, gripper_for
-from simgrasp.gripper.placement import closing_regions, gripper_parts
+from simgrasp.gripper.placement import closing_regions, gripper_parts, opening_widths
 from simgrasp.objects.model import ObjectModel
 
 MU_STEPS = 10  # μ ∈ {0.1, 0.2, …, 1.0}, GraspNet's friction grid
@@ -237,7 +237,16 @@ def _one_round(obj: ObjectModel, cfg: Config, rng: np.random.Generator, gripper:
     grasps = Grasps.from_rows(np.repeat(score_from_mu_index(k_mu), a), np.repeat(width, a),
                               np.full(len(rot), sc.depth), rot, np.repeat(centre, a, axis=0), object_id, height)
     free = collision_status(grasps, obj, cfg, gripper) == 0
-    return _Round(grasps[free], len(points), len(ray), int(np.count_nonzero(~fc)), int(np.count_nonzero(~good)),
+    # and the pipeline's own jaw contacts (pad model: the jaws close on a common patch) must be found
+    closes = np.zeros(len(grasps), dtype=bool)
+    if free.any():
+        rows = np.flatnonzero(free)
+        jc = jaw_contacts(grasps[rows], obj.sdf, obj.mesh, cfg.contacts,
+                          PadFace(gripper.fingers.length, gripper.fingers.height),
+                          opening_widths(grasps[rows], gripper, cfg.collision.opening_margin))
+        closes[rows] = jc.ok
+    return _Round(grasps[free & closes], len(points), len(ray), int(np.count_nonzero(~fc)),
+                  int(np.count_nonzero(~good)) + int(np.count_nonzero(free & ~closes)),
                   len(grasps), int(np.count_nonzero(~free)))
 
 

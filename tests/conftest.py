@@ -18,8 +18,9 @@ G = 9.81
 
 
 def critical_mass(mu: float = MU, fmax: float = FMAX, k: float = K) -> float:
-    """Four horizontal-normal contacts each carry at most fmax·μ/√(1+μ²) vertically."""
-    return 4 * fmax * mu / np.sqrt(1 + mu**2) / (k * G)
+    """Four horizontal-normal contacts, each pressing with at most F = fmax, carry at most μ·F each
+    vertically (the force limit "normal": 0 ≤ f_n ≤ F, friction on top)."""
+    return 4 * fmax * mu / (k * G)
 
 
 @pytest.fixture

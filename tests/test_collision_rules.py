@@ -238,15 +238,20 @@ def box_face_grasps_mixed(n: int, rng: np.random.Generator) -> Grasps:
 
 
 def test_collision_decisions_do_not_depend_on_the_object_frame(box_sdf):
-    """Moving and turning the object together with its grasps changes no decision."""
+    """Moving and turning the object together with its grasps changes no decision.
+
+    The turned box's SDF interpolates its edges differently (by up to about a millimetre), so a grasp
+    whose penetration lies within that of the tolerance may flip; with a 2 mm tolerance none of these
+    60 random grasps is that close to it."""
     grasps = box_face_grasps_mixed(60, np.random.default_rng(5))
     index = np.stack(np.triu_indices(len(grasps), 1), axis=1)
-    base = prune_collisions(grasps, index, box_sdf, G, CFG)
+    cfg = dataclasses.replace(CFG, penetration_tolerance=0.002)
+    base = prune_collisions(grasps, index, box_sdf, G, cfg)
     transform = np.eye(4)
     transform[:3, :3] = Rotation.from_euler("xyz", [20, -35, 70], degrees=True).as_matrix()
     transform[:3, 3] = [0.3, -0.1, 0.05]
     mesh = trimesh.creation.box(extents=(0.06, 0.06, 0.2)).apply_transform(transform)
-    moved = prune_collisions(grasps.transformed(transform), index, build_sdf(mesh, 0.002, 0.02), G, CFG)
+    moved = prune_collisions(grasps.transformed(transform), index, build_sdf(mesh, 0.002, 0.02), G, cfg)
     counts = np.bincount(base.grasp_status, minlength=3)
     assert counts[Rule.FREE] >= 10 and counts[Rule.OBJECT] >= 5 and counts[Rule.EMPTY] >= 5
     assert np.count_nonzero(base.pair_status == Rule.GRIPPER_GRIPPER) >= 50

@@ -127,3 +127,59 @@ def test_sdfgen_reader_rejects_a_short_file(tmp_path):
     with pytest.raises(InputError, match="bad.sdf.*expected 27"):
         read_sdfgen(path)
     assert os.path.exists(path)
+
+
+def _thin_wall_pinches():
+    """A 3 mm wall turned off the grid axes, 40 grasps closing straight across it (width 13 mm)."""
+    from scipy.spatial.transform import Rotation
+
+    from simgrasp.objects.sdf import build_sdf
+
+    R = Rotation.from_euler("zyx", [23, 9, 11], degrees=True).as_matrix()
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = [0.001, -0.0007, 0.0013]
+    wall = trimesh.creation.box(extents=(0.003, 0.08, 0.08)).apply_transform(T)
+    rng = np.random.default_rng(0)
+    k = np.arange(40)
+    x = np.cos(k)[:, None] * R[:, 1] + np.sin(k)[:, None] * R[:, 2]  # approach directions in the wall's plane
+    y = np.broadcast_to(R[:, 0], x.shape)  # close along the face normal
+    rot = np.stack([x, y, np.cross(x, y)], axis=-1)
+    t = T[:3, 3] + (rng.uniform(-0.02, 0.02, (40, 2)) @ np.stack([R[:, 1], R[:, 2]]))
+    grasps = Grasps.from_rows(np.ones(40), np.full(40, 0.013), np.full(40, 0.02), rot, t)
+    return wall, build_sdf(wall, 0.002, 0.02), grasps, R[:, 0]
+
+
+def _angles(normals, face):
+    a1 = np.degrees(np.arccos(np.clip(normals[:, 0] @ face, -1, 1)))
+    a2 = np.degrees(np.arccos(np.clip(normals[:, 1] @ -face, -1, 1)))
+    return np.concatenate([a1, a2])
+
+
+def test_a_thin_wall_normal_from_the_mesh_is_within_5_degrees_of_the_face_normal():
+    from simgrasp.forceclosure.contacts import PadFace
+
+    wall, sdf, grasps, face = _thin_wall_pinches()
+    sdf_normals = find_contacts(grasps, sdf)  # −∇φ: the 2 mm grid bends it across a 3 mm wall
+    line = find_contacts(grasps, sdf, mesh=wall)
+    pad = find_contacts(grasps, sdf, mesh=wall, pad=PadFace(0.06, 0.02))
+    assert sdf_normals.ok.all() and line.ok.all() and pad.ok.all()
+    assert _angles(sdf_normals.normals, face).max() > 5.0  # what this test guards against
+    assert _angles(line.normals, face).max() < 5.0
+    assert _angles(pad.normals, face).max() < 5.0
+    # the contacts lie on the wall's two faces, 3 mm apart
+    gap = np.einsum("nk,k->n", line.points[:, 1] - line.points[:, 0], face)
+    assert np.allclose(gap, 0.003, atol=3e-4)
+
+
+def test_smoothed_mesh_normals_keep_sharp_edges_and_smooth_tessellated_curves():
+    from simgrasp.forceclosure.contacts import smoothed_face_normals
+
+    box = trimesh.creation.box(extents=(0.05, 0.05, 0.05))
+    assert np.allclose(smoothed_face_normals(box), box.face_normals)  # 90° edges are features
+    cyl = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=64)
+    smooth = smoothed_face_normals(cyl)
+    side = np.abs(cyl.face_normals[:, 2]) < 1e-6
+    # on the side the smoothed normal stays radial (the average of the ring), caps unchanged
+    assert np.allclose(np.abs(smooth[~side][:, 2]), 1.0)
+    assert np.all(np.abs(smooth[side][:, 2]) < 1e-9)

@@ -42,8 +42,9 @@ def random_surface_pairs(m: int, rng: np.random.Generator) -> tuple[np.ndarray, 
     return RADIUS * d, -d
 
 
-def problem(contacts, normals, mass, gravity=(0.0, 0.0, -1.0), com=(0.0, 0.0, 0.0)) -> FCProblem:
-    return make_problem(contacts, normals, np.asarray(com), mass, np.asarray(gravity), MU, ForceClosureConfig())
+def problem(contacts, normals, mass, gravity=(0.0, 0.0, -1.0), com=(0.0, 0.0, 0.0), limit="normal") -> FCProblem:
+    return make_problem(contacts, normals, np.asarray(com), mass, np.asarray(gravity), MU,
+                        ForceClosureConfig(force_limit=limit), fmax=FMAX)
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +56,7 @@ def regimes() -> dict[str, FCProblem]:
     rand_c, rand_n = random_surface_pairs(m, rng)
     # masses chosen so that every regime has both outcomes in quantity
     return {
-        "antipodal": problem(anti_c, anti_n, 0.75),
+        "antipodal": problem(anti_c, anti_n, 0.85),
         "noise30": problem(noisy_c, tilt(noisy_n, 30.0, rng), 0.45, gravity=(0.3, -0.2, -1.0), com=(0.004, 0, 0.003)),
         "random": problem(rand_c, rand_n, 0.15),
     }
@@ -85,7 +86,7 @@ def test_accepted_forces_satisfy_cones_caps_and_balance(regimes, name):
     fn = np.sum(f * n, axis=-1)
     ft = np.linalg.norm(f - fn[..., None] * n, axis=-1)
     assert np.all(ft <= MU * fn + 1e-9)
-    assert np.all(np.linalg.norm(f, axis=-1) <= FMAX + 1e-9)
+    assert np.all(fn <= FMAX + 1e-9)  # the force limit "normal": each jaw presses with at most F
     # balance, computed here from scratch: Σ f_i + F_ext = 0 and Σ (p_i − c) × f_i = 0
     arms = prob.contacts[acc] - prob.com
     residual = np.concatenate([f.sum(axis=1) + prob.wrench[:3], np.cross(arms, f).sum(axis=1)], axis=1)
@@ -153,3 +154,70 @@ def test_solver_selection_from_config():
     assert set(np.unique(fast.status)) <= {FCStatus.CERT_ACCEPT, FCStatus.CERT_REJECT}
     assert set(np.unique(ref.status)) == {FCStatus.OPTIMAL}
     assert np.array_equal(fast.passed, ref.passed)
+
+
+def test_the_norm_limit_fast_equals_the_reference(regimes):
+    # force_limit "norm" (‖f_i‖ ≤ F) keeps its own projection and support: decisions and k* exact
+    prob = dataclasses.replace(regimes["noise30"], force_limit="norm")
+    idx = np.arange(1500)
+    sub = dataclasses.replace(prob, contacts=prob.contacts[idx], normals=prob.normals[idx])
+    fast = solve_fast(sub, quality=False)
+    ref = solve_reference(sub, quality=False)
+    assert 0.05 < ref.passed.mean() < 0.95
+    assert np.array_equal(fast.passed, ref.passed)
+    q = np.arange(0, 1500, 15)
+    qs = dataclasses.replace(sub, contacts=sub.contacts[q], normals=sub.normals[q])
+    fq, rq = solve_fast(qs, quality=True), solve_reference(qs, quality=True)
+    ok = rq.quality_status == FCStatus.OPTIMAL
+    assert np.allclose(fq.quality[ok], rq.quality[ok], rtol=2e-3, atol=1e-3)
+    # the truncated cone contains the cone ∩ ball, so "normal" holds at least what "norm" holds
+    normal = solve_fast(dataclasses.replace(qs, force_limit="normal"), quality=True)
+    assert np.all(normal.quality >= fq.quality - 2e-3 * fq.quality - 1e-3)
+
+
+def test_patch_contacts_fast_equals_the_reference():
+    # each jaw a patch of 4 points within 8 mm in its tangent plane, sharing the jaw's cap Σ f_n ≤ F
+    rng = np.random.default_rng(3)
+    m = 1500
+    c, n = antipodal_pairs(m, rng)
+    n = tilt(n, 20.0, rng)
+    t1 = np.cross(n, [0.3, 0.5, 0.8])
+    t1 /= np.linalg.norm(t1, axis=-1, keepdims=True)
+    t2 = np.cross(n, t1)
+    off = rng.uniform(-0.008, 0.008, size=(m, 4, 4, 2))
+    patches = c[:, :, None, :] + off[..., :1] * t1[:, :, None, :] + off[..., 1:] * t2[:, :, None, :]
+    prob = dataclasses.replace(problem(c, n, 0.9), patches=np.ascontiguousarray(patches))
+    fast = solve_fast(prob, quality=False)
+    ref = solve_reference(prob, quality=False)
+    assert 0.05 < ref.passed.mean() < 0.95
+    assert np.array_equal(fast.passed, ref.passed)
+    point = solve_fast(problem(c, n, 0.9), quality=False)
+    assert fast.passed.sum() > point.passed.sum()  # a patch holds every wrench its centre point holds, and more
+    acc = fast.status == FCStatus.CERT_ACCEPT
+    fn = np.sum(fast.forces * prob.normals, axis=-1)  # each jaw's total normal force
+    assert np.all(fn[acc] <= FMAX + 1e-9)
+    idx = np.arange(0, m, 15)
+    sub = dataclasses.replace(prob, contacts=prob.contacts[idx], normals=prob.normals[idx], patches=prob.patches[idx])
+    fq, rq = solve_fast(sub, quality=True), solve_reference(sub, quality=True)
+    ok = rq.quality_status == FCStatus.OPTIMAL
+    assert ok.mean() > 0.95
+    assert np.allclose(fq.quality[ok], rq.quality[ok], rtol=2e-3, atol=1e-3)
+
+
+def test_the_jaw_projection_is_the_euclidean_one():
+    from simgrasp.forceclosure.kernels import NORMAL, project_jaw
+
+    rng = np.random.default_rng(1)
+    import cvxpy as cp
+
+    for trial in range(40):
+        nv = int(rng.integers(1, 5))
+        v = rng.normal(scale=40.0, size=3 * nv)
+        v[2::3] += 30.0
+        got = v.copy()
+        project_jaw(got, 0, nv, MU, FMAX, NORMAL, np.empty(2 * nv))
+        x = cp.Variable(3 * nv)
+        cons = [cp.SOC(MU * x[3 * i + 2], x[3 * i : 3 * i + 2]) for i in range(nv)]
+        cons.append(sum(x[3 * i + 2] for i in range(nv)) <= FMAX)
+        cp.Problem(cp.Minimize(cp.sum_squares(x - v)), cons).solve(solver=cp.CLARABEL)
+        assert np.allclose(got, x.value, atol=1e-5), trial

@@ -19,9 +19,9 @@ BOX_CONTACTS = np.array([[[-A, 0, 0], [A, 0, 0], [0, -A, 0], [0, A, 0]]])
 BOX_NORMALS = np.array([[[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]]], dtype=float)
 
 
-def solve(contacts, normals, mass, com=np.zeros(3), gravity=DOWN, mu=MU):
-    problem = make_problem(contacts, normals, com, mass, gravity, mu, ForceClosureConfig())
-    return problem, solve_force_closure(problem, "reference")
+def solve(contacts, normals, mass, com=np.zeros(3), gravity=DOWN, mu=MU, limit="normal", solver="reference"):
+    problem = make_problem(contacts, normals, com, mass, gravity, mu, ForceClosureConfig(force_limit=limit), fmax=FMAX)
+    return problem, solve_force_closure(problem, solver)
 
 
 def test_box_antipodal_pairs_pass_below_friction_capacity():
@@ -30,20 +30,47 @@ def test_box_antipodal_pairs_pass_below_friction_capacity():
     assert res.loss[0] < 1e-5
 
 
-def test_box_fails_above_4_mu_fmax_over_sqrt():
+@pytest.mark.parametrize("solver", ["reference", "fast"])
+def test_box_fails_above_4_mu_F(solver):
     mass = 1.05 * critical_mass()
-    _, res = solve(BOX_CONTACTS, BOX_NORMALS, mass)
+    _, res = solve(BOX_CONTACTS, BOX_NORMALS, mass, solver=solver)
     assert not res.passed[0]
-    # the best the contacts can do leaves exactly the unsupported part of the load
-    expected = K * mass * G - 4 * FMAX * MU / np.sqrt(1 + MU**2)
-    assert res.loss[0] == pytest.approx(expected, rel=1e-4)
+    # each jaw presses with at most F and carries μ·F of friction: the load left over is exact
+    expected = K * mass * G - 4 * FMAX * MU
+    if solver == "reference":
+        assert res.loss[0] == pytest.approx(expected, rel=1e-4)
+    else:  # the fast path stops at the rejection certificate: its loss is an upper bound
+        assert res.loss[0] >= expected * (1 - 1e-4)
 
 
-def test_quality_is_the_hand_derived_weight_multiple():
+@pytest.mark.parametrize("solver", ["reference", "fast"])
+def test_quality_is_the_hand_derived_weight_multiple(solver):
     mass = 0.3
-    _, res = solve(BOX_CONTACTS, BOX_NORMALS, mass)
+    _, res = solve(BOX_CONTACTS, BOX_NORMALS, mass, solver=solver)
+    k_star = 4 * FMAX * MU / (mass * G)  # four jaws, each μ·F vertically
+    assert res.quality[0] == pytest.approx(k_star, rel=2e-3 if solver == "fast" else 1e-5)
+
+
+@pytest.mark.parametrize("solver", ["reference", "fast"])
+def test_the_norm_limit_keeps_the_old_answer(solver):
+    # force_limit "norm": ‖f_i‖ ≤ F, so each contact carries F·μ/√(1+μ²) vertically
+    mass = 0.3
+    _, res = solve(BOX_CONTACTS, BOX_NORMALS, mass, limit="norm", solver=solver)
     k_star = 4 * FMAX * MU / np.sqrt(1 + MU**2) / (mass * G)
-    assert res.quality[0] == pytest.approx(k_star, rel=1e-5)
+    assert res.quality[0] == pytest.approx(k_star, rel=2e-3 if solver == "fast" else 1e-5)
+    _, between = solve(BOX_CONTACTS, BOX_NORMALS, 0.98 * critical_mass(), limit="norm", solver=solver)
+    _, normal = solve(BOX_CONTACTS, BOX_NORMALS, 0.98 * critical_mass(), limit="normal", solver=solver)
+    assert normal.passed[0] and not between.passed[0]  # 4μF holds it, 4μF/√(1+μ²) does not
+
+
+def test_a_tilted_normal_meets_the_cap_on_its_normal_force():
+    # one contact pair pressing along ±x carries ≤ 2μF vertically whatever the load's direction:
+    # f_n ≤ F bounds the normal component, not the norm, so a force of norm F·√(1+μ²) is allowed
+    _, res = solve(BOX_CONTACTS, BOX_NORMALS, 0.5 * critical_mass())
+    f = res.forces[0]
+    fn = np.sum(f * BOX_NORMALS[0], axis=1)
+    assert np.all(fn <= FMAX + 1e-6)
+    assert np.max(np.linalg.norm(f, axis=1)) <= FMAX * np.sqrt(1 + MU**2) + 1e-6
 
 
 def test_collinear_contacts_have_rank_5_and_are_rejected():
@@ -89,7 +116,7 @@ def test_forces_are_returned_in_the_object_frame_and_balance_the_load():
     normals = BOX_NORMALS[0]
     fn = np.sum(f * normals, axis=1)
     ft = np.linalg.norm(f - fn[:, None] * normals, axis=1)
-    assert np.all(ft <= MU * fn + 1e-6) and np.all(np.linalg.norm(f, axis=1) <= FMAX + 1e-6)
+    assert np.all(ft <= MU * fn + 1e-6) and np.all(fn <= FMAX + 1e-6) and np.all(fn >= -1e-9)
 
 
 def test_torque_is_about_the_centre_of_mass():

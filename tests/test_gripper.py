@@ -13,7 +13,7 @@ from simgrasp.cli import main
 from simgrasp.config import Config
 from simgrasp.errors import InputError
 from simgrasp.grasps.array import Grasps
-from simgrasp.gripper.geometry import gripper_for, load_gripper
+from simgrasp.gripper.geometry import gripper_for, load_gripper, squeeze_force
 from simgrasp.gripper.mjcf import gripper_mjcf, mjcf_path
 from simgrasp.gripper.placement import (
     FINGER_1,
@@ -41,7 +41,9 @@ def test_config_agrees_with_the_gripper():
     cfg = Config()
     g = load_gripper(cfg.gripper.model)
     assert cfg.gripper.max_width == g.max_opening
-    assert g.actuator.force_limit == cfg.force_closure.fmax  # 60 N per finger = fmax per contact
+    assert cfg.force_closure.fmax is None  # the analytic force limit is the gripper's squeeze force
+    assert squeeze_force(g, cfg.force_closure.fmax) == g.actuator.squeeze_force == 60.0
+    assert squeeze_force(g, 30.0) == 30.0  # unless the config overrides it
     with pytest.raises(InputError, match="exceeds the maximum opening"):
         gripper_for("compact_pj", 0.12)
 
@@ -129,9 +131,16 @@ def test_the_mjcf_holds_the_yaml_geometry():
         joint = m.joint(name)
         assert joint.type[0] == mujoco.mjtJoint.mjJNT_SLIDE and np.allclose(joint.axis, axis)
         assert np.allclose(joint.range, [0, G.max_opening / 2])
-        act = m.actuator(name)
-        assert np.allclose(act.forcerange, [-60, 60]) and act.forcelimited[0]
-        assert np.allclose(act.ctrlrange, [-G.max_opening / 2, G.max_opening / 2])
+    # one squeeze actuator on the opening q1 + q2, the fingers coupled by an equality q2 = q1
+    assert m.nu == 1 and m.ntendon == 1 and m.neq == 1
+    act = m.actuator("squeeze")
+    assert act.trntype[0] == mujoco.mjtTrn.mjTRN_TENDON and act.trnid[0] == m.tendon("opening").id
+    assert np.allclose(act.forcerange, [-G.actuator.squeeze_force, G.actuator.squeeze_force]) and act.forcelimited[0]
+    assert np.allclose(act.ctrlrange, [-G.max_opening, G.max_opening])
+    assert act.gainprm[0] == pytest.approx(G.actuator.kp) and act.biasprm[2] == pytest.approx(-G.actuator.kv)
+    eq = m.eq("coupling")
+    assert eq.type[0] == mujoco.mjtEq.mjEQ_JOINT
+    assert {eq.obj1id[0], eq.obj2id[0]} == {m.joint("finger_1").id, m.joint("finger_2").id}
     assert m.body("base").mass[0] == pytest.approx(G.mass.base)
     assert m.body("finger_1").mass[0] == pytest.approx(G.mass.finger)
     # Menagerie layout: a default class named after the model with visual / collision children
@@ -150,14 +159,15 @@ def _step_one_second(m: mujoco.MjModel, d: mujoco.MjData) -> None:
 def test_the_mjcf_compiles_and_steps_one_second_without_warnings():
     m = _model()
     d = mujoco.MjData(m)
-    d.ctrl[:] = G.max_opening / 2 * 0.6  # open
+    d.ctrl[:] = G.max_opening * 0.6  # open: the opening q1 + q2
     _step_one_second(m, d)
     assert np.allclose(d.qpos, G.max_opening / 2 * 0.6, atol=1e-4)
     d.ctrl[:] = m.actuator_ctrlrange[:, 0]  # squeeze on nothing
     _step_one_second(m, d)
     assert [w.number for w in d.warning] == [0] * len(d.warning)
-    assert np.allclose(d.actuator_force, -G.actuator.force_limit)  # saturated at the force limit
+    assert np.allclose(d.actuator_force, -G.actuator.squeeze_force)  # saturated at the squeeze force
     assert np.all(d.qpos > -1e-3)  # the closed limit holds within a millimetre
+    assert abs(d.qpos[0] - d.qpos[1]) < 1e-6  # coupled
 
 
 def test_two_copies_attach_with_left_and_right_prefixes():
@@ -171,7 +181,8 @@ def test_two_copies_attach_with_left_and_right_prefixes():
         frame.attach_body(mujoco.MjSpec.from_file(str(mjcf_path(G))).body("base"), prefix, "")
     m = spec.compile()
     names = {m.actuator(i).name for i in range(m.nu)}
-    assert names == {"left/finger_1", "left/finger_2", "right/finger_1", "right/finger_2"}
+    assert names == {"left/squeeze", "right/squeeze"}
+    assert {m.eq(i).name for i in range(m.neq)} == {"left/coupling", "right/coupling"}
     assert m.site("left/tcp").id >= 0 and m.site("right/tcp").id >= 0
     d = mujoco.MjData(m)
     d.ctrl[:] = 0.02

@@ -26,17 +26,34 @@ def no_collision(cfg):
     return dataclasses.replace(cfg, collision=CollisionConfig(enabled=False))
 
 
+def line_model(cfg):
+    """The point-finger contact model: the jaw line's first crossing, mesh normals."""
+    return dataclasses.replace(cfg, contacts=dataclasses.replace(cfg.contacts, jaw="line", normals="mesh"))
+
+
 def test_box_two_perpendicular_antipodal_pairs(tall_box, perpendicular_pair, cfg):
     _, ok = run(tall_box, perpendicular_pair, cfg, 0.95 * critical_mass())
     assert len(ok.pairs) == 1 and ok.fc.passed[0]
-    # the contacts found through the SDF are the face centres, normals inward
-    expected = np.array([[-0.03, 0, 0.05], [0.03, 0, 0.05], [0, -0.03, -0.05], [0, 0.03, -0.05]])
-    assert np.allclose(ok.contacts[0], expected, atol=1e-4)
+    # the pad model: each jaw face (x from the fingertip 2 cm beyond t back to 4 cm behind it, z ±1 cm)
+    # lies flat on a 6 cm face; the patch is their overlap, along the approach [-3, +2] cm of t
+    # (centroid -0.5 cm; the 2 mm line grid misses the face's edge line: -0.4 cm), normals inward
+    expected = np.array([[-0.03, -0.004, 0.05], [0.03, -0.004, 0.05], [-0.004, -0.03, -0.05], [-0.004, 0.03, -0.05]])
+    assert np.allclose(ok.contacts[0], expected, atol=2e-4)
     assert np.allclose(ok.normals[0], [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]], atol=1e-3)
+    patch = ok.patches[0]  # (4, V, 3): the patch's corners, 20 mm x 48 mm
+    assert patch.shape[1] == 4
+    assert np.ptp(patch[0], axis=0) == pytest.approx([0, 0.048, 0.02], abs=1e-9)
+    # the line model finds the face centres
+    _, line = run(tall_box, perpendicular_pair, line_model(cfg), 0.95 * critical_mass())
+    assert np.allclose(line.contacts[0], [[-0.03, 0, 0.05], [0.03, 0, 0.05], [0, -0.03, -0.05], [0, 0.03, -0.05]],
+                       atol=1e-4)
+    assert line.patches is None
     heavy_mass = 1.05 * critical_mass()
-    _, heavy = run(tall_box, perpendicular_pair, cfg, heavy_mass)
-    assert not heavy.fc.passed[0]
-    assert heavy.fc.quality[0] == pytest.approx(4 * FMAX * MU / np.sqrt(1 + MU**2) / (heavy_mass * G), rel=1e-3)
+    for model in (cfg, line_model(cfg)):
+        _, heavy = run(tall_box, perpendicular_pair, model, heavy_mass)
+        assert not heavy.fc.passed[0]
+        # each jaw presses with at most F and carries μF of friction: k* = 4μF/(mg), patch or point
+        assert heavy.fc.quality[0] == pytest.approx(4 * FMAX * MU / (heavy_mass * G), rel=2e-3)
 
 
 def test_normals_point_into_the_object(tall_box, cfg):
@@ -48,7 +65,7 @@ def test_normals_point_into_the_object(tall_box, cfg):
 
 
 def test_moving_the_mesh_origin_changes_no_decision(tall_box, cfg):
-    cfg = no_collision(cfg)  # the palms of most of these grasps sit inside the box
+    cfg = line_model(no_collision(cfg))  # the palms of most of these grasps sit inside the box
     grasps = _noisy_box_grasps(np.random.default_rng(1))
     _, base = run(tall_box, grasps, cfg, 0.45)
     shift = np.eye(4)
@@ -63,14 +80,33 @@ def test_moving_the_mesh_origin_changes_no_decision(tall_box, cfg):
 
 def test_moving_the_centre_of_mass_changes_decisions(tall_box, perpendicular_pair, cfg):
     obj = make_object(tall_box, cfg, mass=0.6 * critical_mass())
-    base = run_pairs(obj, perpendicular_pair, cfg)
-    shifted = dataclasses.replace(obj, com=np.array([0.08, 0.0, 0.0]))
-    moved = run_pairs(shifted, perpendicular_pair, cfg)
-    assert base.fc.passed[0] and not moved.fc.passed[0]
+    for model in (line_model(cfg), cfg):
+        base = run_pairs(obj, perpendicular_pair, model)
+        shifted = dataclasses.replace(obj, com=np.array([0.08, 0.0, 0.0]))
+        moved = run_pairs(shifted, perpendicular_pair, model)
+        assert base.fc.passed[0] and moved.fc.quality[0] < 0.8 * base.fc.quality[0]
+        if model.contacts.jaw == "line":  # the point contacts cannot hold it; the patches still can
+            assert not moved.fc.passed[0]
 
 
-def test_rotating_object_grasps_and_gravity_together_changes_no_decision(tall_box, cfg):
+def test_a_patch_resists_the_torque_a_point_contact_cannot(tall_box, perpendicular_pair, cfg):
+    # the centre of mass 8 cm beside the contacts: gravity twists the jaws, which four point contacts
+    # (condim 3) resist only by friction at their spacing, a 20 x 48 mm patch also by its extent
+    obj = make_object(tall_box, cfg, mass=0.5 * critical_mass())
+    point = run_pairs(obj, perpendicular_pair, line_model(cfg))
+    patch = run_pairs(obj, perpendicular_pair, cfg)
+    off = dataclasses.replace(obj, com=np.array([0.08, 0.0, 0.0]))
+    point_off = run_pairs(off, perpendicular_pair, line_model(cfg))
+    patch_off = run_pairs(off, perpendicular_pair, cfg)
+    assert patch.fc.quality[0] == pytest.approx(point.fc.quality[0], rel=2e-3)  # no torque: the same 4μF/(mg)
+    assert patch_off.fc.quality[0] > 1.2 * point_off.fc.quality[0]
+
+
+@pytest.mark.parametrize("model", ["line", "pad"])
+def test_rotating_object_grasps_and_gravity_together_changes_no_decision(tall_box, cfg, model):
     cfg = no_collision(cfg)  # the palms of most of these grasps sit inside the box
+    if model == "line":
+        cfg = line_model(cfg)
     grasps = _noisy_box_grasps(np.random.default_rng(2))
     _, base = run(tall_box, grasps, cfg, 0.45)
     transform = np.eye(4)
@@ -78,7 +114,11 @@ def test_rotating_object_grasps_and_gravity_together_changes_no_decision(tall_bo
     transform[:3, 3] = [0.01, 0.02, -0.03]
     mesh = tall_box.copy().apply_transform(transform)
     _, moved = run(mesh, grasps.transformed(transform), cfg, 0.45, gravity=transform[:3, :3] @ [0, 0, -1.0])
-    assert 0 < base.fc.passed.sum() < len(base.pairs)
+    if model == "line":  # tilted point contacts fail; flat jaws seat every pair on the faces (k* = 4μF/(mg))
+        assert 0 < base.fc.passed.sum() < len(base.pairs)
+    else:
+        bound = 4 * FMAX * MU / (0.45 * G)
+        assert base.fc.passed.all() and np.all(base.fc.quality <= bound * 1.002) and np.all(base.fc.quality > 0.95 * bound)
     assert np.array_equal(base.pairs.index, moved.pairs.index)
     assert np.array_equal(base.fc.passed, moved.fc.passed)
     assert np.allclose(base.fc.quality, moved.fc.quality, rtol=2e-2, atol=1e-3)

@@ -13,13 +13,13 @@ from conftest import critical_mass, grasp_row
 import simgrasp.sim.decomposition as decomposition
 from simgrasp.config import CoACDConfig, Config, SDFConfig, SimConfig
 from simgrasp.grasps.array import Grasps
-from simgrasp.gripper.geometry import load_gripper
+from simgrasp.gripper.geometry import load_gripper, squeeze_force
 from simgrasp.objects.model import make_object
 from simgrasp.pipeline import run_pairs
 from simgrasp.sim.decomposition import convex_parts
 from simgrasp.sim.run import NOT_RUN, read_sim_input, run_sim, select_pairs, simulate_file
 from simgrasp.sim.scene import SimObject, build_scene
-from simgrasp.sim.trial import DROPPED, HELD, SIM_ERROR, run_trial
+from simgrasp.sim.trial import DROPPED, HELD, PUSHED, SIM_ERROR, SUPPORTED, Carrier, run_trial, shake_wave
 from simgrasp.store.dataset import write_dataset
 
 
@@ -35,7 +35,7 @@ def trial(mesh, grasps, mass, cfg, sim=None, record=False):
     sim = sim or cfg.sim
     gripper = load_gripper()
     model, index = build_scene(SimObject(parts, obj.mass, obj.com, obj.inertia, cfg.object.friction), gripper, sim,
-                               cfg.force_closure.fmax)
+                               squeeze_force(gripper, cfg.force_closure.fmax))
     return run_trial(model, index, grasps, np.eye(4), gripper, sim, record=record)
 
 
@@ -52,7 +52,7 @@ def test_box_held_by_two_antipodal_pairs(tall_box, perpendicular_pair, sim_cfg):
 
 
 def test_box_far_too_heavy_for_the_finger_force_is_dropped(tall_box, perpendicular_pair, sim_cfg):
-    # the pads can carry 4·fmax·μ/√(1+μ²) ≈ 79 N at most; three times the critical mass needs ~240 N
+    # the pads can carry 4·μ·F ≈ 84 N at most; three times the critical mass needs ~250 N
     r = trial(tall_box, perpendicular_pair, 3.0 * critical_mass(), sim_cfg)
     assert r.outcome == DROPPED
     assert r.time_contact_lost < 1.0 and r.final_slip_translation > 0.02
@@ -70,14 +70,16 @@ def test_same_seed_same_outcomes_and_figures(tall_box, perpendicular_pair, sim_c
     b = trial(tall_box, perpendicular_pair, 0.6 * critical_mass(), sim_cfg)
     for field in dataclasses.fields(a):
         x, y = getattr(a, field.name), getattr(b, field.name)
-        if isinstance(x, float):
+        if isinstance(x, (float, np.ndarray)):
             assert np.array_equal(x, y, equal_nan=True), field.name
         else:
             assert x == y, field.name
 
 
 def test_a_diverging_trial_is_a_sim_error(tall_box, perpendicular_pair, sim_cfg):
-    absurd = dataclasses.replace(sim_cfg.sim, timestep=0.05)  # 25x the default: the finger servos go unstable
+    # 25x the default timestep with the explicit RK4 integrator: the contacts go unstable (implicitfast,
+    # the default, damps the squeeze servo implicitly and survives even this)
+    absurd = dataclasses.replace(sim_cfg.sim, timestep=0.05, integrator="RK4")
     r = trial(tall_box, perpendicular_pair, 0.5 * critical_mass(), sim_cfg, sim=absurd)
     assert r.outcome == SIM_ERROR and r.error
 
@@ -150,7 +152,7 @@ def test_optional_table_carries_the_object_while_the_grippers_close(tall_box, pe
     height = table_height(so, np.eye(4))
     assert height == pytest.approx(-0.10)  # the box's bottom face, its gravity being −z
     gripper = load_gripper()
-    model, index = build_scene(so, gripper, with_table, sim_cfg.force_closure.fmax, height)
+    model, index = build_scene(so, gripper, with_table, 60.0, height)
     assert index.table_geom >= 0
     r = run_trial(model, index, perpendicular_pair, np.eye(4), gripper, with_table)
     assert r.outcome == HELD
@@ -169,9 +171,10 @@ def test_sim_verb_exit_codes(tmp_path, capsys):
 
 def test_finger_force_limit_is_the_analytic_cap(tall_box, sim_cfg):
     so = SimObject(convex_parts(tall_box, sim_cfg.coacd), 0.3, np.zeros(3), np.diag([1e-3, 1e-3, 1e-4]), 0.35)
-    model, index = build_scene(so, load_gripper(), sim_cfg.sim, fmax=30.0)
-    assert np.allclose(model.actuator_forcerange[index.actuators.ravel()], [[-30.0, 30.0]] * 4)
-    assert np.all(model.actuator_forcelimited[index.actuators.ravel()])
+    model, index = build_scene(so, load_gripper(), sim_cfg.sim, squeeze_force=30.0)
+    assert index.actuators.shape == (2,)  # one squeeze actuator per gripper
+    assert np.allclose(model.actuator_forcerange[index.actuators], [[-30.0, 30.0]] * 2)
+    assert np.all(model.actuator_forcelimited[index.actuators])
 
 
 def test_rotated_object_frame_gives_the_same_outcome(tall_box, perpendicular_pair, sim_cfg):
@@ -190,7 +193,7 @@ def test_rotated_object_frame_gives_the_same_outcome(tall_box, perpendicular_pai
     for mass, expected in ((0.5 * critical_mass(), HELD), (3.0 * critical_mass(), DROPPED)):
         obj = make_object(mesh, sim_cfg, mass=mass, gravity=gravity)
         so = SimObject(convex_parts(mesh, sim_cfg.coacd), obj.mass, obj.com, obj.inertia, 0.35)
-        model, index = build_scene(so, gripper, sim_cfg.sim, sim_cfg.force_closure.fmax)
+        model, index = build_scene(so, gripper, sim_cfg.sim, 60.0)
         r = run_trial(model, index, grasps, world_T_object, gripper, sim_cfg.sim)
         upright = trial(tall_box, perpendicular_pair, mass, sim_cfg)
         assert r.outcome == upright.outcome == expected
@@ -230,5 +233,132 @@ def test_sim_uses_the_files_own_config_and_refuses_a_conflicting_one(box_file, s
 
     assert sim_config(box_file, None) == sim_cfg
     other = dataclasses.replace(sim_cfg, force_closure=dataclasses.replace(sim_cfg.force_closure, fmax=30.0))
-    with pytest.raises(InputError, match="made with force_closure.fmax 60.0 N"):
+    with pytest.raises(InputError, match=r"made with force_closure.fmax null \(the gripper's squeeze force\), "
+                                          "the config has 30.0 N"):
         sim_config(box_file, other)
+
+
+# ---------------------------------------------------------------------------------------------
+# label fidelity: the simulated gripper is the analytic one
+
+
+def _one_gripper_scene(mass: float = 0.1, offset: float = 0.01):
+    """A fixed gripper (closing along world y) around a free 2 x 4 x 6 cm box, `offset` off-centre."""
+    import mujoco
+
+    from simgrasp.gripper.mjcf import mjcf_path
+
+    spec = mujoco.MjSpec()
+    spec.option.timestep = 0.002
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.gravity = [0, 0, 0]
+    spec.worldbody.add_frame().attach_body(mujoco.MjSpec.from_file(str(mjcf_path(load_gripper()))).body("base"), "g/", "")
+    body = spec.worldbody.add_body(name="box", pos=[0.08, offset, 0])
+    body.add_freejoint()
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.01, 0.02, 0.03], mass=mass)
+    return spec.compile()
+
+
+def test_coupled_fingers_stay_symmetric_under_an_off_centre_push():
+    import mujoco
+
+    m = _one_gripper_scene(offset=0.01)
+    d = mujoco.MjData(m)
+    q1, q2 = m.joint("g/finger_1").qposadr[0], m.joint("g/finger_2").qposadr[0]
+    box = m.body("box").id
+    d.qpos[q1] = d.qpos[q2] = 0.04
+    target = 0.08
+    worst = 0.0
+    for i in range(1500):
+        target = max(target - 0.1 * 0.002, -0.1)  # close at 5 cm/s per jaw, then squeeze at F
+        d.ctrl[0] = target
+        if i > 900:  # push the box toward finger 2 with up to 100 N: off-centre, along the closing axis
+            d.xfrc_applied[box, 1] = min(100.0, (i - 900) * 0.5)
+        mujoco.mj_step(m, d)
+        worst = max(worst, abs(d.qpos[q1] - d.qpos[q2]))
+    assert worst < 0.5e-3
+    assert abs(d.xpos[box][1]) < 1e-3  # the coupled jaws pushed the box from 1 cm off-centre to the middle
+    assert d.actuator_force[0] == pytest.approx(-60.0)  # squeezing at F throughout the push
+
+
+def test_palm_and_wrist_friction_is_the_objects(tall_box, sim_cfg):
+    mu = 0.23
+    so = SimObject(convex_parts(tall_box, sim_cfg.coacd), 0.3, np.zeros(3), np.diag([1e-3, 1e-3, 1e-4]), mu)
+    model, index = build_scene(so, load_gripper(), sim_cfg.sim, 60.0)
+    for side in ("left", "right"):
+        for name in ("palm", "wrist", "finger_1_pad", "finger_2_pad"):
+            geom = model.geom(f"{side}/{name}")
+            assert geom.friction[0] == pytest.approx(mu), name
+            assert geom.condim[0] == 3
+    assert np.allclose(model.geom_friction[index.object_geoms, 0], mu)
+    # MuJoCo mixes by priority, then the maximum: equal priority everywhere on the gripper, and the
+    # object's μ on both sides, so every object-gripper contact has μ = 0.23, none MuJoCo's default 1
+    collide = np.concatenate(index.gripper_geoms)
+    assert len(set(model.geom_priority[collide])) == 1
+
+
+def test_the_shake_commanded_velocity_is_continuous(sim_cfg):
+    cfg = sim_cfg.sim
+    carrier = Carrier(cfg, pivot=np.array([0.0, 0.0, 0.05]))
+    dt = 1e-4
+    schedule = [("settle", cfg.settle_time), ("lift", cfg.lift_time), ("shake", 6 / cfg.shake_frequency),
+                ("hold", cfg.hold_time)]
+    poses = []
+    for phase, duration in schedule:
+        for i in range(int(round(duration / dt))):
+            poses.append(carrier.at(phase, (i + 1) * dt) if phase != "settle" else np.eye(4))
+    poses = np.stack(poses)
+    probe = np.array([0.05, -0.03, 0.08, 1.0])  # a point on the carried grippers, off the pivot
+    path = poses @ probe
+    vel = np.diff(path[:, :3], axis=0) / dt
+    jump = np.linalg.norm(np.diff(vel, axis=0), axis=1)
+    # continuous velocity: no step between samples beyond what the largest acceleration gives in dt
+    acc = jump / dt
+    assert jump.max() < 0.01 * np.abs(vel).max()
+    assert acc.max() < 4 * 9.81 * 3  # peaks of about 2 g of translation plus the rotation's at the probe
+    assert np.linalg.norm(vel[0]) < 1e-3 and np.linalg.norm(vel[-1]) < 1e-9  # starts and ends at rest
+    # one period: minimum jerk through 0, +1, -1, 0 — zero velocity at each segment's ends
+    s = np.linspace(0, 1, 2001)
+    wave = np.array([shake_wave(x) for x in s])
+    assert wave.max() == pytest.approx(1.0) and wave.min() == pytest.approx(-1.0)
+    assert np.abs(np.diff(wave, 2)).max() < 1e-4
+
+
+def test_a_40_kg_object_is_still_dropped(tall_box, perpendicular_pair, sim_cfg):
+    r = trial(tall_box, perpendicular_pair, 40.0, sim_cfg)
+    assert r.outcome == DROPPED
+    assert r.final_slip_translation > 0.02 or not np.isnan(r.time_contact_lost)
+
+
+def test_without_one_gripper_the_pair_drops(tall_box, sim_cfg):
+    # 0.8 x the critical mass: the two grippers hold it (4 jaws, 4·μ·F); one gripper alone (2·μ·F) cannot
+    g1 = grasp_row([0, 0, 0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07)
+    g2 = grasp_row([0, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)
+    both = trial(tall_box, Grasps(np.stack([g1, g2])), 0.8 * critical_mass(), sim_cfg)
+    assert both.outcome == HELD
+    away = grasp_row([0.3, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)  # the second gripper 30 cm away
+    one = trial(tall_box, Grasps(np.stack([g1, away])), 0.8 * critical_mass(), sim_cfg)
+    assert one.outcome == DROPPED
+
+
+def test_the_outcome_code_table_keeps_the_old_codes_and_adds_the_new(box_file, sim_cfg):
+    simulate_file(box_file, sim_cfg, select="all", progress=False)
+    with h5py.File(box_file) as h5:
+        table = h5["pairs/sim/outcome"].attrs["outcome_codes"]
+        assert table.startswith("-1 not run, 0 dropped, 1 held, 2 sim error")
+        assert "3 supported" in table and "4 pushed" in table
+        assert (SUPPORTED, PUSHED) == (3, 4)
+        assert h5["pairs/sim/pad_contact_distance"].shape == (len(h5["pairs/index"]), 4)
+        assert h5["pairs/sim/peak_acceleration"].attrs["units"] == "m/s^2"
+        fc = h5["pairs/fc"].attrs
+        assert fc["force_limit"] == "normal" and fc["fmax"] == 60.0
+
+
+def test_the_trial_measures_closing_without_impact(tall_box, perpendicular_pair, sim_cfg):
+    r = trial(tall_box, perpendicular_pair, 0.5 * critical_mass(), sim_cfg)
+    assert r.outcome == HELD
+    assert r.squeeze_penetration < 1e-3 and r.close_penetration < 1.5e-3  # soft contacts, no impact
+    assert r.slip_close_translation < 2e-3  # the object is not pushed while the jaws close
+    assert np.all(np.isfinite(r.pad_contact_centroid))  # all four pads touch
+    assert 0 < r.peak_acceleration < 60.0  # the smooth shake: ~2 g commanded, no velocity steps
+    assert r.support_fraction < 0.05  # the pads carry the load, not the palm

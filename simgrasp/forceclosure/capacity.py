@@ -1,14 +1,18 @@
 """k*, the largest multiple of the object's weight a pair holds: a compiled barrier method per pair.
 
-    k* = max s   s.t.   G f + s·ŵ = 0,   f_i ∈ K_i = {‖(f_ix, f_iy)‖ ≤ μ f_iz} ∩ {‖f_i‖ ≤ fmax}
+    k* = max s   s.t.   G f + s·ŵ = 0,   f ∈ K = Π_j K_j
 
-Each pair is solved by an infeasible-start Newton barrier method on the 13 variables (f, s) with
-the standard second-order-cone log barriers (−log(μ²z² − x² − y²), −log(fmax² − ‖f‖²)), in
-numba, all pairs in parallel. The answer is a certified bracket:
+with K_j jaw j's force set (`kernels`): by default (force limit "normal") every patch point in its
+friction cone ‖(f_x, f_y)‖ ≤ μ f_z and the jaw's normal force Σ_v f_z,v ≤ F; or ("norm", point
+contacts) the cone ∩ {‖f‖ ≤ F}. Each pair is solved by an infeasible-start Newton barrier method
+on the 12V + 1 variables (f, s) with the standard log barriers (−log(μ²z² − x² − y²) per point, and
+−log(F − Σ_v z_v) per jaw or −log(F² − ‖f‖²) per point), in numba, all pairs in parallel. The
+barrier's Hessian is block-diagonal per jaw, each block a diagonal of 3 × 3 point blocks plus a
+rank-one term from the jaw's cap, inverted by Sherman–Morrison. The answer is a certified bracket:
 
 - lower: an iterate with f strictly inside K whose wrench G f balances s·ŵ to 1e-6 of the load
   (exactly, up to rounding, once the pair has a strictly feasible point), so s is held;
-- upper: the equality multiplier λ (λᵀŵ = 1) gives k* ≤ σ_K(−Gᵀλ) = fmax·Σ_i ‖Π_Ci(−G_iᵀλ)‖
+- upper: the equality multiplier λ (λᵀŵ = 1) gives k* ≤ σ_K(−Gᵀλ) (closed-form, `kernels.support`)
   by weak duality.
 
 Pairs whose bracket is not within tolerance (no strictly feasible point, e.g. k* = 0
@@ -21,72 +25,131 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.forceclosure.kernels import pair_grasp_map, support
+from simgrasp.forceclosure.kernels import LIMIT_CODES, NORMAL, patch_grasp_map, support
 
 FEASIBILITY_RTOL = 1e-6  # a lower bound s must balance s·ŵ to this fraction of the load
 
 
 @nb.njit(cache=True, inline="always")
-def _inside(f: NDArray[np.float64], mu: float, fmax: float) -> bool:
+def _inside(f: NDArray[np.float64], nv: int, mu: float, fmax: float, mode: int) -> bool:
     for i in range(4):
-        a = f[3 * i]
-        b = f[3 * i + 1]
-        c = f[3 * i + 2]
-        if not (mu * c > np.sqrt(a * a + b * b)):
-            return False
-        if not (a * a + b * b + c * c < fmax * fmax):
+        zsum = 0.0
+        for v in range(nv):
+            o = 3 * (i * nv + v)
+            a = f[o]
+            b = f[o + 1]
+            c = f[o + 2]
+            if not (mu * c > np.sqrt(a * a + b * b)):
+                return False
+            zsum += c
+            if mode != NORMAL and not (a * a + b * b + c * c < fmax * fmax):
+                return False
+        if mode == NORMAL and not (zsum < fmax):
             return False
     return True
 
 
 @nb.njit(cache=True)
-def _barrier_grad(f, mu, fmax, g):  # type: ignore[no-untyped-def]
-    """Gradient (12,) of the barrier Σ ψ_i at f (strictly inside)."""
+def _barrier_grad(f, nv, mu, fmax, mode, g):  # type: ignore[no-untyped-def]
+    """Gradient (12V,) of the barrier at f (strictly inside)."""
     mu2 = mu * mu
     F2 = fmax * fmax
     for i in range(4):
-        o = 3 * i
-        a = f[o]
-        b = f[o + 1]
-        c = f[o + 2]
-        q = mu2 * c * c - a * a - b * b
-        p = F2 - a * a - b * b - c * c
-        g[o] = 2.0 * a / q + 2.0 * a / p
-        g[o + 1] = 2.0 * b / q + 2.0 * b / p
-        g[o + 2] = -2.0 * mu2 * c / q + 2.0 * c / p
+        zsum = 0.0
+        for v in range(nv):
+            zsum += f[3 * (i * nv + v) + 2]
+        for v in range(nv):
+            o = 3 * (i * nv + v)
+            a = f[o]
+            b = f[o + 1]
+            c = f[o + 2]
+            q = mu2 * c * c - a * a - b * b
+            g[o] = 2.0 * a / q
+            g[o + 1] = 2.0 * b / q
+            g[o + 2] = -2.0 * mu2 * c / q
+            if mode == NORMAL:  # −log(F − Σ_v z_v)
+                g[o + 2] += 1.0 / (fmax - zsum)
+            else:  # −log(F² − ‖f‖²)
+                p = F2 - a * a - b * b - c * c
+                g[o] += 2.0 * a / p
+                g[o + 1] += 2.0 * b / p
+                g[o + 2] += 2.0 * c / p
 
 
 @nb.njit(cache=True)
-def _barrier_hess_inv(f, mu, fmax, Hinv):  # type: ignore[no-untyped-def]
-    """Inverses of the four 3x3 Hessian blocks of the barrier, Hinv (4, 3, 3)."""
+def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[no-untyped-def]
+    """The barrier Hessian's inverse, H_j⁻¹ = D_j⁻¹ − β_j u_j u_jᵀ per jaw.
+
+    Dinv (4V, 3, 3): inverses of the 3 × 3 point blocks D (cone barrier, and for "norm" the ball);
+    u (12V,): D⁻¹ e with e the jaw's normal components (NORMAL), β (4,) = α/(1 + α eᵀD⁻¹e) with
+    α = 1/(F − Σ_v z_v)² (Sherman–Morrison for D + α e eᵀ); β = 0 for "norm".
+    """
     mu2 = mu * mu
     F2 = fmax * fmax
     h = np.empty((3, 3))
     for i in range(4):
-        o = 3 * i
-        fv = (f[o], f[o + 1], f[o + 2])
-        q = mu2 * fv[2] * fv[2] - fv[0] * fv[0] - fv[1] * fv[1]
-        p = F2 - fv[0] * fv[0] - fv[1] * fv[1] - fv[2] * fv[2]
-        dq = (-2.0 * fv[0], -2.0 * fv[1], 2.0 * mu2 * fv[2])
-        d2q = (-2.0, -2.0, 2.0 * mu2)
-        for r in range(3):
-            for c in range(3):
-                v = dq[r] * dq[c] / (q * q) + 4.0 * fv[r] * fv[c] / (p * p)
-                if r == c:
-                    v += -d2q[r] / q + 2.0 / p
-                h[r, c] = v
-        det = (h[0, 0] * (h[1, 1] * h[2, 2] - h[1, 2] * h[2, 1])
-               - h[0, 1] * (h[1, 0] * h[2, 2] - h[1, 2] * h[2, 0])
-               + h[0, 2] * (h[1, 0] * h[2, 1] - h[1, 1] * h[2, 0]))
-        Hinv[i, 0, 0] = (h[1, 1] * h[2, 2] - h[1, 2] * h[2, 1]) / det
-        Hinv[i, 0, 1] = (h[0, 2] * h[2, 1] - h[0, 1] * h[2, 2]) / det
-        Hinv[i, 0, 2] = (h[0, 1] * h[1, 2] - h[0, 2] * h[1, 1]) / det
-        Hinv[i, 1, 0] = (h[1, 2] * h[2, 0] - h[1, 0] * h[2, 2]) / det
-        Hinv[i, 1, 1] = (h[0, 0] * h[2, 2] - h[0, 2] * h[2, 0]) / det
-        Hinv[i, 1, 2] = (h[0, 2] * h[1, 0] - h[0, 0] * h[1, 2]) / det
-        Hinv[i, 2, 0] = (h[1, 0] * h[2, 1] - h[1, 1] * h[2, 0]) / det
-        Hinv[i, 2, 1] = (h[0, 1] * h[2, 0] - h[0, 0] * h[2, 1]) / det
-        Hinv[i, 2, 2] = (h[0, 0] * h[1, 1] - h[0, 1] * h[1, 0]) / det
+        zsum = 0.0
+        for v in range(nv):
+            zsum += f[3 * (i * nv + v) + 2]
+        eDe = 0.0
+        for v in range(nv):
+            o = 3 * (i * nv + v)
+            fv = (f[o], f[o + 1], f[o + 2])
+            q = mu2 * fv[2] * fv[2] - fv[0] * fv[0] - fv[1] * fv[1]
+            dq = (-2.0 * fv[0], -2.0 * fv[1], 2.0 * mu2 * fv[2])
+            d2q = (-2.0, -2.0, 2.0 * mu2)
+            p = F2 - fv[0] * fv[0] - fv[1] * fv[1] - fv[2] * fv[2]
+            for r in range(3):
+                for c in range(3):
+                    val = dq[r] * dq[c] / (q * q)
+                    if r == c:
+                        val += -d2q[r] / q
+                    if mode != NORMAL:
+                        val += 4.0 * fv[r] * fv[c] / (p * p)
+                        if r == c:
+                            val += 2.0 / p
+                    h[r, c] = val
+            det = (h[0, 0] * (h[1, 1] * h[2, 2] - h[1, 2] * h[2, 1])
+                   - h[0, 1] * (h[1, 0] * h[2, 2] - h[1, 2] * h[2, 0])
+                   + h[0, 2] * (h[1, 0] * h[2, 1] - h[1, 1] * h[2, 0]))
+            k = i * nv + v
+            Dinv[k, 0, 0] = (h[1, 1] * h[2, 2] - h[1, 2] * h[2, 1]) / det
+            Dinv[k, 0, 1] = (h[0, 2] * h[2, 1] - h[0, 1] * h[2, 2]) / det
+            Dinv[k, 0, 2] = (h[0, 1] * h[1, 2] - h[0, 2] * h[1, 1]) / det
+            Dinv[k, 1, 0] = (h[1, 2] * h[2, 0] - h[1, 0] * h[2, 2]) / det
+            Dinv[k, 1, 1] = (h[0, 0] * h[2, 2] - h[0, 2] * h[2, 0]) / det
+            Dinv[k, 1, 2] = (h[0, 2] * h[1, 0] - h[0, 0] * h[1, 2]) / det
+            Dinv[k, 2, 0] = (h[1, 0] * h[2, 1] - h[1, 1] * h[2, 0]) / det
+            Dinv[k, 2, 1] = (h[0, 1] * h[2, 0] - h[0, 0] * h[2, 1]) / det
+            Dinv[k, 2, 2] = (h[0, 0] * h[1, 1] - h[0, 1] * h[1, 0]) / det
+            for r in range(3):
+                u[o + r] = Dinv[k, r, 2]  # D⁻¹ e_z
+            eDe += Dinv[k, 2, 2]
+        if mode == NORMAL:
+            alpha = 1.0 / ((fmax - zsum) * (fmax - zsum))
+            beta[i] = alpha / (1.0 + alpha * eDe)
+        else:
+            beta[i] = 0.0
+
+
+@nb.njit(cache=True)
+def _hinv_apply(x, nv, Dinv, u, beta, out):  # type: ignore[no-untyped-def]
+    """out = H⁻¹ x for x (12V,)."""
+    for i in range(4):
+        dot = 0.0
+        for v in range(nv):
+            o = 3 * (i * nv + v)
+            k = i * nv + v
+            for r in range(3):
+                acc = 0.0
+                for c in range(3):
+                    acc += Dinv[k, r, c] * x[o + c]
+                out[o + r] = acc
+                dot += u[o + r] * x[o + r]
+        for v in range(nv):
+            o = 3 * (i * nv + v)
+            for r in range(3):
+                out[o + r] -= beta[i] * u[o + r] * dot
 
 
 @nb.njit(cache=True)
@@ -119,11 +182,12 @@ def _cholesky_solve6(S, b, out):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def _kkt_residual(G, w_unit, x, nu, t, mu, fmax, g):  # type: ignore[no-untyped-def]
+def _kkt_residual(G, w_unit, x, nu, t, nv, mu, fmax, mode, g):  # type: ignore[no-untyped-def]
     """‖(∇(−t s + ψ) + Aᵀν, A x)‖ with A = [G ŵ]; leaves ∇ψ in g."""
-    _barrier_grad(x, mu, fmax, g)
+    n = G.shape[1]
+    _barrier_grad(x, nv, mu, fmax, mode, g)
     total = 0.0
-    for j in range(12):
+    for j in range(n):
         acc = g[j]
         for a in range(6):
             acc += G[a, j] * nu[a]
@@ -133,47 +197,41 @@ def _kkt_residual(G, w_unit, x, nu, t, mu, fmax, g):  # type: ignore[no-untyped-
         acc += w_unit[a] * nu[a]
     total += acc * acc
     for a in range(6):
-        acc = x[12] * w_unit[a]
-        for j in range(12):
+        acc = x[n] * w_unit[a]
+        for j in range(n):
             acc += G[a, j] * x[j]
         total += acc * acc
     return np.sqrt(total)
 
 
 @nb.njit(cache=True)
-def _newton_direction(G, w_unit, x, t, mu, fmax, g, dx, nu_new):  # type: ignore[no-untyped-def]
+def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, u, beta, HG, Hg, col, out):  # type: ignore[no-untyped-def]
     """Infeasible-start Newton step for min −t s + ψ(f) s.t. G f + s ŵ = 0, by block elimination.
 
     KKT: H Δf + Gᵀν = −g,  ŵᵀν = t,  G Δf + ŵ Δs = −r. With S = G H⁻¹ Gᵀ and
     b = r − G H⁻¹ g: ν = S⁻¹(b + ŵ Δs), Δs = (t − ŵᵀS⁻¹b) / (ŵᵀS⁻¹ŵ), Δf = −H⁻¹(g + Gᵀν).
+    Dinv, u, beta, HG (12V, 6), Hg, col, out (12V,) are scratch.
     """
-    Hinv = np.empty((4, 3, 3))
-    _barrier_hess_inv(x, mu, fmax, Hinv)
-    HG = np.empty((12, 6))  # H⁻¹ Gᵀ
-    Hg = np.empty(12)  # H⁻¹ g
-    for i in range(4):
-        o = 3 * i
-        for r in range(3):
-            acc = 0.0
-            for c in range(3):
-                acc += Hinv[i, r, c] * g[o + c]
-            Hg[o + r] = acc
-            for a in range(6):
-                acc = 0.0
-                for c in range(3):
-                    acc += Hinv[i, r, c] * G[a, o + c]
-                HG[o + r, a] = acc
+    n = G.shape[1]
+    _barrier_hess_parts(x, nv, mu, fmax, mode, Dinv, u, beta)
+    _hinv_apply(g, nv, Dinv, u, beta, Hg)
+    for a in range(6):
+        for j in range(n):
+            col[j] = G[a, j]
+        _hinv_apply(col, nv, Dinv, u, beta, out)
+        for j in range(n):
+            HG[j, a] = out[j]
     S = np.empty((6, 6))
     b = np.empty(6)
     for a in range(6):
         for c in range(6):
             acc = 0.0
-            for j in range(12):
+            for j in range(n):
                 acc += G[a, j] * HG[j, c]
             S[a, c] = acc
-        acc = x[12] * w_unit[a]
+        acc = x[n] * w_unit[a]
         ghg = 0.0
-        for j in range(12):
+        for j in range(n):
             acc += G[a, j] * x[j]
             ghg += G[a, j] * Hg[j]
         b[a] = acc - ghg
@@ -189,28 +247,38 @@ def _newton_direction(G, w_unit, x, t, mu, fmax, g, dx, nu_new):  # type: ignore
     ds = (t - wSb) / wSw
     for a in range(6):
         nu_new[a] = Sb[a] + ds * Sw[a]
-    for j in range(12):
+    for j in range(n):
         acc = Hg[j]
         for a in range(6):
             acc += HG[j, a] * nu_new[a]
         dx[j] = -acc
-    dx[12] = ds
+    dx[n] = ds
     return True
 
 
 @nb.njit(cache=True)
-def _capacity_one(G, w_unit, mu, fmax, rtol, atol, max_newton):  # type: ignore[no-untyped-def]
-    """(lower, upper, settled) for one pair."""
-    x = np.zeros(13)
+def _capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton):  # type: ignore[no-untyped-def]
+    """(lower, upper, settled) for one pair, G (6, 12V)."""
+    n = G.shape[1]
+    nv = n // 12
+    x = np.zeros(n + 1)
     for i in range(4):
-        x[3 * i + 2] = 0.5 * fmax  # strictly inside every cone and cap
+        for v in range(nv):
+            x[3 * (i * nv + v) + 2] = 0.5 * fmax / nv  # strictly inside every cone and cap
     nu = np.zeros(6)
     nu_new = np.empty(6)
-    g = np.empty(12)
-    dx = np.empty(13)
-    xn = np.empty(13)
+    g = np.empty(n)
+    dx = np.empty(n + 1)
+    xn = np.empty(n + 1)
     nun = np.empty(6)
     lam = np.empty(6)
+    Dinv = np.empty((4 * nv, 3, 3))
+    u = np.empty(n)
+    beta = np.empty(4)
+    HG = np.empty((n, 6))
+    Hg = np.empty(n)
+    col = np.empty(n)
+    out = np.empty(n)
     wn = np.sqrt(np.sum(w_unit * w_unit))
     t = wn / fmax  # the objective s is of order fmax/‖ŵ‖
     lower = 0.0
@@ -219,24 +287,25 @@ def _capacity_one(G, w_unit, mu, fmax, rtol, atol, max_newton):  # type: ignore[
     while steps < max_newton:
         for _ in range(50):  # centring for this t
             steps += 1
-            res = _kkt_residual(G, w_unit, x, nu, t, mu, fmax, g)
-            if not _newton_direction(G, w_unit, x, t, mu, fmax, g, dx, nu_new):
+            res = _kkt_residual(G, w_unit, x, nu, t, nv, mu, fmax, mode, g)
+            if not _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, u, beta, HG, Hg,
+                                     col, out):
                 return lower, upper, upper - lower <= rtol * upper + atol
             alpha = 1.0
             accepted = False
             for _ls in range(40):
-                for j in range(13):
+                for j in range(n + 1):
                     xn[j] = x[j] + alpha * dx[j]
-                if _inside(xn, mu, fmax):
+                if _inside(xn, nv, mu, fmax, mode):
                     for a in range(6):
                         nun[a] = nu[a] + alpha * (nu_new[a] - nu[a])
-                    if _kkt_residual(G, w_unit, xn, nun, t, mu, fmax, g) <= (1.0 - 0.01 * alpha) * res:
+                    if _kkt_residual(G, w_unit, xn, nun, t, nv, mu, fmax, mode, g) <= (1.0 - 0.01 * alpha) * res:
                         accepted = True
                         break
                 alpha *= 0.5
             if not accepted:
                 break
-            for j in range(13):
+            for j in range(n + 1):
                 x[j] = xn[j]
             for a in range(6):
                 nu[a] = nun[a]
@@ -247,19 +316,19 @@ def _capacity_one(G, w_unit, mu, fmax, rtol, atol, max_newton):  # type: ignore[
         # certified bounds at this t
         feas = 0.0
         for a in range(6):
-            acc = x[12] * w_unit[a]
-            for j in range(12):
+            acc = x[n] * w_unit[a]
+            for j in range(n):
                 acc += G[a, j] * x[j]
             feas += acc * acc
-        if np.sqrt(feas) <= FEASIBILITY_RTOL * max(x[12], 0.0) * wn + 1e-9 * fmax and _inside(x, mu, fmax):
-            lower = max(lower, x[12])
+        if np.sqrt(feas) <= FEASIBILITY_RTOL * max(x[n], 0.0) * wn + 1e-9 * fmax and _inside(x, nv, mu, fmax, mode):
+            lower = max(lower, x[n])
         nw = 0.0
         for a in range(6):
             nw += nu[a] * w_unit[a]
         if nw > 0.0:
             for a in range(6):
                 lam[a] = nu[a] / nw
-            upper = min(upper, support(G, lam, mu, fmax))
+            upper = min(upper, support(G, lam, mu, fmax, mode))
         if upper - lower <= rtol * upper + atol or upper <= 0.0:
             return lower, upper, True
         t *= 20.0
@@ -267,32 +336,38 @@ def _capacity_one(G, w_unit, mu, fmax, rtol, atol, max_newton):  # type: ignore[
 
 
 @nb.njit(cache=True, parallel=True)
-def capacity_batch(contacts, normals, com, w_unit, mu, fmax, rtol, atol, max_newton, lower, upper, settled):  # type: ignore[no-untyped-def]
-    """Fill lower, upper and settled (M,) for pairs with contacts, normals (M, 4, 3) and one load ŵ (6,)."""
-    for p in nb.prange(contacts.shape[0]):
-        G = np.empty((6, 12))
+def capacity_batch(points, normals, com, w_unit, mu, fmax, mode, rtol, atol, max_newton, lower, upper, settled):  # type: ignore[no-untyped-def]
+    """Fill lower, upper and settled (M,) for pairs with patch points (M, 4, V, 3), jaw normals (M, 4, 3)
+    and one load ŵ (6,)."""
+    nv = points.shape[2]
+    for p in nb.prange(points.shape[0]):
+        G = np.empty((6, 12 * nv))
         R = np.empty((4, 3, 3))
-        pair_grasp_map(contacts[p], normals[p], com, G, R)
-        lo, hi, ok = _capacity_one(G, w_unit, mu, fmax, rtol, atol, max_newton)
+        patch_grasp_map(points[p], normals[p], com, G, R)
+        lo, hi, ok = _capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton)
         lower[p] = lo
         upper[p] = hi
         settled[p] = ok
 
 
-def capacity(contacts: NDArray[np.float64], normals: NDArray[np.float64], com: NDArray[np.float64],
-             unit_wrench: NDArray[np.float64], mu: float, fmax: float, rtol: float = 1e-3, atol: float = 1e-3,
-             max_newton: int = 400
+def capacity(points: NDArray[np.float64], normals: NDArray[np.float64], com: NDArray[np.float64],
+             unit_wrench: NDArray[np.float64], mu: float, fmax: float, force_limit: str = "normal",
+             rtol: float = 1e-3, atol: float = 1e-3, max_newton: int = 400
              ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
-    """Certified k* brackets (lower, upper, settled), each (M,), for contacts and inward normals (M, 4, 3).
+    """Certified k* brackets (lower, upper, settled), each (M,), for the jaws' patch points
+    (M, 4, V, 3) — or point contacts (M, 4, 3) — and inward jaw normals (M, 4, 3).
 
     A bracket is settled when upper − lower ≤ rtol·upper + atol (atol in multiples of the weight).
     """
-    m = contacts.shape[0]
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim == 3:
+        pts = pts[:, :, None, :]
+    m = pts.shape[0]
     lower = np.zeros(m)
     upper = np.full(m, np.inf)
     settled = np.zeros(m, dtype=np.bool_)
     if m:
-        capacity_batch(np.ascontiguousarray(contacts, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64),
+        capacity_batch(np.ascontiguousarray(pts), np.ascontiguousarray(normals, dtype=np.float64),
                        np.ascontiguousarray(com, dtype=np.float64), np.asarray(unit_wrench, dtype=np.float64),
-                       mu, fmax, rtol, atol, max_newton, lower, upper, settled)
+                       mu, fmax, LIMIT_CODES[force_limit], rtol, atol, max_newton, lower, upper, settled)
     return lower, upper, settled

@@ -1,7 +1,8 @@
 """Fast force-closure path: a batched, compiled first-order solver whose decisions carry certificates.
 
 For each pair the solver minimises the residual r = G f + w in the (G Gᵀ)⁻¹ metric over
-K = Π_i (friction cone_i ∩ fmax ball_i), by accelerated projected gradient (FISTA with adaptive
+K = Π_i K_i, each contact's force set (the friction cone with the force limit F: by default the
+truncated cone {‖f_t‖ ≤ μ f_n, 0 ≤ f_n ≤ F}, see `kernels`), by accelerated projected gradient (FISTA with adaptive
 restart). In that metric the gradient step of length 1 is the Euclidean projection onto the affine
 set {G f = −w}, so the method is accelerated alternating projections between that set and K.
 
@@ -9,7 +10,7 @@ Every decision carries a certificate:
 
 - **accept**: the iterate f lies in K by construction (it is a projection onto K) and ‖G f + w‖ < eps;
 - **reject**: for a unit u, weak duality gives
-  min_{f∈K} ‖G f + w‖ ≥ uᵀw − fmax·Σ_i ‖Π_Ci(−G_iᵀ u)‖ (the support function of K at −Gᵀu),
+  min_{f∈K} ‖G f + w‖ ≥ uᵀw − σ_K(−Gᵀu) (the support function of K at −Gᵀu, closed-form),
   and a bound ≥ eps proves that no feasible f reaches eps. u is taken from the residual
   (its Euclidean and its metric direction; the better bound is kept).
 
@@ -26,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.forceclosure.capacity import capacity
-from simgrasp.forceclosure.kernels import pair_grasp_map, support
+from simgrasp.forceclosure.kernels import LIMIT_CODES, patch_grasp_map, project_jaw, support
 from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
 
 UNDECIDED = 255
@@ -42,43 +43,14 @@ class FastSettings:
     threads: int = 0  # compiled threads; 0 uses every core numba sees
 
 
-@nb.njit(cache=True, inline="always")
-def _project_cone_ball(f: NDArray[np.float64], base: int, mu: float, fmax: float) -> None:
-    """In place: project f[base:base+3] onto {‖(x, y)‖ ≤ μ z} ∩ {‖f‖ ≤ fmax}."""
-    x = f[base]
-    y = f[base + 1]
-    z = f[base + 2]
-    s = np.sqrt(x * x + y * y)
-    if s <= mu * z:
-        pass
-    elif mu * s <= -z:
-        x = 0.0
-        y = 0.0
-        z = 0.0
-    else:
-        a = (mu * s + z) / (1.0 + mu * mu)
-        scale = mu * a / s
-        x *= scale
-        y *= scale
-        z = a
-    n = np.sqrt(x * x + y * y + z * z)
-    if n > fmax:
-        c = fmax / n
-        x *= c
-        y *= c
-        z *= c
-    f[base] = x
-    f[base + 1] = y
-    f[base + 2] = z
-
-
 @nb.njit(cache=True)
-def _dual_bound(G: NDArray[np.float64], w: NDArray[np.float64], u: NDArray[np.float64], mu: float, fmax: float) -> float:
+def _dual_bound(G: NDArray[np.float64], w: NDArray[np.float64], u: NDArray[np.float64], mu: float, fmax: float,
+                mode: int) -> float:
     """uᵀw − σ_K(−Gᵀu) for unit u (6,): a lower bound on min_{f∈K} ‖G f + w‖ (weak duality)."""
     bound = 0.0
     for a in range(6):
         bound += u[a] * w[a]
-    return bound - support(G, u, mu, fmax)
+    return bound - support(G, u, mu, fmax, mode)
 
 
 @nb.njit(cache=True, inline="always")
@@ -117,10 +89,11 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z):  # type: ignore[no-untyped-def]
     iteration with the Cholesky factor; δ = 1e-12·λmax keeps the factor defined when G is
     rank-deficient. GG, L (6, 6), v, z (6,) are scratch.
     """
+    ncols = G.shape[1]
     for a in range(6):
         for b in range(a + 1):
             acc = 0.0
-            for j in range(12):
+            for j in range(ncols):
                 acc += G[a, j] * G[b, j]
             GG[a, b] = acc
             GG[b, a] = acc
@@ -160,7 +133,7 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z):  # type: ignore[no-untyped-def]
     rho = _power_rayleigh(Minv, v, z, 12)
     lmin = 1.0 / rho - delta if rho > 0 else 0.0
     rank = 6 if lmin > rank_tol * rank_tol * lmax else 5
-    for j in range(12):
+    for j in range(ncols):
         for b in range(6):
             acc = 0.0
             for a in range(6):
@@ -174,7 +147,7 @@ def _residual(G: NDArray[np.float64], f: NDArray[np.float64], w: NDArray[np.floa
     norm2 = 0.0
     for a in range(6):
         acc = w[a]
-        for j in range(12):
+        for j in range(G.shape[1]):
             acc += G[a, j] * f[j]
         r[a] = acc
         norm2 += acc * acc
@@ -182,7 +155,7 @@ def _residual(G: NDArray[np.float64], f: NDArray[np.float64], w: NDArray[np.floa
 
 
 @nb.njit(cache=True)
-def _certify(G, Minv, w, f, r, u, v, mu, fmax, eps):  # type: ignore[no-untyped-def]
+def _certify(G, Minv, w, f, r, u, v, mu, fmax, mode, eps):  # type: ignore[no-untyped-def]
     """0 undecided, 1 accept, 2 reject; returns (code, residual, best dual bound); dual u in `u`, v scratch."""
     res = _residual(G, f, w, r)
     if res < eps:
@@ -190,7 +163,7 @@ def _certify(G, Minv, w, f, r, u, v, mu, fmax, eps):  # type: ignore[no-untyped-
     # Euclidean direction
     for a in range(6):
         u[a] = r[a] / res
-    best = _dual_bound(G, w, u, mu, fmax)
+    best = _dual_bound(G, w, u, mu, fmax, mode)
     # metric direction (G Gᵀ)⁻¹ r
     vn = 0.0
     for a in range(6):
@@ -203,7 +176,7 @@ def _certify(G, Minv, w, f, r, u, v, mu, fmax, eps):  # type: ignore[no-untyped-
     if vn > 0:
         for a in range(6):
             v[a] /= vn
-        alt = _dual_bound(G, w, v, mu, fmax)
+        alt = _dual_bound(G, w, v, mu, fmax, mode)
         if alt > best:
             best = alt
             for a in range(6):
@@ -214,17 +187,19 @@ def _certify(G, Minv, w, f, r, u, v, mu, fmax, eps):  # type: ignore[no-untyped-
 
 
 @nb.njit(cache=True)
-def _fista(G, P, Minv, w, f, mu, fmax, eps, max_iter, check_every, u, y, x_prev, r, v):  # type: ignore[no-untyped-def]
+def _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x_prev, r, v, lam_buf):  # type: ignore[no-untyped-def]
     """Run from the warm start f (in K) to the first certificate; returns (code, residual, bound, iterations).
 
     On return f holds the last iterate (in K) and u the dual direction of a rejection;
-    y, x_prev (12,), r, v (6,) are scratch.
+    y, x_prev (12V,), r, v (6,), lam_buf (2V,) are scratch.
     """
-    for j in range(12):
+    ncols = G.shape[1]
+    nv = ncols // 12
+    for j in range(ncols):
         y[j] = f[j]
         x_prev[j] = f[j]
     t = 1.0
-    code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, eps)
+    code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, mode, eps)
     if code != 0:
         return code, res, bound, 0
     it = 0
@@ -233,34 +208,34 @@ def _fista(G, P, Minv, w, f, mu, fmax, eps, max_iter, check_every, u, y, x_prev,
         # gradient step in the metric = projection onto {G f = −w}, then projection onto K
         for a in range(6):
             acc = w[a]
-            for j in range(12):
+            for j in range(ncols):
                 acc += G[a, j] * y[j]
             r[a] = acc
-        for j in range(12):
+        for j in range(ncols):
             acc = 0.0
             for a in range(6):
                 acc += P[j, a] * r[a]
             f[j] = y[j] - acc
         for i in range(4):
-            _project_cone_ball(f, 3 * i, mu, fmax)
+            project_jaw(f, 3 * nv * i, nv, mu, fmax, mode, lam_buf)
         t_next = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
         beta = (t - 1.0) / t_next
         # adaptive restart (O'Donoghue & Candès): momentum pointing uphill is reset
         dot = 0.0
-        for j in range(12):
+        for j in range(ncols):
             dot += (y[j] - f[j]) * (f[j] - x_prev[j])
         if dot > 0.0:
             t_next = 1.0
             beta = 0.0
-        for j in range(12):
+        for j in range(ncols):
             y[j] = f[j] + beta * (f[j] - x_prev[j])
             x_prev[j] = f[j]
         t = t_next
         if it % check_every == 0:
-            code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, eps)
+            code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, mode, eps)
             if code != 0:
                 return code, res, bound, it
-    code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, eps)
+    code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, mode, eps)
     return code, res, bound, it
 
 
@@ -268,38 +243,45 @@ CHUNK = 256  # pairs per parallel work item; scratch buffers are allocated once 
 
 
 @nb.njit(cache=True, parallel=True)
-def _decide_batch(contacts, normals, com, w, mu, fmax, eps, rank_tol, max_iter, check_every,
+def _decide_batch(points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_iter, check_every,
                   forces, loss, code, rank):  # type: ignore[no-untyped-def]
-    """Per pair: rank(G), certified decision, forces (M, 4, 3) in the object frame."""
-    m = contacts.shape[0]
+    """Per pair with patch points (M, 4, V, 3): rank(G), certified decision, each jaw's total force
+    (M, 4, 3) in the object frame."""
+    m = points.shape[0]
+    nv = points.shape[2]
+    ncols = 12 * nv
     chunks = (m + CHUNK - 1) // CHUNK
     for c in nb.prange(chunks):
-        G = np.empty((6, 12))
+        G = np.empty((6, ncols))
         R = np.empty((4, 3, 3))
-        P = np.empty((12, 6))
+        P = np.empty((ncols, 6))
         Minv = np.empty((6, 6))
         GG = np.empty((6, 6))
         L = np.zeros((6, 6))
-        f = np.empty(12)
-        y = np.empty(12)
-        x_prev = np.empty(12)
+        f = np.empty(ncols)
+        y = np.empty(ncols)
+        x_prev = np.empty(ncols)
         u = np.empty(6)
         v = np.empty(6)
         r = np.empty(6)
         z = np.empty(6)
+        lam_buf = np.empty(2 * nv)
         for p in range(c * CHUNK, min(m, (c + 1) * CHUNK)):
-            pair_grasp_map(contacts[p], normals[p], com, G, R)
+            patch_grasp_map(points[p], normals[p], com, G, R)
             rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z)
-            for j in range(12):
+            for j in range(ncols):
                 f[j] = 0.0
-            k, res, _, _ = _fista(G, P, Minv, w, f, mu, fmax, eps, max_iter, check_every, u, y, x_prev, r, v)
+            k, res, _, _ = _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x_prev, r, v,
+                                  lam_buf)
             code[p] = k
             loss[p] = res
             for i in range(4):
                 for a in range(3):
                     acc = 0.0
-                    for b in range(3):
-                        acc += R[i, a, b] * f[3 * i + b]
+                    for q in range(nv):
+                        o = 3 * (i * nv + q)
+                        for b in range(3):
+                            acc += R[i, a, b] * f[o + b]
                     forces[p, i, a] = acc
 
 
@@ -310,7 +292,8 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
 
     nb.set_num_threads(settings.threads or nb.config.NUMBA_NUM_THREADS)
     m = len(problem)
-    contacts = np.ascontiguousarray(problem.contacts, dtype=np.float64)
+    mode = LIMIT_CODES[problem.force_limit]
+    contacts = np.ascontiguousarray(problem.points(), dtype=np.float64)  # (M, 4, V, 3)
     normals = np.ascontiguousarray(problem.normals, dtype=np.float64)
     com = np.ascontiguousarray(problem.com, dtype=np.float64)
     forces = np.zeros((m, 4, 3))
@@ -318,7 +301,7 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     code = np.zeros(m, dtype=np.int64)
     rank = np.zeros(m, dtype=np.int64)
     if m:
-        _decide_batch(contacts, normals, com, problem.wrench, problem.mu, problem.fmax, problem.eps,
+        _decide_batch(contacts, normals, com, problem.wrench, problem.mu, problem.fmax, mode, problem.eps,
                       problem.rank_tol, settings.max_iter, settings.check_every, forces, loss, code, rank)
     status = np.where(code == 1, FCStatus.CERT_ACCEPT, np.where(code == 2, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
     undecided = np.flatnonzero(status == UNDECIDED)
@@ -327,7 +310,7 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     unsettled = np.empty(0, dtype=np.int64)
     if quality and m:
         k_lo, k_hi, settled = capacity(contacts, normals, com, problem.unit_wrench, problem.mu, problem.fmax,
-                                       settings.quality_rtol, settings.quality_atol, settings.quality_newton)
+                                       problem.force_limit, settings.quality_rtol, settings.quality_atol, settings.quality_newton)
         full_rank = rank == 6
         quality_value = np.where(full_rank, 0.5 * (k_lo + k_hi), 0.0)  # k* = 0 when rank(G) < 6
         unsettled = np.flatnonzero(~settled & full_rank)

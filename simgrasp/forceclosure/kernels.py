@@ -1,15 +1,33 @@
-"""Compiled per-pair kernels shared by the fast force-closure paths: the grasp map and the support
-function of the friction cones ∩ force caps."""
+"""Compiled per-pair kernels shared by the fast force-closure paths: the grasp map, and the support
+function and projection of each jaw's force set.
+
+A pair has four jaws; jaw j touches the object at V patch points p_jv (V = 1: a point contact),
+all with the jaw's inward normal n_j and its contact frame R_j = [t1 t2 n_j]. Each point carries a
+force f_jv (3,) in that frame; column block 3(jV + v) of G (6, 12V) belongs to it. The jaw's force
+set K_j (the force limit F, `force_limit`):
+
+- NORMAL: every point in its friction cone ‖f_t‖ ≤ μ f_n, and the jaw's normal force Σ_v f_n,jv at
+  most F: the jaw presses with at most its squeeze force, friction comes on top. For V = 1 this is
+  the truncated cone {‖f_t‖ ≤ μ f_n, 0 ≤ f_n ≤ F}.
+- NORM: the cone with ‖f‖ ≤ F per point (the point-contact limit of earlier versions; V = 1).
+"""
 
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
 
+# The force limit of a jaw, FCProblem.force_limit:
+NORMAL = 0  # "normal": the jaw's normal force at most F, friction on top
+NORM = 1  # "norm": each contact force's norm at most F
+LIMIT_CODES = {"normal": NORMAL, "norm": NORM}
+
 
 @nb.njit(cache=True)
-def pair_grasp_map(contacts, normals, com, G, R):  # type: ignore[no-untyped-def]
-    """Fill G (6, 12) and contact frames R (4, 3, 3) for one pair, exactly as grasp_map.grasp_matrix."""
+def patch_grasp_map(points, normals, com, G, R):  # type: ignore[no-untyped-def]
+    """Fill G (6, 12V) and the jaws' contact frames R (4, 3, 3) for one pair's patch points (4, V, 3)
+    and jaw normals (4, 3); the frames are exactly grasp_map.contact_frames'."""
+    nv = points.shape[1]
     for i in range(4):
         n0 = normals[i, 0]
         n1 = normals[i, 1]
@@ -49,20 +67,21 @@ def pair_grasp_map(contacts, normals, com, G, R):  # type: ignore[no-untyped-def
         R[i, 0, 2] = n0
         R[i, 1, 2] = n1
         R[i, 2, 2] = n2
-        r0 = contacts[i, 0] - com[0]
-        r1 = contacts[i, 1] - com[1]
-        r2 = contacts[i, 2] - com[2]
-        for c in range(3):
-            x = R[i, 0, c]
-            y = R[i, 1, c]
-            z = R[i, 2, c]
-            G[0, 3 * i + c] = x
-            G[1, 3 * i + c] = y
-            G[2, 3 * i + c] = z
-            G[3, 3 * i + c] = r1 * z - r2 * y
-            G[4, 3 * i + c] = r2 * x - r0 * z
-            G[5, 3 * i + c] = r0 * y - r1 * x
-
+        for v in range(nv):
+            r0 = points[i, v, 0] - com[0]
+            r1 = points[i, v, 1] - com[1]
+            r2 = points[i, v, 2] - com[2]
+            col = 3 * (i * nv + v)
+            for c in range(3):
+                x = R[i, 0, c]
+                y = R[i, 1, c]
+                z = R[i, 2, c]
+                G[0, col + c] = x
+                G[1, col + c] = y
+                G[2, col + c] = z
+                G[3, col + c] = r1 * z - r2 * y
+                G[4, col + c] = r2 * x - r0 * z
+                G[5, col + c] = r0 * y - r1 * x
 
 
 @nb.njit(cache=True, inline="always")
@@ -77,20 +96,135 @@ def cone_projection_norm(x: float, y: float, z: float, mu: float) -> float:
 
 
 @nb.njit(cache=True)
-def support(G, u, mu, fmax):  # type: ignore[no-untyped-def]
-    """σ_K(−Gᵀu) = max over f ∈ K of −uᵀG f = fmax Σ_i ‖Π_Ci(−G_iᵀ u)‖, for G (6, 12), u (6,).
+def support(G, u, mu, fmax, mode):  # type: ignore[no-untyped-def]
+    """σ_K(−Gᵀu) = max over f ∈ K of −uᵀG f = Σ_j σ_Kj(−G_jᵀ u), for G (6, 12V), u (6,).
 
-    K is the product of the four friction cones ∩ fmax balls; for a closed convex cone C,
-    max over {f ∈ C, ‖f‖ ≤ fmax} of cᵀf is fmax·‖Π_C(c)‖ (Moreau).
+    NORMAL: a jaw's normal force F is best put on its best point (the maximum of a linear function
+    over {Σ_v f_n,v ≤ F}, each f_t,v up to μ f_n,v), so σ_Kj(c) = F·max(0, max_v μ‖c_t,v‖ + c_n,v).
+    NORM: for a closed convex cone C the maximum over {f ∈ C, ‖f‖ ≤ F} is F·‖Π_C(c)‖ (Moreau).
     """
+    nv = G.shape[1] // 12
     total = 0.0
-    for i in range(4):
-        c0 = 0.0
-        c1 = 0.0
-        c2 = 0.0
-        for a in range(6):
-            c0 -= G[a, 3 * i] * u[a]
-            c1 -= G[a, 3 * i + 1] * u[a]
-            c2 -= G[a, 3 * i + 2] * u[a]
-        total += cone_projection_norm(c0, c1, c2, mu)
-    return fmax * total
+    for j in range(4):
+        best = 0.0
+        for v in range(nv):
+            col = 3 * (j * nv + v)
+            c0 = 0.0
+            c1 = 0.0
+            c2 = 0.0
+            for a in range(6):
+                c0 -= G[a, col] * u[a]
+                c1 -= G[a, col + 1] * u[a]
+                c2 -= G[a, col + 2] * u[a]
+            if mode == NORMAL:
+                val = mu * np.sqrt(c0 * c0 + c1 * c1) + c2
+                if val > best:
+                    best = val
+            else:
+                total += fmax * cone_projection_norm(c0, c1, c2, mu)
+        total += fmax * best
+    return total
+
+
+@nb.njit(cache=True, inline="always")
+def _cone_z(s: float, z: float, mu: float) -> float:
+    """The normal component of the projection of (s, z) (s = ‖f_t‖) onto the friction cone."""
+    if s <= mu * z:
+        return z
+    if mu * s <= -z:
+        return 0.0
+    return (mu * s + z) / (1.0 + mu * mu)
+
+
+@nb.njit(cache=True, inline="always")
+def _project_cone(f, base, mu, shift):  # type: ignore[no-untyped-def]
+    """In place: f[base:base+3] − shift·e_n projected onto the friction cone."""
+    x = f[base]
+    y = f[base + 1]
+    z = f[base + 2] - shift
+    s = np.sqrt(x * x + y * y)
+    if s <= mu * z:
+        f[base + 2] = z
+        return
+    if mu * s <= -z:
+        f[base] = 0.0
+        f[base + 1] = 0.0
+        f[base + 2] = 0.0
+        return
+    a = (mu * s + z) / (1.0 + mu * mu)
+    scale = mu * a / s
+    f[base] = x * scale
+    f[base + 1] = y * scale
+    f[base + 2] = a
+
+
+@nb.njit(cache=True)
+def project_jaw(f, base, nv, mu, fmax, mode, lam_buf):  # type: ignore[no-untyped-def]
+    """In place: the Euclidean projection of a jaw's forces f[base : base + 3·nv] onto its force set.
+
+    NORMAL: min Σ_v ½‖x_v − f_v‖² over x_v in the cone with Σ_v x_n,v ≤ F. With the multiplier λ ≥ 0
+    of the sum, x_v = Π_C(f_v − λ e_n); the sum of the normal parts is piecewise linear and
+    decreasing in λ (each point: slope −1 inside the cone, −1/(1 + μ²) on its surface, 0 at the
+    apex, with breakpoints z − s/μ and z + μ s), so the λ that makes it F is found exactly from the
+    sorted breakpoints. For nv = 1 this is the projection onto the truncated cone.
+    NORM: per point, onto the cone, then radially onto the ball (exact: the cone is a cone).
+    lam_buf (≥ 2·nv) is scratch.
+    """
+    if mode != NORMAL:
+        for v in range(nv):
+            o = base + 3 * v
+            _project_cone(f, o, mu, 0.0)
+            n = np.sqrt(f[o] * f[o] + f[o + 1] * f[o + 1] + f[o + 2] * f[o + 2])
+            if n > fmax:
+                c = fmax / n
+                f[o] *= c
+                f[o + 1] *= c
+                f[o + 2] *= c
+        return
+    total = 0.0
+    for v in range(nv):
+        o = base + 3 * v
+        total += _cone_z(np.sqrt(f[o] * f[o] + f[o + 1] * f[o + 1]), f[o + 2], mu)
+    lam = 0.0
+    if total > fmax:
+        # breakpoints of Σ_v z_v(λ) − F, sorted; it is > 0 at λ = 0 and 0 − F < 0 beyond the last one
+        m = 0
+        for v in range(nv):
+            o = base + 3 * v
+            s = np.sqrt(f[o] * f[o] + f[o + 1] * f[o + 1])
+            z = f[o + 2]
+            b1 = z - s / mu
+            b2 = z + mu * s
+            if b1 > 0.0:
+                lam_buf[m] = b1
+                m += 1
+            if b2 > 0.0:
+                lam_buf[m] = b2
+                m += 1
+        for i in range(1, m):  # insertion sort: m ≤ 2·nv
+            key = lam_buf[i]
+            k = i - 1
+            while k >= 0 and lam_buf[k] > key:
+                lam_buf[k + 1] = lam_buf[k]
+                k -= 1
+            lam_buf[k + 1] = key
+        lo = 0.0
+        g_lo = total - fmax
+        lam = -1.0
+        for i in range(m):
+            hi = lam_buf[i]
+            if hi <= lo:
+                continue
+            g_hi = -fmax
+            for v in range(nv):
+                o = base + 3 * v
+                g_hi += _cone_z(np.sqrt(f[o] * f[o] + f[o + 1] * f[o + 1]), f[o + 2] - hi, mu)
+            if g_hi <= 0.0:
+                lam = lo + (hi - lo) * g_lo / (g_lo - g_hi)  # linear on [lo, hi]
+                break
+            lo = hi
+            g_lo = g_hi
+        if lam < 0.0:  # not reached (the sum is 0 beyond the last breakpoint); kept for safety
+            lam = lo
+    for v in range(nv):
+        _project_cone(f, base + 3 * v, mu, lam)

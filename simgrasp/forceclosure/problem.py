@@ -2,9 +2,11 @@
 
 For each pair with contacts p (4, 3) and inward normals n (4, 3), solve
 
-    minimise ‖G f + w_ext‖   s.t.   ‖(f_ix, f_iy)‖ ≤ μ f_iz,  ‖f_i‖ ≤ fmax   (i = 1..4)
+    minimise ‖G f + w_ext‖   s.t.   ‖(f_ix, f_iy)‖ ≤ μ f_iz,  f_iz ≤ F   (i = 1..4)
 
-with G (6, 12) about the centre of mass and w_ext = k·m·g·ĝ. A pair passes when rank(G) = 6,
+with G (6, 12) about the centre of mass and w_ext = k·m·g·ĝ. F is the gripper's squeeze force:
+each jaw presses with at most F along its normal, and friction comes on top (force limit
+"normal"); the force limit "norm" caps ‖f_i‖ ≤ F instead. A pair passes when rank(G) = 6,
 the solver's outcome is trustworthy and loss < eps. `quality` is k*, the largest multiple of the
 object's weight along ĝ that the contacts can hold (0 when rank(G) < 6).
 """
@@ -43,12 +45,20 @@ class FCProblem:
     wrench: NDArray[np.float64]  # (6,) k·m·g·ĝ
     unit_wrench: NDArray[np.float64]  # (6,) m·g·ĝ, one weight, for quality
     mu: float
-    fmax: float
+    fmax: float  # N, the force limit F of each contact
     eps: float
     rank_tol: float
+    force_limit: str = "normal"  # "normal": the jaw's normal force ≤ F; "norm": ‖f‖ ≤ F (both with ‖f_t‖ ≤ μ f_n)
+    patches: NDArray[np.float64] | None = None  # (M, 4, V, 3) each jaw's patch points; None: point contacts
 
     def __len__(self) -> int:
         return int(self.contacts.shape[0])
+
+    def points(self) -> NDArray[np.float64]:
+        """(M, 4, V, 3): the points each jaw's force acts at (V = 1 for point contacts)."""
+        if self.patches is None:
+            return self.contacts[:, :, None, :]
+        return self.patches
 
 
 @dataclass(frozen=True)
@@ -67,7 +77,21 @@ class FCResult:
 
 
 def make_problem(contacts: NDArray[np.float64], normals: NDArray[np.float64], com: NDArray[np.float64],
-                 mass: float, gravity_dir: NDArray[np.float64], mu: float, cfg: ForceClosureConfig) -> FCProblem:
+                 mass: float, gravity_dir: NDArray[np.float64], mu: float, cfg: ForceClosureConfig,
+                 fmax: float | None = None, patches: NDArray[np.float64] | None = None) -> FCProblem:
+    """The problem for M pairs. fmax: the force limit F (N), the gripper's squeeze force
+    (`simgrasp.gripper.geometry.squeeze_force`); without it, `cfg.fmax`, which must then be set.
+    patches (M, 4, V, 3): each jaw's patch points (the pad model); None: the contacts are points.
+    The "norm" limit is a point-contact limit: with it the patches are not used."""
+    force = fmax if fmax is not None else cfg.fmax
+    if force is None:
+        raise ValueError("make_problem needs the force limit: pass fmax (the gripper's squeeze force) or set cfg.fmax")
+    m = np.asarray(contacts).reshape(-1, 4, 3).shape[0]
+    if patches is not None and cfg.force_limit == "normal":
+        arr = np.asarray(patches, dtype=np.float64)
+        patches = np.ascontiguousarray(arr.reshape(m, 4, arr.shape[-2] if arr.ndim == 4 else 1, 3))
+    else:
+        patches = None
     return FCProblem(
         contacts=np.asarray(contacts, dtype=np.float64).reshape(-1, 4, 3),
         normals=np.asarray(normals, dtype=np.float64).reshape(-1, 4, 3),
@@ -75,16 +99,23 @@ def make_problem(contacts: NDArray[np.float64], normals: NDArray[np.float64], co
         wrench=external_wrench(mass, gravity_dir, cfg.k, cfg.g),
         unit_wrench=external_wrench(mass, gravity_dir, 1.0, cfg.g),
         mu=mu,
-        fmax=cfg.fmax,
+        fmax=float(force),
         eps=cfg.eps,
         rank_tol=cfg.rank_tol,
+        force_limit=cfg.force_limit,
+        patches=patches,
     )
 
 
 def problem_matrices(problem: FCProblem) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
-    """G (M, 6, 12), contact frames (M, 4, 3, 3) and rank(G) (M,)."""
-    grasp, frames = grasp_matrix(problem.contacts, problem.normals, problem.com)
-    return grasp, frames, grasp_rank(grasp, problem.rank_tol)
+    """G (M, 6, 12V), the jaws' contact frames (M, 4, 3, 3) and rank(G) (M,).
+
+    Columns 3(jV + v) .. +2 of G belong to patch point v of jaw j, in jaw j's frame."""
+    pts = problem.points()
+    m, _, nv, _ = pts.shape
+    normals = np.repeat(problem.normals[:, :, None, :], nv, axis=2).reshape(m, 4 * nv, 3)
+    grasp, frames = grasp_matrix(pts.reshape(m, 4 * nv, 3), normals, problem.com)
+    return grasp, frames.reshape(m, 4, nv, 3, 3)[:, :, 0], grasp_rank(grasp, problem.rank_tol)
 
 
 def decide(problem: FCProblem, rank: NDArray[np.int64], status: NDArray[np.uint8],

@@ -64,10 +64,11 @@ class Mass:
 
 @dataclass(frozen=True)
 class Actuator:
-    force_limit: float  # N, ±force_limit per finger
-    kp: float  # N/m
-    damping: float  # N s/m
-    armature: float  # kg
+    squeeze_force: float  # N, F: each jaw's normal force when the gripper squeezes
+    kp: float  # N/m, position gain on the opening (q1 + q2)
+    kv: float  # N s/m, velocity gain on the opening
+    damping: float  # N s/m, per finger joint
+    armature: float  # kg, per finger joint
 
 
 @dataclass(frozen=True)
@@ -163,12 +164,13 @@ def check_gripper(g: GripperGeometry, source: str) -> None:
         "palm.width": g.palm.width, "palm.depth": g.palm.depth, "palm.height": g.palm.height,
         "wrist.length": g.wrist.length, "wrist.radius": g.wrist.radius,
         "mass.base": g.mass.base, "mass.finger": g.mass.finger,
-        "actuator.force_limit": g.actuator.force_limit, "actuator.kp": g.actuator.kp,
+        "actuator.squeeze_force": g.actuator.squeeze_force, "actuator.kp": g.actuator.kp,
     }
     for key, value in positive.items():
         if not value > 0:
             raise InputError(source, f"'{key}' must be > 0, got {value}")
-    for key, value in {"actuator.damping": g.actuator.damping, "actuator.armature": g.actuator.armature}.items():
+    for key, value in {"actuator.kv": g.actuator.kv, "actuator.damping": g.actuator.damping,
+                       "actuator.armature": g.actuator.armature}.items():
         if value < 0:
             raise InputError(source, f"'{key}' must be >= 0, got {value}")
     if not g.name or not g.name.replace("_", "").replace("-", "").isalnum():
@@ -195,3 +197,11 @@ def gripper_for(model: str, max_width: float, source: str = "<config>") -> Gripp
         raise InputError(source, f"'gripper.max_width' ({max_width}) exceeds the maximum opening "
                          f"{gripper.max_opening} of gripper '{gripper.name}' ({gripper.source})")
     return gripper
+
+
+def squeeze_force(gripper: GripperGeometry, override: float | None = None) -> float:
+    """F (N): the force each jaw squeezes with, the analytic force limit and the simulated actuator's.
+
+    The gripper's own `actuator.squeeze_force`, unless the config overrides it (`force_closure.fmax`).
+    """
+    return float(override) if override is not None else float(gripper.actuator.squeeze_force)

@@ -14,9 +14,13 @@ Layout, following MuJoCo Menagerie's conventions:
 - bodies ``finger_1`` (−y, jaw 1) and ``finger_2`` (+y, jaw 2) on the palm's front face, each on a
   slide joint whose position q ∈ [0, max_opening/2] is the distance of its jaw face from the
   mid-plane, so the opening is q1 + q2; the two fingers do not collide with each other;
-- one position actuator per finger, force range ±force_limit, control range
-  [−max_opening/2, max_opening/2]: the lowest control squeezes at the force limit; the joint
-  limits are stiff (`LIMIT_SOLREF`, `LIMIT_SOLIMP`).
+- the fingers are coupled as a rack and pinion couples them: a joint equality ``coupling`` keeps
+  q2 = q1 (stiff: `COUPLING_SOLREF`, `COUPLING_SOLIMP`), so the jaws stay symmetric about the
+  mid-plane whatever pushes on one of them;
+- one squeeze actuator, ``squeeze``: a position servo (kp, kv) on the fixed tendon ``opening`` =
+  q1 + q2, force range ±squeeze_force, control range [−max_opening, max_opening]. A tendon force
+  −F puts −F on each finger joint, so each jaw presses with F; a target below the object's width
+  by more than F/kp squeezes at exactly F. The joint limits are stiff (`LIMIT_SOLREF`, `LIMIT_SOLIMP`).
 
 Attach copies into a scene with ``MjSpec.attach`` and a prefix (``left/``, ``right/``); the model
 sets no global options, so the scene's own apply. Inertias are those of solid boxes: the palm's
@@ -37,6 +41,10 @@ from simgrasp.gripper.geometry import GripperGeometry, gripper_path, grippers_di
 # closed instead of the default soft limit's centimetres (timeconst 5 ms needs timestep <= 2.5 ms).
 LIMIT_SOLREF = "0.005 1"
 LIMIT_SOLIMP = "0.95 0.99 0.001"
+# The finger coupling q2 = q1: as stiff as the timestep allows (timeconst ≥ 2 timesteps at 2 ms), with
+# impedance 0.999, so a 60 N difference between the jaws opens under 0.1 mm of asymmetry.
+COUPLING_SOLREF = "0.004 1"
+COUPLING_SOLIMP = "0.999 0.9999 0.0001"
 
 
 def _fmt(*values: float) -> str:
@@ -62,8 +70,9 @@ def gripper_mjcf(g: GripperGeometry) -> str:
     main = _el(defaults, "default", class_=g.name)
     _el(main, "joint", type="slide", damping=_fmt(g.actuator.damping), armature=_fmt(g.actuator.armature),
         range=_fmt(0.0, half_open), solreflimit=LIMIT_SOLREF, solimplimit=LIMIT_SOLIMP)
-    _el(main, "position", kp=_fmt(g.actuator.kp), ctrlrange=_fmt(-half_open, half_open),
-        forcerange=_fmt(-g.actuator.force_limit, g.actuator.force_limit))
+    _el(main, "position", kp=_fmt(g.actuator.kp), kv=_fmt(g.actuator.kv),
+        ctrlrange=_fmt(-g.max_opening, g.max_opening),
+        forcerange=_fmt(-g.actuator.squeeze_force, g.actuator.squeeze_force))
     visual = _el(main, "default", class_="visual")
     _el(visual, "geom", contype="0", conaffinity="0", group="2", rgba="0.25 0.25 0.28 1")
     collision = _el(main, "default", class_="collision")
@@ -95,9 +104,15 @@ def gripper_mjcf(g: GripperGeometry) -> str:
 
     contact = _el(root, "contact")
     _el(contact, "exclude", body1="finger_1", body2="finger_2")
-    actuators = _el(root, "actuator")
+    tendon = _el(root, "tendon")
+    opening = _el(tendon, "fixed", name="opening")
     for name in ("finger_1", "finger_2"):
-        _el(actuators, "position", name=name, class_=g.name, joint=name)
+        _el(opening, "joint", joint=name, coef="1")
+    equality = _el(root, "equality")
+    _el(equality, "joint", name="coupling", joint1="finger_2", joint2="finger_1", polycoef="0 1 0 0 0",
+        solref=COUPLING_SOLREF, solimp=COUPLING_SOLIMP)
+    actuators = _el(root, "actuator")
+    _el(actuators, "position", name="squeeze", class_=g.name, tendon="opening")
 
     ET.indent(root, space="  ")
     header = (f"<!-- {g.name}: generated from gripper.yaml by `python -m simgrasp.gripper.mjcf {g.name}`;"

@@ -24,15 +24,50 @@ from simgrasp.config import Config, config_from_dict
 from simgrasp.errors import InputError
 from simgrasp.fileio.atomic import atomic_output
 from simgrasp.grasps.array import Grasps
-from simgrasp.gripper.geometry import GripperGeometry, gripper_for
+from simgrasp.gripper.geometry import GripperGeometry, gripper_for, squeeze_force
 from simgrasp.objects.model import load_mesh
 from simgrasp.sim.decomposition import convex_parts
 from simgrasp.sim.scene import SimObject, build_scene
-from simgrasp.sim.trial import HELD, SIM_ERROR, TrialResult, run_trial
+from simgrasp.sim.trial import DROPPED, HELD, OUTCOME_NAMES, PUSHED, SIM_ERROR, SUPPORTED, TrialResult, run_trial
 
 NOT_RUN = -1
+# the code table of /pairs/sim/outcome (its attribute `outcome_codes`); codes 0-2 never change meaning
+OUTCOME_CODES = {NOT_RUN: "not run", **OUTCOME_NAMES}
 FIGURES = ("slip_close_translation", "slip_close_rotation", "slip_shake_translation", "slip_shake_rotation",
-           "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time")
+           "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time",
+           "close_penetration", "squeeze_penetration", "pad_contact_distance", "peak_acceleration",
+           "support_fraction", "close_time", "approach_motion", "pad_contact_centroid", "centre_shift",
+           "pad_patch_distance")
+OUTCOME_TABLE = ", ".join(f"{code} {name}" for code, name in sorted(OUTCOME_CODES.items()))
+FIGURE_SHAPES = {"pad_contact_distance": (4,), "pad_contact_centroid": (4, 3), "centre_shift": (2,),
+                 "pad_patch_distance": (4,)}  # per pair; every other figure is one number per pair
+# units and frame of each /pairs/sim dataset (their `units` and `meaning` attributes)
+FIGURE_UNITS = {
+    "slip_close_translation": ("m", "the object's motion while the grippers close (world frame; they stand still)"),
+    "slip_close_rotation": ("rad", "the object's rotation while the grippers close"),
+    "slip_shake_translation": ("m", "the largest slip under load: a gripper's analytic contact point moving in its frame"),
+    "slip_shake_rotation": ("rad", "the largest rotation of the object relative to a gripper under load"),
+    "final_slip_translation": ("m", "that slip at the end, which decides dropped"),
+    "final_slip_rotation": ("rad", "that rotation at the end, which decides dropped"),
+    "time_contact_lost": ("s", "from the start of the load until a gripper stopped gripping (both pads); NaN if never"),
+    "peak_penetration": ("m", "the deepest object-gripper contact once the squeeze has settled (under load)"),
+    "sim_time": ("s", "time simulated"),
+    "close_penetration": ("m", "the deepest object-gripper contact while closing"),
+    "squeeze_penetration": ("m", "the deepest pad contact when the squeeze has settled, before the load"),
+    "pad_contact_distance": ("m", "(M, 4) each pad's force-weighted contact centroid to its analytic contact "
+                                  "(/pairs/contacts order), object frame, when the squeeze has settled; NaN: no contact"),
+    "peak_acceleration": ("m/s^2", "the object's largest centre-of-mass acceleration under load, world frame, "
+                                   "10 ms means, gravity excluded"),
+    "support_fraction": ("1", "mean share of the load k m g carried by palm, wrist or fingertip contacts under load"),
+    "close_time": ("s", "how long closing took: approach of the jaws, squeeze ramp, settling"),
+    "approach_motion": ("m", "the object's motion while the grippers approach, before closing (a collision)"),
+    "pad_patch_distance": ("m", "(M, 4) each pad's force-weighted contact centroid to its jaw's analytic contact "
+                                "patch (the hull of /pairs/patches), object frame; 0 inside the patch"),
+    "centre_shift": ("m", "(M, 2) how far each gripper was moved along its closing axis to close centred on its "
+                          "two analytic contacts (left, right)"),
+    "pad_contact_centroid": ("m", "(M, 4, 3) each pad's force-weighted contact centroid, object frame, when the "
+                                  "squeeze has settled; NaN: no contact"),
+}
 BATCH = 8  # pairs per worker task at most (each task builds the scene once)
 
 
@@ -45,6 +80,8 @@ class SimInput:
     index: NDArray[np.int32]  # (M, 2)
     passed: NDArray[np.bool_]  # (M,)
     world_T_object: NDArray[np.float64]  # (4, 4), gravity along world −z
+    contacts: NDArray[np.float64] | None = None  # (M, 4, 3) the analytic contacts, object frame
+    patches: NDArray[np.float64] | None = None  # (M, 4, V, 3) the jaws' analytic contact patches
 
 
 @dataclass(frozen=True)
@@ -80,6 +117,8 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
             grasps = Grasps(np.asarray(h5["grasps"][()], dtype=np.float64).reshape(-1, 17))
             index = np.asarray(h5["pairs/index"][()]).reshape(-1, 2)
             passed = np.asarray(h5["pairs/fc/passed"][()], dtype=bool).reshape(-1)
+            contacts = np.asarray(h5["pairs/contacts"][()], dtype=np.float64).reshape(-1, 4, 3)
+            patches = np.asarray(h5["pairs/patches"][()], dtype=np.float64) if "pairs/patches" in h5 else None
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
     check_sim_input(path, mass, com, inertia, friction, gravity, world, grasps, index, passed)
@@ -90,7 +129,12 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
     else:  # a scene object: only the rotation matters, the object starts at the world origin
         world = world.copy()
         world[:3, 3] = 0.0
-    return SimInput(SimObject(parts, mass, com, inertia, friction), grasps, index.astype(np.int32), passed, world)
+    if len(contacts) != len(index):
+        raise InputError(path, f"/pairs/contacts has {len(contacts)} rows, /pairs/index {len(index)}")
+    if patches is not None and (patches.ndim != 4 or patches.shape[:2] != (len(index), 4) or patches.shape[3] != 3):
+        raise InputError(path, f"/pairs/patches must be (M, 4, V, 3) with M = {len(index)}, got {patches.shape}")
+    return SimInput(SimObject(parts, mass, com, inertia, friction), grasps, index.astype(np.int32), passed, world,
+                    contacts, patches)
 
 
 def check_sim_input(path: Path, mass: float, com: NDArray[np.float64], inertia: NDArray[np.float64], friction: float,
@@ -132,7 +176,7 @@ def stored_config(path: Path) -> Config:
 
 
 def sim_config(path: Path, given: Config | None) -> Config:
-    """The file's own config, or the given one when it agrees on the gripper and the force cap."""
+    """The file's own config, or the given one when it agrees on the gripper and the force limit."""
     if not path.is_file():
         raise InputError(path, "dataset file not found")
     stored = stored_config(path)
@@ -141,8 +185,10 @@ def sim_config(path: Path, given: Config | None) -> Config:
     if given.gripper.model != stored.gripper.model:
         raise InputError(path, f"made with gripper '{stored.gripper.model}', the config names '{given.gripper.model}'")
     if given.force_closure.fmax != stored.force_closure.fmax:
-        raise InputError(path, f"made with force_closure.fmax {stored.force_closure.fmax} N, "
-                               f"the config has {given.force_closure.fmax} N")
+        def show(v: float | None) -> str:
+            return "null (the gripper's squeeze force)" if v is None else f"{v} N"
+        raise InputError(path, f"made with force_closure.fmax {show(stored.force_closure.fmax)}, "
+                               f"the config has {show(given.force_closure.fmax)}")
     return given
 
 
@@ -183,15 +229,16 @@ def select_pairs(passed: NDArray[np.bool_], select: str, cfg: Config) -> NDArray
 
 
 def _trial_batch(args: tuple) -> list[tuple[int, TrialResult]]:  # type: ignore[type-arg]
-    obj, grasps_arr, index, world, gripper, cfg, pairs, record_dir = args
-    model, scene = build_scene(obj, gripper, cfg.sim, cfg.force_closure.fmax,
+    obj, grasps_arr, index, contacts, patches, world, gripper, cfg, pairs, record_dir = args
+    model, scene = build_scene(obj, gripper, cfg.sim, squeeze_force(gripper, cfg.force_closure.fmax),
                                table_height(obj, world) if cfg.sim.table else None)
     out = []
     for p in pairs:
         rows = Grasps(grasps_arr[index[p]])
         try:
             result = run_trial(model, scene, rows, world, gripper, cfg.sim, record=record_dir is not None,
-                               g=cfg.force_closure.g)
+                               g=cfg.force_closure.g, contacts=None if contacts is None else contacts[p],
+                               load_factor=cfg.force_closure.k, patches=None if patches is None else patches[p])
         except Exception as exc:  # a simulator failure is recorded as a sim error, never a pass
             result = TrialResult(SIM_ERROR, *([np.nan] * 8), 0.0, f"{type(exc).__name__}: {exc}", None)
         if record_dir is not None and result.trajectory is not None:
@@ -210,21 +257,23 @@ def write_trajectory(path: Path, result: TrialResult) -> None:
     tr = result.trajectory
     assert tr is not None
     path.parent.mkdir(parents=True, exist_ok=True)
+    extra = {name: getattr(tr, name) for name in ("contact_part", "squeeze_force") if getattr(tr, name) is not None}
     np.savez_compressed(path, time=tr.time, object_pose=tr.object_pose, base_pose=tr.base_pose, fingers=tr.fingers,
                         contact_count=tr.contact_count, contact_pos=tr.contact_pos, contact_force=tr.contact_force,
-                        phase=tr.phase, outcome=np.int8(result.outcome))
+                        phase=tr.phase, outcome=np.int8(result.outcome), **extra)
 
 
 def run_sim(inp: SimInput, selected: NDArray[np.int64], cfg: Config, gripper: GripperGeometry,
             record_dir: Path | None = None, progress: bool = True) -> SimSummary:
     m = len(inp.index)
     outcome = np.full(m, NOT_RUN, dtype=np.int8)
-    figures = {name: np.full(m, np.nan) for name in FIGURES}
+    figures = {name: np.full((m, *FIGURE_SHAPES.get(name, ())), np.nan) for name in FIGURES}
     errors: dict[int, str] = {}
     workers = cfg.sim.workers or os.cpu_count() or 1
     size = max(1, min(BATCH, -(-len(selected) // workers)))
     batches = [selected[i : i + size] for i in range(0, len(selected), size)]
-    tasks = [(inp.obj, inp.grasps.array, inp.index, inp.world_T_object, gripper, cfg, b, record_dir) for b in batches]
+    tasks = [(inp.obj, inp.grasps.array, inp.index, inp.contacts, inp.patches, inp.world_T_object, gripper, cfg, b,
+              record_dir) for b in batches]
     bar = tqdm(total=len(selected), desc="sim trials", unit="trial", disable=not progress)
 
     def take(results: list[tuple[int, TrialResult]]) -> None:
@@ -255,16 +304,22 @@ def write_sim(path: Path, summary: SimSummary) -> None:
             if "pairs/sim" in h5:
                 del h5["pairs/sim"]
             g = h5.create_group("pairs/sim")
-            g.create_dataset("outcome", data=summary.outcome)
+            out = g.create_dataset("outcome", data=summary.outcome)
+            out.attrs["outcome_codes"] = OUTCOME_TABLE
             for name, values in summary.figures.items():
-                g.create_dataset(name, data=values)
-            g.attrs["outcome_codes"] = "-1 not run, 0 dropped, 1 held, 2 sim error"
+                d = g.create_dataset(name, data=values)
+                units, meaning = FIGURE_UNITS[name]
+                d.attrs["units"] = units
+                d.attrs["meaning"] = meaning
+            g.attrs["outcome_codes"] = OUTCOME_TABLE
             stats = h5.require_group("stats")
             run = summary.outcome != NOT_RUN
             stats.attrs["sim_run"] = int(run.sum())
             stats.attrs["sim_held"] = int((summary.outcome == HELD).sum())
-            stats.attrs["sim_dropped"] = int((summary.outcome == 0).sum())
+            stats.attrs["sim_dropped"] = int((summary.outcome == DROPPED).sum())
             stats.attrs["sim_error"] = int((summary.outcome == SIM_ERROR).sum())
+            stats.attrs["sim_supported"] = int((summary.outcome == SUPPORTED).sum())
+            stats.attrs["sim_pushed"] = int((summary.outcome == PUSHED).sum())
 
 
 def simulate_file(path: str | Path, cfg: Config | None = None, select: str = "passing",
@@ -272,7 +327,7 @@ def simulate_file(path: str | Path, cfg: Config | None = None, select: str = "pa
     """Simulate the selected pairs of a dataset file and store the outcomes in it.
 
     Without `cfg` the file's own stored config is used; a given config must agree with it on the
-    gripper and on force_closure.fmax, which the simulated fingers squeeze with.
+    gripper and on force_closure.fmax (the squeeze force F the simulated grippers squeeze with).
     """
     path = Path(path)
     cfg = sim_config(path, cfg)
@@ -290,7 +345,8 @@ def sim_summary_lines(path: Path, summary: SimSummary) -> list[str]:
     """A short human summary: counts per outcome, and agreement with the analytic label."""
     out = summary.outcome[summary.selected]
     lines = [f"simulated {len(out)} pairs of {path}: held {int((out == HELD).sum())}, "
-             f"dropped {int((out == 0).sum())}, sim error {int((out == SIM_ERROR).sum())}"]
+             f"dropped {int((out == DROPPED).sum())}, supported {int((out == SUPPORTED).sum())}, "
+             f"pushed {int((out == PUSHED).sum())}, sim error {int((out == SIM_ERROR).sum())}"]
     for p, err in list(summary.errors.items())[:3]:
         lines.append(f"  pair {p}: {err}")
     return lines

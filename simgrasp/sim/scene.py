@@ -4,10 +4,15 @@ One model per object: a free body made of the object's CoACD hulls, carrying the
 mass, centre of mass and inertia (not the hulls' default density), and two instances of the
 gripper MJCF attached as `left/` and `right/`. Each gripper base has a free joint welded to a
 mocap body, so the trial moves the mocap bodies and the grippers follow; the grippers are
-gravity-compensated, so only the object carries the (10 g) load. The pads' friction is μ, cones
-are elliptic and the pad contacts use condim 3, the point-contact-with-friction model of the
-analytic check. The same compiled model serves every pair of the object: a trial only sets the
-mocap poses and the initial joint positions.
+gravity-compensated, so only the object carries the (10 g) load.
+
+Each gripper has coupled fingers (q2 = q1) and one squeeze actuator on the opening, whose force
+range is ±F, the same F as the analytic force limit (`simgrasp.gripper.geometry.squeeze_force`).
+Every gripper geom that can touch the object (pads, palm, wrist) has the object's friction μ and
+the gripper's pad priority, so MuJoCo's contact mixing gives μ at every contact; cones are
+elliptic and contacts use condim 3, the point-contact-with-friction model of the analytic check.
+The same compiled model serves every pair of the object: a trial only sets the mocap poses and
+the initial joint positions.
 """
 
 from __future__ import annotations
@@ -51,8 +56,10 @@ class SceneIndex:
     base_qpos: tuple[int, int]
     mocap: tuple[int, int]  # mocap indices (model.body_mocapid)
     finger_qpos: NDArray[np.int64]  # (2, 2): [side, finger]
-    actuators: NDArray[np.int64]  # (2, 2): [side, finger]
+    finger_dofs: NDArray[np.int64]  # (2, 2): [side, finger]
+    actuators: NDArray[np.int64]  # (2,): each gripper's squeeze actuator
     gripper_geoms: tuple[NDArray[np.int64], NDArray[np.int64]]  # collision geoms of each gripper
+    pad_geoms: NDArray[np.int64]  # (2, 2): [side, finger], the finger boxes whose inner faces are the jaws
     table_geom: int  # -1 without a table
 
 
@@ -65,12 +72,13 @@ def principal_inertia(inertia: NDArray[np.float64]) -> tuple[NDArray[np.float64]
     return np.maximum(values, 1e-12), np.array([xyzw[3], xyzw[0], xyzw[1], xyzw[2]])
 
 
-def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig, fmax: float,
+def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig, squeeze_force: float,
                 table_height: float | None = None) -> tuple[mujoco.MjModel, SceneIndex]:
     """Compile the two-gripper scene for one object (object frame = world frame at the start).
 
-    The finger actuators' force range is ±fmax, the analytic check's force cap, whatever the
-    gripper file says, so that both checks test the same claim.
+    Each squeeze actuator's force range is ±squeeze_force, the analytic check's force limit F
+    (`simgrasp.gripper.geometry.squeeze_force`: the gripper's own unless the config overrides it),
+    so that both checks test the same claim.
     """
     spec = mujoco.MjSpec()
     spec.modelname = "simgrasp_trial"
@@ -118,11 +126,13 @@ def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig, fmax: 
             b.gravcomp = 1.0
     for actuator in spec.actuators:
         actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        actuator.forcerange = [-fmax, fmax]
+        actuator.forcerange = [-squeeze_force, squeeze_force]
     for g in spec.geoms:
-        if g.name.endswith("_pad"):
+        # every gripper geom that collides (pads, palm, wrist): the object's μ, not MuJoCo's default 1
+        if g.name.startswith(SIDES) and (g.contype or g.conaffinity):
             g.condim = CONDIM_POINT_CONTACT
             g.friction = [obj.friction, 0.005, 0.0001]
+            g.priority = gripper.pads.priority
             g.solref = list(cfg.contact_solref)
     model = spec.compile()
     return model, _index(model, table_height is not None)
@@ -148,8 +158,10 @@ def _index(model: mujoco.MjModel, has_table: bool) -> SceneIndex:
         base_qpos=tuple(int(model.joint(f"{s}/base").qposadr[0]) for s in SIDES),  # type: ignore[arg-type]
         mocap=tuple(int(model.body_mocapid[model.body(f"{s}/mocap").id]) for s in SIDES),  # type: ignore[arg-type]
         finger_qpos=np.array([[model.joint(f"{s}/finger_{k}").qposadr[0] for k in (1, 2)] for s in SIDES]),
-        actuators=np.array([[model.actuator(f"{s}/finger_{k}").id for k in (1, 2)] for s in SIDES]),
+        finger_dofs=np.array([[model.joint(f"{s}/finger_{k}").dofadr[0] for k in (1, 2)] for s in SIDES]),
+        actuators=np.array([model.actuator(f"{s}/squeeze").id for s in SIDES]),
         gripper_geoms=(subtree_geoms(bases[0]), subtree_geoms(bases[1])),
+        pad_geoms=np.array([[model.geom(f"{s}/finger_{k}_pad").id for k in (1, 2)] for s in SIDES]),
         table_geom=model.geom("table").id if has_table else -1,
     )
 

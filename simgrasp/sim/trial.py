@@ -1,26 +1,42 @@
 """One dynamic trial: two grippers approach, close, the load becomes 10 g, they lift and shake.
 
-Protocol (all durations and amplitudes in `SimConfig`):
+Protocol (all durations, speeds and amplitudes in `SimConfig`):
 1. both grippers spawn open (width + margin), backed off along −approach by `backoff`;
-2. approach along the approach axis in `approach_time`;
-3. close at the actuator force limit (= fmax) until all four pads touch the object and the fingers
-   stop (or `close_time` passes);
+2. approach along the approach axis in `approach_time` (a minimum-jerk profile);
+3. close without impact: each gripper's opening target falls at 2·`close_speed` (each jaw at
+   `close_speed`), so the fingers arrive at that speed; once both of its pads touch the object, the
+   target runs past the contact in `squeeze_time`, so the squeeze force rises smoothly to F (the
+   actuator's force limit, the analytic force limit) and stays there. Closing ends when all four
+   pads touch, both actuators squeeze at F and the fingers have stopped (or after `close_time`);
 4. gravity becomes `gravity_scale`·g (world −z, i.e. the object's gravity direction); settle;
-5. lift `lift_height` along +z in `lift_time`;
-6. shake: one sine period of `shake_translation` along x, y, z, then of `shake_rotation_deg` about
-   x, y, z through the midpoint of the two grasp centres, both grippers moving rigidly together;
+5. lift `lift_height` along +z in `lift_time` (minimum jerk);
+6. shake, both grippers moving rigidly together: one period of `shake_translation` along x, y, z,
+   then of `shake_rotation_deg` about x, y, z through the midpoint of the two grasp centres. Each
+   period is minimum-jerk through 0, +A, −A, 0 (at 0, ¼, ¾ and 1 of the period), so the commanded
+   position, velocity and acceleration are continuous everywhere;
 7. hold for `hold_time`.
 
-The object's slip is its motion relative to the grippers' mid-frame (the mean position of the two
-gripper bases as simulated, turned by the mean of their rotations), during closing and from the
-end of closing on. "Held" means the final slip is below
-`slip_translation` and `slip_rotation_deg` and both grippers still touch the object. NaN, a
-diverging state or a MuJoCo warning makes the trial a sim error, never held or dropped.
+Contacts are told apart by where they touch a gripper: a *pad contact* is one on a finger's jaw
+face (the contact normal within 60° of that finger's closing direction); everything else (palm,
+wrist, fingertips, the fingers' outer faces) is a *support contact*. A gripper *grips* while both
+of its pads touch the object.
+
+Outcome, in this order:
+- *sim error*: NaN, a diverging state or a MuJoCo warning; never held or dropped;
+- *pushed*: all four pads grip, but closing moved the object more than `push_translation` or
+  `push_rotation_deg`, so the pads did not close where the analytic contacts are;
+- *dropped*: at the end a gripper no longer grips, or the object has slipped relative to a
+  gripper: one of that gripper's two analytic contact points moved more than `slip_translation` in
+  its frame, or the object turned more than `slip_rotation_deg` relative to it;
+- *supported*: held, but the support contacts carried more than `support_fraction` of the load
+  (k·m·g) on average under load: held with the palm's or the wrist's help, which the analytic
+  four-contact model does not have;
+- *held*: otherwise.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -30,13 +46,17 @@ from scipy.spatial.transform import Rotation
 from simgrasp.config import SimConfig
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import GripperGeometry
-from simgrasp.gripper.placement import finger_joint_positions, object_T_base
+from simgrasp.gripper.placement import object_T_base, opening_widths
 from simgrasp.sim.scene import SceneIndex
 
-DROPPED, HELD, SIM_ERROR = 0, 1, 2
+DROPPED, HELD, SIM_ERROR, SUPPORTED, PUSHED = 0, 1, 2, 3, 4
+OUTCOME_NAMES = {DROPPED: "dropped", HELD: "held", SIM_ERROR: "sim error", SUPPORTED: "supported", PUSHED: "pushed"}
 MAX_SPEED = 50.0  # m/s; faster than this is divergence
 MAX_CONTACTS_RECORDED = 32
-CHECK_EVERY = 5  # steps between slip and contact checks under load
+CHECK_EVERY = 5  # steps between slip, contact and acceleration checks (10 ms at 2 ms)
+PAD_FACE_COS = 0.5  # a finger contact is a pad contact when its normal is within 60° of the closing direction
+SQUEEZE_SATURATED = 0.995  # an actuator squeezes at F when its force is within 0.5 % of it
+SQUEEZE_OVERSHOOT = 1.25  # the squeeze ramp ends this many F/kp past the contact opening
 
 
 @dataclass(frozen=True)
@@ -51,22 +71,41 @@ class Trajectory:
     contact_pos: NDArray[np.float64]  # (T, C, 3) world frame, zero-padded
     contact_force: NDArray[np.float64]  # (T, C, 3) world frame, force on the object, zero-padded
     phase: NDArray[np.int8]  # (T,) 0 approach, 1 close, 2 settle, 3 lift, 4 shake, 5 hold
+    # (T, C) which gripper part each contact touches: 0-3 the pads (left finger_1, left finger_2,
+    # right finger_1, right finger_2), 4 a support contact of the left gripper, 5 of the right; -1 padding
+    contact_part: NDArray[np.int8] | None = None
+    squeeze_force: NDArray[np.float64] | None = None  # (T, 2) each gripper's actuator force (N, < 0 squeezes)
 
 
 @dataclass(frozen=True)
 class TrialResult:
-    outcome: int  # DROPPED, HELD or SIM_ERROR
-    slip_close_translation: float  # m, object motion relative to the grippers during closing
+    outcome: int  # DROPPED, HELD, SIM_ERROR, SUPPORTED or PUSHED
+    slip_close_translation: float  # m, the object's motion while the grippers close
     slip_close_rotation: float  # rad
-    slip_shake_translation: float  # m, the largest slip from the end of closing on, under load
+    slip_shake_translation: float  # m, the largest slip relative to a gripper, from the end of closing on
     slip_shake_rotation: float  # rad
-    final_slip_translation: float  # m, at the end of the hold
-    final_slip_rotation: float  # rad
-    time_contact_lost: float  # s from the start of the load, NaN if both grippers kept contact
-    peak_penetration: float  # m, the deepest object–gripper contact
+    final_slip_translation: float  # m, at the end: the largest contact-point motion in its gripper's frame
+    final_slip_rotation: float  # rad, at the end: the object's largest rotation relative to a gripper
+    time_contact_lost: float  # s from the start of the load until a gripper stopped gripping, NaN if never
+    peak_penetration: float  # m, the deepest object–gripper contact once the squeeze has settled
     sim_time: float  # s simulated
     error: str  # "" unless outcome is SIM_ERROR
     trajectory: Trajectory | None
+    close_penetration: float = np.nan  # m, the deepest object–gripper contact while closing
+    squeeze_penetration: float = np.nan  # m, the deepest pad contact when the squeeze has settled
+    pad_contact_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))
+    # (4,) m, each pad's force-weighted contact centroid to its analytic contact, object frame, when
+    # the squeeze has settled (pads in /pairs/contacts order); NaN without contact or analytic contacts
+    peak_acceleration: float = np.nan  # m/s², the object's largest centre-of-mass acceleration under load (10 ms means)
+    support_fraction: float = np.nan  # mean share of the load k·m·g carried by support contacts, under load
+    close_time: float = np.nan  # s, how long closing took (contact, squeeze ramp, settling)
+    approach_motion: float = np.nan  # m, the object's motion during the approach (a gripper hit it)
+    centre_shift: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    # (2,) m, how far each gripper was moved along its closing axis to be centred on its two analytic contacts
+    pad_contact_centroid: NDArray[np.float64] = field(default_factory=lambda: np.full((4, 3), np.nan))
+    # (4, 3) m, each pad's force-weighted contact centroid in the object frame when the squeeze has settled
+    pad_patch_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))
+    # (4,) m, that centroid to its jaw's analytic contact patch (the hull of its patch points; 0 inside)
 
 
 def _quat(R: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -87,19 +126,73 @@ def _rigid_inverse(T: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
+def _angle(R: NDArray[np.float64]) -> float:
+    """The rotation angle (rad) of a rotation matrix (3, 3)."""
+    cos = 0.5 * (float(np.trace(R)) - 1.0)
+    return float(np.arccos(min(1.0, max(-1.0, cos))))
+
+
 def _slip(ref: NDArray[np.float64], now: NDArray[np.float64]) -> tuple[float, float]:
     """Translation (m) and rotation (rad) between two poses (4, 4)."""
-    cos = 0.5 * (float(np.sum(ref[:3, :3] * now[:3, :3])) - 1.0)  # trace(refᵀ now)
-    return float(np.linalg.norm(now[:3, 3] - ref[:3, 3])), float(np.arccos(min(1.0, max(-1.0, cos))))
+    return float(np.linalg.norm(now[:3, 3] - ref[:3, 3])), _angle(ref[:3, :3].T @ now[:3, :3])
 
 
-def _smooth(s: float) -> float:
+def _segment_distance(p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    ab = b - a
+    denom = float(ab @ ab)
+    t = 0.0 if denom <= 0.0 else min(1.0, max(0.0, float((p - a) @ ab) / denom))
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
+def _triangle_distance(p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64],
+                       c: NDArray[np.float64]) -> float:
+    """Distance from p to the triangle abc (its inside if p projects there, else its edges)."""
+    n = np.cross(b - a, c - a)
+    area2 = float(n @ n)
+    if area2 <= 1e-18:
+        return min(_segment_distance(p, a, b), _segment_distance(p, b, c), _segment_distance(p, a, c))
+    q = p - float((p - a) @ n) / area2 * n  # projection onto the plane
+    inside = all(float(np.cross(v1 - v0, q - v0) @ n) >= 0.0 for v0, v1 in ((a, b), (b, c), (c, a)))
+    if inside:
+        return float(np.linalg.norm(p - q))
+    return min(_segment_distance(p, a, b), _segment_distance(p, b, c), _segment_distance(p, a, c))
+
+
+def hull_distance(p: NDArray[np.float64], vertices: NDArray[np.float64]) -> float:
+    """Distance from p (3,) to the convex hull of up to four points (V, 3): 0 inside it."""
+    v = np.asarray(vertices, dtype=np.float64).reshape(-1, 3)
+    best = min(float(np.linalg.norm(p - x)) for x in v)
+    for i in range(len(v)):
+        for j in range(i + 1, len(v)):
+            best = min(best, _segment_distance(p, v[i], v[j]))
+            for k in range(j + 1, len(v)):
+                best = min(best, _triangle_distance(p, v[i], v[j], v[k]))
+    return best
+
+
+def min_jerk(s: float) -> float:
+    """The minimum-jerk blend 10s³ − 15s⁴ + 6s⁵ on [0, 1]: zero velocity and acceleration at both ends."""
     s = min(max(s, 0.0), 1.0)
-    return s * s * (3.0 - 2.0 * s)
+    return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
 
 
-class _Carrier:
-    """The rigid motion shared by both grippers after closing: lift, then the shake sequence."""
+SHAKE_WAYPOINTS = ((0.0, 0.0), (0.25, 1.0), (0.75, -1.0), (1.0, 0.0))  # (fraction of the period, value)
+
+
+def shake_wave(s: float) -> float:
+    """One shake period, s ∈ [0, 1]: minimum jerk through 0, +1, −1, 0 at s = 0, ¼, ¾, 1."""
+    s = min(max(s, 0.0), 1.0)
+    for (s0, v0), (s1, v1) in zip(SHAKE_WAYPOINTS[:-1], SHAKE_WAYPOINTS[1:]):
+        if s <= s1:
+            return v0 + (v1 - v0) * min_jerk((s - s0) / (s1 - s0))
+    return 0.0
+
+
+class Carrier:
+    """The rigid motion shared by both grippers after closing: lift, then the shake sequence.
+
+    `at(phase, tau)` is the (4, 4) motion applied to both grasp poses, tau seconds into the phase.
+    """
 
     def __init__(self, cfg: SimConfig, pivot: NDArray[np.float64]) -> None:
         self.cfg = cfg
@@ -110,15 +203,13 @@ class _Carrier:
         cfg = self.cfg
         M = np.eye(4)
         if phase == "lift":
-            M[2, 3] = cfg.lift_height * _smooth(tau / cfg.lift_time)
+            M[2, 3] = cfg.lift_height * min_jerk(tau / cfg.lift_time)
             return M
         M[2, 3] = cfg.lift_height
-        if phase != "shake":
+        if phase != "shake" or tau >= 6 * self.period:
             return M
         segment = min(int(tau / self.period), 5)
-        wave = np.sin(2.0 * np.pi * (tau - segment * self.period) / self.period)
-        if tau >= 6 * self.period:
-            wave = 0.0
+        wave = shake_wave((tau - segment * self.period) / self.period)
         axis = np.eye(3)[segment % 3]
         if segment < 3:
             M[:3, 3] += cfg.shake_translation * wave * axis
@@ -131,8 +222,17 @@ class _Carrier:
 
 
 def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_object: NDArray[np.float64],
-              gripper: GripperGeometry, cfg: SimConfig, record: bool = False, g: float = 9.81) -> TrialResult:
+              gripper: GripperGeometry, cfg: SimConfig, record: bool = False, g: float = 9.81,
+              contacts: NDArray[np.float64] | None = None, load_factor: float | None = None,
+              patches: NDArray[np.float64] | None = None) -> TrialResult:
     """Simulate one pair. `grasps` holds the pair's two rows in the object frame; g in m/s².
+
+    contacts: the pair's analytic contacts (4, 3) in the object frame (/pairs/contacts); the pads'
+    contact distance is measured to them, and the slip of each gripper is that of its two contact
+    points. Without them the jaw endpoints t ∓ (w/2)·y stand in for the slip and the distance is NaN.
+    load_factor: the load k of the analytic check, for the support share (default `gravity_scale`).
+    patches: the jaws' analytic contact patches (4, V, 3), object frame (/pairs/patches); the pads'
+    contact centroids are also measured against them (`pad_patch_distance`: 0 inside the patch).
 
     MuJoCo's warning messages are captured for the trial (not printed or logged to a file) and
     become the error text of a sim error.
@@ -141,7 +241,8 @@ def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(lambda text: messages.append(" ".join(str(text).split())))
     try:
-        result = _run_trial(model, index, grasps, world_T_object, gripper, cfg, record, g)
+        result = _run_trial(model, index, grasps, world_T_object, gripper, cfg, record, g, contacts,
+                            cfg.gravity_scale if load_factor is None else load_factor, patches)
     finally:
         mujoco.set_mju_user_warning(previous)
     if result.outcome == SIM_ERROR and messages:
@@ -150,16 +251,24 @@ def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_
 
 
 def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_object: NDArray[np.float64],
-               gripper: GripperGeometry, cfg: SimConfig, record: bool, g: float) -> TrialResult:
+               gripper: GripperGeometry, cfg: SimConfig, record: bool, g: float,
+               contacts: NDArray[np.float64] | None, load_factor: float,
+               patches: NDArray[np.float64] | None = None) -> TrialResult:
     data = mujoco.MjData(model)
     model.opt.gravity[:] = 0.0
     if index.table_geom >= 0:
         model.opt.gravity[:] = (0.0, 0.0, -g)
     qp = index.object_qpos
     data.qpos[qp : qp + 7] = _pose7(world_T_object)
-    world_T_base = world_T_object @ object_T_base(grasps, gripper)  # (2, 4, 4)
+    object_base = object_T_base(grasps, gripper)  # (2, 4, 4)
+    centre_shift = np.zeros(2)
+    if contacts is not None:  # each gripper closes centred on its two analytic contacts along its closing axis
+        c = np.asarray(contacts, dtype=np.float64).reshape(2, 2, 3).mean(axis=1)
+        centre_shift = np.einsum("kj,kj->k", c - grasps.translations, grasps.closing)
+        object_base[:, :3, 3] += centre_shift[:, None] * grasps.closing
+    world_T_base = world_T_object @ object_base
     approach = world_T_base[:, :3, 0]
-    opening = finger_joint_positions(grasps, gripper, cfg.opening_margin)  # (2,) half openings
+    opening = opening_widths(grasps, gripper, cfg.opening_margin)  # (2,) q1 + q2 at the start
     start = world_T_base.copy()
     start[:, :3, 3] -= cfg.backoff * approach
     for k in range(2):
@@ -167,22 +276,39 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         data.qpos[index.base_qpos[k] : index.base_qpos[k] + 7] = pose
         data.mocap_pos[index.mocap[k]] = pose[:3]
         data.mocap_quat[index.mocap[k]] = pose[3:]
-        data.qpos[index.finger_qpos[k]] = opening[k]
+        data.qpos[index.finger_qpos[k]] = 0.5 * opening[k]
         data.ctrl[index.actuators[k]] = opening[k]
     mujoco.mj_forward(model, data)
 
     dt = model.opt.timestep
     record_every = max(1, int(round(1.0 / (cfg.record_rate * dt))))
-    frames: dict[str, list] = {k: [] for k in ("time", "obj", "base", "fing", "cnt", "cpos", "cfrc", "phase")}
+    frames: dict[str, list] = {k: [] for k in ("time", "obj", "base", "fing", "cnt", "cpos", "cfrc", "part",
+                                               "phase", "squeeze")}
     grasp_world = world_T_base.copy()
     pivot = 0.5 * (world_T_object[:3, :3] @ grasps.translations.T).T.sum(axis=0) + world_T_object[:3, 3]
-    carrier = _Carrier(cfg, pivot)
-    gripper_geoms = index.gripper_geoms
+    carrier = Carrier(cfg, pivot)
     obj_geoms = index.object_geoms
-    peak_pen = 0.0
+    gripper_geoms = index.gripper_geoms
+    squeeze = float(model.actuator_forcerange[index.actuators[0], 1])  # F, N
+    kp = float(model.actuator_gainprm[index.actuators[0], 0])
+    mass = float(model.body_mass[index.object_body])
+    load = load_factor * mass * g  # N, the analytic check's load
+    # the analytic contact points (object frame) that measure each gripper's slip: 0, 1 left, 2, 3 right
+    if contacts is not None:
+        points = np.asarray(contacts, dtype=np.float64).reshape(4, 3)
+    else:
+        points = grasps.jaw_endpoints().reshape(4, 3)
     error = ""
     step = 0
     force_buf = np.zeros(6)
+
+    # which body each geom belongs to: 1 object, 2 left gripper, 3 right gripper, 0 anything else
+    owner = np.zeros(model.ngeom, dtype=np.int8)
+    owner[obj_geoms] = 1
+    owner[gripper_geoms[0]] = 2
+    owner[gripper_geoms[1]] = 3
+    pad_of = np.full(model.ngeom, -1, dtype=np.int8)  # geom -> pad 0..3 ([side, finger] row-major)
+    pad_of[index.pad_geoms.reshape(-1)] = np.arange(4)
 
     def object_pose() -> NDArray[np.float64]:
         T = np.eye(4)
@@ -190,70 +316,84 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         T[:3, 3] = data.xpos[index.object_body]
         return T
 
-    mid_reference = np.tile(np.eye(3), (2, 1, 1))  # base rotations when the reference was taken
-
-    def set_mid_reference() -> None:
-        for k in range(2):
-            mid_reference[k] = data.xmat[index.base_body[k]].reshape(3, 3)
-
-    def mid_frame() -> NDArray[np.float64]:
-        """The grippers' mid-frame: the mean of the two base positions, rotated by the mean of the
-        two bases' rotations since the reference (set_mid_reference)."""
-        q = np.zeros(4)
-        for k in range(2):
-            qk = _quat(data.xmat[index.base_body[k]].reshape(3, 3) @ mid_reference[k].T)
-            q += qk if float(q @ qk) >= 0.0 else -qk
-        R = np.empty(9)
-        mujoco.mju_quat2Mat(R, q / np.linalg.norm(q))
+    def base_pose(k: int) -> NDArray[np.float64]:
         T = np.eye(4)
-        T[:3, :3] = R.reshape(3, 3)
-        T[:3, 3] = 0.5 * (data.xpos[index.base_body[0]] + data.xpos[index.base_body[1]])
+        T[:3, :3] = data.xmat[index.base_body[k]].reshape(3, 3)
+        T[:3, 3] = data.xpos[index.base_body[k]]
         return T
 
-    def object_in_mid() -> NDArray[np.float64]:
-        """mid_T_object: the object's pose relative to the grippers' mid-frame."""
-        return _rigid_inverse(mid_frame()) @ object_pose()
+    def object_in_bases() -> NDArray[np.float64]:
+        """(2, 4, 4) base_T_object for the left and the right gripper."""
+        T = object_pose()
+        return np.stack([_rigid_inverse(base_pose(k)) @ T for k in range(2)])
 
-    # which body each geom belongs to: 1 object, 2 left gripper, 3 right gripper, 0 anything else
-    owner = np.zeros(model.ngeom, dtype=np.int8)
-    owner[obj_geoms] = 1
-    owner[gripper_geoms[0]] = 2
-    owner[gripper_geoms[1]] = 3
+    def slip_from(ref: NDArray[np.float64]) -> tuple[float, float]:
+        """The slip relative to each gripper since `ref` (object_in_bases): the largest motion of a
+        gripper's two analytic contact points in its own frame, and the largest rotation."""
+        now = object_in_bases()
+        worst_t, worst_r = 0.0, 0.0
+        for k in range(2):
+            p = points[2 * k : 2 * k + 2]
+            moved = p @ now[k, :3, :3].T + now[k, :3, 3] - (p @ ref[k, :3, :3].T + ref[k, :3, 3])
+            worst_t = max(worst_t, float(np.linalg.norm(moved, axis=1).max()))
+            worst_r = max(worst_r, _angle(ref[k, :3, :3].T @ now[k, :3, :3]))
+        return worst_t, worst_r
 
-    def contact_owners() -> NDArray[np.int8]:
-        """(ncon, 2) owners of the two geoms of every active contact."""
-        return owner[data.contact.geom[: data.ncon]]
-
-    def touching() -> tuple[bool, bool]:
-        """Whether the left and the right gripper touch the object."""
-        if data.ncon == 0:
-            return False, False
-        o = contact_owners()
-        pair = o[:, 0] * o[:, 1]  # 2 object–left, 3 object–right (owners 1·2, 1·3)
-        with_obj = (o[:, 0] == 1) | (o[:, 1] == 1)
-        return bool(np.any(with_obj & (pair == 2))), bool(np.any(with_obj & (pair == 3)))
-
-    pad_geoms = np.array([model.geom(f"{s}/finger_{f}_pad").id for s in ("left", "right") for f in (1, 2)])
-
-    def pads_in_contact() -> int:
-        """How many of the four finger pads touch the object."""
+    def contact_table() -> tuple[NDArray[np.int64], NDArray[np.int8], NDArray[np.float64], NDArray[np.float64],
+                                 NDArray[np.float64]]:
+        """Object–gripper contacts: ids, part (0-3 pad, 4/5 support of left/right), force on the
+        object (world), position (world), penetration depth."""
         n = data.ncon
         if n == 0:
-            return 0
-        g = data.contact.geom[:n]
-        on_obj = owner[g] == 1
-        other = np.where(on_obj[:, 0], g[:, 1], g[:, 0])[on_obj.any(axis=1)]
-        return int(np.isin(pad_geoms, other).sum())
+            return (np.empty(0, np.int64), np.empty(0, np.int8), np.empty((0, 3)), np.empty((0, 3)), np.empty(0))
+        geom = data.contact.geom[:n]
+        o = owner[geom]
+        a_obj = o[:, 0] == 1
+        b_obj = o[:, 1] == 1
+        sel = np.flatnonzero((a_obj & (o[:, 1] >= 2)) | (b_obj & (o[:, 0] >= 2)))
+        if sel.size == 0:
+            return (np.empty(0, np.int64), np.empty(0, np.int8), np.empty((0, 3)), np.empty((0, 3)), np.empty(0))
+        frame = data.contact.frame[sel].reshape(-1, 3, 3)
+        obj_is_b = b_obj[sel]
+        other = np.where(obj_is_b, geom[sel, 0], geom[sel, 1])
+        into_object = frame[:, 0, :] * np.where(obj_is_b, 1.0, -1.0)[:, None]  # normal, gripper -> object
+        part = np.where(owner[other] == 2, 4, 5).astype(np.int8)
+        pad = pad_of[other]
+        for i in np.flatnonzero(pad >= 0):
+            side, finger = divmod(int(pad[i]), 2)
+            y = data.xmat[index.base_body[side]].reshape(3, 3)[:, 1]
+            closing = y if finger == 0 else -y  # finger_1 sits at −y and closes along +y
+            if float(into_object[i] @ closing) >= PAD_FACE_COS:
+                part[i] = pad[i]
+        force = np.empty((sel.size, 3))
+        for j, c in enumerate(sel):
+            mujoco.mj_contactForce(model, data, int(c), force_buf)
+            f_world = frame[j].T @ force_buf[:3]  # on geom b, whose side the normal points to
+            force[j] = f_world if obj_is_b[j] else -f_world
+        return sel, part, force, data.contact.pos[sel].copy(), -data.contact.dist[sel]
+
+    def pads_touching() -> NDArray[np.bool_]:
+        """(4,) whether each pad touches the object with its jaw face."""
+        _, part, _, _, _ = contact_table()
+        out = np.zeros(4, dtype=bool)
+        out[part[part < 4]] = True
+        return out
+
+    def deepest() -> float:
+        n = data.ncon
+        if n == 0:
+            return 0.0
+        o = owner[data.contact.geom[:n]]
+        mask = ((o[:, 0] == 1) & (o[:, 1] >= 2)) | ((o[:, 1] == 1) & (o[:, 0] >= 2))
+        return float(-data.contact.dist[:n][mask].min()) if mask.any() else 0.0
+
+    peak = {"pen": 0.0}
 
     def advance(phase_id: int) -> bool:
-        nonlocal step, peak_pen, error
+        nonlocal step, error
         mujoco.mj_step(model, data)
         step += 1
-        if data.ncon:
-            o = contact_owners()
-            gripper_contact = ((o[:, 0] == 1) & (o[:, 1] >= 2)) | ((o[:, 1] == 1) & (o[:, 0] >= 2))
-            if gripper_contact.any():
-                peak_pen = max(peak_pen, float(-data.contact.dist[: data.ncon][gripper_contact].min()))
+        peak["pen"] = max(peak["pen"], deepest())
         if record and step % record_every == 0:
             _record(phase_id)
         if step % CHECK_EVERY:
@@ -276,27 +416,18 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         frames["obj"].append(np.concatenate([data.xpos[index.object_body], data.xquat[index.object_body]]))
         frames["base"].append([np.concatenate([data.xpos[b], data.xquat[b]]) for b in index.base_body])
         frames["fing"].append(data.qpos[index.finger_qpos].copy())
-        pos = np.zeros((MAX_CONTACTS_RECORDED, 3))
-        frc = np.zeros((MAX_CONTACTS_RECORDED, 3))
-        count = 0
-        for i in range(data.ncon):
-            c = data.contact[i]
-            a, b = int(c.geom[0]), int(c.geom[1])
-            if not ((owner[a] == 1 and owner[b] >= 2) or (owner[b] == 1 and owner[a] >= 2)):
-                continue  # object–gripper contacts only
-            if count >= MAX_CONTACTS_RECORDED:
-                break
-            mujoco.mj_contactForce(model, data, i, force_buf)
-            frame = np.asarray(c.frame).reshape(3, 3)
-            f_world = frame.T @ force_buf[:3]  # the force geom a exerts on geom b (normal from a to b)
-            pos[count] = c.pos
-            frc[count] = f_world if owner[b] == 1 else -f_world
-            count += 1
+        frames["squeeze"].append(data.actuator_force[index.actuators].copy())
+        _, part, force, pos, _ = contact_table()
+        count = min(len(part), MAX_CONTACTS_RECORDED)
+        p = np.zeros((MAX_CONTACTS_RECORDED, 3))
+        f = np.zeros((MAX_CONTACTS_RECORDED, 3))
+        k = np.full(MAX_CONTACTS_RECORDED, -1, dtype=np.int8)
+        p[:count], f[:count], k[:count] = pos[:count], force[:count], part[:count]
         frames["cnt"].append(count)
-        frames["cpos"].append(pos)
-        frames["cfrc"].append(frc)
+        frames["cpos"].append(p)
+        frames["cfrc"].append(f)
+        frames["part"].append(k)
         frames["phase"].append(phase_id)
-
 
     def set_mocap(T_list: NDArray[np.float64], rotate: bool = True) -> None:
         for k in range(2):
@@ -308,34 +439,89 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
     # 2. approach
     n_approach = max(1, int(round(cfg.approach_time / dt)))
     for i in range(n_approach):
-        s = _smooth((i + 1) / n_approach)
+        s = min_jerk((i + 1) / n_approach)
         now = start.copy()
         now[:, :3, 3] = start[:, :3, 3] + s * (grasp_world[:, :3, 3] - start[:, :3, 3])
         set_mocap(now, rotate=False)
         if not (ok := advance(0)):
             break
-    set_mid_reference()
-    ref_close = object_in_mid()
-    # 3. close at the force limit
+    ref_close = object_pose()
+    approach_motion = float(np.linalg.norm(ref_close[:3, 3] - world_T_object[:3, 3]))
+    # 3. close at a limited speed, then squeeze at F
+    t_close = data.time
+    close_pen = 0.0
     if ok:
-        for k in range(2):
-            data.ctrl[index.actuators[k]] = -gripper.max_opening / 2
+        target = opening.astype(np.float64).copy()
+        touched_at = np.full(2, np.nan)  # time both pads of a gripper touched
+        touched_opening = np.zeros(2)
         n_close = max(1, int(round(cfg.close_time / dt)))
-        min_steps = int(round(0.05 / dt))
-        finger_dofs = _finger_dofs(model, index)
+        settle_steps = int(round(cfg.squeeze_settle / dt))
+        settled_for = 0
+        finger_dofs = index.finger_dofs.reshape(-1)
+        pads = np.zeros(4, dtype=bool)
         for i in range(n_close):
+            for k in range(2):
+                if np.isnan(touched_at[k]):
+                    target[k] = max(target[k] - 2.0 * cfg.close_speed * dt, -gripper.max_opening)
+                else:
+                    ramp = min(1.0, (data.time - touched_at[k]) / cfg.squeeze_time)
+                    target[k] = touched_opening[k] - SQUEEZE_OVERSHOOT * squeeze / kp * ramp
+                    if ramp >= 1.0:
+                        target[k] = -gripper.max_opening  # deep in saturation: exactly F from here on
+                data.ctrl[index.actuators[k]] = target[k]
             if not (ok := advance(1)):
                 break
-            if i >= min_steps and i % CHECK_EVERY == 0 and pads_in_contact() == 4 \
-                    and np.abs(data.qvel[finger_dofs]).max() < 1e-3:
+            if i % CHECK_EVERY:
+                continue
+            pads = pads_touching()
+            for k in range(2):
+                if np.isnan(touched_at[k]) and pads[2 * k] and pads[2 * k + 1]:
+                    touched_at[k] = data.time
+                    touched_opening[k] = float(data.qpos[index.finger_qpos[k]].sum())
+            squeezing = np.abs(data.actuator_force[index.actuators]) >= SQUEEZE_SATURATED * squeeze
+            still = np.abs(data.qvel[finger_dofs]).max() < 1e-3
+            settled_for = settled_for + CHECK_EVERY if (pads.all() and squeezing.all() and still) else 0
+            if settled_for >= settle_steps:
                 break
-    slip_close = _slip(ref_close, object_in_mid())
-    set_mid_reference()
-    after_close = object_in_mid()
+        close_pen = peak["pen"]
+    close_duration = data.time - t_close
+    slip_close = _slip(ref_close, object_pose())
+    # the pads' contacts once the squeeze has settled, against the analytic contacts
+    pad_distance = np.full(4, np.nan)
+    patch_distance = np.full(4, np.nan)
+    pad_centroid = np.full((4, 3), np.nan)
+    squeeze_pen = np.nan
+    if ok:
+        _, part, force, pos, depth = contact_table()
+        on_pad = part < 4
+        squeeze_pen = float(depth[on_pad].max()) if on_pad.any() else np.nan
+        object_T_world = _rigid_inverse(object_pose())
+        for pad in range(4):
+            mine = part == pad
+            if not mine.any():
+                continue
+            weight = np.maximum(np.linalg.norm(force[mine], axis=1), 1e-12)
+            centroid = (weight[:, None] * pos[mine]).sum(axis=0) / weight.sum()
+            pad_centroid[pad] = object_T_world[:3, :3] @ centroid + object_T_world[:3, 3]
+            if contacts is not None:
+                pad_distance[pad] = float(np.linalg.norm(pad_centroid[pad] - points[pad]))
+                patch = points[pad][None] if patches is None else np.asarray(patches)[pad]
+                patch_distance[pad] = hull_distance(pad_centroid[pad], patch)
+    after_close = object_in_bases()
+    peak["pen"] = 0.0
+    # pushed: both grippers grip, but closing moved the object (a gripper that never gripped drops it)
+    grips_after_close = np.isfinite(pad_centroid).all(axis=1).reshape(2, 2).all(axis=1).all()
+    pushed = bool(ok and grips_after_close and (slip_close[0] > cfg.push_translation
+                                                or slip_close[1] > np.deg2rad(cfg.push_rotation_deg)))
     # 4.–7. load, lift, shake, hold
     slip_max = [0.0, 0.0]
     t_load = data.time
     lost = np.nan
+    support_sum, support_n = 0.0, 0
+    peak_acc = 0.0
+    com_prev = data.xipos[index.object_body].copy()
+    vel_prev: NDArray[np.float64] | None = None
+    gripping = np.ones(2, dtype=bool)
     if ok:
         model.opt.gravity[:] = (0.0, 0.0, -g * cfg.gravity_scale)
         schedule = [("settle", cfg.settle_time, 2), ("lift", cfg.lift_time, 3),
@@ -349,23 +535,37 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
                     break
                 if step % CHECK_EVERY:
                     continue
-                tr, rot = _slip(after_close, object_in_mid())
+                com = data.xipos[index.object_body].copy()
+                vel = (com - com_prev) / (CHECK_EVERY * dt)
+                if vel_prev is not None:
+                    peak_acc = max(peak_acc, float(np.linalg.norm(vel - vel_prev)) / (CHECK_EVERY * dt))
+                com_prev, vel_prev = com, vel
+                tr, rot = slip_from(after_close)
                 slip_max[0] = max(slip_max[0], tr)
                 slip_max[1] = max(slip_max[1], rot)
-                left, right = touching()
-                if np.isnan(lost) and not (left and right):
+                _, part, force, _, _ = contact_table()
+                support_sum += float(np.linalg.norm(force[part >= 4].sum(axis=0))) / load if len(part) else 0.0
+                support_n += 1
+                touching = np.zeros(4, dtype=bool)
+                touching[part[part < 4]] = True
+                gripping = touching.reshape(2, 2).all(axis=1)
+                if np.isnan(lost) and not gripping.all():
                     lost = data.time - t_load
-                if not (left or right) and tr > 3.0 * cfg.slip_translation:
+                if not touching.any() and tr > 3.0 * cfg.slip_translation:
                     dropped = True  # free fall from here on: nothing more to learn
                     break
             if not ok or dropped:
                 break
-    final = _slip(after_close, object_in_mid()) if ok else (np.nan, np.nan)
-    left, right = touching() if ok else (False, False)
+    final = slip_from(after_close) if ok else (np.nan, np.nan)
+    if ok:
+        gripping = pads_touching().reshape(2, 2).all(axis=1)
+    support = support_sum / support_n if support_n else np.nan
     if not ok:
         outcome = SIM_ERROR
-    elif final[0] < cfg.slip_translation and final[1] < np.deg2rad(cfg.slip_rotation_deg) and left and right:
-        outcome = HELD
+    elif pushed:
+        outcome = PUSHED
+    elif final[0] < cfg.slip_translation and final[1] < np.deg2rad(cfg.slip_rotation_deg) and gripping.all():
+        outcome = SUPPORTED if support > cfg.support_fraction else HELD
     else:
         outcome = DROPPED
     trajectory = None
@@ -374,16 +574,16 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
             time=np.asarray(frames["time"]), object_pose=np.asarray(frames["obj"]),
             base_pose=np.asarray(frames["base"]), fingers=np.asarray(frames["fing"]),
             contact_count=np.asarray(frames["cnt"], dtype=np.int64), contact_pos=np.asarray(frames["cpos"]),
-            contact_force=np.asarray(frames["cfrc"]), phase=np.asarray(frames["phase"], dtype=np.int8))
+            contact_force=np.asarray(frames["cfrc"]), phase=np.asarray(frames["phase"], dtype=np.int8),
+            contact_part=np.asarray(frames["part"], dtype=np.int8), squeeze_force=np.asarray(frames["squeeze"]))
     return TrialResult(
         outcome=outcome,
         slip_close_translation=slip_close[0], slip_close_rotation=slip_close[1],
         slip_shake_translation=slip_max[0], slip_shake_rotation=slip_max[1],
         final_slip_translation=float(final[0]), final_slip_rotation=float(final[1]),
-        time_contact_lost=float(lost), peak_penetration=peak_pen, sim_time=float(data.time),
-        error=error, trajectory=trajectory)
-
-
-def _finger_dofs(model: mujoco.MjModel, index: SceneIndex) -> NDArray[np.int64]:
-    joints = [model.joint(f"{s}/finger_{k}").id for s in ("left", "right") for k in (1, 2)]
-    return model.jnt_dofadr[joints]
+        time_contact_lost=float(lost), peak_penetration=peak["pen"] if support_n else np.nan,
+        sim_time=float(data.time), error=error, trajectory=trajectory,
+        close_penetration=close_pen, squeeze_penetration=squeeze_pen, pad_contact_distance=pad_distance,
+        peak_acceleration=peak_acc if support_n > 1 else np.nan, support_fraction=support,
+        close_time=close_duration, approach_motion=approach_motion, pad_contact_centroid=pad_centroid,
+        centre_shift=centre_shift, pad_patch_distance=patch_distance)

@@ -14,6 +14,10 @@ from simgrasp.fileio.atomic import atomic_output
 from simgrasp.pipeline import PairsResult
 
 SIM_NOT_RUN = -1
+FORCE_LIMIT_MEANING = {
+    "normal": "each contact: |f_t| <= mu f_n and 0 <= f_n <= fmax (N), fmax the gripper's squeeze force per jaw",
+    "norm": "each contact: |f_t| <= mu f_n and |f| <= fmax (N)",
+}
 
 
 def write_dataset(path: str | Path, result: PairsResult, cfg: Config, source: str) -> Path:
@@ -56,9 +60,17 @@ def _fill(h5: h5py.File, result: PairsResult, cfg: Config, source: str) -> None:
     g_pairs.create_dataset("d_w2w", data=result.pairs.d_w2w)
     g_pairs.create_dataset("contacts", data=result.contacts.reshape(m, 4, 3))
     g_pairs.create_dataset("normals", data=result.normals.reshape(m, 4, 3))
+    if result.patches is not None:
+        patch = g_pairs.create_dataset("patches", data=result.patches)
+        patch.attrs["units"] = "m"
+        patch.attrs["meaning"] = ("(M, 4, V, 3) object frame: the points of each jaw's contact patch that force "
+                                  "closure uses (its extremes along the pad's length and height); jaws as in contacts")
 
     fc = result.fc
     g_fc = g_pairs.create_group("fc")
+    g_fc.attrs["force_limit"] = result.force_limit
+    g_fc.attrs["fmax"] = float(result.fmax)
+    g_fc.attrs["force_limit_meaning"] = FORCE_LIMIT_MEANING[result.force_limit]
     g_fc.create_dataset("loss", data=fc.loss)
     g_fc.create_dataset("passed", data=fc.passed.astype(bool))
     g_fc.create_dataset("forces", data=fc.forces.reshape(m, 4, 3))
@@ -67,8 +79,12 @@ def _fill(h5: h5py.File, result: PairsResult, cfg: Config, source: str) -> None:
     g_fc.create_dataset("quality", data=fc.quality)
     g_fc.create_dataset("quality_status", data=fc.quality_status.astype(np.uint8))
 
+    from simgrasp.sim.run import OUTCOME_TABLE  # the simulator's code table; deferred: it imports MuJoCo
+
     g_sim = g_pairs.create_group("sim")
-    g_sim.create_dataset("outcome", data=np.full(m, SIM_NOT_RUN, dtype=np.int8))
+    outcome = g_sim.create_dataset("outcome", data=np.full(m, SIM_NOT_RUN, dtype=np.int8))
+    outcome.attrs["outcome_codes"] = OUTCOME_TABLE
+    g_sim.attrs["outcome_codes"] = OUTCOME_TABLE
 
     g_stats = h5.create_group("stats")
     for key, value in result.stats.items():

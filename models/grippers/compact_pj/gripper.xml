@@ -3,8 +3,8 @@
   <compiler angle="radian" autolimits="true" />
   <default>
     <default class="compact_pj">
-      <joint type="slide" damping="40" armature="0.01" range="0 0.05" solreflimit="0.005 1" solimplimit="0.95 0.99 0.001" />
-      <position kp="2000" ctrlrange="-0.05 0.05" forcerange="-60 60" />
+      <joint type="slide" damping="10" armature="0.01" range="0 0.05" solreflimit="0.005 1" solimplimit="0.95 0.99 0.001" />
+      <position kp="4000" kv="20" ctrlrange="-0.1 0.1" forcerange="-60 60" />
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2" rgba="0.25 0.25 0.28 1" />
       </default>
@@ -41,8 +41,16 @@
   <contact>
     <exclude body1="finger_1" body2="finger_2" />
   </contact>
+  <tendon>
+    <fixed name="opening">
+      <joint joint="finger_1" coef="1" />
+      <joint joint="finger_2" coef="1" />
+    </fixed>
+  </tendon>
+  <equality>
+    <joint name="coupling" joint1="finger_2" joint2="finger_1" polycoef="0 1 0 0 0" solref="0.004 1" solimp="0.999 0.9999 0.0001" />
+  </equality>
   <actuator>
-    <position name="finger_1" class="compact_pj" joint="finger_1" />
-    <position name="finger_2" class="compact_pj" joint="finger_2" />
+    <position name="squeeze" class="compact_pj" tendon="opening" />
   </actuator>
 </mujoco>

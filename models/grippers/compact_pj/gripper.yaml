@@ -36,9 +36,13 @@ mass:                    # for the MuJoCo model only
   base: 0.6              # palm and wrist proxy together
   finger: 0.04           # each finger
 
-actuator:                # one position actuator per finger slide joint, for the MuJoCo model
-  force_limit: 60.0      # N, the actuator force range is +-force_limit; equals force_closure.fmax (60 N per contact)
-  kp: 2000.0             # N/m, position gain; ctrl spans [-max_opening/2, max_opening/2], and the
-                         # lowest ctrl squeezes at the force limit whatever the object's width
-  damping: 40.0          # N s/m, finger joint damping
-  armature: 0.01         # kg, finger joint armature (reflected motor inertia)
+actuator:                # one squeeze actuator per gripper, for the MuJoCo model and the analytic force limit
+                         # the two fingers are coupled (an equality keeps q1 = q2, as a rack and pinion does);
+                         # the actuator drives the opening q1 + q2 (a fixed tendon), force range +-squeeze_force
+  squeeze_force: 60.0    # N, F: each jaw presses with F when the gripper squeezes; the analytic check caps each
+                         # jaw's normal force at F (force_closure.force_limit: normal), friction comes on top
+  kp: 4000.0             # N/m, position gain on the opening; ctrl spans [-max_opening, max_opening], so a target
+                         # below the object's width by more than squeeze_force / kp squeezes at exactly F
+  kv: 20.0               # N s/m, velocity gain on the opening (the servo's damping)
+  damping: 10.0          # N s/m, each finger joint's damping
+  armature: 0.01         # kg, each finger joint's armature (reflected motor inertia)

@@ -1,0 +1,195 @@
+#!/usr/bin/env python
+"""Label fidelity: how often the analytic label (force closure at k = 10) and the MuJoCo trial agree.
+
+    python scripts/bench_agreement.py [--objects banana,mug] [--grasps 150] [--trials 40] [--seed 0]
+                                      [--workers 2] [--dump trials.npz]
+
+For each shipped object, as `simgrasp demo --grasps 150 --sim 40` does: sample the grasps (seeded by
+object), run the analytic pipeline, then simulate a seeded sample of the pairs, half analytically
+passing and half failing where the object has failing pairs. It prints
+
+- per object, the 2 x 2 table of analytic pass/fail against held/dropped, the agreement over the
+  trials that end held or dropped, and the trials counted apart (sim error, supported, pushed);
+- the hold rate per k* bin (held / (held + dropped)), with up to `--zero` more pairs per object
+  whose k* is 0 (they enter only this table);
+- the median, 90th percentile and maximum of every per-trial figure of /pairs/sim (closing motion,
+  the pads' distance to the analytic contacts and patches, penetration, peak acceleration, ...).
+
+`--set KEY=VALUE` (repeatable) or `--config C.yaml` change the configuration, e.g.
+`--set contacts.jaw=line --set contacts.normals=mesh` for the point-finger contact model. `--dump`
+writes every trial's object, pair, k*, label, outcome and figures to an .npz file. Run it with the
+package importable (`pip install -e .`, or `PYTHONPATH=.` from the checkout).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import yaml
+
+from simgrasp.config import config_from_dict
+from simgrasp.demo.run import object_rng
+from simgrasp.gripper.geometry import gripper_for
+from simgrasp.objects.model import make_object
+from simgrasp.objects.shipped import load_shipped, shipped_config, shipped_objects
+from simgrasp.pipeline import run_pairs
+from simgrasp.sampler import sample_grasps
+from simgrasp.sim import run as sim_run
+from simgrasp.sim.run import read_sim_input, run_sim, select_pairs
+from simgrasp.store.dataset import write_dataset
+
+K_ZERO = 1e-3  # k* at most this is 0: the fast path brackets k* to within quality_atol = 1e-3 weights
+BINS = [(-np.inf, K_ZERO, "k* = 0"), (K_ZERO, 5.0, "(0, 5]"), (5.0, 9.0, "(5, 9]"), (9.0, 12.0, "(9, 12]"),
+        (12.0, 20.0, "(12, 20]"), (20.0, np.inf, "> 20")]
+HELD, DROPPED = 1, 0
+
+
+def outcome_names() -> dict[int, str]:
+    """Code -> name, from the simulator's own table (the /pairs/sim/outcome code table)."""
+    table = getattr(sim_run, "OUTCOME_CODES", None)
+    if table is None:
+        return {-1: "not run", 0: "dropped", 1: "held", 2: "sim error"}
+    return dict(table)
+
+
+def in_bin(k: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    return (k > lo) & (k <= hi)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--objects", default=None, help="comma-separated shipped objects (default: all nine)")
+    parser.add_argument("--grasps", type=int, default=150)
+    parser.add_argument("--trials", type=int, default=40)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--zero", type=int, default=10,
+                        help="also simulate up to this many pairs with k* = 0 per object, for the k* table only")
+    parser.add_argument("--dump", default=None, help="write every trial to this .npz")
+    parser.add_argument("--config", default=None, help="a config file (default: the built-in defaults)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override one config key, e.g. --set contacts.jaw=line (YAML value)")
+    args = parser.parse_args()
+    names = args.objects.split(",") if args.objects else shipped_objects()
+    data = yaml.safe_load(Path(args.config).read_text()) if args.config else {}
+    data = data or {}
+    for item in args.set:
+        key, _, value = item.partition("=")
+        node = data
+        *parents, leaf = key.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = yaml.safe_load(value)
+    data["seed"] = args.seed
+    base = config_from_dict(data, "bench_agreement")
+    base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, workers=args.workers))
+    codes = outcome_names()
+    rows: dict[str, list] = {k: [] for k in ("object", "pair", "quality", "passed", "outcome", "extra")}
+    figures: dict[str, list] = {}
+    extra: dict[str, list] = {"contacts": [], "normals": []}
+    t_total = time.perf_counter()
+    t_sim = 0.0
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            mesh, meta = load_shipped(name)
+            cfg = shipped_config(base, meta)
+            obj = make_object(mesh, cfg, name=name, mesh_path=str(meta.mesh_path), mass=meta.mass)
+            sampled = sample_grasps(obj, cfg, object_rng(args.seed, name), count=args.grasps)
+            result = run_pairs(obj, sampled.grasps, cfg)
+            path = write_dataset(Path(tmp) / f"{name}.h5", result, cfg, source=f"bench:{name}")
+            inp = read_sim_input(path, cfg)
+            gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
+            chosen = select_pairs(inp.passed, str(args.trials), cfg)
+            zero = np.setdiff1d(np.flatnonzero(result.fc.quality <= K_ZERO), chosen)
+            zero = np.sort(np.random.default_rng(args.seed).permutation(zero)[: args.zero])
+            is_zero = np.isin(np.sort(np.concatenate([chosen, zero])), zero)
+            chosen = np.sort(np.concatenate([chosen, zero]))
+            t0 = time.perf_counter()
+            summary = run_sim(inp, chosen, cfg, gripper, progress=False)
+            t_sim += time.perf_counter() - t0
+            rows["extra"] += is_zero.tolist()
+            rows["object"] += [name] * len(chosen)
+            rows["pair"] += chosen.tolist()
+            rows["quality"] += result.fc.quality[chosen].tolist()
+            rows["passed"] += result.fc.passed[chosen].tolist()
+            rows["outcome"] += summary.outcome[chosen].tolist()
+            extra["contacts"].append(result.contacts[chosen])
+            extra["normals"].append(result.normals[chosen])
+            for key, values in summary.figures.items():
+                figures.setdefault(key, []).append(np.asarray(values)[chosen])
+            for p, err in list(summary.errors.items())[:2]:
+                print(f"  {name} pair {p}: {err}")
+    extra_all = np.asarray(rows["extra"], dtype=bool)
+    k_all = np.asarray(rows["quality"], dtype=float)
+    outcome_all = np.asarray(rows["outcome"], dtype=int)
+    main = ~extra_all  # the balanced sample; the extra k* = 0 pairs only enter the k* table
+    obj_col = np.asarray(rows["object"])[main]
+    k = k_all[main]
+    passed = np.asarray(rows["passed"], dtype=bool)[main]
+    outcome = outcome_all[main]
+    figs = {key: np.concatenate(v)[main] for key, v in figures.items()}
+    apart = [c for c in sorted(codes) if c not in (-1, HELD, DROPPED)]
+
+    head = "| object | pass & held | pass & dropped | fail & held | fail & dropped | agree | " + \
+        " | ".join(codes[c] for c in apart) + " |"
+    print(head)
+    print("|" + "---|" * (6 + len(apart)))
+
+    def line(label: str, sel: np.ndarray) -> str:
+        held, dropped = sel & (outcome == HELD), sel & (outcome == DROPPED)
+        cells = [int((passed & held).sum()), int((passed & dropped).sum()),
+                 int((~passed & held).sum()), int((~passed & dropped).sum())]
+        decided = cells[0] + cells[3]
+        total = sum(cells)
+        agree = f"{decided / total:.0%}" if total else "-"
+        extra = [str(int((sel & (outcome == c)).sum())) for c in apart]
+        return f"| {label} | " + " | ".join(map(str, cells)) + f" | {agree} | " + " | ".join(extra) + " |"
+
+    for name in names:
+        print(line(name, obj_col == name))
+    print(line("**all**", np.ones(len(outcome), dtype=bool)))
+    decided = (outcome == HELD) | (outcome == DROPPED)
+    print(f"\n{len(outcome)} trials: {int(decided.sum())} held or dropped (the agreement counts these), "
+          + ", ".join(f"{int((outcome == c).sum())} {codes[c]}" for c in apart))
+
+    print(f"\n| k* | pairs | held | dropped | hold rate | counted apart |   (with up to {args.zero} more k* = 0 pairs "
+          "per object)")
+    print("|---|---|---|---|---|---|")
+    decided_all = (outcome_all == HELD) | (outcome_all == DROPPED)
+    for lo, hi, label in BINS:
+        sel = in_bin(k_all, lo, hi)
+        h, d = int((sel & (outcome_all == HELD)).sum()), int((sel & (outcome_all == DROPPED)).sum())
+        rate = f"{h / (h + d):.0%}" if h + d else "-"
+        print(f"| {label} | {int(sel.sum())} | {h} | {d} | {rate} | {int((sel & ~decided_all).sum())} |")
+
+    run = outcome >= 0
+    print("\n| figure | median | 90 % | max |")
+    print("|---|---|---|---|")
+    for key in sorted(figs):
+        if figs[key].ndim > 2:
+            continue
+        v = figs[key][run]
+        v = v[np.isfinite(v)]
+        if v.size == 0 or key in ("sim_time", "pad_contact_centroid"):
+            continue
+        v2 = np.asarray(v, dtype=float)
+        print(f"| {key} | {np.median(v2):.4g} | {np.percentile(v2, 90):.4g} | {v2.max():.4g} |")
+    wall = time.perf_counter() - t_total
+    print(f"\n{len(outcome_all)} trials ({int(extra_all.sum())} of them the extra k* = 0 pairs) in {t_sim:.0f} s of "
+          f"simulation ({args.workers} workers), {wall:.0f} s in all")
+    if args.dump:
+        np.savez(args.dump, object=np.asarray(rows["object"]), pair=np.asarray(rows["pair"]), quality=k_all,
+                 passed=np.asarray(rows["passed"], dtype=bool), outcome=outcome_all, extra=extra_all,
+                 contacts=np.concatenate(extra["contacts"]), normals=np.concatenate(extra["normals"]),
+                 **{f"fig_{key}": np.concatenate(v) for key, v in figures.items()})
+        print(f"wrote {args.dump}")
+
+
+if __name__ == "__main__":
+    main()
