@@ -291,8 +291,9 @@ def test_a_picture_links_to_its_recording_and_new_outcomes_are_counted_apart(dem
         passed = h5["pairs/fc/passed"][()]
         not_run = np.flatnonzero(outcome == -1)
         outcome[not_run[:3]] = [3, 3, 4]  # outcomes a newer simulator stores
-        dropped = next(int(p) for p in not_run[3:] if passed[p])
+        dropped, held_one = [int(p) for p in not_run[3:] if passed[p]][:2]
         outcome[dropped] = 0  # an analytic pass the simulator dropped: a second example, with a pair
+        outcome[held_one] = 1  # and a held one, whatever the small demo's own trials ended as
         h5["pairs/sim/outcome"][...] = outcome
         h5["pairs/sim/outcome"].attrs["outcome_codes"] = \
             "-1 not run, 0 dropped, 1 held, 2 sim error, 3 supported, 4 pushed"
@@ -312,9 +313,12 @@ def test_a_picture_links_to_its_recording_and_new_outcomes_are_counted_apart(dem
     write_report([path], out, ("json",), render=False)
     data = report_json(out)
     c = data["run"]["confusion"]
-    two, one = passed[not_run[:2]], passed[not_run[2]]
-    assert c["other"] == {"supported": {"analytic_pass": int(two.sum()), "analytic_fail": int((~two).sum())},
-                          "pushed": {"analytic_pass": int(one), "analytic_fail": int(~one)}}
+    def apart(code: int) -> dict[str, int]:  # the file's own trials of that outcome and the injected ones
+        return {"analytic_pass": int(np.count_nonzero((outcome == code) & passed)),
+                "analytic_fail": int(np.count_nonzero((outcome == code) & ~passed))}
+
+    assert c["other"] == {"supported": apart(3), "pushed": apart(4)}
+    assert c["other"]["supported"]["analytic_pass"] + c["other"]["supported"]["analytic_fail"] >= 2
     assert c["simulated"] == int((outcome != -1).sum()) and c["n"] == int(((outcome == 0) | (outcome == 1)).sum())
     links = {e["pair"]: e["recordings"] for e in data["objects"][0]["examples"] if e["pair"] is not None}
     assert [r["format"] for r in links.pop(held)] == ["rrd", "mcap"]

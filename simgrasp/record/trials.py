@@ -36,7 +36,7 @@ from simgrasp.record.samples import (
 )
 from simgrasp.record.sink import DEFAULT_FORMATS, parse_formats, sink_for, suffix_of
 from simgrasp.record.verdict import object_mesh, read_analytic
-from simgrasp.sim.run import OUTCOME_CODES, SimInput, SimSummary, select_pairs
+from simgrasp.sim.run import OUTCOME_TABLE, SimInput, SimSummary, select_pairs
 from simgrasp.sim.trial import HELD, SIM_ERROR, TrialResult
 
 OUTCOMES = "outcomes.mcap"
@@ -49,7 +49,7 @@ def trial_file(pair: int, suffix: str) -> str:
 
 def outcome_table() -> dict[int, str]:
     """Outcome code -> name, from the table the simulator stores as /pairs/sim outcome_codes."""
-    return parse_codes(OUTCOME_CODES)
+    return parse_codes(OUTCOME_TABLE)
 
 
 def check_trial_select(select: str) -> str:
@@ -155,8 +155,12 @@ def outcome_rows(path: Path, summary: SimSummary, codes: dict[int, str]) -> list
     return rows
 
 
-def _num(value: float) -> float | None:
-    return float(value) if np.isfinite(value) else None
+def _num(value: Any) -> Any:
+    """A JSON number (None for NaN), or a list of them for a per-trial vector figure (e.g. per pad)."""
+    arr = np.asarray(value, dtype=np.float64)
+    if arr.ndim == 0:
+        return float(arr) if np.isfinite(arr) else None
+    return [float(v) if np.isfinite(v) else None for v in arr.ravel()]
 
 
 def write_outcomes_file(path: Path, source: Path, summary: SimSummary, codes: dict[int, str],

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from simgrasp.config import Config
 from simgrasp.errors import InputError
 from simgrasp.grasps.array import Grasps
-from simgrasp.gripper.geometry import gripper_for
+from simgrasp.gripper.geometry import gripper_for, squeeze_force
 from simgrasp.objects.model import load_mesh
 from simgrasp.record.index import write_index
 from simgrasp.record.samples import (
@@ -129,7 +129,7 @@ def record_verdicts(path: str | Path, directory: str | Path, select: str, cfg: C
     gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
     sinks = {fmt: sink_for(fmt) for fmt in formats}
     common = {"source": str(path.resolve()), "object": name, "world_T_object": _matrix(world_T_object),
-              "fmax": f"{cfg.force_closure.fmax:g}", "config": cfg.to_yaml()}
+              "fmax": f"{squeeze_force(gripper, cfg.force_closure.fmax):g}", "config": cfg.to_yaml()}
     entries: list[dict[str, object]] = []
     directory.mkdir(parents=True, exist_ok=True)
     for pair in rows.tolist():

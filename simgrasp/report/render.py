@@ -34,9 +34,8 @@ from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import gripper_for
 from simgrasp.gripper.placement import object_T_base
 from simgrasp.report.collect import RunFile
-from simgrasp.sim.run import read_sim_input, stored_config, table_height
-from simgrasp.sim.scene import build_scene
-from simgrasp.sim.trial import Trajectory, TrialResult, run_trial
+from simgrasp.sim.run import pair_trial, read_sim_input, stored_config, trial_scene
+from simgrasp.sim.trial import Trajectory, TrialResult
 
 WIDTH, HEIGHT = 480, 360
 LOAD_PHASES = (2, 3, 4, 5)  # settle, lift, shake, hold (simgrasp.sim.trial.Trajectory.phase)
@@ -142,9 +141,7 @@ class PairRenderer:
         self.cfg = stored_config(f.path)
         self.inp = read_sim_input(f.path, self.cfg)
         self.gripper = gripper_for(self.cfg.gripper.model, self.cfg.gripper.max_width, str(f.path))
-        table = table_height(self.inp.obj, self.inp.world_T_object) if self.cfg.sim.table else None
-        self.model, self.index = build_scene(self.inp.obj, self.gripper, self.cfg.sim, self.cfg.force_closure.fmax,
-                                             table)
+        self.model, self.index = trial_scene(self.inp, self.gripper, self.cfg)
         self._style(width, height)
         self.data = mujoco.MjData(self.model)
         self.renderer = mujoco.Renderer(self.model, height, width)
@@ -209,8 +206,7 @@ class PairRenderer:
 
     def trial(self, pair: int) -> TrialResult:
         """The pair's trial with its trajectory, as `simgrasp sim` runs it (the file's config)."""
-        return run_trial(self.model, self.index, self.grasps(pair), self.inp.world_T_object, self.gripper,
-                         self.cfg.sim, record=True, g=self.cfg.force_closure.g)
+        return pair_trial(self.model, self.index, self.inp, pair, self.gripper, self.cfg, record=True)
 
     # --- camera and pictures --------------------------------------------------------------
 

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable, Protocol
 
 import h5py
+import mujoco
 import numpy as np
 import trimesh
 import yaml
@@ -26,19 +27,53 @@ from simgrasp.config import Config, config_from_dict, flatten
 from simgrasp.errors import InputError
 from simgrasp.fileio.atomic import atomic_output
 from simgrasp.grasps.array import Grasps
-from simgrasp.gripper.geometry import GripperGeometry, gripper_for
+from simgrasp.gripper.geometry import GripperGeometry, gripper_for, squeeze_force
 from simgrasp.objects.cache import mesh_sha256
 from simgrasp.objects.model import load_mesh
 from simgrasp.sim import DEFAULT_SELECT
 from simgrasp.sim.decomposition import convex_parts
-from simgrasp.sim.scene import SimObject, build_scene
-from simgrasp.sim.trial import DROPPED, HELD, SIM_ERROR, TrialResult, run_trial
+from simgrasp.sim.scene import SceneIndex, SimObject, build_scene
+from simgrasp.sim.trial import DROPPED, HELD, OUTCOME_NAMES, PUSHED, SIM_ERROR, SUPPORTED, TrialResult, run_trial
 from simgrasp.sim.workers import worker_pool
 
 NOT_RUN = -1
-OUTCOME_CODES = "-1 not run, 0 dropped, 1 held, 2 sim error"  # the code table, stored with /pairs/sim/outcome
+# the code table of /pairs/sim/outcome (its attribute `outcome_codes`); codes 0-2 never change meaning
+OUTCOME_CODES = {NOT_RUN: "not run", **OUTCOME_NAMES}
 FIGURES = ("slip_close_translation", "slip_close_rotation", "slip_shake_translation", "slip_shake_rotation",
-           "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time")
+           "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time",
+           "close_penetration", "squeeze_penetration", "pad_contact_distance", "peak_acceleration",
+           "support_fraction", "close_time", "approach_motion", "pad_contact_centroid", "centre_shift",
+           "pad_patch_distance")
+OUTCOME_TABLE = ", ".join(f"{code} {name}" for code, name in sorted(OUTCOME_CODES.items()))
+FIGURE_SHAPES = {"pad_contact_distance": (4,), "pad_contact_centroid": (4, 3), "centre_shift": (2,),
+                 "pad_patch_distance": (4,)}  # per pair; every other figure is one number per pair
+# units and frame of each /pairs/sim dataset (their `units` and `meaning` attributes)
+FIGURE_UNITS = {
+    "slip_close_translation": ("m", "the object's motion while the grippers close (world frame; they stand still)"),
+    "slip_close_rotation": ("rad", "the object's rotation while the grippers close"),
+    "slip_shake_translation": ("m", "the largest slip under load: a gripper's analytic contact point moving in its frame"),
+    "slip_shake_rotation": ("rad", "the largest rotation of the object relative to a gripper under load"),
+    "final_slip_translation": ("m", "that slip at the end, which decides dropped"),
+    "final_slip_rotation": ("rad", "that rotation at the end, which decides dropped"),
+    "time_contact_lost": ("s", "from the start of the load until a gripper stopped gripping (both pads); NaN if never"),
+    "peak_penetration": ("m", "the deepest object-gripper contact once the squeeze has settled (under load)"),
+    "sim_time": ("s", "time simulated"),
+    "close_penetration": ("m", "the deepest object-gripper contact while closing"),
+    "squeeze_penetration": ("m", "the deepest pad contact when the squeeze has settled, before the load"),
+    "pad_contact_distance": ("m", "(M, 4) each pad's force-weighted contact centroid to its analytic contact "
+                                  "(/pairs/contacts order), object frame, when the squeeze has settled; NaN: no contact"),
+    "peak_acceleration": ("m/s^2", "the object's largest centre-of-mass acceleration under load, world frame, "
+                                   "10 ms means, gravity excluded"),
+    "support_fraction": ("1", "mean share of the load k m g carried by palm, wrist or fingertip contacts under load"),
+    "close_time": ("s", "how long closing took: approach of the jaws, squeeze ramp, settling"),
+    "approach_motion": ("m", "the object's motion while the grippers approach, before closing (a collision)"),
+    "pad_patch_distance": ("m", "(M, 4) each pad's force-weighted contact centroid to its jaw's analytic contact "
+                                "patch (the hull of /pairs/patches), object frame; 0 inside the patch"),
+    "centre_shift": ("m", "(M, 2) how far each gripper was moved along its closing axis to close centred on its "
+                          "two analytic contacts (left, right)"),
+    "pad_contact_centroid": ("m", "(M, 4, 3) each pad's force-weighted contact centroid, object frame, when the "
+                                  "squeeze has settled; NaN: no contact"),
+}
 BATCH = 8  # pairs per worker task at most (each task builds the scene once)
 SECONDS_PER_TRIAL = 0.15  # one process, the shipped mug (23 hulls), README's machine: the estimate only
 # the config a trial's outcome depends on (the object's mass, friction and pairs come from the file) ...
@@ -56,6 +91,8 @@ class SimInput:
     index: NDArray[np.int32]  # (M, 2)
     passed: NDArray[np.bool_]  # (M,)
     world_T_object: NDArray[np.float64]  # (4, 4), gravity along world −z
+    contacts: NDArray[np.float64] | None = None  # (M, 4, 3) the analytic contacts, object frame
+    patches: NDArray[np.float64] | None = None  # (M, 4, V, 3) the jaws' analytic contact patches
 
 
 @dataclass(frozen=True)
@@ -114,6 +151,8 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
             index = np.asarray(h5["pairs/index"][()]).reshape(-1, 2)
             passed = np.asarray(h5["pairs/fc/passed"][()], dtype=bool).reshape(-1)
             stored_mesh = stored_object_mesh(o)
+            contacts = np.asarray(h5["pairs/contacts"][()], dtype=np.float64).reshape(-1, 4, 3)
+            patches = np.asarray(h5["pairs/patches"][()], dtype=np.float64) if "pairs/patches" in h5 else None
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
     check_sim_input(path, mass, com, inertia, friction, gravity, world, grasps, index, passed)
@@ -125,7 +164,12 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
     else:  # a scene object: only the rotation matters, the object starts at the world origin
         world = world.copy()
         world[:3, 3] = 0.0
-    return SimInput(SimObject(parts, mass, com, inertia, friction), grasps, index.astype(np.int32), passed, world)
+    if len(contacts) != len(index):
+        raise InputError(path, f"/pairs/contacts has {len(contacts)} rows, /pairs/index {len(index)}")
+    if patches is not None and (patches.ndim != 4 or patches.shape[:2] != (len(index), 4) or patches.shape[3] != 3):
+        raise InputError(path, f"/pairs/patches must be (M, 4, V, 3) with M = {len(index)}, got {patches.shape}")
+    return SimInput(SimObject(parts, mass, com, inertia, friction), grasps, index.astype(np.int32), passed, world,
+                    contacts, patches)
 
 
 def stored_object_mesh(group: h5py.Group) -> trimesh.Trimesh | None:
@@ -203,7 +247,7 @@ def stored_config(path: Path) -> Config:
 
 
 def sim_config(path: Path, given: Config | None) -> Config:
-    """The file's own config, or the given one when it agrees on the gripper and the force cap."""
+    """The file's own config, or the given one when it agrees on the gripper and the force limit."""
     if not path.is_file():
         raise InputError(path, "dataset file not found")
     stored = stored_config(path)
@@ -212,8 +256,10 @@ def sim_config(path: Path, given: Config | None) -> Config:
     if given.gripper.model != stored.gripper.model:
         raise InputError(path, f"made with gripper '{stored.gripper.model}', the config names '{given.gripper.model}'")
     if given.force_closure.fmax != stored.force_closure.fmax:
-        raise InputError(path, f"made with force_closure.fmax {stored.force_closure.fmax} N, "
-                               f"the config has {given.force_closure.fmax} N")
+        def show(v: float | None) -> str:
+            return "null (the gripper's squeeze force)" if v is None else f"{v} N"
+        raise InputError(path, f"made with force_closure.fmax {show(stored.force_closure.fmax)}, "
+                               f"the config has {show(given.force_closure.fmax)}")
     return given
 
 
@@ -327,12 +373,12 @@ def read_stored_trials(path: Path) -> StoredTrials:
             m = len(passed)
             g = h5["pairs/sim"] if "pairs/sim" in h5 else None
             outcome = np.full(m, NOT_RUN, dtype=np.int8)
-            figures = {name: np.full(m, np.nan) for name in FIGURES}
+            figures = {name: np.full((m, *FIGURE_SHAPES.get(name, ())), np.nan) for name in FIGURES}
             config = None
             if g is not None and "outcome" in g and g["outcome"].shape == (m,):
                 outcome = np.asarray(g["outcome"][()], dtype=np.int8)
                 for name in FIGURES:
-                    if name in g and g[name].shape == (m,):
+                    if name in g and g[name].shape == figures[name].shape:
                         figures[name] = np.asarray(g[name][()], dtype=np.float64)
                 if "trial_config" in g.attrs:
                     config = _text(g.attrs["trial_config"])
@@ -370,20 +416,34 @@ def merge_trials(stored: StoredTrials | None, new: SimSummary, selected: NDArray
         return SimSummary(selected, new.outcome, new.figures, new.errors, ran=new.selected)
     ran = new.outcome != NOT_RUN
     outcome = np.where(ran, new.outcome, stored.outcome).astype(np.int8)
-    figures = {name: np.where(ran, new.figures[name], stored.figures[name]) for name in FIGURES}
+    figures = {name: np.where(ran.reshape(-1, *[1] * (new.figures[name].ndim - 1)), new.figures[name],
+                              stored.figures[name]) for name in FIGURES}
     return SimSummary(selected, outcome, figures, new.errors, ran=new.selected)
 
 
+def trial_scene(inp: SimInput, gripper: GripperGeometry, cfg: Config) -> tuple[mujoco.MjModel, SceneIndex]:
+    """The compiled scene that every trial of the file runs in (squeezing with F, the optional table)."""
+    return build_scene(inp.obj, gripper, cfg.sim, squeeze_force(gripper, cfg.force_closure.fmax),
+                       table_height(inp.obj, inp.world_T_object) if cfg.sim.table else None)
+
+
+def pair_trial(model: mujoco.MjModel, scene: SceneIndex, inp: SimInput, pair: int, gripper: GripperGeometry,
+               cfg: Config, record: bool = False) -> TrialResult:
+    """One pair's trial exactly as `simgrasp sim` runs it: its grasps, analytic contacts and patches."""
+    return run_trial(model, scene, Grasps(inp.grasps.array[inp.index[pair]]), inp.world_T_object, gripper, cfg.sim,
+                     record=record, g=cfg.force_closure.g,
+                     contacts=None if inp.contacts is None else inp.contacts[pair],
+                     load_factor=cfg.force_closure.k, patches=None if inp.patches is None else inp.patches[pair])
+
+
 def _trial_batch(args: tuple) -> list[tuple[int, TrialResult]]:  # type: ignore[type-arg]
-    obj, grasps_arr, index, world, gripper, cfg, pairs, recorder = args
-    model, scene = build_scene(obj, gripper, cfg.sim, cfg.force_closure.fmax,
-                               table_height(obj, world) if cfg.sim.table else None)
+    inp, gripper, cfg, pairs, recorder = args
+    model, scene = trial_scene(inp, gripper, cfg)
     out = []
     for p in pairs:
-        rows = Grasps(grasps_arr[index[p]])
         try:
-            result = run_trial(model, scene, rows, world, gripper, cfg.sim,
-                               record=recorder is not None and recorder.wants(int(p)), g=cfg.force_closure.g)
+            result = pair_trial(model, scene, inp, int(p), gripper, cfg,
+                                record=recorder is not None and recorder.wants(int(p)))
         except Exception as exc:  # a simulator failure is recorded as a sim error, never a pass
             result = TrialResult(SIM_ERROR, *([np.nan] * 8), 0.0, f"{type(exc).__name__}: {exc}", None)
         if recorder is not None and result.trajectory is not None:
@@ -402,12 +462,12 @@ def run_sim(inp: SimInput, selected: NDArray[np.int64], cfg: Config, gripper: Gr
             recorder: TrialRecorder | None = None, progress: bool = True) -> SimSummary:
     m = len(inp.index)
     outcome = np.full(m, NOT_RUN, dtype=np.int8)
-    figures = {name: np.full(m, np.nan) for name in FIGURES}
+    figures = {name: np.full((m, *FIGURE_SHAPES.get(name, ())), np.nan) for name in FIGURES}
     errors: dict[int, str] = {}
     workers = cfg.sim.workers or os.cpu_count() or 1
     size = max(1, min(BATCH, -(-len(selected) // workers)))
     batches = [selected[i : i + size] for i in range(0, len(selected), size)]
-    tasks = [(inp.obj, inp.grasps.array, inp.index, inp.world_T_object, gripper, cfg, b, recorder) for b in batches]
+    tasks = [(inp, gripper, cfg, b, recorder) for b in batches]
     bar = tqdm(total=len(selected), desc="sim trials", unit="trial", disable=not progress)
 
     def take(results: list[tuple[int, TrialResult]]) -> None:
@@ -442,9 +502,14 @@ def write_sim(path: Path, summary: SimSummary, config: str = "", record_dir: Pat
             g = h5.create_group("pairs/sim")
             outcome = g.create_dataset("outcome", data=summary.outcome)
             for name, values in summary.figures.items():
-                g.create_dataset(name, data=values)
-            outcome.attrs["outcome_codes"] = OUTCOME_CODES
-            g.attrs["outcome_codes"] = OUTCOME_CODES
+                d = g.create_dataset(name, data=values)
+                units, meaning = FIGURE_UNITS[name]
+                d.attrs["units"] = units
+                d.attrs["meaning"] = meaning
+            outcome.attrs["outcome_codes"] = OUTCOME_TABLE
+            outcome.attrs["codes"] = OUTCOME_TABLE
+            outcome.attrs["units"] = "code"
+            g.attrs["outcome_codes"] = OUTCOME_TABLE
             g.attrs["trial_config"] = config
             if record_dir is not None:
                 g.attrs["record_dir"] = str(Path(record_dir).resolve())
@@ -452,8 +517,10 @@ def write_sim(path: Path, summary: SimSummary, config: str = "", record_dir: Pat
             run = summary.outcome != NOT_RUN
             stats.attrs["sim_run"] = int(run.sum())
             stats.attrs["sim_held"] = int((summary.outcome == HELD).sum())
-            stats.attrs["sim_dropped"] = int((summary.outcome == 0).sum())
+            stats.attrs["sim_dropped"] = int((summary.outcome == DROPPED).sum())
             stats.attrs["sim_error"] = int((summary.outcome == SIM_ERROR).sum())
+            stats.attrs["sim_supported"] = int((summary.outcome == SUPPORTED).sum())
+            stats.attrs["sim_pushed"] = int((summary.outcome == PUSHED).sum())
 
 
 def simulate_file(path: str | Path, cfg: Config | None = None, select: str = DEFAULT_SELECT,
@@ -463,10 +530,10 @@ def simulate_file(path: str | Path, cfg: Config | None = None, select: str = DEF
     (simgrasp.record) writes the recordings of the trials run now.
 
     Without `cfg` the file's own stored config is used; a given config must agree with it on the
-    gripper and on force_closure.fmax, which the simulated fingers squeeze with. Trials already
-    stored with the same config are kept and not run again; stored trials of another config make
-    the run refuse, unless `overwrite` replaces them. `report` gets the plan before any trial runs:
-    how many trials, out of how many passing and failing pairs, and an estimated time.
+    gripper and on force_closure.fmax (the squeeze force F the simulated grippers squeeze with). Trials
+    already stored with the same config are kept and not run again; stored trials of another config
+    make the run refuse, unless `overwrite` replaces them. `report` gets the plan before any trial
+    runs: how many trials, out of how many passing and failing pairs, and an estimated time.
     """
     path = Path(path)
     cfg = sim_config(path, cfg)
@@ -507,7 +574,7 @@ def outcome_names(h5: h5py.File) -> dict[int, str]:
             names = parse_outcome_codes(_text(h5[holder].attrs["outcome_codes"]))
             if names:
                 return names
-    return parse_outcome_codes(OUTCOME_CODES)
+    return parse_outcome_codes(OUTCOME_TABLE)
 
 
 @dataclass(frozen=True)

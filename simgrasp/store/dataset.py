@@ -23,6 +23,10 @@ from simgrasp.objects.cache import mesh_sha256
 from simgrasp.pipeline import PairsResult
 
 SIM_NOT_RUN = -1
+FORCE_LIMIT_MEANING = {
+    "normal": "each contact: |f_t| <= mu f_n and 0 <= f_n <= fmax (N), fmax the gripper's squeeze force per jaw",
+    "norm": "each contact: |f_t| <= mu f_n and |f| <= fmax (N)",
+}
 
 GRASP_COLUMNS = ("score", "width", "height", "depth", "r00", "r01", "r02", "r10", "r11", "r12", "r20", "r21",
                  "r22", "tx", "ty", "tz", "object_id")
@@ -102,14 +106,21 @@ def _fill(h5: h5py.File, result: PairsResult, cfg: Config, source: str) -> None:
              doc="(M, 4, 3) jaw contacts; 0, 1 of grasp index[:, 0], 2, 3 of index[:, 1]")
     describe(g_pairs.create_dataset("normals", data=result.normals.reshape(m, 4, 3)), "1", "object",
              doc="(M, 4, 3) unit normals pointing into the object")
+    if result.patches is not None:
+        describe(g_pairs.create_dataset("patches", data=result.patches), "m", "object",
+                 doc="(M, 4, V, 3) the points of each jaw's contact patch that force closure uses (its extremes "
+                     "along the pad's length and height); jaws as in contacts")
 
     fc = result.fc
     g_fc = g_pairs.create_group("fc")
+    g_fc.attrs["force_limit"] = result.force_limit
+    g_fc.attrs["fmax"] = float(result.fmax)
+    g_fc.attrs["force_limit_meaning"] = FORCE_LIMIT_MEANING[result.force_limit]
     describe(g_fc.create_dataset("loss", data=fc.loss), "N, N m (wrench residual norm)",
              doc="(M,) min ||G f + w_ext||; see README 'Dataset format' for what a rejected pair's value bounds")
     describe(g_fc.create_dataset("passed", data=fc.passed.astype(bool)), "1", doc="(M,) force closure against k m g")
     describe(g_fc.create_dataset("forces", data=fc.forces.reshape(m, 4, 3)), "N", "object",
-             doc="(M, 4, 3) contact forces applied to the object")
+             doc="(M, 4, 3) contact forces applied to the object (a patch's total force)")
     describe(g_fc.create_dataset("status", data=fc.status.astype(np.uint8)), "code", codes=code_table(FCStatus),
              doc="(M,) the solver's outcome for the decision")
     describe(g_fc.create_dataset("rank", data=fc.rank.astype(np.int8)), "1", doc="(M,) rank of the grasp map G")
@@ -118,9 +129,13 @@ def _fill(h5: h5py.File, result: PairsResult, cfg: Config, source: str) -> None:
     describe(g_fc.create_dataset("quality_status", data=fc.quality_status.astype(np.uint8)), "code",
              codes=code_table(FCStatus), doc="(M,) the solver's outcome for k*")
 
+    from simgrasp.sim.run import OUTCOME_TABLE  # the simulator's code table; deferred: it imports MuJoCo
+
     g_sim = g_pairs.create_group("sim")
-    describe(g_sim.create_dataset("outcome", data=np.full(m, SIM_NOT_RUN, dtype=np.int8)), "code",
-             codes="-1 not run", doc="(M,) `simgrasp sim` fills it")
+    outcome = g_sim.create_dataset("outcome", data=np.full(m, SIM_NOT_RUN, dtype=np.int8))
+    describe(outcome, "code", codes=OUTCOME_TABLE, doc="(M,) `simgrasp sim` fills it")
+    outcome.attrs["outcome_codes"] = OUTCOME_TABLE
+    g_sim.attrs["outcome_codes"] = OUTCOME_TABLE
 
     g_stats = h5.create_group("stats")
     for key, value in result.stats.items():
