@@ -103,6 +103,24 @@ def test_every_rejection_carries_a_valid_dual_certificate(regimes):
     assert np.all(ref.loss >= prob.eps)
 
 
+def test_the_stored_loss_is_a_certified_bracket_of_the_true_minimum(regimes):
+    """A rejected pair's loss is the residual of its feasible forces, an upper bound; loss_lower is
+    its dual bound: the reference's optimum lies between them, and the lower end proves the rejection."""
+    prob = regimes["noise30"]
+    fast = solve_fast(prob, quality=False)
+    lower, upper = fast.loss_bounds()
+    rej = np.flatnonzero(fast.status == FCStatus.CERT_REJECT)[:400]
+    sub = dataclasses.replace(prob, contacts=prob.contacts[rej], normals=prob.normals[rej])
+    true_min = solve_reference(sub, quality=False).loss
+    assert np.all(lower[rej] >= prob.eps)
+    assert np.all(lower[rej] <= true_min * (1 + 1e-6) + 1e-9)
+    assert np.all(true_min <= upper[rej] * (1 + 1e-6) + 1e-9)
+    assert np.median(upper[rej] / true_min) > 1.0  # the upper end alone is not the minimum
+    assert np.all(lower <= upper)
+    ref_lower, ref_upper = solve_reference(sub, quality=False).loss_bounds()
+    assert np.array_equal(ref_lower, ref_upper)  # the reference returns the optimum itself
+
+
 @pytest.mark.parametrize("name", ["antipodal", "noise30", "random"])
 def test_fast_quality_matches_the_reference_capacity(regimes, name):
     prob = regimes[name]

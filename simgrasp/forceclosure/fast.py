@@ -244,9 +244,10 @@ CHUNK = 256  # pairs per parallel work item; scratch buffers are allocated once 
 
 @nb.njit(cache=True, parallel=True)
 def _decide_batch(points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_iter, check_every,
-                  forces, loss, code, rank):  # type: ignore[no-untyped-def]
+                  forces, loss, lower, code, rank):  # type: ignore[no-untyped-def]
     """Per pair with patch points (M, 4, V, 3): rank(G), certified decision, each jaw's total force
-    (M, 4, 3) in the object frame."""
+    (M, 4, 3) in the object frame, and the bracket [lower, loss] of min ‖G f + w‖: loss is the
+    residual of those (feasible) forces, lower the best weak-duality bound (0 when none is positive)."""
     m = points.shape[0]
     nv = points.shape[2]
     ncols = 12 * nv
@@ -271,10 +272,11 @@ def _decide_batch(points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_it
             rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z)
             for j in range(ncols):
                 f[j] = 0.0
-            k, res, _, _ = _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x_prev, r, v,
-                                  lam_buf)
+            k, res, bound, _ = _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x_prev, r,
+                                      v, lam_buf)
             code[p] = k
             loss[p] = res
+            lower[p] = min(max(bound, 0.0), res)
             for i in range(4):
                 for a in range(3):
                     acc = 0.0
@@ -298,11 +300,12 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     com = np.ascontiguousarray(problem.com, dtype=np.float64)
     forces = np.zeros((m, 4, 3))
     loss = np.zeros(m)
+    lower = np.zeros(m)
     code = np.zeros(m, dtype=np.int64)
     rank = np.zeros(m, dtype=np.int64)
     if m:
         _decide_batch(contacts, normals, com, problem.wrench, problem.mu, problem.fmax, mode, problem.eps,
-                      problem.rank_tol, settings.max_iter, settings.check_every, forces, loss, code, rank)
+                      problem.rank_tol, settings.max_iter, settings.check_every, forces, loss, lower, code, rank)
     status = np.where(code == 1, FCStatus.CERT_ACCEPT, np.where(code == 2, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
     undecided = np.flatnonzero(status == UNDECIDED)
     quality_value = np.zeros(m)
@@ -319,6 +322,7 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
         ref = solve_reference(problem, quality=quality, progress=progress, subset=todo)
         status[undecided] = ref.status[undecided]
         loss[undecided] = ref.loss[undecided]
+        lower[undecided] = ref.loss_bounds()[0][undecided]
         forces[undecided] = ref.forces[undecided]
         if quality:
             quality_value[unsettled] = ref.quality[unsettled]
@@ -326,4 +330,4 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     passed = decide(problem, rank, status, loss)
     return FCResult(loss=loss, passed=passed, status=status, rank=rank, quality=quality_value, forces=forces,
                     quality_status=quality_status, undecided=int(undecided.size),
-                    quality_undecided=int(unsettled.size))
+                    quality_undecided=int(unsettled.size), loss_lower=lower)

@@ -74,7 +74,14 @@ class FCResult:
     quality_status: NDArray[np.uint8]
     undecided: int = 0  # fast path: pairs whose decision was handed to the reference solver
     quality_undecided: int = 0  # fast path: pairs whose k* was handed to the reference solver
+    loss_lower: NDArray[np.float64] | None = None  # (M,) certified lower bound of min ‖G f + w‖; None: = loss
 
+    def loss_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(lower, upper) (M,) each: min ‖G f + w‖ over the feasible forces lies in [lower, upper].
+
+        upper is `loss`, the residual of the returned forces; lower is the fast path's weak-duality
+        bound, or `loss` itself where a solver returned the optimum (the reference path)."""
+        return (self.loss if self.loss_lower is None else self.loss_lower), self.loss
 
 def make_problem(contacts: NDArray[np.float64], normals: NDArray[np.float64], com: NDArray[np.float64],
                  mass: float, gravity_dir: NDArray[np.float64], mu: float, cfg: ForceClosureConfig,

@@ -116,8 +116,13 @@ def _fill(h5: h5py.File, result: PairsResult, cfg: Config, source: str) -> None:
     g_fc.attrs["force_limit"] = result.force_limit
     g_fc.attrs["fmax"] = float(result.fmax)
     g_fc.attrs["force_limit_meaning"] = FORCE_LIMIT_MEANING[result.force_limit]
-    describe(g_fc.create_dataset("loss", data=fc.loss), "N, N m (wrench residual norm)",
-             doc="(M,) min ||G f + w_ext||; see README 'Dataset format' for what a rejected pair's value bounds")
+    lower, upper = fc.loss_bounds()
+    describe(g_fc.create_dataset("loss", data=upper), "N, N m (wrench residual norm)",
+             doc="(M,) ||G f + w_ext|| of the stored forces: the upper end of the certified bracket of "
+                 "min ||G f + w_ext||, whose lower end is loss_lower")
+    describe(g_fc.create_dataset("loss_lower", data=lower), "N, N m (wrench residual norm)",
+             doc="(M,) a certified lower bound of min ||G f + w_ext|| (weak duality; equal to loss where the "
+                 "solver returned the optimum)")
     describe(g_fc.create_dataset("passed", data=fc.passed.astype(bool)), "1", doc="(M,) force closure against k m g")
     describe(g_fc.create_dataset("forces", data=fc.forces.reshape(m, 4, 3)), "N", "object",
              doc="(M, 4, 3) contact forces applied to the object (a patch's total force)")
