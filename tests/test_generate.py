@@ -169,3 +169,21 @@ def test_a_bad_run_config_fails_before_any_work(tmp_path, cache, capsys, change,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and named in err[0] and "Traceback" not in err[0]
     assert not (out / "shards").exists() and not (out / "manifest.json").exists()
+
+
+def test_graspnet_frames_are_shards_of_a_run(tmp_path, cache):
+    """A run config's graspnet entry: one shard per object of the frame, in the table frame."""
+    from simgrasp.graspnet.fixture import write_fixture
+
+    write_fixture(tmp_path / "graspnet", seed=7)
+    config = write_run_config(tmp_path, cache, objects=[],
+                              graspnet=[{"root": "graspnet", "scenes": [0], "annotations": [0], "camera": "kinect",
+                                         "objects": [5], "density": 600.0}],
+                              simulate={"trials": 0}, executor={"workers": 1})
+    out = tmp_path / "run"
+    assert main(["generate", str(config), "--out", str(out), "--no-progress"]) == 0
+    (shard,) = list(open_run(out))
+    assert shard.id == "graspnet/scene_0000/kinect/0000/obj_005"
+    assert shard.grasps.shape[1] == 17 and len(shard.pair_index) > 0
+    assert not np.allclose(shard.world_T_object, np.eye(4))  # posed in the table frame
+    assert np.allclose(np.linalg.norm(shard.gravity), 1.0)
