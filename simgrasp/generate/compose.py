@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 from simgrasp.config import Config
 from simgrasp.errors import InputError
 from simgrasp.sim.decomposition import ConvexParts, convex_parts
-from simgrasp.sim.scene import principal_inertia
+from simgrasp.sim.scene import SimObject, add_hull_body
 
 
 @dataclass(frozen=True)
@@ -88,18 +88,8 @@ def build_drop_model(objects: list[SceneObject], settings: SceneSettings) -> muj
     spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[h, h, 0.02], pos=[0, 0, -0.02],
                             friction=[0.5, 0.005, 0.0001], rgba=[0.55, 0.5, 0.45, 1])
     for i, obj in enumerate(objects):
-        body = spec.worldbody.add_body(name=f"object_{i}")
-        body.add_freejoint(name=f"object_{i}")
-        body.explicitinertial = True
-        body.mass = obj.mass
-        body.ipos = obj.com
-        diag, quat = principal_inertia(obj.inertia)
-        body.inertia = diag
-        body.iquat = quat
-        for k, (v, f) in enumerate(zip(obj.parts.vertices, obj.parts.faces)):
-            spec.add_mesh(name=f"o{i}_hull_{k}", uservert=v.reshape(-1).tolist(), userface=f.reshape(-1).tolist())
-            body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"o{i}_hull_{k}",
-                          friction=[obj.friction, 0.005, 0.0001], condim=3)
+        add_hull_body(spec, f"object_{i}", SimObject(obj.parts, obj.mass, obj.com, obj.inertia, obj.friction),
+                      prefix=f"o{i}_")
     return spec.compile()
 
 

@@ -72,6 +72,28 @@ def principal_inertia(inertia: NDArray[np.float64]) -> tuple[NDArray[np.float64]
     return np.maximum(values, 1e-12), np.array([xyzw[3], xyzw[0], xyzw[1], xyzw[2]])
 
 
+def add_hull_body(spec: mujoco.MjSpec, name: str, obj: SimObject, prefix: str = "",
+                  solref: tuple[float, float] | None = None,
+                  rgba: tuple[float, float, float, float] | None = None) -> mujoco.MjsBody:
+    """A free body `name` made of the object's convex hulls (geoms `<prefix>hull_K`), with the object's
+    real mass, centre of mass and inertia set explicitly (not the hulls' density) and its μ, condim 3."""
+    body = spec.worldbody.add_body(name=name)
+    body.add_freejoint(name=name)
+    body.explicitinertial = True
+    body.mass = obj.mass
+    body.ipos = obj.com
+    body.inertia, body.iquat = principal_inertia(obj.inertia)
+    for k, (v, f) in enumerate(zip(obj.parts.vertices, obj.parts.faces)):
+        spec.add_mesh(name=f"{prefix}hull_{k}", uservert=v.reshape(-1).tolist(), userface=f.reshape(-1).tolist())
+        geom = body.add_geom(name=f"{prefix}hull_{k}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"{prefix}hull_{k}",
+                             friction=[obj.friction, 0.005, 0.0001], condim=CONDIM_POINT_CONTACT)
+        if solref is not None:
+            geom.solref = list(solref)
+        if rgba is not None:
+            geom.rgba = list(rgba)
+    return body
+
+
 def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig, squeeze_force: float,
                 table_height: float | None = None) -> tuple[mujoco.MjModel, SceneIndex]:
     """Compile the two-gripper scene for one object (object frame = world frame at the start).
@@ -91,19 +113,7 @@ def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig, squeez
     opt.iterations = cfg.iterations
     opt.gravity = [0.0, 0.0, 0.0]
 
-    body = spec.worldbody.add_body(name="object")
-    body.add_freejoint(name="object")
-    body.explicitinertial = True
-    body.mass = obj.mass
-    body.ipos = obj.com
-    diag, quat = principal_inertia(obj.inertia)
-    body.inertia = diag
-    body.iquat = quat
-    for k, (v, f) in enumerate(zip(obj.parts.vertices, obj.parts.faces)):
-        spec.add_mesh(name=f"hull_{k}", uservert=v.reshape(-1).tolist(), userface=f.reshape(-1).tolist())
-        body.add_geom(name=f"hull_{k}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"hull_{k}",
-                      friction=[obj.friction, 0.005, 0.0001], condim=CONDIM_POINT_CONTACT,
-                      solref=list(cfg.contact_solref), rgba=[0.8, 0.6, 0.3, 1])
+    add_hull_body(spec, "object", obj, solref=cfg.contact_solref, rgba=(0.8, 0.6, 0.3, 1.0))
     if table_height is not None:
         spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1, 1, 0.01],
                                 pos=[0, 0, table_height], friction=[obj.friction, 0.005, 0.0001],
