@@ -26,49 +26,11 @@ from numpy.typing import NDArray
 
 from simgrasp.gripper.placement import Boxes, Capsules
 from simgrasp.objects.sdf import SDFGrid
+from simgrasp.objects.sdf_kernel import phi_at
 
 MAX_STACK = 512
 MAX_CELLS = 400_000  # cells examined per part before an undecided part is called colliding
 SURFACE_MIN_HALF = 1e-3  # m, finest cell when looking for object surface inside a region
-
-
-@njit(cache=True)
-def _phi(values, origin, spacing, x, y, z):  # type: ignore[no-untyped-def]
-    """φ at one point: SDFGrid.query's interpolant, plus the distance to the grid box outside it."""
-    nx, ny, nz = values.shape
-    p = (x, y, z)
-    u = np.empty(3)
-    idx = np.empty(3, dtype=np.int64)
-    frac = np.empty(3)
-    shape = (nx, ny, nz)
-    out2 = 0.0
-    for a in range(3):
-        lo = origin[a]
-        hi = origin[a] + spacing * (shape[a] - 1)
-        q = p[a]
-        if q < lo:
-            out2 += (lo - q) * (lo - q)
-            q = lo
-        elif q > hi:
-            out2 += (q - hi) * (q - hi)
-            q = hi
-        u[a] = (q - lo) / spacing
-        i0 = int(np.floor(u[a]))
-        if i0 < 0:
-            i0 = 0
-        elif i0 > shape[a] - 2:
-            i0 = shape[a] - 2
-        idx[a] = i0
-        frac[a] = u[a] - i0
-    i, j, k = idx[0], idx[1], idx[2]
-    fx, fy, fz = frac[0], frac[1], frac[2]
-    c00 = values[i, j, k] * (1 - fz) + values[i, j, k + 1] * fz
-    c01 = values[i, j + 1, k] * (1 - fz) + values[i, j + 1, k + 1] * fz
-    c10 = values[i + 1, j, k] * (1 - fz) + values[i + 1, j, k + 1] * fz
-    c11 = values[i + 1, j + 1, k] * (1 - fz) + values[i + 1, j + 1, k + 1] * fz
-    c0 = c00 * (1 - fy) + c01 * fy
-    c1 = c10 * (1 - fy) + c11 * fy
-    return c0 * (1 - fx) + c1 * fx + np.sqrt(out2)
 
 
 @njit(cache=True)
@@ -130,7 +92,7 @@ def _region_below(values, origin, spacing, centre, axes, half, is_capsule, s0, s
             if dseg - np.sqrt(h0 * h0 + h1 * h1 + h2 * h2) > radius:
                 continue  # the cell misses the capsule
             inside = dseg <= radius
-        phi = _phi(values, origin, spacing, x, y, z)
+        phi = phi_at(values, origin, spacing, x, y, z)
         r1 = 0.0
         for a in range(3):
             r1 += abs(axes[a, 0]) * h0 + abs(axes[a, 1]) * h1 + abs(axes[a, 2]) * h2
@@ -283,4 +245,4 @@ def sdf_values(sdf: SDFGrid, points: NDArray[np.float64]) -> NDArray[np.float64]
 @njit(parallel=True, cache=True)
 def _phi_batch(values, origin, spacing, points, out):  # type: ignore[no-untyped-def]
     for k in prange(out.shape[0]):
-        out[k] = _phi(values, origin, spacing, points[k, 0], points[k, 1], points[k, 2])
+        out[k] = phi_at(values, origin, spacing, points[k, 0], points[k, 1], points[k, 2])

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from simgrasp.grasps.array import Grasps
 from simgrasp.objects.sdf import SDFGrid
+from simgrasp.objects.sdf_kernel import phi_at
 
 
 class JawContact(IntEnum):
@@ -149,47 +150,17 @@ class MeshNormals:
 
 
 @nb.njit(cache=True, inline="always")
-def _phi(values, origin, spacing, x, y, z):  # type: ignore[no-untyped-def]
-    """Trilinear φ at (x, y, z), exactly as SDFGrid.query (outside the grid: boundary value + distance)."""
-    nx, ny, nz = values.shape
-    px = min(max(x, origin[0]), origin[0] + spacing * (nx - 1))
-    py = min(max(y, origin[1]), origin[1] + spacing * (ny - 1))
-    pz = min(max(z, origin[2]), origin[2] + spacing * (nz - 1))
-    ux = (px - origin[0]) / spacing
-    uy = (py - origin[1]) / spacing
-    uz = (pz - origin[2]) / spacing
-    i = min(max(int(np.floor(ux)), 0), nx - 2)
-    j = min(max(int(np.floor(uy)), 0), ny - 2)
-    k = min(max(int(np.floor(uz)), 0), nz - 2)
-    fx = ux - i
-    fy = uy - j
-    fz = uz - k
-    c00 = values[i, j, k] * (1 - fz) + values[i, j, k + 1] * fz
-    c01 = values[i, j + 1, k] * (1 - fz) + values[i, j + 1, k + 1] * fz
-    c10 = values[i + 1, j, k] * (1 - fz) + values[i + 1, j, k + 1] * fz
-    c11 = values[i + 1, j + 1, k] * (1 - fz) + values[i + 1, j + 1, k + 1] * fz
-    c0 = c00 * (1 - fy) + c01 * fy
-    c1 = c10 * (1 - fy) + c11 * fy
-    phi = c0 * (1 - fx) + c1 * fx
-    dx = x - px
-    dy = y - py
-    dz = z - pz
-    out = np.sqrt(dx * dx + dy * dy + dz * dz)
-    return phi + out
-
-
-@nb.njit(cache=True, inline="always")
 def _first_crossing(values, origin, spacing, sx, sy, sz, dx, dy, dz, limit, step, tol):  # type: ignore[no-untyped-def]
     """λ of the first φ ≤ 0 along s + λ d within [0, limit], bisected to tol, then the linear zero
     of φ in the last bracket; 0 if s is inside; inf if none."""
-    if _phi(values, origin, spacing, sx, sy, sz) <= 0.0:
+    if phi_at(values, origin, spacing, sx, sy, sz) <= 0.0:
         return 0.0
     lo = 0.0
     hi = -1.0
     lam = 0.0
     while lam < limit:
         lam = min(lam + step, limit)
-        if _phi(values, origin, spacing, sx + lam * dx, sy + lam * dy, sz + lam * dz) <= 0.0:
+        if phi_at(values, origin, spacing, sx + lam * dx, sy + lam * dy, sz + lam * dz) <= 0.0:
             hi = lam
             break
         lo = lam
@@ -197,12 +168,12 @@ def _first_crossing(values, origin, spacing, sx, sy, sz, dx, dy, dz, limit, step
         return np.inf
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        if _phi(values, origin, spacing, sx + mid * dx, sy + mid * dy, sz + mid * dz) <= 0.0:
+        if phi_at(values, origin, spacing, sx + mid * dx, sy + mid * dy, sz + mid * dz) <= 0.0:
             hi = mid
         else:
             lo = mid
-    plo = _phi(values, origin, spacing, sx + lo * dx, sy + lo * dy, sz + lo * dz)
-    phi_hi = _phi(values, origin, spacing, sx + hi * dx, sy + hi * dy, sz + hi * dz)
+    plo = phi_at(values, origin, spacing, sx + lo * dx, sy + lo * dy, sz + lo * dz)
+    phi_hi = phi_at(values, origin, spacing, sx + hi * dx, sy + hi * dy, sz + hi * dz)
     denom = plo - phi_hi
     frac = plo / denom if denom > 0.0 else 0.5
     return lo + min(max(frac, 0.0), 1.0) * (hi - lo)
