@@ -62,23 +62,38 @@ def regimes() -> dict[str, FCProblem]:
     }
 
 
+@pytest.fixture(scope="module")
+def reference_decisions(regimes) -> dict[str, object]:
+    return {name: solve_reference(prob, quality=False) for name, prob in regimes.items()}
+
+
+# the three ways the fast path decides: the k* bracket's certificates, with k* closed (the default)
+# or stopped once the load is excluded, and the first-order method alone
+PATHS = {"k* bracket": dict(quality=True), "bracket, decision only": dict(quality=False),
+         "first-order only": dict(quality=False, settings=FastSettings(bracket=False))}
+
+
+@pytest.mark.parametrize("path", PATHS)
 @pytest.mark.parametrize("name", ["antipodal", "noise30", "random"])
-def test_fast_decisions_equal_the_reference_on_every_pair(regimes, name):
+def test_fast_decisions_equal_the_reference_on_every_pair(regimes, reference_decisions, name, path):
     prob = regimes[name]
-    fast = solve_fast(prob, quality=False)
-    ref = solve_reference(prob, quality=False)
+    fast = solve_fast(prob, **PATHS[path])
+    ref = reference_decisions[name]
     assert len(prob) == 7000
     assert 0.05 < ref.passed.mean() < 0.95, "the regime must exercise both outcomes"
     assert np.array_equal(fast.rank, ref.rank)
     mismatch = np.flatnonzero(fast.passed != ref.passed)
     assert mismatch.size == 0, f"{mismatch.size} decisions differ, e.g. pair {mismatch[:5]}"
     assert fast.undecided < 0.01 * len(prob)
+    if path != "first-order only":  # the bracket's certificates decide almost every pair themselves
+        assert fast.first_order < 0.05 * len(prob), f"{fast.first_order} pairs left to the first-order method"
 
 
+@pytest.mark.parametrize("path", PATHS)
 @pytest.mark.parametrize("name", ["antipodal", "noise30", "random"])
-def test_accepted_forces_satisfy_cones_caps_and_balance(regimes, name):
+def test_accepted_forces_satisfy_cones_caps_and_balance(regimes, name, path):
     prob = regimes[name]
-    fast = solve_fast(prob, quality=False)
+    fast = solve_fast(prob, **PATHS[path])
     acc = np.flatnonzero(fast.status == FCStatus.CERT_ACCEPT)
     assert acc.size > 100
     f = fast.forces[acc]  # (A, 4, 3) object frame
@@ -93,21 +108,23 @@ def test_accepted_forces_satisfy_cones_caps_and_balance(regimes, name):
     assert np.all(np.linalg.norm(residual, axis=1) < prob.eps)
 
 
-def test_every_rejection_carries_a_valid_dual_certificate(regimes):
+@pytest.mark.parametrize("path", PATHS)
+def test_every_rejection_carries_a_valid_dual_certificate(regimes, path):
     # the reference's loss on rejected pairs is never below eps: the certificates never lie
     prob = regimes["noise30"]
-    fast = solve_fast(prob, quality=False)
+    fast = solve_fast(prob, **PATHS[path])
     rej = np.flatnonzero(fast.status == FCStatus.CERT_REJECT)[:400]
     sub = dataclasses.replace(prob, contacts=prob.contacts[rej], normals=prob.normals[rej])
     ref = solve_reference(sub, quality=False)
     assert np.all(ref.loss >= prob.eps)
 
 
-def test_the_stored_loss_is_a_certified_bracket_of_the_true_minimum(regimes):
+@pytest.mark.parametrize("path", PATHS)
+def test_the_stored_loss_is_a_certified_bracket_of_the_true_minimum(regimes, path):
     """A rejected pair's loss is the residual of its feasible forces, an upper bound; loss_lower is
     its dual bound: the reference's optimum lies between them, and the lower end proves the rejection."""
     prob = regimes["noise30"]
-    fast = solve_fast(prob, quality=False)
+    fast = solve_fast(prob, **PATHS[path])
     lower, upper = fast.loss_bounds()
     rej = np.flatnonzero(fast.status == FCStatus.CERT_REJECT)[:400]
     sub = dataclasses.replace(prob, contacts=prob.contacts[rej], normals=prob.normals[rej])
@@ -145,18 +162,20 @@ def test_rank_deficient_pairs_are_rejected_with_zero_quality():
     assert fast.rank[0] == 5 and not fast.passed[0] and fast.quality[0] == 0.0
 
 
-def test_single_and_multi_thread_give_identical_results(regimes):
+@pytest.mark.parametrize("quality", [False, True])
+def test_single_and_multi_thread_give_identical_results(regimes, quality):
     prob = regimes["noise30"]
-    one = solve_fast(prob, quality=False, settings=FastSettings(threads=1))
-    two = solve_fast(prob, quality=False, settings=FastSettings(threads=2))
+    one = solve_fast(prob, quality=quality, settings=FastSettings(threads=1))
+    two = solve_fast(prob, quality=quality, settings=FastSettings(threads=2))
     assert np.array_equal(one.passed, two.passed) and np.array_equal(one.forces, two.forces)
+    assert np.array_equal(one.quality, two.quality)
 
 
 def test_undecided_pairs_go_to_the_reference_and_are_counted(regimes):
     prob = regimes["noise30"]
     idx = np.arange(300)
     sub = dataclasses.replace(prob, contacts=prob.contacts[idx], normals=prob.normals[idx])
-    starved = solve_fast(sub, quality=False, settings=FastSettings(max_iter=1, check_every=1))
+    starved = solve_fast(sub, quality=False, settings=FastSettings(max_iter=1, check_every=1, quality_newton=1))
     ref = solve_reference(sub, quality=False)
     assert starved.undecided > 0
     assert np.array_equal(starved.passed, ref.passed)

@@ -28,6 +28,9 @@ from numpy.typing import NDArray
 from simgrasp.forceclosure.kernels import LIMIT_CODES, NORMAL, patch_grasp_map, support
 
 FEASIBILITY_RTOL = 1e-6  # a lower bound s must balance s·ŵ to this fraction of the load
+T_GROWTH = 50.0  # the barrier parameter's factor per outer step
+CENTRING_TOL = 1.0  # centring stops after a full Newton step from a KKT residual under CENTRING_TOL·(1 + t)
+CHUNK = 256  # pairs per parallel work item; scratch arrays are allocated once per chunk
 
 
 @nb.njit(cache=True, inline="always")
@@ -153,9 +156,8 @@ def _hinv_apply(x, nv, Dinv, u, beta, out):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def _cholesky_solve6(S, b, out):  # type: ignore[no-untyped-def]
-    """Solve S out = b for symmetric positive definite S (6, 6); returns False if S is not."""
-    L = np.zeros((6, 6))
+def _cholesky6(S, L):  # type: ignore[no-untyped-def]
+    """The Cholesky factor L (6, 6, lower) of a symmetric positive definite S; False if S is not."""
     for r in range(6):
         for c in range(r + 1):
             acc = S[r, c]
@@ -167,18 +169,22 @@ def _cholesky_solve6(S, b, out):  # type: ignore[no-untyped-def]
                 L[r, r] = np.sqrt(acc)
             else:
                 L[r, c] = acc / L[c, c]
-    y = np.empty(6)
+    return True
+
+
+@nb.njit(cache=True, inline="always")
+def _cholesky_solve6(L, b, out):  # type: ignore[no-untyped-def]
+    """Solve L Lᵀ out = b (6,) with the factor from `_cholesky6`."""
     for r in range(6):
         acc = b[r]
         for k in range(r):
-            acc -= L[r, k] * y[k]
-        y[r] = acc / L[r, r]
+            acc -= L[r, k] * out[k]
+        out[r] = acc / L[r, r]
     for r in range(5, -1, -1):
-        acc = y[r]
+        acc = out[r]
         for k in range(r + 1, 6):
             acc -= L[k, r] * out[k]
         out[r] = acc / L[r, r]
-    return True
 
 
 @nb.njit(cache=True)
@@ -205,12 +211,13 @@ def _kkt_residual(G, w_unit, x, nu, t, nv, mu, fmax, mode, g):  # type: ignore[n
 
 
 @nb.njit(cache=True)
-def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, u, beta, HG, Hg, col, out):  # type: ignore[no-untyped-def]
+def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, u, beta, HG, Hg, col, out, S, L, b, Sb,
+                      Sw):  # type: ignore[no-untyped-def]
     """Infeasible-start Newton step for min −t s + ψ(f) s.t. G f + s ŵ = 0, by block elimination.
 
     KKT: H Δf + Gᵀν = −g,  ŵᵀν = t,  G Δf + ŵ Δs = −r. With S = G H⁻¹ Gᵀ and
     b = r − G H⁻¹ g: ν = S⁻¹(b + ŵ Δs), Δs = (t − ŵᵀS⁻¹b) / (ŵᵀS⁻¹ŵ), Δf = −H⁻¹(g + Gᵀν).
-    Dinv, u, beta, HG (12V, 6), Hg, col, out (12V,) are scratch.
+    Dinv, u, beta, HG (12V, 6), Hg, col, out (12V,), S, L (6, 6), b, Sb, Sw (6,) are scratch.
     """
     n = G.shape[1]
     _barrier_hess_parts(x, nv, mu, fmax, mode, Dinv, u, beta)
@@ -221,8 +228,6 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
         _hinv_apply(col, nv, Dinv, u, beta, out)
         for j in range(n):
             HG[j, a] = out[j]
-    S = np.empty((6, 6))
-    b = np.empty(6)
     for a in range(6):
         for c in range(6):
             acc = 0.0
@@ -235,10 +240,10 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
             acc += G[a, j] * x[j]
             ghg += G[a, j] * Hg[j]
         b[a] = acc - ghg
-    Sb = np.empty(6)
-    Sw = np.empty(6)
-    if not _cholesky_solve6(S, b, Sb) or not _cholesky_solve6(S, w_unit, Sw):
+    if not _cholesky6(S, L):
         return False
+    _cholesky_solve6(L, b, Sb)
+    _cholesky_solve6(L, w_unit, Sw)
     wSb = 0.0
     wSw = 0.0
     for a in range(6):
@@ -257,29 +262,44 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
 
 
 @nb.njit(cache=True)
-def _capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton):  # type: ignore[no-untyped-def]
-    """(lower, upper, settled) for one pair, G (6, 12V)."""
+def capacity_work(nv):  # type: ignore[no-untyped-def]
+    """The scratch arrays `capacity_one` needs for V = nv points per jaw, allocated once per thread."""
+    n = 12 * nv
+    return (np.empty(n + 1), np.empty(6), np.empty(6), np.empty(n), np.empty(n + 1), np.empty(n + 1), np.empty(6),
+            np.empty((4 * nv, 3, 3)), np.empty(n), np.empty(4), np.empty((n, 6)), np.empty(n), np.empty(n),
+            np.empty(n), np.empty((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6), np.empty(6))
+
+
+@nb.njit(cache=True)
+def capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, lam_best, stop_at=-1.0):  # type: ignore[no-untyped-def]
+    """(lower, upper, settled) for one pair, G (6, 12V); `work` from `capacity_work`.
+
+    x_best (12V + 1,) ends as the certified primal point (f, s = lower): f strictly inside K with
+    G f + s ŵ ≈ 0 (to FEASIBILITY_RTOL of the load); lam_best (6,) as the dual λ (λᵀŵ = 1) with
+    σ_K(−Gᵀλ) = upper (zero when no bound was found, upper = inf). With stop_at ≥ 0 the method
+    stops as soon as the bracket excludes stop_at (a decision at that load, not k*).
+
+    The barrier parameter t grows by T_GROWTH after each loose centring (stopped once a full
+    Newton step brings the KKT residual under CENTRING_TOL·(1 + t)); every t yields both bounds, so
+    the path-following settings change the work, never the certificates.
+    """
+    (x, nu, nu_new, g, dx, xn, nun, Dinv, u, beta, HG, Hg, col, out, S, L, b, Sb, Sw) = work
     n = G.shape[1]
     nv = n // 12
-    x = np.zeros(n + 1)
+    for j in range(n + 1):
+        x[j] = 0.0
     for i in range(4):
         for v in range(nv):
             x[3 * (i * nv + v) + 2] = 0.5 * fmax / nv  # strictly inside every cone and cap
-    nu = np.zeros(6)
-    nu_new = np.empty(6)
-    g = np.empty(n)
-    dx = np.empty(n + 1)
-    xn = np.empty(n + 1)
-    nun = np.empty(6)
-    lam = np.empty(6)
-    Dinv = np.empty((4 * nv, 3, 3))
-    u = np.empty(n)
-    beta = np.empty(4)
-    HG = np.empty((n, 6))
-    Hg = np.empty(n)
-    col = np.empty(n)
-    out = np.empty(n)
-    wn = np.sqrt(np.sum(w_unit * w_unit))
+    for a in range(6):
+        nu[a] = 0.0
+        lam_best[a] = 0.0
+    for j in range(n + 1):
+        x_best[j] = 0.0
+    wn = 0.0
+    for a in range(6):
+        wn += w_unit[a] * w_unit[a]
+    wn = np.sqrt(wn)
     t = wn / fmax  # the objective s is of order fmax/‖ŵ‖
     lower = 0.0
     upper = np.inf
@@ -289,7 +309,7 @@ def _capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton):  # type: i
             steps += 1
             res = _kkt_residual(G, w_unit, x, nu, t, nv, mu, fmax, mode, g)
             if not _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, u, beta, HG, Hg,
-                                     col, out):
+                                     col, out, S, L, b, Sb, Sw):
                 return lower, upper, upper - lower <= rtol * upper + atol
             alpha = 1.0
             accepted = False
@@ -309,7 +329,7 @@ def _capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton):  # type: i
                 x[j] = xn[j]
             for a in range(6):
                 nu[a] = nun[a]
-            if alpha == 1.0 and res < 1e-2 * (1.0 + t):
+            if alpha == 1.0 and res < CENTRING_TOL * (1.0 + t):
                 break
             if steps >= max_newton:
                 break
@@ -320,18 +340,27 @@ def _capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton):  # type: i
             for j in range(n):
                 acc += G[a, j] * x[j]
             feas += acc * acc
-        if np.sqrt(feas) <= FEASIBILITY_RTOL * max(x[n], 0.0) * wn + 1e-9 * fmax and _inside(x, nv, mu, fmax, mode):
-            lower = max(lower, x[n])
+        if (x[n] > lower and np.sqrt(feas) <= FEASIBILITY_RTOL * x[n] * wn + 1e-9 * fmax
+                and _inside(x, nv, mu, fmax, mode)):
+            lower = x[n]
+            for j in range(n + 1):
+                x_best[j] = x[j]
         nw = 0.0
         for a in range(6):
             nw += nu[a] * w_unit[a]
         if nw > 0.0:
             for a in range(6):
-                lam[a] = nu[a] / nw
-            upper = min(upper, support(G, lam, mu, fmax, mode))
+                Sb[a] = nu[a] / nw
+            bound = support(G, Sb, mu, fmax, mode)
+            if bound < upper:
+                upper = bound
+                for a in range(6):
+                    lam_best[a] = Sb[a]
         if upper - lower <= rtol * upper + atol or upper <= 0.0:
             return lower, upper, True
-        t *= 20.0
+        if stop_at >= 0.0 and (lower > stop_at or upper < stop_at):
+            return lower, upper, False
+        t *= T_GROWTH
     return lower, upper, upper - lower <= rtol * upper + atol
 
 
@@ -339,15 +368,21 @@ def _capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton):  # type: i
 def capacity_batch(points, normals, com, w_unit, mu, fmax, mode, rtol, atol, max_newton, lower, upper, settled):  # type: ignore[no-untyped-def]
     """Fill lower, upper and settled (M,) for pairs with patch points (M, 4, V, 3), jaw normals (M, 4, 3)
     and one load ŵ (6,)."""
+    m = points.shape[0]
     nv = points.shape[2]
-    for p in nb.prange(points.shape[0]):
+    chunks = (m + CHUNK - 1) // CHUNK
+    for c in nb.prange(chunks):
         G = np.empty((6, 12 * nv))
         R = np.empty((4, 3, 3))
-        patch_grasp_map(points[p], normals[p], com, G, R)
-        lo, hi, ok = _capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton)
-        lower[p] = lo
-        upper[p] = hi
-        settled[p] = ok
+        work = capacity_work(nv)
+        x_best = np.empty(12 * nv + 1)
+        lam_best = np.empty(6)
+        for p in range(c * CHUNK, min(m, (c + 1) * CHUNK)):
+            patch_grasp_map(points[p], normals[p], com, G, R)
+            lo, hi, ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, lam_best)
+            lower[p] = lo
+            upper[p] = hi
+            settled[p] = ok
 
 
 def capacity(points: NDArray[np.float64], normals: NDArray[np.float64], com: NDArray[np.float64],

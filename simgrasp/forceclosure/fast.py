@@ -1,21 +1,28 @@
-"""Fast force-closure path: a batched, compiled first-order solver whose decisions carry certificates.
+"""Fast force-closure path: batched, compiled solvers whose decisions carry certificates.
 
-For each pair the solver minimises the residual r = G f + w in the (G Gᵀ)⁻¹ metric over
-K = Π_i K_i, each contact's force set (the friction cone with the force limit F: by default the
-truncated cone {‖f_t‖ ≤ μ f_n, 0 ≤ f_n ≤ F}, see `kernels`), by accelerated projected gradient (FISTA with adaptive
-restart). In that metric the gradient step of length 1 is the Euclidean projection onto the affine
-set {G f = −w}, so the method is accelerated alternating projections between that set and K.
+Each pair is decided in two stages.
 
-Every decision carries a certificate:
+1. **The k* bracket** (`capacity.capacity_one`, a barrier method): k* ∈ [k_lo, k_hi], with a
+   primal point of K holding k_lo·ŵ and a dual λ bounding k_hi. When the load multiple k lies
+   outside the bracket, its certificates decide: k_lo > k gives feasible forces for k·ŵ (the k_lo
+   point scaled by k/k_lo, balance restored and re-projected, residual < eps checked); k_hi < k
+   gives the weak-duality bound (k − k_hi)/‖λ‖ ≥ eps. With `quality` the bracket is closed to
+   `quality_rtol` (k* is stored); without it, it stops as soon as it excludes k.
+2. **The first-order decision**, for the pairs the bracket leaves open (k* ≈ k, rank(G) < 6):
+   the residual r = G f + w is minimised in the (G Gᵀ)⁻¹ metric over K = Π_i K_i, each jaw's force
+   set (by default the truncated cone {‖f_t‖ ≤ μ f_n, 0 ≤ f_n ≤ F}, see `kernels`), by accelerated
+   projected gradient (FISTA with adaptive restart). In that metric the gradient step of length 1
+   is the Euclidean projection onto the affine set {G f = −w}, so the method is accelerated
+   alternating projections between that set and K. Its certificates:
 
-- **accept**: the iterate f lies in K by construction (it is a projection onto K) and ‖G f + w‖ < eps;
-- **reject**: for a unit u, weak duality gives
-  min_{f∈K} ‖G f + w‖ ≥ uᵀw − σ_K(−Gᵀu) (the support function of K at −Gᵀu, closed-form),
-  and a bound ≥ eps proves that no feasible f reaches eps. u is taken from the residual
-  (its Euclidean and its metric direction; the better bound is kept).
+   - **accept**: the iterate f lies in K by construction (it is a projection onto K) and ‖G f + w‖ < eps;
+   - **reject**: for a unit u, weak duality gives
+     min_{f∈K} ‖G f + w‖ ≥ uᵀw − σ_K(−Gᵀu) (the support function of K at −Gᵀu, closed-form),
+     and a bound ≥ eps proves that no feasible f reaches eps. u is taken from the residual
+     (its Euclidean and its metric direction; the better bound is kept).
 
 Pairs undecided after the iteration budget go to the Clarabel reference path; their count is
-returned. `quality` (k*) comes from the certified barrier method in `fc_capacity`.
+returned, and so is the count of k* brackets left open (also solved there).
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.forceclosure.capacity import capacity
+from simgrasp.forceclosure.capacity import capacity, capacity_one, capacity_work
 from simgrasp.forceclosure.kernels import LIMIT_CODES, patch_grasp_map, project_jaw, support
 from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
 
@@ -41,6 +48,7 @@ class FastSettings:
     quality_atol: float = 1e-3  # in multiples of the object's weight
     quality_newton: int = 400  # Newton-step budget per pair for k*
     threads: int = 0  # compiled threads; 0 uses every core numba sees
+    bracket: bool = True  # decide from the k* bracket's certificates first; False: the first-order decision only
 
 
 @nb.njit(cache=True)
@@ -287,9 +295,111 @@ def _decide_batch(points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_it
                     forces[p, i, a] = acc
 
 
+@nb.njit(cache=True)
+def _jaw_forces(R, f, nv, out):  # type: ignore[no-untyped-def]
+    """out (4, 3): each jaw's total force in the object frame from the patch forces f (12V,) in the jaw frames R."""
+    for i in range(4):
+        for a in range(3):
+            acc = 0.0
+            for q in range(nv):
+                o = 3 * (i * nv + q)
+                for b in range(3):
+                    acc += R[i, a, b] * f[o + b]
+            out[i, a] = acc
+
+
+@nb.njit(cache=True, parallel=True)
+def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol, rtol, atol, max_newton,
+                   decision_only, forces, loss, lower, code, rank, k_lo, k_hi, settled):  # type: ignore[no-untyped-def]
+    """k* brackets [k_lo, k_hi] (`capacity_one`) and, from their certificates, the decision at the
+    load w = load·ŵ, per pair with patch points (M, 4, V, 3):
+
+    - accept (code 1) when k_lo > load: the primal point of k_lo scaled by load/k_lo stays in K
+      (K is convex and holds 0); its balance is restored by the least-norm correction
+      −Gᵀ(G Gᵀ)⁻¹(G f + w) and re-projected onto K, and the residual ‖G f + w‖ < eps is checked;
+    - reject (code 2) when k_hi < load: the dual λ of k_hi, normalised, gives the weak-duality
+      bound uᵀw − σ_K(−Gᵀu) = (load − k_hi)/‖λ‖, kept when ≥ eps;
+    - otherwise, and when rank(G) < 6, code 0: the first-order decision (`_decide_batch`) decides.
+
+    decision_only: the bracket stops as soon as it excludes the load (k* itself is not wanted).
+    """
+    m = points.shape[0]
+    nv = points.shape[2]
+    n = 12 * nv
+    chunks = (m + CHUNK - 1) // CHUNK
+    for c in nb.prange(chunks):
+        G = np.empty((6, n))
+        R = np.empty((4, 3, 3))
+        P = np.empty((n, 6))
+        Minv = np.empty((6, 6))
+        GG = np.empty((6, 6))
+        L = np.zeros((6, 6))
+        v = np.empty(6)
+        z = np.empty(6)
+        r = np.empty(6)
+        u = np.empty(6)
+        f = np.empty(n)
+        lam_buf = np.empty(2 * nv)
+        work = capacity_work(nv)
+        x_best = np.empty(n + 1)
+        lam_best = np.empty(6)
+        for p in range(c * CHUNK, min(m, (c + 1) * CHUNK)):
+            patch_grasp_map(points[p], normals[p], com, G, R)
+            rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z)
+            lo, hi, ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, lam_best,
+                                      load if decision_only else -1.0)
+            k_lo[p] = lo
+            k_hi[p] = hi
+            settled[p] = ok
+            code[p] = 0
+            if rank[p] != 6:
+                continue
+            if lo > load:
+                scale = load / lo
+                for j in range(n):
+                    f[j] = scale * x_best[j]
+                res = _residual(G, f, w, r)
+                for _ in range(3):  # restore the balance, stay in K
+                    if res < eps:
+                        break
+                    for j in range(n):
+                        acc = 0.0
+                        for a in range(6):
+                            acc += P[j, a] * r[a]
+                        f[j] -= acc
+                    for i in range(4):
+                        project_jaw(f, 3 * nv * i, nv, mu, fmax, mode, lam_buf)
+                    res = _residual(G, f, w, r)
+                if res < eps:
+                    code[p] = 1
+                    loss[p] = res
+                    lower[p] = 0.0
+                    _jaw_forces(R, f, nv, forces[p])
+            elif hi < load:
+                nrm = 0.0
+                for a in range(6):
+                    nrm += lam_best[a] * lam_best[a]
+                nrm = np.sqrt(nrm)
+                if nrm > 0.0:
+                    for a in range(6):
+                        u[a] = lam_best[a] / nrm
+                    bound = _dual_bound(G, w, u, mu, fmax, mode)
+                    if bound >= eps:
+                        for j in range(n):
+                            f[j] = x_best[j]  # in K: the primal point of k_lo (0 when none was found)
+                        res = _residual(G, f, w, r)
+                        code[p] = 2
+                        loss[p] = res
+                        lower[p] = min(bound, res)
+                        _jaw_forces(R, f, nv, forces[p])
+
+
 def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings = FastSettings(),
                progress: bool = False) -> FCResult:
-    """Batched force closure over all M pairs; undecided pairs fall back to Clarabel."""
+    """Batched force closure over all M pairs; undecided pairs fall back to Clarabel.
+
+    With quality, k* is bracketed first and its certificates decide most pairs (`_quality_batch`);
+    the first-order decision runs only on the rest. Without it, every pair takes the first-order decision."""
     from simgrasp.forceclosure.reference import solve_reference
 
     nb.set_num_threads(settings.threads or nb.config.NUMBA_NUM_THREADS)
@@ -303,20 +413,40 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     lower = np.zeros(m)
     code = np.zeros(m, dtype=np.int64)
     rank = np.zeros(m, dtype=np.int64)
-    if m:
-        _decide_batch(contacts, normals, com, problem.wrench, problem.mu, problem.fmax, mode, problem.eps,
-                      problem.rank_tol, settings.max_iter, settings.check_every, forces, loss, lower, code, rank)
-    status = np.where(code == 1, FCStatus.CERT_ACCEPT, np.where(code == 2, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
-    undecided = np.flatnonzero(status == UNDECIDED)
     quality_value = np.zeros(m)
     quality_status = np.full(m, FCStatus.OPTIMAL, dtype=np.uint8)
     unsettled = np.empty(0, dtype=np.int64)
-    if quality and m:
+    first_order = np.arange(m)
+    if m and settings.bracket:
+        k_lo, k_hi, settled = np.zeros(m), np.zeros(m), np.zeros(m, dtype=np.bool_)
+        load = float(np.linalg.norm(problem.wrench) / np.linalg.norm(problem.unit_wrench))
+        _quality_batch(contacts, normals, com, problem.wrench, problem.unit_wrench, load, problem.mu, problem.fmax,
+                       mode, problem.eps, problem.rank_tol, settings.quality_rtol, settings.quality_atol,
+                       settings.quality_newton, not quality, forces, loss, lower, code, rank, k_lo, k_hi, settled)
+        if quality:
+            full_rank = rank == 6
+            quality_value = np.where(full_rank, 0.5 * (k_lo + k_hi), 0.0)  # k* = 0 when rank(G) < 6
+            unsettled = np.flatnonzero(~settled & full_rank)
+        first_order = np.flatnonzero(code == 0)
+    if first_order.size:
+        sub = (slice(None) if first_order.size == m else first_order)
+        f_forces = np.zeros((first_order.size, 4, 3))
+        f_loss, f_lower = np.zeros(first_order.size), np.zeros(first_order.size)
+        f_code, f_rank = np.zeros(first_order.size, dtype=np.int64), np.zeros(first_order.size, dtype=np.int64)
+        _decide_batch(np.ascontiguousarray(contacts[sub]), np.ascontiguousarray(normals[sub]), com, problem.wrench,
+                      problem.mu, problem.fmax, mode, problem.eps, problem.rank_tol, settings.max_iter,
+                      settings.check_every, f_forces, f_loss, f_lower, f_code, f_rank)
+        forces[first_order], loss[first_order], lower[first_order] = f_forces, f_loss, f_lower
+        code[first_order], rank[first_order] = f_code, f_rank
+    if quality and m and not settings.bracket:  # k* on its own, after the first-order decisions
         k_lo, k_hi, settled = capacity(contacts, normals, com, problem.unit_wrench, problem.mu, problem.fmax,
-                                       problem.force_limit, settings.quality_rtol, settings.quality_atol, settings.quality_newton)
+                                       problem.force_limit, settings.quality_rtol, settings.quality_atol,
+                                       settings.quality_newton)
         full_rank = rank == 6
-        quality_value = np.where(full_rank, 0.5 * (k_lo + k_hi), 0.0)  # k* = 0 when rank(G) < 6
+        quality_value = np.where(full_rank, 0.5 * (k_lo + k_hi), 0.0)
         unsettled = np.flatnonzero(~settled & full_rank)
+    status = np.where(code == 1, FCStatus.CERT_ACCEPT, np.where(code == 2, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
+    undecided = np.flatnonzero(status == UNDECIDED)
     if undecided.size or unsettled.size:
         todo = np.union1d(undecided, unsettled)
         ref = solve_reference(problem, quality=quality, progress=progress, subset=todo)
@@ -330,4 +460,5 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     passed = decide(problem, rank, status, loss)
     return FCResult(loss=loss, passed=passed, status=status, rank=rank, quality=quality_value, forces=forces,
                     quality_status=quality_status, undecided=int(undecided.size),
-                    quality_undecided=int(unsettled.size), loss_lower=lower)
+                    quality_undecided=int(unsettled.size), loss_lower=lower,
+                    first_order=int(first_order.size) if settings.bracket else 0)

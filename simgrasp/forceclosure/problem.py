@@ -74,6 +74,7 @@ class FCResult:
     quality_status: NDArray[np.uint8]
     undecided: int = 0  # fast path: pairs whose decision was handed to the reference solver
     quality_undecided: int = 0  # fast path: pairs whose k* was handed to the reference solver
+    first_order: int = 0  # fast path: pairs the k* bracket left open, decided by the first-order method
     loss_lower: NDArray[np.float64] | None = None  # (M,) certified lower bound of min ‖G f + w‖; None: = loss
 
     def loss_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
