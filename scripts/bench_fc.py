@@ -1,19 +1,29 @@
 #!/usr/bin/env python
-"""Force-closure throughput: per-pair cvxpy (the reference implementations' way), the reference
-path (one parameterised cvxpy problem, Clarabel) and the fast certified path on 1 and 2 threads,
-all on the same pairs of one 500-grasp object, in one run.
+"""Force-closure throughput of the default run: the decision with k* (the default, `quality: true`)
+beside the decision alone, on the pairs the analytic pipeline hands to force closure, against
+per-pair cvxpy (a new problem for every pair, as the reference implementations do), in one run.
 
-    python scripts/bench_fc.py [--object drill] [--grasps 500] [--baseline-pairs 300] [--reference-pairs 3000]
+    python scripts/bench_fc.py [--drill-grasps 500] [--demo-grasps 100] [--baseline-pairs 200]
+                               [--threads 2] [--objects drill,box,...]
 
-Every pair of the grasps (n(n-1)/2 = 124,750 for 500) goes to force closure, with no pruning.
-numba's kernels are compiled (or loaded from its cache) before timing.
-The two cvxpy paths are timed on the first pairs and reported per pair.
+Rows: the drill with the sampler's default NMS (as `simgrasp sample --grasps 500` gives), then each
+of the demo's objects with its 100 sampled grasps (`configs/demo.yaml`). Contacts are the default
+pad patches (4 points a jaw, G is 6 x 48), the force limit `normal`. Each problem is solved by:
+
+- decision + k* (default): the k* bracket to quality_rtol, whose certificates decide the pairs;
+- decision alone (`quality: false`): the same bracket, stopped once it excludes the load;
+- the previous order: the first-order decision on every pair, then k* apart (drill only);
+- per-pair cvxpy on the first --baseline-pairs pairs, timed per pair.
+
+Numba's kernels are loaded before timing; a last row times the first call in a fresh process.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import subprocess
+import sys
 import tempfile
 import time
 import warnings
@@ -23,37 +33,45 @@ import cvxpy as cp
 import numpy as np
 from bench_common import bench_object
 
-from simgrasp.forceclosure.contacts import find_contacts
+from simgrasp.config import ForceClosureConfig
 from simgrasp.forceclosure.fast import FastSettings, solve_fast
-from simgrasp.forceclosure.problem import FCProblem, make_problem, problem_matrices
-from simgrasp.forceclosure.reference import solve_reference
-from simgrasp.gripper.geometry import gripper_for, squeeze_force
-from simgrasp.pipeline import pair_contacts
+from simgrasp.forceclosure.problem import FCProblem, FCResult, make_problem, problem_matrices
+from simgrasp.objects.shipped import shipped_objects
+from simgrasp.pipeline import run_pairs
+
+FIRST_CALL = """
+import time, numpy as np
+t0 = time.perf_counter()
+from simgrasp.forceclosure.fast import solve_fast
+from simgrasp.forceclosure.problem import FCProblem
+d = np.load({path!r})
+p = FCProblem(**{{k: (d[k] if d[k].ndim else float(d[k])) for k in d.files}})
+t1 = time.perf_counter()
+solve_fast(p)
+print(f"{{t1 - t0:.3f}} {{time.perf_counter() - t1:.3f}}")
+"""
 
 
-def all_pairs_problem(name: str, n_grasps: int, seed: int, cache: Path) -> FCProblem:
-    """Every pair of n_grasps sampled grasps on a shipped object, contacts from its SDF."""
-    obj, grasps, cfg = bench_object(name, n_grasps, seed, cache)
-    gc = find_contacts(grasps, obj.sdf)
-    keep = np.flatnonzero(gc.ok)
-    i, j = np.triu_indices(len(keep), k=1)
-    contacts, normals = pair_contacts(gc, np.stack([keep[i], keep[j]], axis=1))
-    gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
-    return make_problem(contacts, normals, obj.com, obj.mass, obj.gravity, obj.friction, cfg.force_closure,
-                        fmax=squeeze_force(gripper, cfg.force_closure.fmax))
+def pipeline_problem(name: str, grasps: int, seed: int, cache: Path) -> tuple[FCProblem, int]:
+    """The force-closure problem the analytic pipeline builds for `grasps` sampled grasps (default NMS)."""
+    obj, sampled, cfg = bench_object(name, grasps, seed, cache, nms=True)
+    decide_only = dataclasses.replace(cfg, force_closure=dataclasses.replace(cfg.force_closure, quality=False))
+    result = run_pairs(obj, sampled, decide_only)
+    problem = make_problem(result.contacts, result.normals, obj.com, obj.mass, obj.gravity, obj.friction,
+                           cfg.force_closure, fmax=result.fmax, patches=result.patches)
+    return problem, len(result.grasps)
 
 
 def per_pair_cvxpy(problem: FCProblem, count: int) -> tuple[float, np.ndarray]:
-    """A new cvxpy problem for every pair, as the reference implementations do."""
+    """A new cvxpy problem for every pair (patch points, each jaw's normal force at most F)."""
     grasp, _, _ = problem_matrices(problem)
+    nv = grasp.shape[2] // 12
     passed = np.zeros(count, dtype=bool)
     start = time.perf_counter()
     for k in range(count):
-        f = cp.Variable(12)
-        cons = []
-        for i in range(4):
-            cap = f[3 * i + 2] <= problem.fmax if problem.force_limit == "normal" else cp.norm(f[3 * i : 3 * i + 3]) <= problem.fmax
-            cons += [cp.SOC(problem.mu * f[3 * i + 2], f[3 * i : 3 * i + 2]), cap]
+        f = cp.Variable(grasp.shape[2])
+        cons = [cp.SOC(problem.mu * f[3 * q + 2], f[3 * q : 3 * q + 2]) for q in range(4 * nv)]
+        cons += [sum(f[3 * (j * nv + v) + 2] for v in range(nv)) <= problem.fmax for j in range(4)]
         prob = cp.Problem(cp.Minimize(cp.norm(grasp[k] @ f + problem.wrench)), cons)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -62,54 +80,79 @@ def per_pair_cvxpy(problem: FCProblem, count: int) -> tuple[float, np.ndarray]:
     return (time.perf_counter() - start) / count, passed
 
 
-def subset(problem: FCProblem, count: int) -> FCProblem:
-    return dataclasses.replace(problem, contacts=problem.contacts[:count], normals=problem.normals[:count])
+def timed(problem: FCProblem, quality: bool, settings: FastSettings, repeats: int = 3) -> tuple[float, FCResult]:
+    """The best of `repeats` wall times (s) and the result."""
+    best, result = np.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        result = solve_fast(problem, quality=quality, settings=settings)
+        best = min(best, time.perf_counter() - t0)
+    return best, result
+
+
+def first_call(problem: FCProblem, folder: Path) -> tuple[float, float]:
+    """(import s, first solve_fast s) in a fresh interpreter, on 200 of the problem's pairs."""
+    path = folder / "first.npz"
+    sub = {f.name: getattr(problem, f.name) for f in dataclasses.fields(problem)}
+    for key in ("contacts", "normals", "patches"):
+        sub[key] = sub[key][:200]
+    np.savez(path, **{k: v for k, v in sub.items() if not isinstance(v, str)})
+    out = subprocess.run([sys.executable, "-c", FIRST_CALL.format(path=str(path))], capture_output=True, text=True,
+                         check=True).stdout.split()
+    return float(out[0]), float(out[1])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--object", default="drill")
-    parser.add_argument("--grasps", type=int, default=500)
-    parser.add_argument("--baseline-pairs", type=int, default=300)
-    parser.add_argument("--reference-pairs", type=int, default=3000)
+    parser.add_argument("--drill-grasps", type=int, default=500)
+    parser.add_argument("--demo-grasps", type=int, default=100)
+    parser.add_argument("--baseline-pairs", type=int, default=200)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--objects", default=None, help="comma-separated demo objects (default: all nine)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-
+    settings = FastSettings(threads=args.threads)
+    names = args.objects.split(",") if args.objects else shipped_objects()
+    rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        problem = all_pairs_problem(args.object, args.grasps, args.seed, Path(tmp))
-    m = len(problem)
-    print(f"{m} pairs of {args.grasps} sampled grasps on {args.object} (mu {problem.mu}, load 10 x its weight)")
-    solve_fast(subset(problem, 100), quality=True)  # compile (or load numba's cache) before timing
+        cache = Path(tmp)
+        cases = [("drill", args.drill_grasps)] + [(name, args.demo_grasps) for name in names]
+        problems = []
+        for name, count in cases:
+            problem, kept = pipeline_problem(name, count, args.seed, cache)
+            problems.append((f"{name} ({kept} grasps)", problem))
+        solve_fast(problems[0][1], quality=True, settings=settings)  # load numba's kernels before timing
+        solve_fast(problems[0][1], quality=True, settings=dataclasses.replace(settings, bracket=False))
+        for label, problem in problems:
+            t_k, with_k = timed(problem, True, settings)
+            t_d, alone = timed(problem, False, settings)
+            count = min(args.baseline_pairs, len(problem))
+            t_base, base_passed = per_pair_cvxpy(problem, count)
+            same = np.array_equal(with_k.passed, alone.passed) and np.array_equal(with_k.passed[:count], base_passed)
+            rows.append((label, len(problem), len(problem) / t_d, len(problem) / t_k, t_k / t_d, 1 / t_base,
+                         t_base * len(problem) / t_k, same, with_k.first_order, with_k.quality_undecided))
+            if label.startswith("drill") and len(rows) == 1:
+                t_old, old = timed(problem, True, dataclasses.replace(settings, bracket=False), repeats=1)
+                drill_old = (len(problem) / t_old, np.array_equal(old.passed, with_k.passed))
+        t_import, t_first = first_call(problems[0][1], cache)
 
-    t_base, base_passed = per_pair_cvxpy(problem, args.baseline_pairs)
-    t0 = time.perf_counter()
-    ref = solve_reference(subset(problem, args.reference_pairs), quality=False)
-    t_ref = (time.perf_counter() - t0) / args.reference_pairs
-
-    rows = [("per-pair cvxpy (new problem each pair)", t_base, f"{args.baseline_pairs} pairs"),
-            ("reference path (parameterised cvxpy + Clarabel)", t_ref, f"{args.reference_pairs} pairs")]
-    fast_results = {}
-    for threads in (1, 2):
-        settings = FastSettings(threads=threads)
-        t0 = time.perf_counter()
-        fast_results[threads] = solve_fast(problem, quality=False, settings=settings)
-        rows.append((f"fast path, decisions, {threads} thread{'s' if threads > 1 else ''}",
-                     (time.perf_counter() - t0) / m, f"{m} pairs, {fast_results[threads].undecided} to reference"))
-    for threads in (1, 2):
-        t0 = time.perf_counter()
-        with_q = solve_fast(problem, quality=True, settings=FastSettings(threads=threads))
-        rows.append((f"fast path, decisions + quality k*, {threads} thread{'s' if threads > 1 else ''}",
-                     (time.perf_counter() - t0) / m, f"{m} pairs, {with_q.quality_undecided} k* to reference"))
-
-    print(f"\n{'path':<52}{'pairs/s':>12}{'x baseline':>12}  on")
-    for name, per_pair, on in rows:
-        print(f"{name:<52}{1 / per_pair:>12,.0f}{t_base / per_pair:>12,.0f}  {on}")
-    fast = fast_results[2]
-    agree_ref = np.array_equal(fast.passed[: args.reference_pairs], ref.passed)
-    agree_base = np.array_equal(fast.passed[: args.baseline_pairs], base_passed)
-    print(f"\nfast decisions equal the reference on its {args.reference_pairs} pairs: {agree_ref}; "
-          f"equal per-pair cvxpy on its {args.baseline_pairs}: {agree_base}")
-    print(f"passed {fast.passed.sum()} of {m} ({fast.passed.mean():.1%})")
+    print(f"force closure, {args.threads} threads, pad patches (G 6 x 48), load 10 x the weight\n")
+    print("| object | pairs | decision alone, pairs/s | decision + k*, pairs/s | k* time / decision time "
+          "| per-pair cvxpy, pairs/s | default × cvxpy | decisions equal | first-order | k* to Clarabel |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for label, m, dec, dk, ratio, base, speed, same, fo, qu in rows:
+        print(f"| {label} | {m:,} | {dec:,.0f} | {dk:,.0f} | {ratio:.2f} | {base:,.0f} | {speed:,.0f} | {same} | {fo} | {qu} |")
+    total_m = sum(r[1] for r in rows[1:])
+    if total_m:
+        t_dec = sum(r[1] / r[2] for r in rows[1:])
+        t_k = sum(r[1] / r[3] for r in rows[1:])
+        print(f"| **demo objects, all** | {total_m:,} | {total_m / t_dec:,.0f} | {total_m / t_k:,.0f} | {t_k / t_dec:.2f} "
+              "| | | | | |")
+    print(f"\nthe previous order (first-order decision on every pair, then k* apart), drill: {drill_old[0]:,.0f} pairs/s; "
+          f"same decisions: {drill_old[1]}")
+    print(f"first call in a fresh process: imports {t_import:.2f} s, first solve_fast (numba's cache) {t_first:.2f} s")
+    print(f"(per-pair cvxpy on the first {args.baseline_pairs} pairs of each object; "
+          f"default {ForceClosureConfig().quality_rtol:g} relative k* bracket)")
 
 
 if __name__ == "__main__":

@@ -398,10 +398,10 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
                progress: bool = False) -> FCResult:
     """Batched force closure over all M pairs; undecided pairs fall back to Clarabel.
 
-    With quality, k* is bracketed first and its certificates decide most pairs (`_quality_batch`);
-    the first-order decision runs only on the rest. Without it, every pair takes the first-order decision."""
-    from simgrasp.forceclosure.reference import solve_reference
-
+    The k* bracket's certificates decide most pairs first (`_quality_batch`): with quality the
+    bracket is closed to `quality_rtol` and k* is returned, without it the bracket stops once it
+    excludes the load. The first-order decision runs only on the rest (`settings.bracket = False`:
+    on every pair, with k* computed apart)."""
     nb.set_num_threads(settings.threads or nb.config.NUMBA_NUM_THREADS)
     m = len(problem)
     mode = LIMIT_CODES[problem.force_limit]
@@ -448,6 +448,8 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     status = np.where(code == 1, FCStatus.CERT_ACCEPT, np.where(code == 2, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
     undecided = np.flatnonzero(status == UNDECIDED)
     if undecided.size or unsettled.size:
+        from simgrasp.forceclosure.reference import solve_reference  # cvxpy: imported only when needed (~1 s)
+
         todo = np.union1d(undecided, unsettled)
         ref = solve_reference(problem, quality=quality, progress=progress, subset=todo)
         status[undecided] = ref.status[undecided]
