@@ -42,13 +42,15 @@ from simgrasp.pipeline import run_pairs
 FIRST_CALL = """
 import time, numpy as np
 t0 = time.perf_counter()
-from simgrasp.forceclosure.fast import solve_fast
+from simgrasp.forceclosure.fast import solve_fast, _residual
 from simgrasp.forceclosure.problem import FCProblem
 d = np.load({path!r})
 p = FCProblem(**{{k: (d[k] if d[k].ndim else float(d[k])) for k in d.files}})
 t1 = time.perf_counter()
+_residual(np.zeros((6, 12)), np.zeros(12), np.zeros(6), np.zeros(6))  # numba's own start-up, paid once per process
+t2 = time.perf_counter()
 solve_fast(p)
-print(f"{{t1 - t0:.3f}} {{time.perf_counter() - t1:.3f}}")
+print(f"{{t1 - t0:.3f}} {{t2 - t1:.3f}} {{time.perf_counter() - t2:.3f}}")
 """
 
 
@@ -90,8 +92,10 @@ def timed(problem: FCProblem, quality: bool, settings: FastSettings, repeats: in
     return best, result
 
 
-def first_call(problem: FCProblem, folder: Path) -> tuple[float, float]:
-    """(import s, first solve_fast s) in a fresh interpreter, on 200 of the problem's pairs."""
+def first_call(problem: FCProblem, folder: Path) -> tuple[float, float, float]:
+    """In a fresh interpreter, seconds for: the imports, numba's start-up (the first call of any
+    compiled function; the pipeline pays it in its first stage), the first solve_fast (loading its
+    kernels from numba's cache), on 200 of the problem's pairs."""
     path = folder / "first.npz"
     sub = {f.name: getattr(problem, f.name) for f in dataclasses.fields(problem)}
     for key in ("contacts", "normals", "patches"):
@@ -99,7 +103,7 @@ def first_call(problem: FCProblem, folder: Path) -> tuple[float, float]:
     np.savez(path, **{k: v for k, v in sub.items() if not isinstance(v, str)})
     out = subprocess.run([sys.executable, "-c", FIRST_CALL.format(path=str(path))], capture_output=True, text=True,
                          check=True).stdout.split()
-    return float(out[0]), float(out[1])
+    return float(out[0]), float(out[1]), float(out[2])
 
 
 def main() -> None:
@@ -134,7 +138,7 @@ def main() -> None:
             if label.startswith("drill") and len(rows) == 1:
                 t_old, old = timed(problem, True, dataclasses.replace(settings, bracket=False), repeats=1)
                 drill_old = (len(problem) / t_old, np.array_equal(old.passed, with_k.passed))
-        t_import, t_first = first_call(problems[0][1], cache)
+        t_import, t_numba, t_first = first_call(problems[0][1], cache)
 
     print(f"force closure, {args.threads} threads, pad patches (G 6 x 48), load 10 x the weight\n")
     print("| object | pairs | decision alone, pairs/s | decision + k*, pairs/s | k* time / decision time "
@@ -150,7 +154,8 @@ def main() -> None:
               "| | | | | |")
     print(f"\nthe previous order (first-order decision on every pair, then k* apart), drill: {drill_old[0]:,.0f} pairs/s; "
           f"same decisions: {drill_old[1]}")
-    print(f"first call in a fresh process: imports {t_import:.2f} s, first solve_fast (numba's cache) {t_first:.2f} s")
+    print(f"first call in a fresh process: imports {t_import:.2f} s, numba's start-up {t_numba:.2f} s, "
+          f"then the first solve_fast (its kernels from numba's cache) {t_first:.2f} s")
     print(f"(per-pair cvxpy on the first {args.baseline_pairs} pairs of each object; "
           f"default {ForceClosureConfig().quality_rtol:g} relative k* bracket)")
 
