@@ -23,15 +23,15 @@ COMPILE_SECONDS = 30  # a first compilation of every kernel, measured on a 2-cor
 def entry_kernels() -> dict[str, Any]:
     """The compiled functions the pipeline calls from Python, by name (the others are compiled into these)."""
     from simgrasp.collision import pairs, sdf
-    from simgrasp.forceclosure import capacity, fast
+    from simgrasp.forceclosure import fast
 
     return {
         "collision.sdf._boxes_below": sdf._boxes_below,
         "collision.sdf._capsules_below": sdf._capsules_below,
         "collision.sdf._boxes_touch": sdf._boxes_touch,
         "collision.pairs._pairs_collide": pairs._pairs_collide,
+        "forceclosure.fast._quality_batch": fast._quality_batch,
         "forceclosure.fast._decide_batch": fast._decide_batch,
-        "forceclosure.capacity.capacity_batch": capacity.capacity_batch,
     }
 
 
@@ -56,6 +56,8 @@ def compile_kernels() -> None:
     The built-in defaults, whatever the run's config: the kernels' types do not depend on it, and
     every stage runs (distance pruning off, so pairs reach the gripper-gripper test and force closure)."""
     from simgrasp.demo.data import box_face_grasps, demo_box
+    from simgrasp.forceclosure.fast import FastSettings, solve_fast
+    from simgrasp.forceclosure.problem import make_problem
     from simgrasp.objects.model import make_object
     from simgrasp.objects.sdf import build_sdf
     from simgrasp.pipeline import run_pairs
@@ -65,7 +67,11 @@ def compile_kernels() -> None:
     extents = (0.06, 0.08, 0.14)
     mesh = demo_box(extents)
     obj = make_object(mesh, cfg, name="warm-up box", mass=0.1, sdf=build_sdf(mesh, 0.004, 0.02))
-    run_pairs(obj, box_face_grasps(extents, 6, np.random.default_rng(0)), cfg)
+    result = run_pairs(obj, box_face_grasps(extents, 6, np.random.default_rng(0)), cfg)
+    # the first-order decision, which a run reaches only for the pairs the k* bracket leaves open
+    problem = make_problem(result.contacts, result.normals, obj.com, obj.mass, obj.gravity, obj.friction,
+                           cfg.force_closure, fmax=result.fmax, patches=result.patches)
+    solve_fast(problem, quality=False, settings=FastSettings(bracket=False))
 
 
 def compile_kernels_visibly() -> None:
