@@ -217,29 +217,41 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
 
     KKT: H Δf + Gᵀν = −g,  ŵᵀν = t,  G Δf + ŵ Δs = −r. With S = G H⁻¹ Gᵀ and
     b = r − G H⁻¹ g: ν = S⁻¹(b + ŵ Δs), Δs = (t − ŵᵀS⁻¹b) / (ŵᵀS⁻¹ŵ), Δf = −H⁻¹(g + Gᵀν).
-    Dinv, u, beta, HG (12V, 6), Hg, col, out (12V,), S, L (6, 6), b, Sb, Sw (6,) are scratch.
+    S is formed point block by point block (H⁻¹ is block-diagonal plus a rank-one term per jaw), and
+    Δf takes one more H⁻¹ product. Dinv, u, beta, HG (12V, 6), Hg, col, out (12V,), S, L (6, 6),
+    b, Sb, Sw (6,) are scratch.
     """
     n = G.shape[1]
     _barrier_hess_parts(x, nv, mu, fmax, mode, Dinv, u, beta)
     _hinv_apply(g, nv, Dinv, u, beta, Hg)
+    # S = Σ_points G_k D_k⁻¹ G_kᵀ − Σ_jaws β_j (G u_j)(G u_j)ᵀ, lower triangle, point block by point block
     for a in range(6):
-        for j in range(n):
-            col[j] = G[a, j]
-        _hinv_apply(col, nv, Dinv, u, beta, out)
-        for j in range(n):
-            HG[j, a] = out[j]
+        for c in range(a + 1):
+            S[a, c] = 0.0
+    for i in range(4):
+        for a in range(6):
+            b[a] = 0.0  # G u_j
+        for v in range(nv):
+            k = i * nv + v
+            o = 3 * k
+            for a in range(6):
+                HG[o, a] = G[a, o] * Dinv[k, 0, 0] + G[a, o + 1] * Dinv[k, 1, 0] + G[a, o + 2] * Dinv[k, 2, 0]
+                HG[o + 1, a] = G[a, o] * Dinv[k, 0, 1] + G[a, o + 1] * Dinv[k, 1, 1] + G[a, o + 2] * Dinv[k, 2, 1]
+                HG[o + 2, a] = G[a, o] * Dinv[k, 0, 2] + G[a, o + 1] * Dinv[k, 1, 2] + G[a, o + 2] * Dinv[k, 2, 2]
+                b[a] += G[a, o] * u[o] + G[a, o + 1] * u[o + 1] + G[a, o + 2] * u[o + 2]
+            for a in range(6):
+                for c in range(a + 1):
+                    S[a, c] += HG[o, a] * G[c, o] + HG[o + 1, a] * G[c, o + 1] + HG[o + 2, a] * G[c, o + 2]
+        for a in range(6):
+            for c in range(a + 1):
+                S[a, c] -= beta[i] * b[a] * b[c]
     for a in range(6):
-        for c in range(6):
-            acc = 0.0
-            for j in range(n):
-                acc += G[a, j] * HG[j, c]
-            S[a, c] = acc
+        for c in range(a):
+            S[c, a] = S[a, c]
         acc = x[n] * w_unit[a]
-        ghg = 0.0
         for j in range(n):
-            acc += G[a, j] * x[j]
-            ghg += G[a, j] * Hg[j]
-        b[a] = acc - ghg
+            acc += G[a, j] * (x[j] - Hg[j])
+        b[a] = acc
     if not _cholesky6(S, L):
         return False
     _cholesky_solve6(L, b, Sb)
@@ -253,10 +265,13 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
     for a in range(6):
         nu_new[a] = Sb[a] + ds * Sw[a]
     for j in range(n):
-        acc = Hg[j]
+        acc = g[j]
         for a in range(6):
-            acc += HG[j, a] * nu_new[a]
-        dx[j] = -acc
+            acc += G[a, j] * nu_new[a]
+        col[j] = acc
+    _hinv_apply(col, nv, Dinv, u, beta, out)
+    for j in range(n):
+        dx[j] = -out[j]
     dx[n] = ds
     return True
 
