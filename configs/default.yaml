@@ -122,6 +122,11 @@ sim:                         # the dynamic double check in MuJoCo (simgrasp.sim.
   slip_translation: 0.02     # m, "dropped": a gripper's analytic contact point moved this far in its frame ...
   slip_rotation_deg: 20.0    # degrees, ... or the object turned this far relative to a gripper (or a gripper lost grip)
   support_fraction: 0.1      # "supported": palm, wrist or fingertips carried more than this share of k m g under load
+  scene_context: target      # a composed scene's object: target (its pairs run with the target alone) or neighbours
+                             # (in its scene: the table and the other objects at their settled poses, 1 g from the start);
+                             # files without a stored /scene (lone objects, GraspNet-1B frames) always run the target alone
+  knock_translation: 0.01    # m, "knocked": a neighbour that a gripper touched moved this far from its settled pose ...
+  knock_rotation_deg: 15.0   # degrees, ... or turned this far (neighbours only)
   record_rate: 50.0          # Hz, trajectory samples kept per trial with --record
   negatives: equal           # default selection: every passing pair plus as many failing ones (equal) or none
   workers: 0                 # trial processes; 0 uses every core

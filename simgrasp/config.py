@@ -153,6 +153,11 @@ class SimConfig:
     slip_translation: float = 0.02  # m, "dropped": a contact point slipped this far in its gripper's frame ...
     slip_rotation_deg: float = 20.0  # degrees ... or the object turned this far relative to a gripper
     support_fraction: float = 0.1  # "supported": palm, wrist or fingertips carried more than this share of the load
+    # a composed scene's object: its pairs run with the target alone (target) or in its scene, the table and the
+    # other objects at their settled poses (neighbours); files without a stored scene always run the target alone
+    scene_context: Literal["target", "neighbours"] = "target"
+    knock_translation: float = 0.01  # m, "knocked": a neighbour a gripper touched moved this far from its rest ...
+    knock_rotation_deg: float = 15.0  # degrees ... or turned this far
     record_rate: float = 50.0  # Hz, trajectory samples kept per trial
     negatives: Literal["equal", "none"] = "equal"  # default selection adds as many failing pairs as passing
     workers: int = 0  # processes; 0 uses every core
@@ -339,7 +344,8 @@ def validate_config(cfg: Config, source: str) -> None:
         raise InputError(source, "'gripper.model' must name a gripper")
     sim_positive = ("timestep", "iterations", "impratio", "approach_time", "close_speed", "squeeze_time", "close_time",
                     "gravity_scale", "lift_time", "shake_frequency", "hold_time", "push_translation",
-                    "push_rotation_deg", "slip_translation", "slip_rotation_deg", "support_fraction", "record_rate")
+                    "push_rotation_deg", "slip_translation", "slip_rotation_deg", "support_fraction", "record_rate",
+                    "knock_translation", "knock_rotation_deg")
     for name in sim_positive:
         if not getattr(cfg.sim, name) > 0:
             raise InputError(source, f"'sim.{name}' must be > 0, got {getattr(cfg.sim, name)}")

@@ -446,8 +446,10 @@ def test_the_outcome_code_table_keeps_the_old_codes_and_adds_the_new(box_file, s
     with h5py.File(box_file) as h5:
         table = h5["pairs/sim/outcome"].attrs["outcome_codes"]
         assert table.startswith("-1 not run, 0 dropped, 1 held, 2 sim error")
-        assert "3 supported" in table and "4 pushed" in table
+        assert "3 supported" in table and "4 pushed" in table and "5 knocked" in table
         assert (SUPPORTED, PUSHED) == (3, 4)
+        assert np.isnan(h5["pairs/sim/knock_translation"][()]).all()  # a lone object: no neighbours
+        assert h5["stats"].attrs["sim_knocked"] == 0
         assert h5["pairs/sim/pad_contact_distance"].shape == (len(h5["pairs/index"]), 4)
         assert h5["pairs/sim/peak_acceleration"].attrs["units"] == "m/s^2"
         fc = h5["pairs/fc"].attrs
@@ -462,3 +464,61 @@ def test_the_trial_measures_closing_without_impact(tall_box, perpendicular_pair,
     assert np.all(np.isfinite(r.pad_contact_centroid))  # all four pads touch
     assert 0 < r.peak_acceleration < 60.0  # the smooth shake: ~2 g commanded, no velocity steps
     assert r.support_fraction < 0.05  # the pads carry the load, not the palm
+
+
+def neighbour_trial(tall_box, pair, sim_cfg, neighbour_x, sim=None):
+    """The tall box on a table (its bottom, z = −0.10) with a light 3 x 4 x 20 cm box standing beside
+    it at x = neighbour_x, in the path of the first gripper's finger when it is near (about 6.5 cm)."""
+    from simgrasp.sim.scene import Neighbour
+
+    sim = sim or sim_cfg.sim
+    obj = make_object(tall_box, sim_cfg, mass=0.5 * critical_mass())
+    target = SimObject(convex_parts(tall_box, sim_cfg.coacd), obj.mass, obj.com, obj.inertia, 0.35)
+    slab = trimesh.creation.box(extents=(0.03, 0.04, 0.20))
+    props = make_object(slab, sim_cfg, mass=0.1)
+    other = SimObject(convex_parts(slab, sim_cfg.coacd), props.mass, props.com, props.inertia, 0.35)
+    world_T_neighbour = np.eye(4)
+    world_T_neighbour[:3, 3] = [neighbour_x, 0.0, 0.0]
+    gripper = load_gripper()
+    model, index = build_scene(target, gripper, sim, squeeze_force(gripper, sim_cfg.force_closure.fmax), -0.10,
+                               (Neighbour("slab", other, world_T_neighbour),))
+    return model, index, run_trial(model, index, pair, np.eye(4), gripper, sim)
+
+
+def test_a_gripper_that_knocks_a_neighbour_over_is_knocked(tall_box, perpendicular_pair, sim_cfg):
+    from simgrasp.sim.trial import KNOCKED
+
+    model, index, r = neighbour_trial(tall_box, perpendicular_pair, sim_cfg, 0.065)
+    assert len(index.neighbour_bodies) == 1 and model.body("neighbour_0").id == index.neighbour_bodies[0]
+    assert r.outcome == KNOCKED, r
+    assert r.knock_translation > sim_cfg.sim.knock_translation or r.knock_rotation > np.deg2rad(15.0)
+    # far from both grippers the same pair is held, the neighbour untouched and at rest
+    _, _, far = neighbour_trial(tall_box, perpendicular_pair, sim_cfg, 0.3)
+    assert far.outcome == HELD, far
+    assert far.knock_translation == 0.0 and far.neighbour_motion < 1e-3
+
+
+def test_a_neighbour_only_the_carried_target_moves_is_not_knocked(tall_box, perpendicular_pair, sim_cfg):
+    # 8 cm away no gripper touches it, but the target's ±15° shake swings its foot into it
+    _, _, r = neighbour_trial(tall_box, perpendicular_pair, sim_cfg, 0.08)
+    assert r.outcome == HELD, r
+    assert r.knock_translation == 0.0 and r.neighbour_motion > 0.01
+    calm = dataclasses.replace(sim_cfg.sim, shake_rotation_deg=1e-3)
+    _, _, still = neighbour_trial(tall_box, perpendicular_pair, sim_cfg, 0.08, sim=calm)
+    assert still.outcome == HELD and still.neighbour_motion < 1e-3
+
+
+def test_a_bad_scene_context_is_a_config_error(tmp_path, capsys):
+    import yaml
+
+    from simgrasp.cli import main
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"sim": {"scene_context": "everything"}}))
+    code = main(["sim", str(tmp_path / "x.h5"), "--config", str(bad)])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert code == 2 and len(err) == 1, err
+    assert "bad.yaml" in err[0] and "sim.scene_context" in err[0] and "neighbours" in err[0]
+    bad.write_text(yaml.safe_dump({"sim": {"knock_translation": 0.0}}))
+    assert main(["sim", str(tmp_path / "x.h5"), "--config", str(bad)]) == 2
+    assert "sim.knock_translation" in capsys.readouterr().err

@@ -32,8 +32,18 @@ from simgrasp.objects.cache import mesh_sha256
 from simgrasp.objects.model import load_mesh
 from simgrasp.sim import DEFAULT_SELECT
 from simgrasp.sim.decomposition import convex_parts
-from simgrasp.sim.scene import SceneIndex, SimObject, build_scene
-from simgrasp.sim.trial import DROPPED, HELD, OUTCOME_NAMES, PUSHED, SIM_ERROR, SUPPORTED, TrialResult, run_trial
+from simgrasp.sim.scene import SceneContext, SceneIndex, SimObject, build_scene
+from simgrasp.sim.trial import (
+    DROPPED,
+    HELD,
+    KNOCKED,
+    OUTCOME_NAMES,
+    PUSHED,
+    SIM_ERROR,
+    SUPPORTED,
+    TrialResult,
+    run_trial,
+)
 from simgrasp.sim.workers import worker_pool
 
 NOT_RUN = -1
@@ -43,7 +53,7 @@ FIGURES = ("slip_close_translation", "slip_close_rotation", "slip_shake_translat
            "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time",
            "close_penetration", "squeeze_penetration", "pad_contact_distance", "peak_acceleration",
            "support_fraction", "close_time", "approach_motion", "pad_contact_centroid", "centre_shift",
-           "pad_patch_distance")
+           "pad_patch_distance", "knock_translation", "knock_rotation", "neighbour_motion")
 OUTCOME_TABLE = ", ".join(f"{code} {name}" for code, name in sorted(OUTCOME_CODES.items()))
 FIGURE_SHAPES = {"pad_contact_distance": (4,), "pad_contact_centroid": (4, 3), "centre_shift": (2,),
                  "pad_patch_distance": (4,)}  # per pair; every other figure is one number per pair
@@ -73,6 +83,13 @@ FIGURE_UNITS = {
                           "two analytic contacts (left, right)"),
     "pad_contact_centroid": ("m", "(M, 4, 3) each pad's force-weighted contact centroid, object frame, when the "
                                   "squeeze has settled; NaN: no contact"),
+    "knock_translation": ("m", "in its scene: the largest distance of a neighbour that a gripper touched from its "
+                               "settled pose (its centre of mass), through the trial; 0: no neighbour touched; "
+                               "NaN: simulated without neighbours"),
+    "knock_rotation": ("rad", "in its scene: the largest rotation of a neighbour that a gripper touched from its "
+                              "settled pose; NaN: simulated without neighbours"),
+    "neighbour_motion": ("m", "in its scene: the largest distance of any neighbour from its settled pose, whatever "
+                              "moved it (the carried target too); NaN: simulated without neighbours"),
 }
 BATCH = 8  # pairs per worker task at most (each task builds the scene once)
 SECONDS_PER_TRIAL = 0.15  # one process, the shipped mug (23 hulls), README's machine: the estimate only
@@ -93,6 +110,7 @@ class SimInput:
     world_T_object: NDArray[np.float64]  # (4, 4), gravity along world −z
     contacts: NDArray[np.float64] | None = None  # (M, 4, 3) the analytic contacts, object frame
     patches: NDArray[np.float64] | None = None  # (M, 4, V, 3) the jaws' analytic contact patches
+    scene: SceneContext | None = None  # the composed scene, read when sim.scene_context is neighbours
 
 
 @dataclass(frozen=True)
@@ -147,6 +165,7 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
             friction = float(o["friction"][()])
             gravity = np.asarray(o["gravity"][()], dtype=np.float64)
             world = np.asarray(o["world_T_object"][()], dtype=np.float64) if "world_T_object" in o else None
+            stored_world = None if world is None else world.copy()
             grasps = Grasps(np.asarray(h5["grasps"][()], dtype=np.float64).reshape(-1, 17))
             index = np.asarray(h5["pairs/index"][()]).reshape(-1, 2)
             passed = np.asarray(h5["pairs/fc/passed"][()], dtype=bool).reshape(-1)
@@ -168,8 +187,56 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
         raise InputError(path, f"/pairs/contacts has {len(contacts)} rows, /pairs/index {len(index)}")
     if patches is not None and (patches.ndim != 4 or patches.shape[:2] != (len(index), 4) or patches.shape[3] != 3):
         raise InputError(path, f"/pairs/patches must be (M, 4, V, 3) with M = {len(index)}, got {patches.shape}")
+    scene = read_scene_context(path, cfg) if cfg.sim.scene_context == "neighbours" else None
+    if scene is not None:
+        stored_pose = scene.table_T_object[scene.target]
+        if stored_world is None or not np.allclose(stored_world, stored_pose, rtol=0.0, atol=1e-9):
+            raise InputError(path, "/object/world_T_object is not the target's pose in /scene/table_T_object")
     return SimInput(SimObject(parts, mass, com, inertia, friction), grasps, index.astype(np.int32), passed, world,
-                    contacts, patches)
+                    contacts, patches, scene)
+
+
+def has_scene(path: Path) -> int:
+    """How many neighbours the file's stored scene (/scene) has; 0 without one."""
+    try:
+        with h5py.File(path, "r") as h5:
+            return max(0, len(h5["scene/table_T_object"]) - 1) if "scene/table_T_object" in h5 else 0
+    except OSError:
+        return 0
+
+
+def read_scene_context(path: Path, cfg: Config) -> SceneContext | None:
+    """The composed scene of a scene object's file (/scene), its neighbours' hulls decomposed
+    (CoACD, cached); None for a file without one (a lone object, a GraspNet-1B frame)."""
+    try:
+        with h5py.File(path, "r") as h5:
+            if "scene" not in h5:
+                return None
+            g = h5["scene"]
+            names = tuple(n for n in _text(g.attrs["names"]).split(","))
+            target = int(g.attrs["target"])
+            poses = np.asarray(g["table_T_object"][()], dtype=np.float64)
+            raw = []
+            for i in range(len(names)):
+                if i == target:
+                    continue
+                o = g[f"object_{i}"]
+                raw.append((names[i], np.asarray(o["vertices"][()], np.float64), np.asarray(o["faces"][()], np.int64),
+                            float(o["mass"][()]), np.asarray(o["com"][()], np.float64),
+                            np.asarray(o["inertia"][()], np.float64), float(o["friction"][()])))
+    except (OSError, KeyError, ValueError, TypeError) as exc:
+        raise InputError(path, f"its /scene group is not readable ({exc})") from None
+    if poses.shape != (len(names), 4, 4) or not np.all(np.isfinite(poses)) or not 0 <= target < len(names):
+        raise InputError(path, f"/scene/table_T_object must be ({len(names)}, 4, 4), finite, with the target "
+                               f"among them; got {poses.shape}, target {target}")
+    neighbours = []
+    for name, vertices, faces, mass, com, inertia, friction in raw:
+        if not (mass > 0 and friction > 0 and com.shape == (3,) and inertia.shape == (3, 3)
+                and np.all(np.linalg.eigvalsh(0.5 * (inertia + inertia.T)) > 0)):
+            raise InputError(path, f"/scene neighbour {name}: mass, friction, com or inertia is not valid")
+        mesh = trimesh.Trimesh(vertices, faces, process=False)
+        neighbours.append(SimObject(convex_parts(mesh, cfg.coacd, name=name), mass, com, inertia, friction))
+    return SceneContext(names, target, poses, tuple(neighbours))
 
 
 def stored_object_mesh(group: h5py.Group) -> trimesh.Trimesh | None:
@@ -422,8 +489,16 @@ def merge_trials(stored: StoredTrials | None, new: SimSummary, selected: NDArray
 
 
 def trial_scene(inp: SimInput, gripper: GripperGeometry, cfg: Config) -> tuple[mujoco.MjModel, SceneIndex]:
-    """The compiled scene that every trial of the file runs in (squeezing with F, the optional table)."""
-    return build_scene(inp.obj, gripper, cfg.sim, squeeze_force(gripper, cfg.force_closure.fmax),
+    """The compiled scene that every trial of the file runs in (squeezing with F, the optional table).
+
+    In its scene (`inp.scene`, read with sim.scene_context neighbours) the table is the scene's table
+    top (z = 0 of the table frame) and the neighbours stand at their settled poses: the world frame is
+    the table frame moved so that the target sits at inp.world_T_object, so gravity is the table's −z."""
+    force = squeeze_force(gripper, cfg.force_closure.fmax)
+    if inp.scene is not None:
+        world_T_table, neighbours = inp.scene.placed(inp.world_T_object)
+        return build_scene(inp.obj, gripper, cfg.sim, force, float(world_T_table[2, 3]), neighbours)
+    return build_scene(inp.obj, gripper, cfg.sim, force,
                        table_height(inp.obj, inp.world_T_object) if cfg.sim.table else None)
 
 
@@ -521,6 +596,7 @@ def write_sim(path: Path, summary: SimSummary, config: str = "", record_dir: Pat
             stats.attrs["sim_error"] = int((summary.outcome == SIM_ERROR).sum())
             stats.attrs["sim_supported"] = int((summary.outcome == SUPPORTED).sum())
             stats.attrs["sim_pushed"] = int((summary.outcome == PUSHED).sum())
+            stats.attrs["sim_knocked"] = int((summary.outcome == KNOCKED).sum())
 
 
 def simulate_file(path: str | Path, cfg: Config | None = None, select: str = DEFAULT_SELECT,
@@ -543,7 +619,9 @@ def simulate_file(path: str | Path, cfg: Config | None = None, select: str = DEF
     selected = select_pairs(stored.passed, select, cfg)
     to_run, base = trials_to_run(path, stored, selected, cfg, overwrite)
     if report is not None:
-        report(plan_line(stored.passed, selected, to_run, cfg))
+        plan = plan_line(stored.passed, selected, to_run, cfg)
+        neighbours = has_scene(path) if cfg.sim.scene_context == "neighbours" and len(to_run) else 0
+        report(plan + (f"; in its scene, with {neighbours} neighbours" if neighbours else ""))
     if not len(to_run):  # every selected pair is stored already: the file stays as it is
         return SimSummary(selected, stored.outcome, stored.figures, {}, ran=to_run)
     inp = read_sim_input(path, cfg)

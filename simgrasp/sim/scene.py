@@ -13,11 +13,16 @@ the gripper's pad priority, so MuJoCo's contact mixing gives μ at every contact
 elliptic and contacts use condim 3, the point-contact-with-friction model of the analytic check.
 The same compiled model serves every pair of the object: a trial only sets the mocap poses and
 the initial joint positions.
+
+A composed scene's object may be simulated in its scene (`sim.scene_context: neighbours`): the
+other objects of the scene are then free bodies of their own CoACD hulls, mass properties and μ,
+placed at their settled poses (`Neighbour.world_T_object`; their free joints' qpos0), on the
+table plane, the scene's table top.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -45,6 +50,40 @@ class SimObject:
 
 
 @dataclass(frozen=True)
+class Neighbour:
+    """Another object of the target's scene, at rest where the scene composer left it."""
+
+    name: str
+    obj: SimObject
+    world_T_object: NDArray[np.float64]  # (4, 4) its settled pose in the trial's world frame
+
+
+@dataclass(frozen=True)
+class SceneContext:
+    """The composed scene a target object belongs to (a scene object file's /scene group).
+
+    table_T_object (k, 4, 4) maps each object's points into the table frame (z up, the top at z = 0);
+    neighbours holds the k − 1 objects other than `target`, in scene order."""
+
+    names: tuple[str, ...]
+    target: int
+    table_T_object: NDArray[np.float64]
+    neighbours: tuple[SimObject, ...]
+
+    def placed(self, world_T_target: NDArray[np.float64]) -> tuple[NDArray[np.float64], tuple[Neighbour, ...]]:
+        """world_T_table (4, 4) and the neighbours at their poses in the world frame, for the target at
+        world_T_target (its table_T_object moved to the trial's world)."""
+        table_T_target = self.table_T_object[self.target]
+        target_T_table = np.eye(4)
+        target_T_table[:3, :3] = table_T_target[:3, :3].T
+        target_T_table[:3, 3] = -table_T_target[:3, :3].T @ table_T_target[:3, 3]
+        world_T_table = world_T_target @ target_T_table
+        others = [i for i in range(len(self.names)) if i != self.target]
+        return world_T_table, tuple(Neighbour(self.names[i], obj, world_T_table @ self.table_T_object[i])
+                                    for i, obj in zip(others, self.neighbours))
+
+
+@dataclass(frozen=True)
 class SceneIndex:
     """Ids into the compiled model that a trial needs."""
 
@@ -61,6 +100,8 @@ class SceneIndex:
     gripper_geoms: tuple[NDArray[np.int64], NDArray[np.int64]]  # collision geoms of each gripper
     pad_geoms: NDArray[np.int64]  # (2, 2): [side, finger], the finger boxes whose inner faces are the jaws
     table_geom: int  # -1 without a table
+    neighbour_bodies: NDArray[np.int64] = field(default_factory=lambda: np.empty(0, np.int64))  # (n,)
+    neighbour_qpos: NDArray[np.int64] = field(default_factory=lambda: np.empty(0, np.int64))  # (n,) free-joint qpos
 
 
 def principal_inertia(inertia: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -95,13 +136,17 @@ def add_hull_body(spec: mujoco.MjSpec, name: str, obj: SimObject, prefix: str = 
 
 
 def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig, squeeze_force: float,
-                table_height: float | None = None) -> tuple[mujoco.MjModel, SceneIndex]:
+                table_height: float | None = None,
+                neighbours: tuple[Neighbour, ...] = ()) -> tuple[mujoco.MjModel, SceneIndex]:
     """Compile the two-gripper scene for one object (object frame = world frame at the start).
 
     Each squeeze actuator's force range is ±squeeze_force, the analytic check's force limit F
     (`simgrasp.gripper.geometry.squeeze_force`: the gripper's own unless the config overrides it),
-    so that both checks test the same claim.
+    so that both checks test the same claim. `neighbours` (which need the table, at `table_height`)
+    become free bodies `neighbour_J` (geoms `nJ_hull_K`) at their world_T_object.
     """
+    if neighbours and table_height is None:
+        raise ValueError("neighbours rest on a table: give its height")
     spec = mujoco.MjSpec()
     spec.modelname = "simgrasp_trial"
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
@@ -118,6 +163,12 @@ def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig, squeez
         spec.worldbody.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1, 1, 0.01],
                                 pos=[0, 0, table_height], friction=[obj.friction, 0.005, 0.0001],
                                 condim=CONDIM_POINT_CONTACT, solref=list(cfg.contact_solref))
+    for j, n in enumerate(neighbours):
+        body = add_hull_body(spec, f"neighbour_{j}", n.obj, prefix=f"n{j}_", solref=cfg.contact_solref,
+                             rgba=(0.5, 0.55, 0.6, 1.0))
+        body.pos = n.world_T_object[:3, 3]
+        xyzw = Rotation.from_matrix(n.world_T_object[:3, :3]).as_quat()
+        body.quat = [xyzw[3], xyzw[0], xyzw[1], xyzw[2]]
     for side in SIDES:
         child = mujoco.MjSpec.from_file(str(mjcf_path(gripper)))
         frame = spec.worldbody.add_frame()
@@ -145,10 +196,10 @@ def build_scene(obj: SimObject, gripper: GripperGeometry, cfg: SimConfig, squeez
             g.priority = gripper.pads.priority
             g.solref = list(cfg.contact_solref)
     model = spec.compile()
-    return model, _index(model, table_height is not None)
+    return model, _index(model, table_height is not None, len(neighbours))
 
 
-def _index(model: mujoco.MjModel, has_table: bool) -> SceneIndex:
+def _index(model: mujoco.MjModel, has_table: bool, n_neighbours: int = 0) -> SceneIndex:
     obj_body = model.body("object").id
     obj_joint = model.joint("object")
     geom_body = model.geom_bodyid
@@ -173,6 +224,9 @@ def _index(model: mujoco.MjModel, has_table: bool) -> SceneIndex:
         gripper_geoms=(subtree_geoms(bases[0]), subtree_geoms(bases[1])),
         pad_geoms=np.array([[model.geom(f"{s}/finger_{k}_pad").id for k in (1, 2)] for s in SIDES]),
         table_geom=model.geom("table").id if has_table else -1,
+        neighbour_bodies=np.array([model.body(f"neighbour_{j}").id for j in range(n_neighbours)], dtype=np.int64),
+        neighbour_qpos=np.array([model.joint(f"neighbour_{j}").qposadr[0] for j in range(n_neighbours)],
+                                dtype=np.int64),
     )
 
 

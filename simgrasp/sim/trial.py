@@ -23,6 +23,7 @@ of its pads touch the object.
 
 Outcome, in this order:
 - *sim error*: NaN, a diverging state or a MuJoCo warning; never held or dropped;
+- *knocked* (in its scene only, below): a gripper knocked a neighbour over or moved it;
 - *pushed*: all four pads grip, but closing moved the object more than `push_translation` or
   `push_rotation_deg`, so the pads did not close where the analytic contacts are;
 - *dropped*: at the end a gripper no longer grips, or the object has slipped relative to a
@@ -32,6 +33,17 @@ Outcome, in this order:
   (k·m·g) on average under load: held with the palm's or the wrist's help, which the analytic
   four-contact model does not have;
 - *held*: otherwise.
+
+In its scene (`sim.scene_context: neighbours`) the trial also watches the neighbours: a gripper
+*touches* a neighbour when any of its collision geoms is in contact with one of the neighbour's
+hulls (checked every step); a neighbour's motion is its centre of mass's distance from, and its
+rotation relative to, its settled pose (the scene composer's), measured every CHECK_EVERY steps
+through the whole trial. *knocked* comes right after *sim error*: a neighbour that a gripper
+touched moved more than `knock_translation` or turned more than `knock_rotation_deg` — the grasp
+disturbed the scene, whatever then happened to the target (its slip figures are kept). A neighbour
+that only the target (or another neighbour) moved, e.g. one leaning on the target as it is lifted,
+or one settling under the trial's stiffer contacts, is not counted: its motion shows in
+`neighbour_motion` only.
 """
 
 from __future__ import annotations
@@ -49,8 +61,9 @@ from simgrasp.gripper.geometry import GripperGeometry
 from simgrasp.gripper.placement import object_T_base, opening_widths
 from simgrasp.sim.scene import SceneIndex
 
-DROPPED, HELD, SIM_ERROR, SUPPORTED, PUSHED = 0, 1, 2, 3, 4
-OUTCOME_NAMES = {DROPPED: "dropped", HELD: "held", SIM_ERROR: "sim error", SUPPORTED: "supported", PUSHED: "pushed"}
+DROPPED, HELD, SIM_ERROR, SUPPORTED, PUSHED, KNOCKED = 0, 1, 2, 3, 4, 5
+OUTCOME_NAMES = {DROPPED: "dropped", HELD: "held", SIM_ERROR: "sim error", SUPPORTED: "supported", PUSHED: "pushed",
+                 KNOCKED: "knocked"}
 MAX_SPEED = 50.0  # m/s; faster than this is divergence
 MAX_CONTACTS_RECORDED = 32
 CHECK_EVERY = 5  # steps between slip, contact and acceleration checks (10 ms at 2 ms)
@@ -79,7 +92,7 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class TrialResult:
-    outcome: int  # DROPPED, HELD, SIM_ERROR, SUPPORTED or PUSHED
+    outcome: int  # DROPPED, HELD, SIM_ERROR, SUPPORTED, PUSHED or KNOCKED
     slip_close_translation: float  # m, the object's motion while the grippers close
     slip_close_rotation: float  # rad
     slip_shake_translation: float  # m, the largest slip relative to a gripper, from the end of closing on
@@ -106,6 +119,9 @@ class TrialResult:
     # (4, 3) m, each pad's force-weighted contact centroid in the object frame when the squeeze has settled
     pad_patch_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))
     # (4,) m, that centroid to its jaw's analytic contact patch (the hull of its patch points; 0 inside)
+    knock_translation: float = np.nan  # m, the largest motion of a neighbour a gripper touched (0: none touched)
+    knock_rotation: float = np.nan  # rad, the largest rotation of a neighbour a gripper touched
+    neighbour_motion: float = np.nan  # m, the largest motion of any neighbour, whatever moved it; NaN: no neighbours
 
 
 def _quat(R: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -309,6 +325,39 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
     owner[gripper_geoms[1]] = 3
     pad_of = np.full(model.ngeom, -1, dtype=np.int8)  # geom -> pad 0..3 ([side, finger] row-major)
     pad_of[index.pad_geoms.reshape(-1)] = np.arange(4)
+    # the neighbours: geom -> neighbour 0..n-1 (-1 for any other geom), their settled centres of mass and axes
+    nb_bodies = index.neighbour_bodies
+    n_nb = len(nb_bodies)
+    neighbour_of = np.full(model.ngeom, -1, dtype=np.int64)
+    for j, b in enumerate(nb_bodies):
+        neighbour_of[model.geom_bodyid == b] = j
+    nb_rest_com = data.xipos[nb_bodies].copy()  # (n, 3) world frame
+    nb_rest_rot = data.xmat[nb_bodies].reshape(-1, 3, 3).copy()  # (n, 3, 3)
+    nb_touched = np.zeros(n_nb, dtype=bool)
+    knock = {"t": 0.0, "r": 0.0, "any": 0.0}
+
+    def watch_touches() -> None:
+        """Mark the neighbours that a gripper geom is in contact with now."""
+        n = data.ncon
+        if n == 0:
+            return
+        geom = data.contact.geom[:n]
+        nb = neighbour_of[geom]
+        o = owner[geom]
+        for a, b in ((0, 1), (1, 0)):
+            hit = (nb[:, a] >= 0) & (o[:, b] >= 2)
+            if hit.any():
+                nb_touched[nb[hit, a]] = True
+
+    def watch_neighbours() -> None:
+        """The neighbours' motion from their settled poses: the largest so far, of touched ones and of all."""
+        shift = np.linalg.norm(data.xipos[nb_bodies] - nb_rest_com, axis=1)  # (n,)
+        rel = np.einsum("nji,njk->nik", nb_rest_rot, data.xmat[nb_bodies].reshape(-1, 3, 3))
+        turn = np.arccos(np.clip(0.5 * (np.trace(rel, axis1=1, axis2=2) - 1.0), -1.0, 1.0))  # (n,)
+        knock["any"] = max(knock["any"], float(shift.max()))
+        if nb_touched.any():
+            knock["t"] = max(knock["t"], float(shift[nb_touched].max()))
+            knock["r"] = max(knock["r"], float(turn[nb_touched].max()))
 
     def object_pose() -> NDArray[np.float64]:
         T = np.eye(4)
@@ -394,6 +443,8 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         mujoco.mj_step(model, data)
         step += 1
         peak["pen"] = max(peak["pen"], deepest())
+        if n_nb:
+            watch_touches()
         if record and step % record_every == 0:
             _record(phase_id)
         if step % CHECK_EVERY:
@@ -409,6 +460,8 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         if counts.any():
             error = "MuJoCo warning: " + ", ".join(mujoco.mjtWarning(w).name for w in np.flatnonzero(counts))
             return False
+        if n_nb:
+            watch_neighbours()
         return True
 
     def _record(phase_id: int) -> None:
@@ -560,8 +613,11 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
     if ok:
         gripping = pads_touching().reshape(2, 2).all(axis=1)
     support = support_sum / support_n if support_n else np.nan
+    knocked = n_nb > 0 and (knock["t"] > cfg.knock_translation or knock["r"] > np.deg2rad(cfg.knock_rotation_deg))
     if not ok:
         outcome = SIM_ERROR
+    elif knocked:
+        outcome = KNOCKED
     elif pushed:
         outcome = PUSHED
     elif final[0] < cfg.slip_translation and final[1] < np.deg2rad(cfg.slip_rotation_deg) and gripping.all():
@@ -586,4 +642,6 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         close_penetration=close_pen, squeeze_penetration=squeeze_pen, pad_contact_distance=pad_distance,
         peak_acceleration=peak_acc if support_n > 1 else np.nan, support_fraction=support,
         close_time=close_duration, approach_motion=approach_motion, pad_contact_centroid=pad_centroid,
-        centre_shift=centre_shift, pad_patch_distance=patch_distance)
+        centre_shift=centre_shift, pad_patch_distance=patch_distance,
+        knock_translation=knock["t"] if n_nb else np.nan, knock_rotation=knock["r"] if n_nb else np.nan,
+        neighbour_motion=knock["any"] if n_nb else np.nan)
