@@ -151,7 +151,8 @@ def test_generate_runs_a_composed_scene_end_to_end(tmp_path, cfg):
     from simgrasp.cli import main
     from simgrasp.store.run import open_run
 
-    spec = {"seed": 2, "config": {"sdf": {"cache_dir": cfg.sdf.cache_dir}, "coacd": {"cache_dir": cfg.coacd.cache_dir}},
+    spec = {"seed": 2, "config": {"sdf": {"cache_dir": cfg.sdf.cache_dir}, "coacd": {"cache_dir": cfg.coacd.cache_dir},
+                                  "sim": {"scene_context": "neighbours"}},
             "scenes": {"count": 1, "objects": 2, "names": ["box", "can"], "views": 2, "image_scale": 0.25},
             "grasps": {"count": 8}, "simulate": {"trials": 1}, "executor": {"workers": 1}}
     config = tmp_path / "run.yaml"
@@ -175,4 +176,56 @@ def test_generate_runs_a_composed_scene_end_to_end(tmp_path, cfg):
             in_camera = h5["cameras/view_0/grasps"][()]
         expected = grasps_in_camera(Grasps(shard.grasps), invert_rigid(view) @ world)
         assert np.allclose(in_camera, expected)
+        check_trial_scene_neighbours(shard.path, out)
     assert (out / "graspnet" / "scenes" / "scene_0000" / "realsense" / "rgb" / "0001.png").is_file()
+
+
+def check_trial_scene_neighbours(path, run_dir) -> None:
+    """With sim.scene_context neighbours the compiled trial model holds every other object of the
+    composed scene (RUN/scenes/scene_0000.json) at its settled pose relative to the target, and the
+    table at the scene's table top; with target it holds the target alone."""
+    import dataclasses
+    import json
+
+    import h5py
+
+    from simgrasp.gripper.geometry import gripper_for
+    from simgrasp.sim.run import read_sim_input, stored_config, trial_scene
+    from simgrasp.sim.trial import OUTCOME_NAMES
+
+    composed = json.loads((run_dir / "scenes" / "scene_0000.json").read_text())
+    table_T_object = np.asarray(composed["table_T_object"])
+    with h5py.File(path) as h5:
+        target = int(h5["scene"].attrs["target"])
+        assert h5["scene"].attrs["names"].split(",") == composed["names"]
+        assert np.array_equal(h5["scene/table_T_object"][()], table_T_object)
+        ran = h5["pairs/sim/outcome"][()] >= 0
+        assert ran.any() and set(h5["pairs/sim/outcome"][()][ran].tolist()) <= set(OUTCOME_NAMES)
+        assert np.all(np.isfinite(h5["pairs/sim/neighbour_motion"][()][ran]))  # simulated among its neighbours
+        assert "sim_knocked" in h5["stats"].attrs
+    cfg = stored_config(path)
+    assert cfg.sim.scene_context == "neighbours"
+    inp = read_sim_input(path, cfg)
+    gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
+    model, index = trial_scene(inp, gripper, cfg)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    # the trial's world: the target's rotation at the origin (inp.world_T_object), gravity along −z
+    assert np.allclose(inp.world_T_object[:3, :3], table_T_object[target][:3, :3], atol=1e-12)
+    assert np.allclose(inp.world_T_object[:3, 3], 0.0)
+    others = [i for i in range(len(composed["names"])) if i != target]
+    assert len(index.neighbour_bodies) == len(others) > 0
+    for body, i in zip(index.neighbour_bodies, others):
+        offset = table_T_object[i][:3, 3] - table_T_object[target][:3, 3]
+        assert np.allclose(data.xpos[body] - inp.world_T_object[:3, 3], offset, rtol=0.0, atol=1e-6)
+        assert np.allclose(data.xmat[body].reshape(3, 3), table_T_object[i][:3, :3], rtol=0.0, atol=1e-6)
+    assert index.table_geom >= 0
+    assert model.geom_pos[index.table_geom][2] == pytest.approx(-table_T_object[target][2, 3], abs=1e-9)
+    # the same pair with the target alone: no neighbour in the model
+    alone = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, scene_context="target"))
+    inp_alone = read_sim_input(path, alone)
+    assert inp_alone.scene is None
+    model_alone, index_alone = trial_scene(inp_alone, gripper, alone)
+    assert len(index_alone.neighbour_bodies) == 0
+    assert not any(model_alone.body(b).name.startswith("neighbour") for b in range(model_alone.nbody))
+    assert model_alone.nbody == model.nbody - len(others)

@@ -118,3 +118,35 @@ def write_cameras(path: str, sv: SceneViews, target: int, grasps: Grasps, contac
                      doc="(N, 2) each jaw contact of each grasp is seen in this view")
             describe(g.create_dataset("grasp_visible", data=seen.all(axis=1)), "1",
                      doc="(N,) both jaw contacts are seen in this view")
+
+
+def write_scene(path: str, sv: SceneViews, target: int) -> None:
+    """Append /scene: the composed scene around the target, so that `simgrasp sim` can simulate its
+    pairs among its neighbours (sim.scene_context neighbours) from the file alone.
+
+    /scene attrs names (every object, scene order) and target (its index); /scene/table_T_object
+    (k, 4, 4) every object's settled pose; /scene/object_I (I != target) each neighbour's mesh
+    (object frame), mass, com, inertia and friction."""
+    from simgrasp.store.dataset import describe
+
+    with h5py.File(path, "a") as h5:
+        group = h5.create_group("scene")
+        group.attrs["names"] = ",".join(sv.scene.names)
+        group.attrs["target"] = int(target)
+        group.attrs["seed"] = int(sv.scene.seed)
+        group.attrs["doc"] = "the composed scene this object was taken from, at rest on the table (z up, top at z = 0)"
+        describe(group.create_dataset("table_T_object", data=sv.scene.table_T_object), "m", "table <- object",
+                 doc="(k, 4, 4) every object's settled pose, in the order of the names attribute")
+        for i, obj in enumerate(sv.objects):
+            if i == target:
+                continue
+            g = group.create_group(f"object_{i}")
+            g.attrs["name"] = obj.name
+            describe(g.create_dataset("vertices", data=np.asarray(obj.mesh.vertices, np.float64)), "m", "object",
+                     doc="(V, 3) the neighbour's mesh, its own object frame")
+            describe(g.create_dataset("faces", data=np.asarray(obj.mesh.faces, np.int32)), "1",
+                     doc="(F, 3) vertex indices, outward winding")
+            describe(g.create_dataset("mass", data=np.float64(obj.mass)), "kg")
+            describe(g.create_dataset("com", data=obj.com), "m", "object", doc="(3,) centre of mass")
+            describe(g.create_dataset("inertia", data=obj.inertia), "kg m^2", "object axes about the centre of mass")
+            describe(g.create_dataset("friction", data=np.float64(obj.friction)), "1", doc="Coulomb coefficient mu")

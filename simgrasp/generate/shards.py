@@ -127,6 +127,7 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
     from simgrasp.pipeline import run_pairs
     from simgrasp.sampler import sample_grasps
     from simgrasp.sim.run import simulate_file
+    from simgrasp.sim.trial import HELD, KNOCKED
     from simgrasp.store.dataset import write_dataset
 
     start = time.perf_counter()
@@ -185,16 +186,18 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
         result = run_pairs(obj, grasps, cfg, scene=scene)
         write_dataset(work, result, cfg, source=source)
         if views is not None:
-            from simgrasp.generate.scenes import write_cameras
+            from simgrasp.generate.scenes import write_cameras, write_scene
 
             gc = result.grasp_contacts
             write_cameras(str(work), views, p["target"], result.grasps, gc.points, gc.ok)
+            write_scene(str(work), views, p["target"])
         counts.update({k: int(result.stats[k]) for k in ("grasps_after_nms", "fc_input", "fc_passed")})
         trials = int(canonical["simulate"]["trials"])
         if trials > 0 and len(result.pairs):
             summary = simulate_file(work, cfg, str(trials), progress=False)
             done = summary.outcome[summary.selected]
-            counts.update(sim_run=int(len(done)), sim_held=int((done == 1).sum()))
+            counts.update(sim_run=int(len(done)), sim_held=int((done == HELD).sum()),
+                          sim_knocked=int((done == KNOCKED).sum()))
         os.replace(work, final)
     else:  # nothing to pair: a finished shard without a file
         return ShardOutput(shard.id, "", "", counts, time.perf_counter() - start)
