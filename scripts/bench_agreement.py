@@ -9,7 +9,7 @@ object), run the analytic pipeline, then simulate a seeded sample of the pairs, 
 passing and half failing where the object has failing pairs. It prints
 
 - per object, the 2 x 2 table of analytic pass/fail against held/dropped, the agreement over the
-  trials that end held or dropped, and the trials counted apart (sim error, supported, pushed);
+  trials that end held or dropped, and the trials counted apart (sim error, supported, pushed, knocked);
 - the hold rate per k* bin (held / (held + dropped)), with up to `--zero` more pairs per object
   whose k* is 0 (they enter only this table);
 - the median, 90th percentile and maximum of every per-trial figure of /pairs/sim (closing motion,

@@ -522,3 +522,19 @@ def test_a_bad_scene_context_is_a_config_error(tmp_path, capsys):
     bad.write_text(yaml.safe_dump({"sim": {"knock_translation": 0.0}}))
     assert main(["sim", str(tmp_path / "x.h5"), "--config", str(bad)]) == 2
     assert "sim.knock_translation" in capsys.readouterr().err
+
+
+def test_knocked_trials_are_counted_apart_never_as_held():
+    from simgrasp.report.metrics import confusion
+    from simgrasp.sim.run import OUTCOME_TABLE, Agreement, parse_outcome_codes
+    from simgrasp.sim.trial import KNOCKED
+
+    names = parse_outcome_codes(OUTCOME_TABLE)
+    assert names[KNOCKED] == "knocked"
+    passed = np.array([True, True, False, True])
+    outcome = np.array([HELD, KNOCKED, KNOCKED, DROPPED])
+    agreement = Agreement.of(passed, outcome, names)
+    assert agreement.table.tolist() == [[1, 1], [0, 0]] and agreement.other == {"knocked": 2}
+    assert "knocked 2" in agreement.lines()[-1]
+    conf = confusion(passed, outcome, names)
+    assert (conf.tp, conf.fp, conf.fn, conf.tn) == (1, 1, 0, 0) and conf.other == {"knocked": (1, 1)}
