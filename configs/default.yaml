@@ -125,6 +125,7 @@ sim:                         # the dynamic double check in MuJoCo (simgrasp.sim.
   scene_context: target      # a composed scene's object: target (its pairs run with the target alone) or neighbours
                              # (in its scene: the table and the other objects at their settled poses, 1 g from the start);
                              # files without a stored /scene (lone objects, GraspNet-1B frames) always run the target alone
+                             # neighbours needs collision.table: true (the grasps pruned against that table)
   knock_translation: 0.01    # m, "knocked": a neighbour that a gripper touched moved this far from its settled pose ...
   knock_rotation_deg: 15.0   # degrees, ... or turned this far (neighbours only)
   record_rate: 50.0          # Hz, trajectory samples kept per trial with --record

@@ -145,14 +145,15 @@ def test_the_export_reads_back_through_the_graspnet_reader(composed, tmp_path):
 
 
 def test_generate_runs_a_composed_scene_end_to_end(tmp_path, cfg):
+    import json
+
     import h5py
     import yaml
 
     from simgrasp.cli import main
     from simgrasp.store.run import open_run
 
-    spec = {"seed": 2, "config": {"sdf": {"cache_dir": cfg.sdf.cache_dir}, "coacd": {"cache_dir": cfg.coacd.cache_dir},
-                                  "sim": {"scene_context": "neighbours"}},
+    spec = {"seed": 2, "config": {"sdf": {"cache_dir": cfg.sdf.cache_dir}, "coacd": {"cache_dir": cfg.coacd.cache_dir}},
             "scenes": {"count": 1, "objects": 2, "names": ["box", "can"], "views": 2, "image_scale": 0.25},
             "grasps": {"count": 8}, "simulate": {"trials": 1}, "executor": {"workers": 1}}
     config = tmp_path / "run.yaml"
@@ -176,56 +177,88 @@ def test_generate_runs_a_composed_scene_end_to_end(tmp_path, cfg):
             in_camera = h5["cameras/view_0/grasps"][()]
         expected = grasps_in_camera(Grasps(shard.grasps), invert_rigid(view) @ world)
         assert np.allclose(in_camera, expected)
-        check_trial_scene_neighbours(shard.path, out)
+        # the file holds its composed scene, for `simgrasp sim` among its neighbours
+        composed = json.loads((out / "scenes" / "scene_0000.json").read_text())
+        with h5py.File(shard.path) as h5:
+            assert h5["scene"].attrs["names"].split(",") == composed["names"]
+            assert np.array_equal(h5["scene/table_T_object"][()], np.asarray(composed["table_T_object"]))
+            target = int(h5["scene"].attrs["target"])
+            assert composed["names"][target] == shard.object_name
+            assert sorted(k for k in h5["scene"] if k.startswith("object_")) == [
+                f"object_{i}" for i in range(len(composed["names"])) if i != target]
     assert (out / "graspnet" / "scenes" / "scene_0000" / "realsense" / "rgb" / "0001.png").is_file()
 
 
-def check_trial_scene_neighbours(path, run_dir) -> None:
-    """With sim.scene_context neighbours the compiled trial model holds every other object of the
-    composed scene (RUN/scenes/scene_0000.json) at its settled pose relative to the target, and the
-    table at the scene's table top; with target it holds the target alone."""
+
+def scene_object_file(tmp_path, cfg, composed, target: int, context: str, table: bool = True):
+    """A dataset file of one object of the composed scene, as a scene shard writes it: the object at
+    its settled pose (world = table frame) and /scene, with two grasps (no pair needs to pass)."""
     import dataclasses
-    import json
 
-    import h5py
+    from simgrasp.generate.scenes import SceneViews, write_scene
+    from simgrasp.objects.model import make_object
+    from simgrasp.pipeline import run_pairs
+    from simgrasp.store.dataset import write_dataset
 
+    scene, objects = composed
+    cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, scene_context=context, workers=1),
+                              collision=dataclasses.replace(cfg.collision, table=table))
+    pose = scene.table_T_object[target]
+    obj = make_object(objects[target].mesh, cfg, name=objects[target].name, mass=objects[target].mass,
+                      gravity=pose[:3, :3].T @ np.array([0.0, 0.0, -1.0]), world_T_object=pose)
+    grasps = Grasps(np.stack([grasp_row([0, 0, 0], [1, 0, 0], [0, 1, 0], 0.05),
+                              grasp_row([0, 0, 0.01], [0, 1, 0], [1, 0, 0], 0.05)]))
+    path = tmp_path / f"{objects[target].name}_{context}_{table}.h5"
+    write_dataset(path, run_pairs(obj, grasps, cfg), cfg, source="test")
+    write_scene(str(path), SceneViews(scene, objects, np.zeros((0, 4, 4)), REALSENSE_D435, []), target)
+    return path, cfg
+
+
+@pytest.mark.parametrize("target", [0, 2])
+def test_a_scene_objects_trial_model_holds_its_neighbours_at_their_settled_poses(tmp_path, cfg, composed, target):
+    """sim.scene_context neighbours: the compiled trial model holds every other object of the composed
+    scene at its settled pose relative to the target (1e-6), on the scene's table top; target: none."""
     from simgrasp.gripper.geometry import gripper_for
-    from simgrasp.sim.run import read_sim_input, stored_config, trial_scene
-    from simgrasp.sim.trial import OUTCOME_NAMES
+    from simgrasp.sim.run import read_sim_input, trial_scene
 
-    composed = json.loads((run_dir / "scenes" / "scene_0000.json").read_text())
-    table_T_object = np.asarray(composed["table_T_object"])
-    with h5py.File(path) as h5:
-        target = int(h5["scene"].attrs["target"])
-        assert h5["scene"].attrs["names"].split(",") == composed["names"]
-        assert np.array_equal(h5["scene/table_T_object"][()], table_T_object)
-        ran = h5["pairs/sim/outcome"][()] >= 0
-        assert ran.any() and set(h5["pairs/sim/outcome"][()][ran].tolist()) <= set(OUTCOME_NAMES)
-        assert np.all(np.isfinite(h5["pairs/sim/neighbour_motion"][()][ran]))  # simulated among its neighbours
-        assert "sim_knocked" in h5["stats"].attrs
-    cfg = stored_config(path)
-    assert cfg.sim.scene_context == "neighbours"
-    inp = read_sim_input(path, cfg)
-    gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
-    model, index = trial_scene(inp, gripper, cfg)
+    scene, objects = composed
+    path, with_cfg = scene_object_file(tmp_path, cfg, composed, target, "neighbours")
+    inp = read_sim_input(path, with_cfg)
+    gripper = gripper_for(with_cfg.gripper.model, with_cfg.gripper.max_width)
+    model, index = trial_scene(inp, gripper, with_cfg)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    # the trial's world: the target's rotation at the origin (inp.world_T_object), gravity along −z
-    assert np.allclose(inp.world_T_object[:3, :3], table_T_object[target][:3, :3], atol=1e-12)
+    table_T_object = scene.table_T_object
+    # the trial's world: the target's settled rotation at the origin, so gravity is the table's −z
+    assert np.allclose(inp.world_T_object[:3, :3], table_T_object[target][:3, :3], rtol=0.0, atol=1e-12)
     assert np.allclose(inp.world_T_object[:3, 3], 0.0)
-    others = [i for i in range(len(composed["names"])) if i != target]
-    assert len(index.neighbour_bodies) == len(others) > 0
+    others = [i for i in range(len(objects)) if i != target]
+    assert len(index.neighbour_bodies) == len(others) == 2
     for body, i in zip(index.neighbour_bodies, others):
         offset = table_T_object[i][:3, 3] - table_T_object[target][:3, 3]
-        assert np.allclose(data.xpos[body] - inp.world_T_object[:3, 3], offset, rtol=0.0, atol=1e-6)
+        assert np.allclose(data.xpos[body], offset, rtol=0.0, atol=1e-6), objects[i].name
         assert np.allclose(data.xmat[body].reshape(3, 3), table_T_object[i][:3, :3], rtol=0.0, atol=1e-6)
+        assert model.body_mass[body] == pytest.approx(objects[i].mass)
     assert index.table_geom >= 0
     assert model.geom_pos[index.table_geom][2] == pytest.approx(-table_T_object[target][2, 3], abs=1e-9)
-    # the same pair with the target alone: no neighbour in the model
-    alone = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, scene_context="target"))
-    inp_alone = read_sim_input(path, alone)
+    # the same file with the target alone: no neighbour in the model
+    alone_path, alone_cfg = scene_object_file(tmp_path, cfg, composed, target, "target")
+    inp_alone = read_sim_input(alone_path, alone_cfg)
     assert inp_alone.scene is None
-    model_alone, index_alone = trial_scene(inp_alone, gripper, alone)
+    model_alone, index_alone = trial_scene(inp_alone, gripper, alone_cfg)
     assert len(index_alone.neighbour_bodies) == 0
     assert not any(model_alone.body(b).name.startswith("neighbour") for b in range(model_alone.nbody))
     assert model_alone.nbody == model.nbody - len(others)
+
+
+def test_neighbours_refuse_a_file_whose_grasps_ignored_the_table(tmp_path, cfg, composed):
+    import dataclasses
+
+    from simgrasp.errors import InputError
+    from simgrasp.sim.run import simulate_file
+
+    path, made_with = scene_object_file(tmp_path, cfg, composed, 1, "target", table=False)
+    neighbours = dataclasses.replace(made_with, sim=dataclasses.replace(made_with.sim, scene_context="neighbours"),
+                                     collision=dataclasses.replace(made_with.collision, table=True))
+    with pytest.raises(InputError, match="not pruned against the table"):
+        simulate_file(path, neighbours, progress=False)
