@@ -196,7 +196,7 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
                     contacts, patches, scene)
 
 
-def has_scene(path: Path) -> int:
+def stored_neighbours(path: Path) -> int:
     """How many neighbours the file's stored scene (/scene) has; 0 without one."""
     try:
         with h5py.File(path, "r") as h5:
@@ -615,7 +615,7 @@ def simulate_file(path: str | Path, cfg: Config | None = None, select: str = DEF
     cfg = sim_config(path, cfg)
     if recorder is not None and recorder.directory.exists() and not recorder.directory.is_dir():
         raise InputError(recorder.directory, "--record must be a directory, and this is a file")
-    if cfg.sim.scene_context == "neighbours" and has_scene(path) and not stored_config(path).collision.table:
+    if cfg.sim.scene_context == "neighbours" and stored_neighbours(path) and not stored_config(path).collision.table:
         raise InputError(path, "its grasps were not pruned against the table (made with collision.table false), so "
                                "its pairs cannot be simulated among its neighbours on that table; remake it with "
                                "collision.table true, or simulate with sim.scene_context target")
@@ -624,7 +624,7 @@ def simulate_file(path: str | Path, cfg: Config | None = None, select: str = DEF
     to_run, base = trials_to_run(path, stored, selected, cfg, overwrite)
     if report is not None:
         plan = plan_line(stored.passed, selected, to_run, cfg)
-        neighbours = has_scene(path) if cfg.sim.scene_context == "neighbours" and len(to_run) else 0
+        neighbours = stored_neighbours(path) if cfg.sim.scene_context == "neighbours" and len(to_run) else 0
         report(plan + (f"; in its scene, with {neighbours} neighbours" if neighbours else ""))
     if not len(to_run):  # every selected pair is stored already: the file stays as it is
         return SimSummary(selected, stored.outcome, stored.figures, {}, ran=to_run)
