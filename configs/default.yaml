@@ -71,7 +71,8 @@ collision:                   # exact checks after distance pruning (simgrasp.col
                                  # simulator's hulls lie within ~1 mm of the mesh: a deeper graze is a collision there)
   clearance: 0.0             # m, two grippers of a pair must stay this far apart (0: they may touch)
   approach_distance: 0.10    # m, the gripper's straight path back along -x over this distance must be free too
-  table: false               # also check a table plane: a scene's table, else a plane under the object along gravity
+  table: false               # a lone object: also check a table plane under it along gravity (a scene's table --
+                             # GraspNet-1B frames, composed scenes -- is always checked)
 
 sampler:                     # the built-in antipodal grasp sampler (simgrasp.sampler) for meshes without labels;
                              # its grasps pass the collision rules above with the configured gripper
@@ -125,7 +126,7 @@ sim:                         # the dynamic double check in MuJoCo (simgrasp.sim.
   scene_context: target      # a composed scene's object: target (its pairs run with the target alone) or neighbours
                              # (in its scene: the table and the other objects at their settled poses, 1 g from the start);
                              # files without a stored /scene (lone objects, GraspNet-1B frames) always run the target alone
-                             # neighbours needs collision.table: true (the grasps pruned against that table)
+                             # neighbours needs collision.enabled: true (the grasps pruned against the scene)
   knock_translation: 0.01    # m, "knocked": a neighbour that a gripper touched moved this far from its settled pose ...
   knock_rotation_deg: 15.0   # degrees, ... or turned this far (neighbours only)
   record_rate: 50.0          # Hz, trajectory samples kept per trial with --record

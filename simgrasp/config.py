@@ -330,9 +330,9 @@ def validate_config(cfg: Config, source: str) -> None:
     if cfg.contacts.normals in ("pad", "seat") and cfg.contacts.jaw != "pad":
         raise InputError(source, f"'contacts.normals: {cfg.contacts.normals}' needs 'contacts.jaw: pad' (a jaw line "
                          "has no face); use 'mesh' or 'sdf'")
-    if cfg.sim.scene_context == "neighbours" and not (cfg.collision.enabled and cfg.collision.table):
-        raise InputError(source, "'sim.scene_context: neighbours' needs 'collision.table: true' (and collision.enabled): "
-                         "the trial's table is there, so the grasps must be pruned against it")
+    if cfg.sim.scene_context == "neighbours" and not cfg.collision.enabled:
+        raise InputError(source, "'sim.scene_context: neighbours' needs 'collision.enabled: true': the trial's table "
+                         "and neighbours are there, so the grasps must be pruned against them")
     if cfg.force_closure.fmax is not None and not cfg.force_closure.fmax > 0:
         raise InputError(source, f"'force_closure.fmax' must be > 0 or null, got {cfg.force_closure.fmax}")
     if not cfg.object.friction > 0:

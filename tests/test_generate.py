@@ -176,10 +176,13 @@ def test_graspnet_frames_are_shards_of_a_run(tmp_path, cache):
     from simgrasp.graspnet.fixture import write_fixture
 
     write_fixture(tmp_path / "graspnet", seed=7)
+    # the fixture's labels are synthetic, not collision-checked: with the frame's table they all
+    # collide, so the collision stage is off here for pairs to form
     config = write_run_config(tmp_path, cache, objects=[],
                               graspnet=[{"root": "graspnet", "scenes": [0], "annotations": [0], "camera": "kinect",
                                          "objects": [5], "density": 600.0}],
-                              simulate={"trials": 0}, executor={"workers": 1})
+                              simulate={"trials": 0}, executor={"workers": 1},
+                              config={"sdf": {"cache_dir": str(cache / "sdf")}, "collision": {"enabled": False}})
     out = tmp_path / "run"
     assert main(["generate", str(config), "--out", str(out), "--no-progress"]) == 0
     (shard,) = list(open_run(out))

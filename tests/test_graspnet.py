@@ -410,9 +410,14 @@ def test_graspnet_verb_writes_the_graspgroup_array(fixture_tree, tmp_path, capsy
     assert array.shape == expected.shape and np.abs(array.astype(np.float64) - expected).max() < 1e-6
 
 
-def test_pairs_on_a_graspnet_frame_end_to_end(fixture_tree, tmp_path, config_file, capsys):
+def test_pairs_on_a_graspnet_frame_end_to_end(fixture_tree, tmp_path, capsys):
     root = fixture_tree.root
     out = tmp_path / "o5.h5"
+    # the fixture's labels are synthetic (valid in format, not collision-checked): every one of
+    # object 5's grasps hits the object or the table, so the collision stage is off here for pairs to
+    # reach force closure (the frame's table and neighbours: test_scene_neighbours_and_table_for_collision)
+    config_file = tmp_path / "c.yaml"
+    config_file.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "cache")}, "collision": {"enabled": False}}))
     code = main(["pairs", "--graspnet", str(root), "--scene", "0", "--ann", "1", "--camera", "kinect",
                  "--object", "5", "--density", "800", "--config", str(config_file), "--out", str(out), "--no-progress"])
     assert code == 0, capsys.readouterr().err

@@ -20,7 +20,7 @@ from simgrasp.generate.compose import (
 )
 from simgrasp.generate.export import export_scene
 from simgrasp.generate.render import render_views
-from simgrasp.generate.scenes import grasps_in_camera
+from simgrasp.generate.scenes import SceneViews, grasps_in_camera
 from simgrasp.graspnet.labels import invert_rigid
 from simgrasp.graspnet.reader import SceneLayout, read_annotation, read_object_list, read_table_T_camera
 from simgrasp.grasps.array import Grasps
@@ -190,7 +190,7 @@ def test_generate_runs_a_composed_scene_end_to_end(tmp_path, cfg):
 
 
 
-def scene_object_file(tmp_path, cfg, composed, target: int, context: str, table: bool = True):
+def scene_object_file(tmp_path, cfg, composed, target: int, context: str, collision: bool = True):
     """A dataset file of one object of the composed scene, as a scene shard writes it: the object at
     its settled pose (world = table frame) and /scene, with two grasps (no pair needs to pass)."""
     import dataclasses
@@ -202,13 +202,13 @@ def scene_object_file(tmp_path, cfg, composed, target: int, context: str, table:
 
     scene, objects = composed
     cfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, scene_context=context, workers=1),
-                              collision=dataclasses.replace(cfg.collision, table=table))
+                              collision=dataclasses.replace(cfg.collision, enabled=collision))
     pose = scene.table_T_object[target]
     obj = make_object(objects[target].mesh, cfg, name=objects[target].name, mass=objects[target].mass,
                       gravity=pose[:3, :3].T @ np.array([0.0, 0.0, -1.0]), world_T_object=pose)
     grasps = Grasps(np.stack([grasp_row([0, 0, 0], [1, 0, 0], [0, 1, 0], 0.05),
                               grasp_row([0, 0, 0.01], [0, 1, 0], [1, 0, 0], 0.05)]))
-    path = tmp_path / f"{objects[target].name}_{context}_{table}.h5"
+    path = tmp_path / f"{objects[target].name}_{context}_{collision}.h5"
     write_dataset(path, run_pairs(obj, grasps, cfg), cfg, source="test")
     write_scene(str(path), SceneViews(scene, objects, np.zeros((0, 4, 4)), REALSENSE_D435, []), target)
     return path, cfg
@@ -251,14 +251,50 @@ def test_a_scene_objects_trial_model_holds_its_neighbours_at_their_settled_poses
     assert model_alone.nbody == model.nbody - len(others)
 
 
-def test_neighbours_refuse_a_file_whose_grasps_ignored_the_table(tmp_path, cfg, composed):
+def test_neighbours_refuse_a_file_whose_grasps_ignored_the_scene(tmp_path, cfg, composed):
     import dataclasses
 
     from simgrasp.errors import InputError
     from simgrasp.sim.run import simulate_file
 
-    path, made_with = scene_object_file(tmp_path, cfg, composed, 1, "target", table=False)
+    path, made_with = scene_object_file(tmp_path, cfg, composed, 1, "target", collision=False)
     neighbours = dataclasses.replace(made_with, sim=dataclasses.replace(made_with.sim, scene_context="neighbours"),
-                                     collision=dataclasses.replace(made_with.collision, table=True))
-    with pytest.raises(InputError, match="not pruned against the table"):
+                                     collision=dataclasses.replace(made_with.collision, enabled=True))
+    with pytest.raises(InputError, match="not pruned against its scene"):
         simulate_file(path, neighbours, progress=False)
+
+
+def test_a_scene_objects_grasps_are_pruned_against_its_table_by_default(cfg, composed):
+    """The scene's table is checked whatever collision.table says (that key adds a table for a lone
+    object): a grasp whose fingers start below the table top is rejected by the TABLE rule."""
+    from simgrasp.collision.rules import Rule
+    from simgrasp.generate.scenes import collision_scene
+    from simgrasp.objects.model import make_object
+    from simgrasp.pipeline import run_pairs
+
+    scene, objects = composed
+    assert not cfg.collision.table
+    sv = SceneViews(scene, objects, np.zeros((0, 4, 4)), REALSENSE_D435, [])
+    for target, body in enumerate(objects):
+        pose = scene.table_T_object[target]
+        obj = make_object(body.mesh, cfg, name=body.name, mass=body.mass,
+                          gravity=pose[:3, :3].T @ np.array([0.0, 0.0, -1.0]), world_T_object=pose)
+        # two side grasps on the object's near end, approaching along a horizontal table axis (the
+        # fingertips 1.5 cm over the object) and closing across its narrower horizontal extent, so the
+        # fingers' height is along the table's z (±1 cm): one 4 mm above the object's lowest point,
+        # whose fingers reach into the table, one 4.5 cm up (apart by more than NMS's 3 cm)
+        table_T_vertices = body.mesh.vertices @ pose[:3, :3].T + pose[:3, 3]
+        low, high = table_T_vertices.min(axis=0), table_T_vertices.max(axis=0)
+        closing = int(np.argmin((high - low)[:2]))
+        approach = 1 - closing
+        width = min(0.095, high[closing] - low[closing] + 0.01)
+        rows = []
+        for height in (0.004, 0.045):
+            centre = np.array([(low[0] + high[0]) / 2, (low[1] + high[1]) / 2, low[2] + height])
+            centre[approach] = low[approach] + 0.015
+            rows.append(grasp_row(pose[:3, :3].T @ (centre - pose[:3, 3]), pose[:3, :3].T @ np.eye(3)[approach],
+                                  pose[:3, :3].T @ np.eye(3)[closing], width))
+        result = run_pairs(obj, Grasps(np.stack(rows)), cfg, scene=collision_scene(sv, target, cfg))
+        status = result.collision.grasp_status
+        assert status[0] == Rule.TABLE, (body.name, Rule(status[0]).name)
+        assert status[1] != Rule.TABLE, body.name

@@ -519,9 +519,9 @@ def test_a_bad_scene_context_is_a_config_error(tmp_path, capsys):
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     assert code == 2 and len(err) == 1, err
     assert "bad.yaml" in err[0] and "sim.scene_context" in err[0] and "neighbours" in err[0]
-    bad.write_text(yaml.safe_dump({"sim": {"scene_context": "neighbours"}}))  # without collision.table
+    bad.write_text(yaml.safe_dump({"sim": {"scene_context": "neighbours"}, "collision": {"enabled": False}}))
     assert main(["sim", str(tmp_path / "x.h5"), "--config", str(bad)]) == 2
-    assert "collision.table" in capsys.readouterr().err
+    assert "collision.enabled" in capsys.readouterr().err
     bad.write_text(yaml.safe_dump({"sim": {"knock_translation": 0.0}}))
     assert main(["sim", str(tmp_path / "x.h5"), "--config", str(bad)]) == 2
     assert "sim.knock_translation" in capsys.readouterr().err

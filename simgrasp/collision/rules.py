@@ -246,13 +246,14 @@ def collision_stage(obj: ObjectModel, grasps: Grasps, index: NDArray[np.integer]
 
     gripper: resolved once where the pipeline starts (`simgrasp.gripper.geometry.gripper_for`).
 
-    The table is the scene's when it has one, else the plane under the lone object along gravity;
-    it is checked only with `collision.table: true`. A scene's neighbours are always checked.
+    A scene's table and neighbours are always checked (a GraspNet-1B frame, a composed scene): no
+    gripper may start inside them. A lone object gets a table, the plane under it along gravity,
+    with `collision.table: true`.
     """
     if not cfg.collision.enabled:
         return CollisionResult.skipped(len(grasps), len(index))
-    table = None
-    if cfg.collision.table:
-        table = scene.table if scene is not None and scene.table is not None else support_plane(obj.mesh.vertices, obj.gravity)
+    table = scene.table if scene is not None else None
+    if table is None and cfg.collision.table:
+        table = support_plane(obj.mesh.vertices, obj.gravity)
     obstacles = scene.obstacles if scene is not None else ()
     return prune_collisions(grasps, index, obj.sdf, gripper, cfg.collision, table, obstacles, closed_widths)

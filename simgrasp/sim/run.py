@@ -615,10 +615,10 @@ def simulate_file(path: str | Path, cfg: Config | None = None, select: str = DEF
     cfg = sim_config(path, cfg)
     if recorder is not None and recorder.directory.exists() and not recorder.directory.is_dir():
         raise InputError(recorder.directory, "--record must be a directory, and this is a file")
-    if cfg.sim.scene_context == "neighbours" and stored_neighbours(path) and not stored_config(path).collision.table:
-        raise InputError(path, "its grasps were not pruned against the table (made with collision.table false), so "
+    if cfg.sim.scene_context == "neighbours" and stored_neighbours(path) and not stored_config(path).collision.enabled:
+        raise InputError(path, "its grasps were not pruned against its scene (made with collision.enabled false), so "
                                "its pairs cannot be simulated among its neighbours on that table; remake it with "
-                               "collision.table true, or simulate with sim.scene_context target")
+                               "collision.enabled true, or simulate with sim.scene_context target")
     stored = read_stored_trials(path)
     selected = select_pairs(stored.passed, select, cfg)
     to_run, base = trials_to_run(path, stored, selected, cfg, overwrite)
