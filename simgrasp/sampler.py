@@ -39,7 +39,7 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
-from simgrasp.collision.rules import check_grasps, support_plane
+from simgrasp.collision.rules import CollisionScene, check_grasps, support_plane
 from simgrasp.config import Config
 from simgrasp.fileio import progress
 from simgrasp.forceclosure.contacts import PadFace, find_contacts, jaw_contacts
@@ -175,21 +175,25 @@ def approach_rotations(closing: NDArray[np.float64], angles: int, rng: np.random
     return np.stack([x, y, np.cross(x, y)], axis=-1)
 
 
-def collision_status(grasps: Grasps, obj: ObjectModel, cfg: Config, gripper: GripperGeometry) -> NDArray[np.uint8]:
+def collision_status(grasps: Grasps, obj: ObjectModel, cfg: Config, gripper: GripperGeometry,
+                     scene: CollisionScene | None = None) -> NDArray[np.uint8]:
     """(N,) simgrasp.collision.rules.Rule per grasp (0 free): the pipeline's own per-grasp rules.
 
     The gripper (fingers, palm, wrist proxy; `gripper.model`) opened to width + collision.opening_margin
     must not penetrate the object beyond collision.penetration_tolerance, must hold the object between
-    its fingers, and must back off along −x by collision.approach_distance freely; with
-    collision.table it must also stay above the support plane. Run whatever collision.enabled says:
-    the sampler never emits a grasp its own gripper cannot take.
+    its fingers, and must back off along −x by collision.approach_distance freely; in a scene it
+    must clear the scene's table and neighbours, and a lone object's support plane with
+    collision.table. Run whatever collision.enabled says: the sampler never emits a grasp its own
+    gripper cannot take.
     """
     if len(grasps) == 0:
         return np.zeros(0, dtype=np.uint8)
     parts = gripper_parts(grasps, gripper, cfg.collision.opening_margin)
     regions = closing_regions(grasps, gripper, cfg.collision.opening_margin)
-    table = support_plane(obj.mesh.vertices, obj.gravity) if cfg.collision.table else None
-    return check_grasps(parts, regions, obj.sdf, cfg.collision, table)
+    table = scene.table if scene is not None else None
+    if table is None and cfg.collision.table:
+        table = support_plane(obj.mesh.vertices, obj.gravity)
+    return check_grasps(parts, regions, obj.sdf, cfg.collision, table, scene.obstacles if scene is not None else ())
 
 
 # ----------------------------------------------------------------------------------------------
@@ -208,7 +212,7 @@ class _Round:
 
 
 def _one_round(obj: ObjectModel, cfg: Config, rng: np.random.Generator, gripper: GripperGeometry,
-               object_id: int) -> _Round:
+               object_id: int, scene: CollisionScene | None = None) -> _Round:
     sc = cfg.sampler
     mesh = obj.mesh
     margin = sc.width_margin
@@ -237,7 +241,7 @@ def _one_round(obj: ObjectModel, cfg: Config, rng: np.random.Generator, gripper:
     rot = approach_rotations(d, a, rng).reshape(-1, 3, 3)  # (K·A, 3, 3)
     grasps = Grasps.from_rows(np.repeat(score_from_mu_index(k_mu), a), np.repeat(width, a),
                               np.full(len(rot), sc.depth), rot, np.repeat(centre, a, axis=0), object_id, height)
-    free = collision_status(grasps, obj, cfg, gripper) == 0
+    free = collision_status(grasps, obj, cfg, gripper, scene) == 0
     # and the pipeline's own jaw contacts (pad model: the jaws close on a common patch) must be found
     closes = np.zeros(len(grasps), dtype=bool)
     if free.any():
@@ -252,10 +256,12 @@ def _one_round(obj: ObjectModel, cfg: Config, rng: np.random.Generator, gripper:
 
 
 def sample_grasps(obj: ObjectModel, cfg: Config, rng: np.random.Generator, count: int | None = None,
-                  object_id: int = 0, gripper: GripperGeometry | None = None) -> SampledGrasps:
+                  object_id: int = 0, gripper: GripperGeometry | None = None,
+                  scene: CollisionScene | None = None) -> SampledGrasps:
     """Antipodal grasps on the object's closed mesh (object frame), checked on its SDF; see the module doc.
 
-    `count` overrides `cfg.sampler.grasps`; `gripper` defaults to the configured `gripper.model`.
+    `count` overrides `cfg.sampler.grasps`; `gripper` defaults to the configured `gripper.model`;
+    `scene`: the table and neighbours the grasps must clear (a composed scene's object).
     Deterministic for a given generator state.
     """
     if gripper is None:
@@ -265,7 +271,7 @@ def sample_grasps(obj: ObjectModel, cfg: Config, rng: np.random.Generator, count
     kept = Grasps(np.zeros((0, 17)))
     with progress.bar(target, f"sampling {obj.name}", unit="grasp", leave=False) as shown:
         for _ in range(cfg.sampler.max_rounds):
-            rounds.append(_one_round(obj, cfg, rng, gripper, object_id))
+            rounds.append(_one_round(obj, cfg, rng, gripper, object_id, scene))
             pool = Grasps(np.concatenate([r.grasps.array for r in rounds]))
             before = len(kept)
             kept = grasp_nms(pool, cfg.nms.translation, cfg.nms.rotation_deg) if len(pool) else pool

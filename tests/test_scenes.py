@@ -154,14 +154,14 @@ def test_generate_runs_a_composed_scene_end_to_end(tmp_path, cfg):
     from simgrasp.store.run import open_run
 
     spec = {"seed": 2, "config": {"sdf": {"cache_dir": cfg.sdf.cache_dir}, "coacd": {"cache_dir": cfg.coacd.cache_dir}},
-            "scenes": {"count": 1, "objects": 2, "names": ["box", "can"], "views": 2, "image_scale": 0.25},
+            "scenes": {"count": 1, "objects": 2, "names": ["mug", "can"], "views": 2, "image_scale": 0.25},
             "grasps": {"count": 8}, "simulate": {"trials": 1}, "executor": {"workers": 1}}
     config = tmp_path / "run.yaml"
     config.write_text(yaml.safe_dump(spec))
     out = tmp_path / "run"
     assert main(["generate", str(config), "--out", str(out), "--no-progress"]) == 0
     shards = list(open_run(out))
-    assert sorted(s.object_name for s in shards) == ["box", "can"]
+    assert sorted(s.object_name for s in shards) == ["can", "mug"]
     for shard in shards:
         with h5py.File(shard.path) as h5:
             n = len(h5["grasps"])
@@ -169,6 +169,8 @@ def test_generate_runs_a_composed_scene_end_to_end(tmp_path, cfg):
             assert h5["cameras/view_0/contact_visible"].shape == (n, 2)
             assert h5["cameras/view_0/intrinsics"].shape == (3, 3)
             assert "collision_grasps_scene" in h5["stats"].attrs
+            # sampled clear of the table it rests on and of its neighbours
+            assert h5["stats"].attrs["collision_grasps_table"] == h5["stats"].attrs["collision_grasps_scene"] == 0
             world = h5["object/world_T_object"][()]
         assert abs(np.linalg.det(world[:3, :3]) - 1) < 1e-9
         # the grasps in a camera frame are /grasps moved by camera_T_object

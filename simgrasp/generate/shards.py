@@ -148,9 +148,11 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
         cfg = dataclasses.replace(cfg, object=dataclasses.replace(cfg.object, friction=target.friction))
         obj = make_object(target.mesh, cfg, name=target.name, mesh_path=target.name, mass=target.mass,
                           gravity=pose[:3, :3].T @ np.array([0.0, 0.0, -1.0]), world_T_object=pose)
-        grasps = sample_grasps(obj, cfg, np.random.default_rng(seed), count=int(canonical["grasps"]["count"])).grasps
-        save_grasps(root, shard.file_name[:-3], grasps)
         scene = collision_scene(views, p["target"], cfg)
+        # sampled clear of the scene's table and neighbours: every grasp is one the arm can take there
+        grasps = sample_grasps(obj, cfg, np.random.default_rng(seed), count=int(canonical["grasps"]["count"]),
+                               scene=scene).grasps
+        save_grasps(root, shard.file_name[:-3], grasps)
         source = f"generate:{shard.id}"
     elif shard.kind == "graspnet":
         from simgrasp.graspnet.input import graspnet_input
