@@ -462,3 +462,36 @@ def test_the_trial_measures_closing_without_impact(tall_box, perpendicular_pair,
     assert np.all(np.isfinite(r.pad_contact_centroid))  # all four pads touch
     assert 0 < r.peak_acceleration < 60.0  # the smooth shake: ~2 g commanded, no velocity steps
     assert r.support_fraction < 0.05  # the pads carry the load, not the palm
+
+
+def test_closing_motion_is_measured_at_the_contacts_not_at_the_mesh_origin(tall_box, sim_cfg):
+    # a closing axis tilted 6° about z: the box turns ~4° to seat on the jaws while they close. The
+    # same box with its mesh origin 30 cm away (a hammer's origin lies at its handle's end) gives the
+    # same closing motion at the contacts; the origin itself would move 2 cm and the trial read "pushed"
+    a = np.deg2rad(6.0)
+    results = []
+    for shift in (0.0, 0.3):
+        mesh = tall_box.copy()
+        mesh.apply_translation([shift, 0.0, 0.0])
+        g1 = grasp_row([shift, 0, 0.05], x=[-np.sin(a), np.cos(a), 0], y=[np.cos(a), np.sin(a), 0], width=0.07)
+        g2 = grasp_row([shift, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)
+        results.append(trial(mesh, Grasps(np.stack([g1, g2])), 0.5 * critical_mass(), sim_cfg))
+    centred, far = results
+    assert np.deg2rad(1.0) < far.slip_close_rotation < np.deg2rad(sim_cfg.sim.push_rotation_deg)
+    assert far.outcome == centred.outcome == HELD
+    assert far.slip_close_translation == pytest.approx(centred.slip_close_translation, abs=5e-4)
+    assert far.slip_close_translation < 0.3 * far.slip_close_rotation / 2  # far less than the origin's motion
+
+
+def test_points_motion_is_the_largest_displacement_of_the_points():
+    from simgrasp.sim.trial import points_motion
+
+    ref = np.eye(4)
+    now = np.eye(4)
+    angle = np.deg2rad(4.0)
+    now[:3, :3] = [[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]]
+    pivot = np.array([0.17, 0.0, 0.0])  # turn about a point 17 cm from the origin
+    now[:3, 3] = pivot - now[:3, :3] @ pivot
+    points = np.array([[0.17, 0.0, 0.01], [0.17, 0.0, -0.01], [0.18, 0.0, 0.0]])
+    assert points_motion(ref, now, points) == pytest.approx(0.01 * angle, rel=1e-3)
+    assert points_motion(ref, now, np.zeros((1, 3))) == pytest.approx(0.17 * angle, rel=1e-3)

@@ -49,7 +49,8 @@ FIGURE_SHAPES = {"pad_contact_distance": (4,), "pad_contact_centroid": (4, 3), "
                  "pad_patch_distance": (4,)}  # per pair; every other figure is one number per pair
 # units and frame of each /pairs/sim dataset (their `units` and `meaning` attributes)
 FIGURE_UNITS = {
-    "slip_close_translation": ("m", "the object's motion while the grippers close (world frame; they stand still)"),
+    "slip_close_translation": ("m", "the object's motion while the grippers close, the largest of its four analytic "
+                                    "contact points' (world frame; the grippers stand still)"),
     "slip_close_rotation": ("rad", "the object's rotation while the grippers close"),
     "slip_shake_translation": ("m", "the largest slip under load: a gripper's analytic contact point moving in its frame"),
     "slip_shake_rotation": ("rad", "the largest rotation of the object relative to a gripper under load"),
@@ -66,7 +67,8 @@ FIGURE_UNITS = {
                                    "10 ms means, gravity excluded"),
     "support_fraction": ("1", "mean share of the load k m g carried by palm, wrist or fingertip contacts under load"),
     "close_time": ("s", "how long closing took: approach of the jaws, squeeze ramp, settling"),
-    "approach_motion": ("m", "the object's motion while the grippers approach, before closing (a collision)"),
+    "approach_motion": ("m", "the object's motion while the grippers approach, before closing (a collision), "
+                             "at its analytic contact points"),
     "pad_patch_distance": ("m", "(M, 4) each pad's force-weighted contact centroid to its jaw's analytic contact "
                                 "patch (the hull of /pairs/patches), object frame; 0 inside the patch"),
     "centre_shift": ("m", "(M, 2) how far each gripper was moved along its closing axis to close centred on its "

@@ -23,8 +23,9 @@ of its pads touch the object.
 
 Outcome, in this order:
 - *sim error*: NaN, a diverging state or a MuJoCo warning; never held or dropped;
-- *pushed*: all four pads grip, but closing moved the object more than `push_translation` or
-  `push_rotation_deg`, so the pads did not close where the analytic contacts are;
+- *pushed*: all four pads grip, but closing moved the object's analytic contact points more than
+  `push_translation` or turned the object more than `push_rotation_deg`, so the pads did not close
+  where the analytic contacts are;
 - *dropped*: at the end a gripper no longer grips, or the object has slipped relative to a
   gripper: one of that gripper's two analytic contact points moved more than `slip_translation` in
   its frame, or the object turned more than `slip_rotation_deg` relative to it;
@@ -80,7 +81,7 @@ class Trajectory:
 @dataclass(frozen=True)
 class TrialResult:
     outcome: int  # DROPPED, HELD, SIM_ERROR, SUPPORTED or PUSHED
-    slip_close_translation: float  # m, the object's motion while the grippers close
+    slip_close_translation: float  # m, the object's motion while the grippers close, at its analytic contacts
     slip_close_rotation: float  # rad
     slip_shake_translation: float  # m, the largest slip relative to a gripper, from the end of closing on
     slip_shake_rotation: float  # rad
@@ -99,7 +100,7 @@ class TrialResult:
     peak_acceleration: float = np.nan  # m/s², the object's largest centre-of-mass acceleration under load (10 ms means)
     support_fraction: float = np.nan  # mean share of the load k·m·g carried by support contacts, under load
     close_time: float = np.nan  # s, how long closing took (contact, squeeze ramp, settling)
-    approach_motion: float = np.nan  # m, the object's motion during the approach (a gripper hit it)
+    approach_motion: float = np.nan  # m, the object's motion during the approach at its contacts (a gripper hit it)
     centre_shift: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
     # (2,) m, how far each gripper was moved along its closing axis to be centred on its two analytic contacts
     pad_contact_centroid: NDArray[np.float64] = field(default_factory=lambda: np.full((4, 3), np.nan))
@@ -135,6 +136,17 @@ def _angle(R: NDArray[np.float64]) -> float:
 def _slip(ref: NDArray[np.float64], now: NDArray[np.float64]) -> tuple[float, float]:
     """Translation (m) and rotation (rad) between two poses (4, 4)."""
     return float(np.linalg.norm(now[:3, 3] - ref[:3, 3])), _angle(ref[:3, :3].T @ now[:3, :3])
+
+
+def points_motion(ref: NDArray[np.float64], now: NDArray[np.float64], points: NDArray[np.float64]) -> float:
+    """The largest displacement (m) of object-frame points (P, 3) between two object poses (4, 4).
+
+    The object's motion measured where the grippers hold it, not at its frame origin: a mesh's
+    origin can lie far from the grasps (the hammer's at the handle's end, 17 cm from the head), where a
+    4° turn about the grasps moves it 13 mm while the contacts move 2 mm."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    moved = p @ (now[:3, :3] - ref[:3, :3]).T + (now[:3, 3] - ref[:3, 3])
+    return float(np.linalg.norm(moved, axis=1).max())
 
 
 def _segment_distance(p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
@@ -446,7 +458,7 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         if not (ok := advance(0)):
             break
     ref_close = object_pose()
-    approach_motion = float(np.linalg.norm(ref_close[:3, 3] - world_T_object[:3, 3]))
+    approach_motion = points_motion(world_T_object, ref_close, points)
     # 3. close at a limited speed, then squeeze at F
     t_close = data.time
     close_pen = 0.0
@@ -485,7 +497,8 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
                 break
         close_pen = peak["pen"]
     close_duration = data.time - t_close
-    slip_close = _slip(ref_close, object_pose())
+    now_close = object_pose()
+    slip_close = (points_motion(ref_close, now_close, points), _slip(ref_close, now_close)[1])
     # the pads' contacts once the squeeze has settled, against the analytic contacts
     pad_distance = np.full(4, np.nan)
     patch_distance = np.full(4, np.nan)
