@@ -11,9 +11,19 @@ passing and half failing where the object has failing pairs. It prints
 - per object, the 2 x 2 table of analytic pass/fail against held/dropped, the agreement over the
   trials that end held or dropped, and the trials counted apart (sim error, supported, pushed);
 - the hold rate per k* bin (held / (held + dropped)), with up to `--zero` more pairs per object
-  whose k* is 0 (they enter only this table);
+  whose k* is 0 (they enter only this table), and the constructed k* = 0 pairs below;
 - the median, 90th percentile and maximum of every per-trial figure of /pairs/sim (closing motion,
   the pads' distance to the analytic contacts and patches, penetration, peak acceleration, ...).
+
+k* = 0 pairs. Under the pad model a sampled pair has k* = 0 only when rank(G) < 6: a jaw's force
+set holds every squeeze, and two antipodal jaws with friction can push a patch point in any
+direction, so with rank(G) = 6 any load is held once it is small enough. rank(G) < 6 needs every
+patch point of both grippers on one line, which the collision rules rule out for two grippers
+closing on a sampled object. So the shipped objects have none, and the bench adds constructed ones
+(`--zero 0` leaves them out): a spiked dumbbell, two octahedra joined by a bar off the line of their
+apexes, each gripper closing on one octahedron's two apexes (above or below it). The four apexes lie
+on one line, rank(G) = 5, k* = 0; the bar and a weight put the centre of mass off that line, so the
+weight turns the object about it, which point contacts cannot stop.
 
 `--set KEY=VALUE` (repeatable) or `--config C.yaml` change the configuration, e.g.
 `--set contacts.jaw=line --set contacts.normals=mesh` for the point-finger contact model. `--dump`
@@ -30,10 +40,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+import trimesh
 import yaml
 
 from simgrasp.config import config_from_dict
 from simgrasp.demo.run import object_rng
+from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import gripper_for
 from simgrasp.objects.model import make_object
 from simgrasp.objects.shipped import load_shipped, shipped_config, shipped_objects
@@ -55,6 +67,36 @@ def outcome_names() -> dict[int, str]:
     if table is None:
         return {-1: "not run", 0: "dropped", 1: "held", 2: "sim error"}
     return dict(table)
+
+
+ZERO_CASES = ((0.08, 0.035), (0.10, 0.06))  # the constructed k* = 0 objects: half spacing D (m), weight offset (m)
+
+
+def spiked_dumbbell(half_spacing: float, weight_offset: float, apex: float = 0.02) -> trimesh.Trimesh:
+    """Two octahedra (apexes `apex` from their centres) at x = ±half_spacing, joined by a bar at
+    y ∈ [12, 20] mm (clear of the pads, which span |y| ≤ 10 mm) carrying a weight that reaches to
+    y = 15 mm + weight_offset: the centre of mass lies off the x axis, the line of the four apexes."""
+    def octahedron(cx: float) -> trimesh.Trimesh:
+        v = np.array([[apex, 0, 0], [-apex, 0, 0], [0, apex, 0], [0, -apex, 0], [0, 0, apex], [0, 0, -apex]])
+        return trimesh.convex.convex_hull(v + [cx, 0.0, 0.0])
+    d = half_spacing
+    bar = trimesh.creation.box(bounds=[[-d, 0.012, -0.004], [d, 0.02, 0.004]])
+    weight = trimesh.creation.box(bounds=[[-0.02, 0.015, -0.01], [0.02, 0.015 + weight_offset, 0.01]])
+    return trimesh.boolean.union([octahedron(-d), octahedron(d), bar, weight], engine="manifold")
+
+
+def apex_grasps(half_spacing: float, apex: float = 0.02) -> Grasps:
+    """(4, 17): on each octahedron a grasp closing along x on its two x apexes, approaching from above
+    (−z) or from below (+z); two grasps on one octahedron are too close to pair, the other four pairs remain."""
+    rot, t = [], []
+    for cx in (-half_spacing, half_spacing):
+        for s in (1.0, -1.0):
+            x, y = np.array([0.0, 0.0, -s]), np.array([1.0, 0.0, 0.0])  # approach, closing
+            rot.append(np.stack([x, y, np.cross(x, y)], axis=1))
+            t.append([cx, 0.0, 0.0])
+    n = len(t)
+    return Grasps.from_rows(np.full(n, 0.5), np.full(n, 2 * apex + 0.01), np.full(n, 0.02), np.asarray(rot),
+                            np.asarray(t))
 
 
 def in_bin(k: np.ndarray, lo: float, hi: float) -> np.ndarray:
@@ -89,41 +131,53 @@ def main() -> None:
     base = config_from_dict(data, "bench_agreement")
     base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, workers=args.workers))
     codes = outcome_names()
-    rows: dict[str, list] = {k: [] for k in ("object", "pair", "quality", "passed", "outcome", "extra")}
+    rows: dict[str, list] = {k: [] for k in ("object", "pair", "quality", "passed", "outcome", "extra", "constructed")}
     figures: dict[str, list] = {}
     extra: dict[str, list] = {"contacts": [], "normals": []}
     t_total = time.perf_counter()
     t_sim = 0.0
+    def simulate(name: str, obj, grasps: Grasps, cfg, tmp: str, constructed: bool = False) -> float:  # type: ignore[no-untyped-def]
+        """The analytic pipeline and the trials of one object; its rows go to `rows`, `figures`, `extra`."""
+        result = run_pairs(obj, grasps, cfg)
+        path = write_dataset(Path(tmp) / f"{name}.h5", result, cfg, source=f"bench:{name}")
+        inp = read_sim_input(path, cfg)
+        gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
+        chosen = np.empty(0, np.int64) if constructed else select_pairs(inp.passed, str(args.trials), cfg)
+        zero = np.setdiff1d(np.flatnonzero(result.fc.quality <= K_ZERO), chosen)
+        zero = np.sort(np.random.default_rng(args.seed).permutation(zero)[: args.zero])
+        is_zero = np.isin(np.sort(np.concatenate([chosen, zero])), zero)
+        chosen = np.sort(np.concatenate([chosen, zero]))
+        t0 = time.perf_counter()
+        summary = run_sim(inp, chosen, cfg, gripper, progress=False)
+        rows["extra"] += is_zero.tolist()
+        rows["constructed"] += [constructed] * len(chosen)
+        rows["object"] += [name] * len(chosen)
+        rows["pair"] += chosen.tolist()
+        rows["quality"] += result.fc.quality[chosen].tolist()
+        rows["passed"] += result.fc.passed[chosen].tolist()
+        rows["outcome"] += summary.outcome[chosen].tolist()
+        extra["contacts"].append(result.contacts[chosen])
+        extra["normals"].append(result.normals[chosen])
+        for key, values in summary.figures.items():
+            figures.setdefault(key, []).append(np.asarray(values)[chosen])
+        for p, err in list(summary.errors.items())[:2]:
+            print(f"  {name} pair {p}: {err}")
+        return time.perf_counter() - t0
+
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             mesh, meta = load_shipped(name)
             cfg = shipped_config(base, meta)
             obj = make_object(mesh, cfg, name=name, mesh_path=str(meta.mesh_path), mass=meta.mass)
             sampled = sample_grasps(obj, cfg, object_rng(args.seed, name), count=args.grasps)
-            result = run_pairs(obj, sampled.grasps, cfg)
-            path = write_dataset(Path(tmp) / f"{name}.h5", result, cfg, source=f"bench:{name}")
-            inp = read_sim_input(path, cfg)
-            gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
-            chosen = select_pairs(inp.passed, str(args.trials), cfg)
-            zero = np.setdiff1d(np.flatnonzero(result.fc.quality <= K_ZERO), chosen)
-            zero = np.sort(np.random.default_rng(args.seed).permutation(zero)[: args.zero])
-            is_zero = np.isin(np.sort(np.concatenate([chosen, zero])), zero)
-            chosen = np.sort(np.concatenate([chosen, zero]))
-            t0 = time.perf_counter()
-            summary = run_sim(inp, chosen, cfg, gripper, progress=False)
-            t_sim += time.perf_counter() - t0
-            rows["extra"] += is_zero.tolist()
-            rows["object"] += [name] * len(chosen)
-            rows["pair"] += chosen.tolist()
-            rows["quality"] += result.fc.quality[chosen].tolist()
-            rows["passed"] += result.fc.passed[chosen].tolist()
-            rows["outcome"] += summary.outcome[chosen].tolist()
-            extra["contacts"].append(result.contacts[chosen])
-            extra["normals"].append(result.normals[chosen])
-            for key, values in summary.figures.items():
-                figures.setdefault(key, []).append(np.asarray(values)[chosen])
-            for p, err in list(summary.errors.items())[:2]:
-                print(f"  {name} pair {p}: {err}")
+            t_sim += simulate(name, obj, sampled.grasps, cfg, tmp)
+        for k, (half, offset) in enumerate(ZERO_CASES if args.zero > 0 else ()):
+            name = f"dumbbell_{k}"
+            mesh = spiked_dumbbell(half, offset)
+            mesh_path = Path(tmp) / f"{name}.stl"
+            mesh.export(mesh_path)
+            obj = make_object(mesh, base, name=name, mesh_path=str(mesh_path), mass=0.2)
+            t_sim += simulate(name, obj, apex_grasps(half), base, tmp, constructed=True)
     extra_all = np.asarray(rows["extra"], dtype=bool)
     k_all = np.asarray(rows["quality"], dtype=float)
     outcome_all = np.asarray(rows["outcome"], dtype=int)
@@ -160,11 +214,17 @@ def main() -> None:
           "per object)")
     print("|---|---|---|---|---|---|")
     decided_all = (outcome_all == HELD) | (outcome_all == DROPPED)
-    for lo, hi, label in BINS:
-        sel = in_bin(k_all, lo, hi)
+    constructed = np.asarray(rows["constructed"], dtype=bool)
+
+    def k_row(label: str, sel: np.ndarray) -> None:
         h, d = int((sel & (outcome_all == HELD)).sum()), int((sel & (outcome_all == DROPPED)).sum())
         rate = f"{h / (h + d):.0%}" if h + d else "-"
         print(f"| {label} | {int(sel.sum())} | {h} | {d} | {rate} | {int((sel & ~decided_all).sum())} |")
+
+    for lo, hi, label in BINS:
+        k_row(label, in_bin(k_all, lo, hi) & ~constructed)
+    if constructed.any():
+        k_row("k* = 0, constructed", constructed & (k_all <= K_ZERO))
 
     run = outcome >= 0
     print("\n| figure | median | 90 % | max |")
@@ -179,11 +239,13 @@ def main() -> None:
         v2 = np.asarray(v, dtype=float)
         print(f"| {key} | {np.median(v2):.4g} | {np.percentile(v2, 90):.4g} | {v2.max():.4g} |")
     wall = time.perf_counter() - t_total
-    print(f"\n{len(outcome_all)} trials ({int(extra_all.sum())} of them the extra k* = 0 pairs) in {t_sim:.0f} s of "
+    print(f"\n{len(outcome_all)} trials ({int(extra_all.sum())} of them the extra k* = 0 pairs, "
+          f"{int(constructed.sum())} constructed) in {t_sim:.0f} s of "
           f"simulation ({args.workers} workers), {wall:.0f} s in all")
     if args.dump:
         np.savez(args.dump, object=np.asarray(rows["object"]), pair=np.asarray(rows["pair"]), quality=k_all,
                  passed=np.asarray(rows["passed"], dtype=bool), outcome=outcome_all, extra=extra_all,
+                 constructed=constructed,
                  contacts=np.concatenate(extra["contacts"]), normals=np.concatenate(extra["normals"]),
                  **{f"fig_{key}": np.concatenate(v) for key, v in figures.items()})
         print(f"wrote {args.dump}")
