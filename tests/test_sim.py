@@ -495,3 +495,20 @@ def test_points_motion_is_the_largest_displacement_of_the_points():
     points = np.array([[0.17, 0.0, 0.01], [0.17, 0.0, -0.01], [0.18, 0.0, 0.0]])
     assert points_motion(ref, now, points) == pytest.approx(0.01 * angle, rel=1e-3)
     assert points_motion(ref, now, np.zeros((1, 3))) == pytest.approx(0.17 * angle, rel=1e-3)
+
+
+def test_pad_patch_distance_is_the_distance_to_the_patch_polygon():
+    from simgrasp.sim.trial import hull_distance
+
+    # a 20 x 10 mm patch in the plane z = 0, its corners in a crossed order: the hull does not need an order
+    square = np.array([[0.0, 0.0, 0.0], [0.02, 0.01, 0.0], [0.02, 0.0, 0.0], [0.0, 0.01, 0.0]])
+    assert hull_distance(np.array([0.012, 0.004, 0.0]), square) == pytest.approx(0.0, abs=1e-12)  # inside
+    assert hull_distance(np.array([0.012, 0.004, 0.0005]), square) == pytest.approx(0.0005)  # above it
+    assert hull_distance(np.array([0.03, 0.004, 0.0]), square) == pytest.approx(0.01)  # beside an edge
+    assert hull_distance(np.array([0.023, 0.014, 0.0]), square) == pytest.approx(0.005)  # off a corner
+    # far from the centroid (1 cm here) yet on the patch: distance 0, where the point measure says 1 cm
+    assert hull_distance(np.array([0.0, 0.005, 0.0]), square) == pytest.approx(0.0, abs=1e-12)
+    line = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.01, 0.0, 0.0]])  # a line patch
+    assert hull_distance(np.array([0.005, 0.002, 0.0]), line) == pytest.approx(0.002)
+    point = np.zeros((4, 3))  # a point patch: the distance to the point
+    assert hull_distance(np.array([0.003, 0.004, 0.0]), point) == pytest.approx(0.005)
