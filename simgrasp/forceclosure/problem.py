@@ -48,7 +48,8 @@ class FCProblem:
     fmax: float  # N, the force limit F of each contact
     eps: float
     rank_tol: float
-    force_limit: str = "normal"  # "normal": the jaw's normal force ≤ F; "norm": ‖f‖ ≤ F (both with ‖f_t‖ ≤ μ f_n)
+    force_limit: str = "normal"  # "normal": the jaw's normal force ≤ F; "norm": ‖f‖ ≤ F (both with ‖f_t‖ ≤ μ f_n);
+    # "gripper": each gripper's two jaws' normal forces sum to at most 2F (jaws 0, 1 and 2, 3)
     patches: NDArray[np.float64] | None = None  # (M, 4, V, 3) each jaw's patch points; None: point contacts
 
     def __len__(self) -> int:
@@ -94,7 +95,7 @@ def make_problem(contacts: NDArray[np.float64], normals: NDArray[np.float64], co
     if force is None:
         raise ValueError("make_problem needs the force limit: pass fmax (the gripper's squeeze force) or set cfg.fmax")
     m = np.asarray(contacts).reshape(-1, 4, 3).shape[0]
-    if patches is not None and cfg.force_limit == "normal":
+    if patches is not None and cfg.force_limit in ("normal", "gripper"):
         arr = np.asarray(patches, dtype=np.float64)
         patches = np.ascontiguousarray(arr.reshape(m, 4, arr.shape[-2] if arr.ndim == 4 else 1, 3))
     else:

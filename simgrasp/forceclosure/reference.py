@@ -21,8 +21,13 @@ N_CONTACTS = 4
 def _cone_constraints(f: cp.Variable, mu: float, fmax: float, force_limit: str, nv: int = 1) -> list[cp.Constraint]:
     """Each jaw's force set: every patch point's force in its friction cone ‖f_t‖ ≤ μ f_n, with the
     force limit F on top: the jaw's normal force Σ_v f_n,v ≤ F ("normal": each jaw presses with at
-    most F) or ‖f‖ ≤ F per point ("norm"). Point v of jaw j is f[3(jV + v) : 3(jV + v) + 3]."""
+    most F), ‖f‖ ≤ F per point ("norm"), or each gripper's two jaws' normal forces together at most
+    2F ("gripper": coupled fingers, each squeezed with F, pass load from one jaw to the other; jaws
+    0, 1 are one gripper, 2, 3 the other). Point v of jaw j is f[3(jV + v) : 3(jV + v) + 3]."""
+    if force_limit not in ("normal", "norm", "gripper"):
+        raise ValueError(f"unknown force limit {force_limit!r}")
     cons: list[cp.Constraint] = []
+    jaw_normal = []
     for j in range(N_CONTACTS):
         normal_sum = 0
         for v in range(nv):
@@ -32,10 +37,11 @@ def _cone_constraints(f: cp.Variable, mu: float, fmax: float, force_limit: str, 
             normal_sum = normal_sum + fi[2]
             if force_limit == "norm":
                 cons.append(cp.SOC(cp.Constant(fmax), fi))
-            elif force_limit != "normal":
-                raise ValueError(f"unknown force limit {force_limit!r}")
         if force_limit == "normal":
             cons.append(normal_sum <= fmax)
+        jaw_normal.append(normal_sum)
+    if force_limit == "gripper":
+        cons += [jaw_normal[0] + jaw_normal[1] <= 2.0 * fmax, jaw_normal[2] + jaw_normal[3] <= 2.0 * fmax]
     return cons
 
 

@@ -26,6 +26,8 @@ SIM_NOT_RUN = -1
 FORCE_LIMIT_MEANING = {
     "normal": "each contact: |f_t| <= mu f_n and 0 <= f_n <= fmax (N), fmax the gripper's squeeze force per jaw",
     "norm": "each contact: |f_t| <= mu f_n and |f| <= fmax (N)",
+    "gripper": "each contact: |f_t| <= mu f_n and f_n >= 0; each gripper's two jaws: f_n1 + f_n2 <= 2 fmax (N), "
+               "coupled fingers squeezing with fmax each",
 }
 
 GRASP_COLUMNS = ("score", "width", "height", "depth", "r00", "r01", "r02", "r10", "r11", "r12", "r20", "r21",
