@@ -15,7 +15,7 @@ from simgrasp.config import CoACDConfig, Config, SDFConfig, SimConfig
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import load_gripper, squeeze_force
 from simgrasp.objects.model import make_object
-from simgrasp.pipeline import run_pairs
+from simgrasp.pipeline import pair_contacts, run_pairs
 from simgrasp.record.trials import SimRecorder
 from simgrasp.sim.decomposition import convex_parts
 from simgrasp.sim.run import NOT_RUN, read_sim_input, run_sim, select_pairs, simulate_file
@@ -512,3 +512,22 @@ def test_pad_patch_distance_is_the_distance_to_the_patch_polygon():
     assert hull_distance(np.array([0.005, 0.002, 0.0]), line) == pytest.approx(0.002)
     point = np.zeros((4, 3))  # a point patch: the distance to the point
     assert hull_distance(np.array([0.003, 0.004, 0.0]), point) == pytest.approx(0.005)
+
+
+def test_pad_distances_are_measured_in_the_jaw_plane(tall_box, perpendicular_pair, sim_cfg):
+    # the pads sink ~0.7 mm into the box and MuJoCo's contact points lie inside its surface (0.2 mm here):
+    # measured in 3-D a pressure centre right on the analytic patch reads as that depth. In the jaw's
+    # plane it reads 0, the box's flat face lying under the whole pad
+    obj = make_object(tall_box, sim_cfg, mass=0.5 * critical_mass())
+    result = run_pairs(obj, perpendicular_pair, sim_cfg)
+    contacts, _ = pair_contacts(result.grasp_contacts, result.pairs.index)
+    gripper = load_gripper()
+    parts = convex_parts(tall_box, sim_cfg.coacd)
+    model, index = build_scene(SimObject(parts, obj.mass, obj.com, obj.inertia, sim_cfg.object.friction), gripper,
+                               sim_cfg.sim, squeeze_force(gripper, None))
+    grasps = Grasps(result.grasps.array[result.pairs.index[0]])
+    r = run_trial(model, index, grasps, np.eye(4), gripper, sim_cfg.sim, contacts=contacts[0],
+                  patches=result.patches[0])
+    assert r.outcome == HELD
+    assert r.squeeze_penetration > 3e-4  # the depth the 3-D distance would have counted
+    np.testing.assert_allclose(r.pad_patch_distance, 0.0, atol=2e-5)

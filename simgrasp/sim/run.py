@@ -62,7 +62,8 @@ FIGURE_UNITS = {
     "close_penetration": ("m", "the deepest object-gripper contact while closing"),
     "squeeze_penetration": ("m", "the deepest pad contact when the squeeze has settled, before the load"),
     "pad_contact_distance": ("m", "(M, 4) each pad's force-weighted contact centroid to its analytic contact "
-                                  "(/pairs/contacts order), object frame, when the squeeze has settled; NaN: no contact"),
+                                  "(/pairs/contacts order), object frame, in the jaw's plane, when the squeeze has "
+                                  "settled; NaN: no contact"),
     "peak_acceleration": ("m/s^2", "the object's largest centre-of-mass acceleration under load, world frame, "
                                    "10 ms means, gravity excluded"),
     "support_fraction": ("1", "mean share of the load k m g carried by palm, wrist or fingertip contacts under load"),
@@ -70,7 +71,7 @@ FIGURE_UNITS = {
     "approach_motion": ("m", "the object's motion while the grippers approach, before closing (a collision), "
                              "at its analytic contact points"),
     "pad_patch_distance": ("m", "(M, 4) each pad's force-weighted contact centroid to its jaw's analytic contact "
-                                "patch (the hull of /pairs/patches), object frame; 0 inside the patch"),
+                                "patch (the hull of /pairs/patches), object frame, in the jaw's plane; 0 inside"),
     "centre_shift": ("m", "(M, 2) how far each gripper was moved along its closing axis to close centred on its "
                           "two analytic contacts (left, right)"),
     "pad_contact_centroid": ("m", "(M, 4, 3) each pad's force-weighted contact centroid, object frame, when the "

@@ -95,8 +95,9 @@ class TrialResult:
     close_penetration: float = np.nan  # m, the deepest object–gripper contact while closing
     squeeze_penetration: float = np.nan  # m, the deepest pad contact when the squeeze has settled
     pad_contact_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))
-    # (4,) m, each pad's force-weighted contact centroid to its analytic contact, object frame, when
-    # the squeeze has settled (pads in /pairs/contacts order); NaN without contact or analytic contacts
+    # (4,) m, each pad's force-weighted contact centroid to its analytic contact, object frame, in the
+    # jaw's plane, when the squeeze has settled (pads in /pairs/contacts order); NaN without contact or
+    # analytic contacts
     peak_acceleration: float = np.nan  # m/s², the object's largest centre-of-mass acceleration under load (10 ms means)
     support_fraction: float = np.nan  # mean share of the load k·m·g carried by support contacts, under load
     close_time: float = np.nan  # s, how long closing took (contact, squeeze ramp, settling)
@@ -106,7 +107,8 @@ class TrialResult:
     pad_contact_centroid: NDArray[np.float64] = field(default_factory=lambda: np.full((4, 3), np.nan))
     # (4, 3) m, each pad's force-weighted contact centroid in the object frame when the squeeze has settled
     pad_patch_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))
-    # (4,) m, that centroid to its jaw's analytic contact patch (the hull of its patch points; 0 inside)
+    # (4,) m, that centroid to its jaw's analytic contact patch (the hull of its patch points; 0 inside),
+    # in the jaw's plane: where the analytic force may act, which the pad's pressure centre should be
 
 
 def _quat(R: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -147,6 +149,12 @@ def points_motion(ref: NDArray[np.float64], now: NDArray[np.float64], points: ND
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     moved = p @ (now[:3, :3] - ref[:3, :3]).T + (now[:3, 3] - ref[:3, 3])
     return float(np.linalg.norm(moved, axis=1).max())
+
+
+def in_plane(normal: NDArray[np.float64]):  # type: ignore[no-untyped-def]
+    """The projection onto the plane through the origin perpendicular to `normal` (3,), for points (..., 3)."""
+    n = np.asarray(normal, dtype=np.float64) / np.linalg.norm(normal)
+    return lambda p: np.asarray(p, dtype=np.float64) - (np.asarray(p, dtype=np.float64) @ n)[..., None] * n
 
 
 def _segment_distance(p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
@@ -517,9 +525,12 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
             centroid = (weight[:, None] * pos[mine]).sum(axis=0) / weight.sum()
             pad_centroid[pad] = object_T_world[:3, :3] @ centroid + object_T_world[:3, 3]
             if contacts is not None:
-                pad_distance[pad] = float(np.linalg.norm(pad_centroid[pad] - points[pad]))
+                # in the jaw's plane: where on the jaw face the force acts (the contact's depth is the
+                # penetration, measured apart); the analytic jaw normal is ±the closing axis
+                flat = in_plane(grasps.closing[pad // 2])
+                pad_distance[pad] = float(np.linalg.norm(flat(pad_centroid[pad] - points[pad])))
                 patch = points[pad][None] if patches is None else np.asarray(patches)[pad]
-                patch_distance[pad] = hull_distance(pad_centroid[pad], patch)
+                patch_distance[pad] = hull_distance(flat(pad_centroid[pad]), flat(patch))
     after_close = object_in_bases()
     peak["pen"] = 0.0
     # pushed: both grippers grip, but closing moved the object (a gripper that never gripped drops it)
