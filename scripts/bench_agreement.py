@@ -25,6 +25,11 @@ apexes, each gripper closing on one octahedron's two apexes (above or below it).
 on one line, rank(G) = 5, k* = 0; the bar and a weight put the centre of mass off that line, so the
 weight turns the object about it, which point contacts cannot stop.
 
+`--relabel gripper` also labels the simulated pairs with another force limit (the coupled-finger
+limit `gripper`, on the reference solver, for the simulated pairs only) and prints the agreement
+of those labels with the same trials: the selection and the trials stay those of the configured
+limit, only the label changes.
+
 `--set KEY=VALUE` (repeatable) or `--config C.yaml` change the configuration, e.g.
 `--set contacts.jaw=line --set contacts.normals=mesh` for the point-finger contact model. `--dump`
 writes every trial's object, pair, k*, label, outcome and figures to an .npz file. Run it with the
@@ -45,6 +50,8 @@ import yaml
 
 from simgrasp.config import config_from_dict
 from simgrasp.demo.run import object_rng
+from simgrasp.forceclosure.problem import make_problem
+from simgrasp.forceclosure.reference import solve_reference
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import gripper_for
 from simgrasp.objects.model import make_object
@@ -113,6 +120,8 @@ def main() -> None:
     parser.add_argument("--zero", type=int, default=10,
                         help="also simulate up to this many pairs with k* = 0 per object, for the k* table only")
     parser.add_argument("--dump", default=None, help="write every trial to this .npz")
+    parser.add_argument("--relabel", default=None, choices=["normal", "norm", "gripper"],
+                        help="also label the simulated pairs with this force limit and print that agreement")
     parser.add_argument("--config", default=None, help="a config file (default: the built-in defaults)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override one config key, e.g. --set contacts.jaw=line (YAML value)")
@@ -131,7 +140,8 @@ def main() -> None:
     base = config_from_dict(data, "bench_agreement")
     base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, workers=args.workers))
     codes = outcome_names()
-    rows: dict[str, list] = {k: [] for k in ("object", "pair", "quality", "passed", "outcome", "extra", "constructed")}
+    rows: dict[str, list] = {k: [] for k in ("object", "pair", "quality", "passed", "outcome", "extra", "constructed",
+                                             "quality_alt", "passed_alt")}
     figures: dict[str, list] = {}
     extra: dict[str, list] = {"contacts": [], "normals": []}
     t_total = time.perf_counter()
@@ -156,6 +166,14 @@ def main() -> None:
         rows["quality"] += result.fc.quality[chosen].tolist()
         rows["passed"] += result.fc.passed[chosen].tolist()
         rows["outcome"] += summary.outcome[chosen].tolist()
+        if args.relabel:  # the same pairs labelled with another force limit (reference solver)
+            fc_cfg = dataclasses.replace(cfg.force_closure, force_limit=args.relabel)
+            problem = make_problem(result.contacts[chosen], result.normals[chosen], obj.com, obj.mass, obj.gravity,
+                                   obj.friction, fc_cfg, fmax=result.fmax,
+                                   patches=None if result.patches is None else result.patches[chosen])
+            alt = solve_reference(problem, quality=True)
+            rows["quality_alt"] += alt.quality.tolist()
+            rows["passed_alt"] += alt.passed.tolist()
         extra["contacts"].append(result.contacts[chosen])
         extra["normals"].append(result.normals[chosen])
         for key, values in summary.figures.items():
@@ -193,7 +211,7 @@ def main() -> None:
     print(head)
     print("|" + "---|" * (6 + len(apart)))
 
-    def line(label: str, sel: np.ndarray) -> str:
+    def line(label: str, sel: np.ndarray, passed: np.ndarray = passed) -> str:
         held, dropped = sel & (outcome == HELD), sel & (outcome == DROPPED)
         cells = [int((passed & held).sum()), int((passed & dropped).sum()),
                  int((~passed & held).sum()), int((~passed & dropped).sum())]
@@ -206,6 +224,17 @@ def main() -> None:
     for name in names:
         print(line(name, obj_col == name))
     print(line("**all**", np.ones(len(outcome), dtype=bool)))
+    if args.relabel:
+        passed_alt = np.asarray(rows["passed_alt"], dtype=bool)[main]
+        k_alt = np.asarray(rows["quality_alt"], dtype=float)[main]
+        changed = int((passed_alt != passed).sum())
+        print(f"\nThe same trials, labelled with force_limit {args.relabel} ({changed} labels change, k* rises a median "
+              f"{np.median(k_alt / np.maximum(np.asarray(rows['quality'], dtype=float)[main], 1e-9)):.2f}x):\n")
+        print(head)
+        print("|" + "---|" * (6 + len(apart)))
+        for name in names:
+            print(line(name, obj_col == name, passed_alt))
+        print(line("**all**", np.ones(len(outcome), dtype=bool), passed_alt))
     decided = (outcome == HELD) | (outcome == DROPPED)
     print(f"\n{len(outcome)} trials: {int(decided.sum())} held or dropped (the agreement counts these), "
           + ", ".join(f"{int((outcome == c).sum())} {codes[c]}" for c in apart))

@@ -61,7 +61,9 @@ def test_box_far_too_heavy_for_the_finger_force_is_dropped(tall_box, perpendicul
 
 def test_a_pair_whose_second_gripper_misses_is_dropped(tall_box, sim_cfg):
     g1 = grasp_row([0, 0, 0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07)
-    g2 = grasp_row([0.2, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)  # 20 cm beside the box
+    # 20 cm beside the box, approaching along y so that its wrist (15 cm behind the palm) clears the box
+    # too: approaching along x, the wrist reached into the box and threw it off at the start
+    g2 = grasp_row([0.2, 0, -0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07)
     r = trial(tall_box, Grasps(np.stack([g1, g2])), 0.3 * critical_mass(), sim_cfg)
     assert r.outcome == DROPPED
 
@@ -436,7 +438,9 @@ def test_without_one_gripper_the_pair_drops(tall_box, sim_cfg):
     g2 = grasp_row([0, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)
     both = trial(tall_box, Grasps(np.stack([g1, g2])), 0.8 * critical_mass(), sim_cfg)
     assert both.outcome == HELD
-    away = grasp_row([0.3, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)  # the second gripper 30 cm away
+    # the second gripper 30 cm away, approaching along y: approaching along x, its wrist, backed off
+    # 5 cm at the start, reached into the box and threw it off (a push, not a test of the hold)
+    away = grasp_row([0.3, 0, -0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07)
     one = trial(tall_box, Grasps(np.stack([g1, away])), 0.8 * critical_mass(), sim_cfg)
     assert one.outcome == DROPPED
 
@@ -531,3 +535,15 @@ def test_pad_distances_are_measured_in_the_jaw_plane(tall_box, perpendicular_pai
     assert r.outcome == HELD
     assert r.squeeze_penetration > 3e-4  # the depth the 3-D distance would have counted
     np.testing.assert_allclose(r.pad_patch_distance, 0.0, atol=2e-5)
+
+
+def test_an_object_knocked_away_while_closing_is_pushed_though_a_gripper_never_grips(tall_box, sim_cfg):
+    # the first gripper closes 1.5 cm off-centre: its near jaw pushes the box 1.5 cm before the far one
+    # touches; the second gripper is 30 cm away and never grips. The pads did not close where the
+    # grasps put them, so the trial is no test of the label: pushed, not dropped
+    g1 = grasp_row([0.015, 0, 0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.1)
+    away = grasp_row([0.3, 0, -0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07)
+    r = trial(tall_box, Grasps(np.stack([g1, away])), 0.3 * critical_mass(), sim_cfg)
+    assert r.slip_close_translation > sim_cfg.sim.push_translation
+    assert not np.isfinite(r.pad_contact_centroid[2:]).any()  # the second gripper's pads touch nothing
+    assert r.outcome == PUSHED

@@ -23,9 +23,9 @@ of its pads touch the object.
 
 Outcome, in this order:
 - *sim error*: NaN, a diverging state or a MuJoCo warning; never held or dropped;
-- *pushed*: all four pads grip, but closing moved the object's analytic contact points more than
-  `push_translation` or turned the object more than `push_rotation_deg`, so the pads did not close
-  where the analytic contacts are;
+- *pushed*: closing moved the object's analytic contact points more than `push_translation` or
+  turned the object more than `push_rotation_deg`, so the pads did not close where the analytic
+  contacts are (whether or not all four pads grip then: a knocked object is no test of the label);
 - *dropped*: at the end a gripper no longer grips, or the object has slipped relative to a
   gripper: one of that gripper's two analytic contact points moved more than `slip_translation` in
   its frame, or the object turned more than `slip_rotation_deg` relative to it;
@@ -533,10 +533,10 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
                 patch_distance[pad] = hull_distance(flat(pad_centroid[pad]), flat(patch))
     after_close = object_in_bases()
     peak["pen"] = 0.0
-    # pushed: both grippers grip, but closing moved the object (a gripper that never gripped drops it)
-    grips_after_close = np.isfinite(pad_centroid).all(axis=1).reshape(2, 2).all(axis=1).all()
-    pushed = bool(ok and grips_after_close and (slip_close[0] > cfg.push_translation
-                                                or slip_close[1] > np.deg2rad(cfg.push_rotation_deg)))
+    # pushed: closing moved the object's contacts or turned it beyond the push limits, so the pads did not
+    # close where the analytic contacts are: not a test of the label, whether or not both grippers grip
+    # now (a gripper that never gripped an object left in place drops it)
+    pushed = bool(ok and (slip_close[0] > cfg.push_translation or slip_close[1] > np.deg2rad(cfg.push_rotation_deg)))
     # 4.–7. load, lift, shake, hold
     slip_max = [0.0, 0.0]
     t_load = data.time
