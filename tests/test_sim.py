@@ -15,7 +15,7 @@ from simgrasp.config import CoACDConfig, Config, SDFConfig, SimConfig
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import load_gripper, squeeze_force
 from simgrasp.objects.model import make_object
-from simgrasp.pipeline import run_pairs
+from simgrasp.pipeline import pair_contacts, run_pairs
 from simgrasp.record.trials import SimRecorder
 from simgrasp.sim.decomposition import convex_parts
 from simgrasp.sim.run import NOT_RUN, read_sim_input, run_sim, select_pairs, simulate_file
@@ -61,7 +61,9 @@ def test_box_far_too_heavy_for_the_finger_force_is_dropped(tall_box, perpendicul
 
 def test_a_pair_whose_second_gripper_misses_is_dropped(tall_box, sim_cfg):
     g1 = grasp_row([0, 0, 0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07)
-    g2 = grasp_row([0.2, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)  # 20 cm beside the box
+    # 20 cm beside the box, approaching along y so that its wrist (15 cm behind the palm) clears the box
+    # too: approaching along x, the wrist reached into the box and threw it off at the start
+    g2 = grasp_row([0.2, 0, -0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07)
     r = trial(tall_box, Grasps(np.stack([g1, g2])), 0.3 * critical_mass(), sim_cfg)
     assert r.outcome == DROPPED
 
@@ -436,7 +438,9 @@ def test_without_one_gripper_the_pair_drops(tall_box, sim_cfg):
     g2 = grasp_row([0, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)
     both = trial(tall_box, Grasps(np.stack([g1, g2])), 0.8 * critical_mass(), sim_cfg)
     assert both.outcome == HELD
-    away = grasp_row([0.3, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)  # the second gripper 30 cm away
+    # the second gripper 30 cm away, approaching along y: approaching along x, its wrist, backed off
+    # 5 cm at the start, reached into the box and threw it off (a push, not a test of the hold)
+    away = grasp_row([0.3, 0, -0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07)
     one = trial(tall_box, Grasps(np.stack([g1, away])), 0.8 * critical_mass(), sim_cfg)
     assert one.outcome == DROPPED
 
@@ -464,6 +468,87 @@ def test_the_trial_measures_closing_without_impact(tall_box, perpendicular_pair,
     assert np.all(np.isfinite(r.pad_contact_centroid))  # all four pads touch
     assert 0 < r.peak_acceleration < 60.0  # the smooth shake: ~2 g commanded, no velocity steps
     assert r.support_fraction < 0.05  # the pads carry the load, not the palm
+
+
+def test_closing_motion_is_measured_at_the_contacts_not_at_the_mesh_origin(tall_box, sim_cfg):
+    # a closing axis tilted 6° about z: the box turns ~4° to seat on the jaws while they close. The
+    # same box with its mesh origin 30 cm away (a hammer's origin lies at its handle's end) gives the
+    # same closing motion at the contacts; the origin itself would move 2 cm and the trial read "pushed"
+    a = np.deg2rad(6.0)
+    results = []
+    for shift in (0.0, 0.3):
+        mesh = tall_box.copy()
+        mesh.apply_translation([shift, 0.0, 0.0])
+        g1 = grasp_row([shift, 0, 0.05], x=[-np.sin(a), np.cos(a), 0], y=[np.cos(a), np.sin(a), 0], width=0.07)
+        g2 = grasp_row([shift, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)
+        results.append(trial(mesh, Grasps(np.stack([g1, g2])), 0.5 * critical_mass(), sim_cfg))
+    centred, far = results
+    assert np.deg2rad(1.0) < far.slip_close_rotation < np.deg2rad(sim_cfg.sim.push_rotation_deg)
+    assert far.outcome == centred.outcome == HELD
+    assert far.slip_close_translation == pytest.approx(centred.slip_close_translation, abs=5e-4)
+    assert far.slip_close_translation < 0.3 * far.slip_close_rotation / 2  # far less than the origin's motion
+
+
+def test_points_motion_is_the_largest_displacement_of_the_points():
+    from simgrasp.sim.trial import points_motion
+
+    ref = np.eye(4)
+    now = np.eye(4)
+    angle = np.deg2rad(4.0)
+    now[:3, :3] = [[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]]
+    pivot = np.array([0.17, 0.0, 0.0])  # turn about a point 17 cm from the origin
+    now[:3, 3] = pivot - now[:3, :3] @ pivot
+    points = np.array([[0.17, 0.0, 0.01], [0.17, 0.0, -0.01], [0.18, 0.0, 0.0]])
+    assert points_motion(ref, now, points) == pytest.approx(0.01 * angle, rel=1e-3)
+    assert points_motion(ref, now, np.zeros((1, 3))) == pytest.approx(0.17 * angle, rel=1e-3)
+
+
+def test_pad_patch_distance_is_the_distance_to_the_patch_polygon():
+    from simgrasp.sim.trial import hull_distance
+
+    # a 20 x 10 mm patch in the plane z = 0, its corners in a crossed order: the hull does not need an order
+    square = np.array([[0.0, 0.0, 0.0], [0.02, 0.01, 0.0], [0.02, 0.0, 0.0], [0.0, 0.01, 0.0]])
+    assert hull_distance(np.array([0.012, 0.004, 0.0]), square) == pytest.approx(0.0, abs=1e-12)  # inside
+    assert hull_distance(np.array([0.012, 0.004, 0.0005]), square) == pytest.approx(0.0005)  # above it
+    assert hull_distance(np.array([0.03, 0.004, 0.0]), square) == pytest.approx(0.01)  # beside an edge
+    assert hull_distance(np.array([0.023, 0.014, 0.0]), square) == pytest.approx(0.005)  # off a corner
+    # far from the centroid (1 cm here) yet on the patch: distance 0, where the point measure says 1 cm
+    assert hull_distance(np.array([0.0, 0.005, 0.0]), square) == pytest.approx(0.0, abs=1e-12)
+    line = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.01, 0.0, 0.0]])  # a line patch
+    assert hull_distance(np.array([0.005, 0.002, 0.0]), line) == pytest.approx(0.002)
+    point = np.zeros((4, 3))  # a point patch: the distance to the point
+    assert hull_distance(np.array([0.003, 0.004, 0.0]), point) == pytest.approx(0.005)
+
+
+def test_pad_distances_are_measured_in_the_jaw_plane(tall_box, perpendicular_pair, sim_cfg):
+    # the pads sink ~0.7 mm into the box and MuJoCo's contact points lie inside its surface (0.2 mm here):
+    # measured in 3-D a pressure centre right on the analytic patch reads as that depth. In the jaw's
+    # plane it reads 0, the box's flat face lying under the whole pad
+    obj = make_object(tall_box, sim_cfg, mass=0.5 * critical_mass())
+    result = run_pairs(obj, perpendicular_pair, sim_cfg)
+    contacts, _ = pair_contacts(result.grasp_contacts, result.pairs.index)
+    gripper = load_gripper()
+    parts = convex_parts(tall_box, sim_cfg.coacd)
+    model, index = build_scene(SimObject(parts, obj.mass, obj.com, obj.inertia, sim_cfg.object.friction), gripper,
+                               sim_cfg.sim, squeeze_force(gripper, None))
+    grasps = Grasps(result.grasps.array[result.pairs.index[0]])
+    r = run_trial(model, index, grasps, np.eye(4), gripper, sim_cfg.sim, contacts=contacts[0],
+                  patches=result.patches[0])
+    assert r.outcome == HELD
+    assert r.squeeze_penetration > 3e-4  # the depth the 3-D distance would have counted
+    np.testing.assert_allclose(r.pad_patch_distance, 0.0, atol=2e-5)
+
+
+def test_an_object_knocked_away_while_closing_is_pushed_though_a_gripper_never_grips(tall_box, sim_cfg):
+    # the first gripper closes 1.5 cm off-centre: its near jaw pushes the box 1.5 cm before the far one
+    # touches; the second gripper is 30 cm away and never grips. The pads did not close where the
+    # grasps put them, so the trial is no test of the label: pushed, not dropped
+    g1 = grasp_row([0.015, 0, 0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.1)
+    away = grasp_row([0.3, 0, -0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.07)
+    r = trial(tall_box, Grasps(np.stack([g1, away])), 0.3 * critical_mass(), sim_cfg)
+    assert r.slip_close_translation > sim_cfg.sim.push_translation
+    assert not np.isfinite(r.pad_contact_centroid[2:]).any()  # the second gripper's pads touch nothing
+    assert r.outcome == PUSHED
 
 
 def neighbour_trial(tall_box, pair, sim_cfg, neighbour_x, sim=None):

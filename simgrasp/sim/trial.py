@@ -24,8 +24,9 @@ of its pads touch the object.
 Outcome, in this order:
 - *sim error*: NaN, a diverging state or a MuJoCo warning; never held or dropped;
 - *knocked* (in its scene only, below): a gripper knocked a neighbour over or moved it;
-- *pushed*: all four pads grip, but closing moved the object more than `push_translation` or
-  `push_rotation_deg`, so the pads did not close where the analytic contacts are;
+- *pushed*: closing moved the object's analytic contact points more than `push_translation` or
+  turned the object more than `push_rotation_deg`, so the pads did not close where the analytic
+  contacts are (whether or not all four pads grip then: an object pushed away tests no label);
 - *dropped*: at the end a gripper no longer grips, or the object has slipped relative to a
   gripper: one of that gripper's two analytic contact points moved more than `slip_translation` in
   its frame, or the object turned more than `slip_rotation_deg` relative to it;
@@ -93,7 +94,7 @@ class Trajectory:
 @dataclass(frozen=True)
 class TrialResult:
     outcome: int  # DROPPED, HELD, SIM_ERROR, SUPPORTED, PUSHED or KNOCKED
-    slip_close_translation: float  # m, the object's motion while the grippers close
+    slip_close_translation: float  # m, the object's motion while the grippers close, at its analytic contacts
     slip_close_rotation: float  # rad
     slip_shake_translation: float  # m, the largest slip relative to a gripper, from the end of closing on
     slip_shake_rotation: float  # rad
@@ -107,18 +108,20 @@ class TrialResult:
     close_penetration: float = np.nan  # m, the deepest object–gripper contact while closing
     squeeze_penetration: float = np.nan  # m, the deepest pad contact when the squeeze has settled
     pad_contact_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))
-    # (4,) m, each pad's force-weighted contact centroid to its analytic contact, object frame, when
-    # the squeeze has settled (pads in /pairs/contacts order); NaN without contact or analytic contacts
+    # (4,) m, each pad's force-weighted contact centroid to its analytic contact, object frame, in the
+    # jaw's plane, when the squeeze has settled (pads in /pairs/contacts order); NaN without contact or
+    # analytic contacts
     peak_acceleration: float = np.nan  # m/s², the object's largest centre-of-mass acceleration under load (10 ms means)
     support_fraction: float = np.nan  # mean share of the load k·m·g carried by support contacts, under load
     close_time: float = np.nan  # s, how long closing took (contact, squeeze ramp, settling)
-    approach_motion: float = np.nan  # m, the object's motion during the approach (a gripper hit it)
+    approach_motion: float = np.nan  # m, the object's motion during the approach at its contacts (a gripper hit it)
     centre_shift: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
     # (2,) m, how far each gripper was moved along its closing axis to be centred on its two analytic contacts
     pad_contact_centroid: NDArray[np.float64] = field(default_factory=lambda: np.full((4, 3), np.nan))
     # (4, 3) m, each pad's force-weighted contact centroid in the object frame when the squeeze has settled
     pad_patch_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))
-    # (4,) m, that centroid to its jaw's analytic contact patch (the hull of its patch points; 0 inside)
+    # (4,) m, that centroid to its jaw's analytic contact patch (the hull of its patch points; 0 inside),
+    # in the jaw's plane: where the analytic force may act, which the pad's pressure centre should be
     knock_translation: float = np.nan  # m, the largest motion of a neighbour a gripper touched (0: none touched)
     knock_rotation: float = np.nan  # rad, the largest rotation of a neighbour a gripper touched
     neighbour_motion: float = np.nan  # m, the largest motion of any neighbour, whatever moved it; NaN: no neighbours
@@ -151,6 +154,23 @@ def _angle(R: NDArray[np.float64]) -> float:
 def _slip(ref: NDArray[np.float64], now: NDArray[np.float64]) -> tuple[float, float]:
     """Translation (m) and rotation (rad) between two poses (4, 4)."""
     return float(np.linalg.norm(now[:3, 3] - ref[:3, 3])), _angle(ref[:3, :3].T @ now[:3, :3])
+
+
+def points_motion(ref: NDArray[np.float64], now: NDArray[np.float64], points: NDArray[np.float64]) -> float:
+    """The largest displacement (m) of object-frame points (P, 3) between two object poses (4, 4).
+
+    The object's motion measured where the grippers hold it, not at its frame origin: a mesh's
+    origin can lie far from the grasps (the hammer's at the handle's end, 17 cm from the head), where a
+    4° turn about the grasps moves it 13 mm while the contacts move 2 mm."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    moved = p @ (now[:3, :3] - ref[:3, :3]).T + (now[:3, 3] - ref[:3, 3])
+    return float(np.linalg.norm(moved, axis=1).max())
+
+
+def in_plane(normal: NDArray[np.float64]):  # type: ignore[no-untyped-def]
+    """The projection onto the plane through the origin perpendicular to `normal` (3,), for points (..., 3)."""
+    n = np.asarray(normal, dtype=np.float64) / np.linalg.norm(normal)
+    return lambda p: np.asarray(p, dtype=np.float64) - (np.asarray(p, dtype=np.float64) @ n)[..., None] * n
 
 
 def _segment_distance(p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
@@ -499,7 +519,7 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
         if not (ok := advance(0)):
             break
     ref_close = object_pose()
-    approach_motion = float(np.linalg.norm(ref_close[:3, 3] - world_T_object[:3, 3]))
+    approach_motion = points_motion(world_T_object, ref_close, points)
     # 3. close at a limited speed, then squeeze at F
     t_close = data.time
     close_pen = 0.0
@@ -538,7 +558,8 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
                 break
         close_pen = peak["pen"]
     close_duration = data.time - t_close
-    slip_close = _slip(ref_close, object_pose())
+    now_close = object_pose()
+    slip_close = (points_motion(ref_close, now_close, points), _slip(ref_close, now_close)[1])
     # the pads' contacts once the squeeze has settled, against the analytic contacts
     pad_distance = np.full(4, np.nan)
     patch_distance = np.full(4, np.nan)
@@ -557,15 +578,18 @@ def _run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T
             centroid = (weight[:, None] * pos[mine]).sum(axis=0) / weight.sum()
             pad_centroid[pad] = object_T_world[:3, :3] @ centroid + object_T_world[:3, 3]
             if contacts is not None:
-                pad_distance[pad] = float(np.linalg.norm(pad_centroid[pad] - points[pad]))
+                # in the jaw's plane: where on the jaw face the force acts (the contact's depth is the
+                # penetration, measured apart); the analytic jaw normal is ±the closing axis
+                flat = in_plane(grasps.closing[pad // 2])
+                pad_distance[pad] = float(np.linalg.norm(flat(pad_centroid[pad] - points[pad])))
                 patch = points[pad][None] if patches is None else np.asarray(patches)[pad]
-                patch_distance[pad] = hull_distance(pad_centroid[pad], patch)
+                patch_distance[pad] = hull_distance(flat(pad_centroid[pad]), flat(patch))
     after_close = object_in_bases()
     peak["pen"] = 0.0
-    # pushed: both grippers grip, but closing moved the object (a gripper that never gripped drops it)
-    grips_after_close = np.isfinite(pad_centroid).all(axis=1).reshape(2, 2).all(axis=1).all()
-    pushed = bool(ok and grips_after_close and (slip_close[0] > cfg.push_translation
-                                                or slip_close[1] > np.deg2rad(cfg.push_rotation_deg)))
+    # pushed: closing moved the object's contacts or turned it beyond the push limits, so the pads did not
+    # close where the analytic contacts are: not a test of the label, whether or not both grippers grip
+    # now (a gripper that never gripped an object left in place drops it)
+    pushed = bool(ok and (slip_close[0] > cfg.push_translation or slip_close[1] > np.deg2rad(cfg.push_rotation_deg)))
     # 4.–7. load, lift, shake, hold
     slip_max = [0.0, 0.0]
     t_load = data.time
