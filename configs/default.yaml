@@ -49,8 +49,9 @@ force_closure:
   k: 10.0                    # the load is k x the object's weight, along gravity
   g: 9.81                    # m/s^2
   fmax: null                 # N, the force limit F; null: the gripper's squeeze force (actuator.squeeze_force, 60 N)
-  force_limit: normal        # normal: each jaw's normal force at most F, friction on top (|f_t| <= mu f_n) -- the
-                             # squeezing parallel jaw; norm: each contact force's norm at most F (point contacts)
+  force_limit: gripper       # gripper: each gripper's two jaws' normal forces together at most 2F, friction on top
+                             # (|f_t| <= mu f_n) -- coupled fingers squeezed with F, as the simulated gripper's;
+                             # normal: each jaw's normal force at most F; norm: each contact force's norm at most F
   eps: 1.0e-5                # a pair passes when min |G f + w_ext| < eps
   rank_tol: 1.0e-6           # rank(G) = 6 needs every singular value > rank_tol x the largest
   solver: fast               # fast: batched certified first-order solver (numba); reference: cvxpy + Clarabel

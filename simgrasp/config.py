@@ -74,8 +74,8 @@ class ForceClosureConfig:
     k: float = 10.0  # external load is k * m * g along gravity
     g: float = 9.81  # m/s^2
     fmax: float | None = None  # N, the force limit F; None: the gripper's squeeze force (actuator.squeeze_force)
-    force_limit: Literal["normal", "norm", "gripper"] = "normal"  # normal: 0 <= f_n <= F per jaw; norm: |f| <= F;
-    # gripper: f_n1 + f_n2 <= 2F per gripper (coupled fingers; the reference solver only)
+    force_limit: Literal["normal", "norm", "gripper"] = "gripper"  # gripper: f_n1 + f_n2 <= 2F per gripper (coupled
+    # fingers squeezed with F, as simulated); normal: 0 <= f_n <= F per jaw; norm: |f| <= F
     eps: float = 1e-5  # pass when the wrench residual is below eps
     rank_tol: float = 1e-6  # relative singular-value threshold for rank(G) = 6
     solver: Literal["reference", "fast"] = "fast"

@@ -212,6 +212,43 @@ def test_the_norm_limit_fast_equals_the_reference(regimes):
     assert np.all(normal.quality >= fq.quality - 2e-3 * fq.quality - 1e-3)
 
 
+@pytest.mark.parametrize("patches", [False, True])
+def test_the_gripper_limit_fast_equals_the_reference(regimes, patches):
+    """force_limit "gripper" (each gripper's two jaws' normal forces sum to at most 2F): the force
+    sets are the two grippers, the decisions equal the reference on every pair, k* within its
+    bracket, and it holds at least what the per-jaw cap holds (that set is contained in it)."""
+    prob = dataclasses.replace(regimes["noise30"], force_limit="gripper")
+    idx = np.arange(2000)
+    sub = dataclasses.replace(prob, contacts=prob.contacts[idx], normals=prob.normals[idx])
+    if patches:
+        rng = np.random.default_rng(5)
+        t1 = np.cross(sub.normals, [0.3, 0.5, 0.8])
+        t1 /= np.linalg.norm(t1, axis=-1, keepdims=True)
+        t2 = np.cross(sub.normals, t1)
+        off = rng.uniform(-0.006, 0.006, size=(len(idx), 4, 4, 2))
+        points = sub.contacts[:, :, None, :] + off[..., :1] * t1[:, :, None, :] + off[..., 1:] * t2[:, :, None, :]
+        sub = dataclasses.replace(sub, patches=np.ascontiguousarray(points))
+    ref = solve_reference(sub, quality=False)
+    assert 0.05 < ref.passed.mean() < 0.95
+    for path in PATHS.values():
+        assert np.array_equal(solve_fast(sub, **path).passed, ref.passed)
+    q = np.arange(0, len(idx), 20)
+    qs = dataclasses.replace(sub, contacts=sub.contacts[q], normals=sub.normals[q],
+                             patches=None if sub.patches is None else sub.patches[q])
+    fq, rq = solve_fast(qs, quality=True), solve_reference(qs, quality=True)
+    ok = rq.quality_status == FCStatus.OPTIMAL
+    assert ok.mean() > 0.95
+    assert np.allclose(fq.quality[ok], rq.quality[ok], rtol=2e-3, atol=1e-3)
+    per_jaw = solve_fast(dataclasses.replace(qs, force_limit="normal"), quality=True)
+    assert np.all(fq.quality >= per_jaw.quality - 2e-3 * per_jaw.quality - 1e-3)
+    assert np.mean(fq.quality > per_jaw.quality * 1.01) > 0.2  # and often more: the coupled jaws share 2F
+    acc = np.flatnonzero(solve_fast(sub, quality=True).status == FCStatus.CERT_ACCEPT)
+    forces = solve_fast(sub, quality=True).forces[acc]
+    fn = np.sum(forces * sub.normals[acc], axis=-1)  # (A, 4) each jaw's normal force
+    assert np.all(fn[:, :2].sum(axis=1) <= 2 * FMAX + 1e-9) and np.all(fn[:, 2:].sum(axis=1) <= 2 * FMAX + 1e-9)
+    assert np.any(fn > FMAX + 1e-3)  # a jaw above F: only the coupled cap allows it
+
+
 def test_patch_contacts_fast_equals_the_reference():
     # each jaw a patch of 4 points within 8 mm in its tangent plane, sharing the jaw's cap Σ f_n ≤ F
     rng = np.random.default_rng(3)

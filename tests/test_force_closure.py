@@ -173,7 +173,7 @@ def test_inaccurate_status_is_never_a_pass(monkeypatch):
     assert res.loss[0] < 1e-5 and not res.passed[0]
 
 
-@pytest.mark.parametrize("solver", ["reference", "fast"])  # "fast" hands the coupled limit to the reference path
+@pytest.mark.parametrize("solver", ["reference", "fast"])
 def test_coupled_jaws_carry_a_load_along_their_closing_axis_with_up_to_2F(solver):
     # the load along gripper 1's closing axis (x): with a per-jaw cap its far jaw pushes with at most F
     # (the near one lets go), with coupled fingers (f_n1 + f_n2 <= 2F) with up to 2F; gripper 2's
@@ -183,7 +183,8 @@ def test_coupled_jaws_carry_a_load_along_their_closing_axis_with_up_to_2F(solver
     _, per_jaw = solve(BOX_CONTACTS, BOX_NORMALS, mass, gravity=along_x, limit="normal", solver="reference")
     _, coupled = solve(BOX_CONTACTS, BOX_NORMALS, mass, gravity=along_x, limit="gripper", solver=solver)
     assert per_jaw.quality[0] == pytest.approx(FMAX * (1 + 2 * MU) / (mass * G), rel=1e-4)
-    assert coupled.quality[0] == pytest.approx(FMAX * (2 + 2 * MU) / (mass * G), rel=1e-4)
+    rel = 1e-3 if solver == "fast" else 1e-4  # the fast path's k* is its bracket's midpoint (quality_rtol 1e-3)
+    assert coupled.quality[0] == pytest.approx(FMAX * (2 + 2 * MU) / (mass * G), rel=rel)
     # along gravity across both closing axes nothing changes: 4 jaws, μF each, the squeeze F per jaw
     _, down = solve(BOX_CONTACTS, BOX_NORMALS, mass, limit="gripper", solver=solver)
-    assert down.quality[0] == pytest.approx(4 * FMAX * MU / (mass * G), rel=1e-4)
+    assert down.quality[0] == pytest.approx(4 * FMAX * MU / (mass * G), rel=rel)

@@ -79,6 +79,8 @@ def test_moving_the_mesh_origin_changes_no_decision(tall_box, cfg):
 
 
 def test_moving_the_centre_of_mass_changes_decisions(tall_box, perpendicular_pair, cfg):
+    # the per-jaw cap (force_limit normal), for which critical_mass is derived
+    cfg = dataclasses.replace(cfg, force_closure=dataclasses.replace(cfg.force_closure, force_limit="normal"))
     obj = make_object(tall_box, cfg, mass=0.6 * critical_mass())
     for model in (line_model(cfg), cfg):
         base = run_pairs(obj, perpendicular_pair, model)
@@ -105,6 +107,8 @@ def test_a_patch_resists_the_torque_a_point_contact_cannot(tall_box, perpendicul
 @pytest.mark.parametrize("model", ["line", "pad"])
 def test_rotating_object_grasps_and_gravity_together_changes_no_decision(tall_box, cfg, model):
     cfg = no_collision(cfg)  # the palms of most of these grasps sit inside the box
+    # the per-jaw cap (force_limit normal), for which the bound 4μF/(mg) below is derived
+    cfg = dataclasses.replace(cfg, force_closure=dataclasses.replace(cfg.force_closure, force_limit="normal"))
     if model == "line":
         cfg = line_model(cfg)
     grasps = _noisy_box_grasps(np.random.default_rng(2))

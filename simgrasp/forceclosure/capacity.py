@@ -2,13 +2,14 @@
 
     k* = max s   s.t.   G f + s·ŵ = 0,   f ∈ K = Π_j K_j
 
-with K_j jaw j's force set (`kernels`): by default (force limit "normal") every patch point in its
-friction cone ‖(f_x, f_y)‖ ≤ μ f_z and the jaw's normal force Σ_v f_z,v ≤ F; or ("norm", point
-contacts) the cone ∩ {‖f‖ ≤ F}. Each pair is solved by an infeasible-start Newton barrier method
-on the 12V + 1 variables (f, s) with the standard log barriers (−log(μ²z² − x² − y²) per point, and
-−log(F − Σ_v z_v) per jaw or −log(F² − ‖f‖²) per point), in numba, all pairs in parallel. The
-barrier's Hessian is block-diagonal per jaw, each block a diagonal of 3 × 3 point blocks plus a
-rank-one term from the jaw's cap, inverted by Sherman–Morrison. The answer is a certified bracket:
+with K_j force set j (`kernels.force_sets`): by default (force limit "normal") every patch point in
+its friction cone ‖(f_x, f_y)‖ ≤ μ f_z and each jaw's normal force Σ_v f_z,v ≤ F; with "gripper"
+the cap is on each gripper's two jaws together, ≤ 2F; or ("norm", point contacts) the cone ∩
+{‖f‖ ≤ F}. Each pair is solved by an infeasible-start Newton barrier method on the 12V + 1
+variables (f, s) with the standard log barriers (−log(μ²z² − x² − y²) per point, and
+−log(cap − Σ z) per force set or −log(F² − ‖f‖²) per point), in numba, all pairs in parallel. The
+barrier's Hessian is block-diagonal per force set, each block a diagonal of 3 × 3 point blocks plus
+a rank-one term from the set's cap, inverted by Sherman–Morrison. The answer is a certified bracket:
 
 - lower: an iterate with f strictly inside K whose wrench G f balances s·ŵ to 1e-6 of the load
   (exactly, up to rounding, once the pair has a strictly feasible point), so s is held;
@@ -25,7 +26,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.forceclosure.kernels import LIMIT_CODES, NORMAL, patch_grasp_map, support
+from simgrasp.forceclosure.kernels import LIMIT_CODES, NORM, force_sets, patch_grasp_map, set_cap, support
 
 FEASIBILITY_RTOL = 1e-6  # a lower bound s must balance s·ŵ to this fraction of the load
 T_GROWTH = 50.0  # the barrier parameter's factor per outer step
@@ -35,19 +36,21 @@ CHUNK = 256  # pairs per parallel work item; scratch arrays are allocated once p
 
 @nb.njit(cache=True, inline="always")
 def _inside(f: NDArray[np.float64], nv: int, mu: float, fmax: float, mode: int) -> bool:
-    for i in range(4):
+    sets, ps = force_sets(mode, 4 * nv)
+    cap = set_cap(fmax, mode)
+    for i in range(sets):
         zsum = 0.0
-        for v in range(nv):
-            o = 3 * (i * nv + v)
+        for v in range(ps):
+            o = 3 * (i * ps + v)
             a = f[o]
             b = f[o + 1]
             c = f[o + 2]
             if not (mu * c > np.sqrt(a * a + b * b)):
                 return False
             zsum += c
-            if mode != NORMAL and not (a * a + b * b + c * c < fmax * fmax):
+            if mode == NORM and not (a * a + b * b + c * c < fmax * fmax):
                 return False
-        if mode == NORMAL and not (zsum < fmax):
+        if mode != NORM and not (zsum < cap):
             return False
     return True
 
@@ -57,12 +60,14 @@ def _barrier_grad(f, nv, mu, fmax, mode, g):  # type: ignore[no-untyped-def]
     """Gradient (12V,) of the barrier at f (strictly inside)."""
     mu2 = mu * mu
     F2 = fmax * fmax
-    for i in range(4):
+    sets, ps = force_sets(mode, 4 * nv)
+    cap = set_cap(fmax, mode)
+    for i in range(sets):
         zsum = 0.0
-        for v in range(nv):
-            zsum += f[3 * (i * nv + v) + 2]
-        for v in range(nv):
-            o = 3 * (i * nv + v)
+        for v in range(ps):
+            zsum += f[3 * (i * ps + v) + 2]
+        for v in range(ps):
+            o = 3 * (i * ps + v)
             a = f[o]
             b = f[o + 1]
             c = f[o + 2]
@@ -70,8 +75,8 @@ def _barrier_grad(f, nv, mu, fmax, mode, g):  # type: ignore[no-untyped-def]
             g[o] = 2.0 * a / q
             g[o + 1] = 2.0 * b / q
             g[o + 2] = -2.0 * mu2 * c / q
-            if mode == NORMAL:  # −log(F − Σ_v z_v)
-                g[o + 2] += 1.0 / (fmax - zsum)
+            if mode != NORM:  # −log(cap − Σ_v z_v) over the force set
+                g[o + 2] += 1.0 / (cap - zsum)
             else:  # −log(F² − ‖f‖²)
                 p = F2 - a * a - b * b - c * c
                 g[o] += 2.0 * a / p
@@ -84,19 +89,22 @@ def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[n
     """The barrier Hessian's inverse, H_j⁻¹ = D_j⁻¹ − β_j u_j u_jᵀ per jaw.
 
     Dinv (4V, 3, 3): inverses of the 3 × 3 point blocks D (cone barrier, and for "norm" the ball);
-    u (12V,): D⁻¹ e with e the jaw's normal components (NORMAL), β (4,) = α/(1 + α eᵀD⁻¹e) with
+    u (12V,): D⁻¹ e with e the force set's normal components (a jaw, or a gripper's two: `force_sets`),
+    β (sets,) = α/(1 + α eᵀD⁻¹e) with
     α = 1/(F − Σ_v z_v)² (Sherman–Morrison for D + α e eᵀ); β = 0 for "norm".
     """
     mu2 = mu * mu
     F2 = fmax * fmax
     h = np.empty((3, 3))
-    for i in range(4):
+    sets, ps = force_sets(mode, 4 * nv)
+    cap = set_cap(fmax, mode)
+    for i in range(sets):
         zsum = 0.0
-        for v in range(nv):
-            zsum += f[3 * (i * nv + v) + 2]
+        for v in range(ps):
+            zsum += f[3 * (i * ps + v) + 2]
         eDe = 0.0
-        for v in range(nv):
-            o = 3 * (i * nv + v)
+        for v in range(ps):
+            o = 3 * (i * ps + v)
             fv = (f[o], f[o + 1], f[o + 2])
             q = mu2 * fv[2] * fv[2] - fv[0] * fv[0] - fv[1] * fv[1]
             dq = (-2.0 * fv[0], -2.0 * fv[1], 2.0 * mu2 * fv[2])
@@ -107,7 +115,7 @@ def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[n
                     val = dq[r] * dq[c] / (q * q)
                     if r == c:
                         val += -d2q[r] / q
-                    if mode != NORMAL:
+                    if mode == NORM:
                         val += 4.0 * fv[r] * fv[c] / (p * p)
                         if r == c:
                             val += 2.0 / p
@@ -115,7 +123,7 @@ def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[n
             det = (h[0, 0] * (h[1, 1] * h[2, 2] - h[1, 2] * h[2, 1])
                    - h[0, 1] * (h[1, 0] * h[2, 2] - h[1, 2] * h[2, 0])
                    + h[0, 2] * (h[1, 0] * h[2, 1] - h[1, 1] * h[2, 0]))
-            k = i * nv + v
+            k = i * ps + v
             Dinv[k, 0, 0] = (h[1, 1] * h[2, 2] - h[1, 2] * h[2, 1]) / det
             Dinv[k, 0, 1] = (h[0, 2] * h[2, 1] - h[0, 1] * h[2, 2]) / det
             Dinv[k, 0, 2] = (h[0, 1] * h[1, 2] - h[0, 2] * h[1, 1]) / det
@@ -128,29 +136,29 @@ def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[n
             for r in range(3):
                 u[o + r] = Dinv[k, r, 2]  # D⁻¹ e_z
             eDe += Dinv[k, 2, 2]
-        if mode == NORMAL:
-            alpha = 1.0 / ((fmax - zsum) * (fmax - zsum))
+        if mode != NORM:
+            alpha = 1.0 / ((cap - zsum) * (cap - zsum))
             beta[i] = alpha / (1.0 + alpha * eDe)
         else:
             beta[i] = 0.0
 
 
 @nb.njit(cache=True)
-def _hinv_apply(x, nv, Dinv, u, beta, out):  # type: ignore[no-untyped-def]
-    """out = H⁻¹ x for x (12V,)."""
-    for i in range(4):
+def _hinv_apply(x, sets, ps, Dinv, u, beta, out):  # type: ignore[no-untyped-def]
+    """out = H⁻¹ x for x (12V,), over `sets` force sets of `ps` points each (`force_sets`)."""
+    for i in range(sets):
         dot = 0.0
-        for v in range(nv):
-            o = 3 * (i * nv + v)
-            k = i * nv + v
+        for v in range(ps):
+            o = 3 * (i * ps + v)
+            k = i * ps + v
             for r in range(3):
                 acc = 0.0
                 for c in range(3):
                     acc += Dinv[k, r, c] * x[o + c]
                 out[o + r] = acc
                 dot += u[o + r] * x[o + r]
-        for v in range(nv):
-            o = 3 * (i * nv + v)
+        for v in range(ps):
+            o = 3 * (i * ps + v)
             for r in range(3):
                 out[o + r] -= beta[i] * u[o + r] * dot
 
@@ -222,17 +230,18 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
     b, Sb, Sw (6,) are scratch.
     """
     n = G.shape[1]
+    sets, ps = force_sets(mode, 4 * nv)
     _barrier_hess_parts(x, nv, mu, fmax, mode, Dinv, u, beta)
-    _hinv_apply(g, nv, Dinv, u, beta, Hg)
-    # S = Σ_points G_k D_k⁻¹ G_kᵀ − Σ_jaws β_j (G u_j)(G u_j)ᵀ, lower triangle, point block by point block
+    _hinv_apply(g, sets, ps, Dinv, u, beta, Hg)
+    # S = Σ_points G_k D_k⁻¹ G_kᵀ − Σ_sets β_j (G u_j)(G u_j)ᵀ, lower triangle, point block by point block
     for a in range(6):
         for c in range(a + 1):
             S[a, c] = 0.0
-    for i in range(4):
+    for i in range(sets):
         for a in range(6):
             b[a] = 0.0  # G u_j
-        for v in range(nv):
-            k = i * nv + v
+        for v in range(ps):
+            k = i * ps + v
             o = 3 * k
             for a in range(6):
                 HG[o, a] = G[a, o] * Dinv[k, 0, 0] + G[a, o + 1] * Dinv[k, 1, 0] + G[a, o + 2] * Dinv[k, 2, 0]
@@ -269,7 +278,7 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
         for a in range(6):
             acc += G[a, j] * nu_new[a]
         col[j] = acc
-    _hinv_apply(col, nv, Dinv, u, beta, out)
+    _hinv_apply(col, sets, ps, Dinv, u, beta, out)
     for j in range(n):
         dx[j] = -out[j]
     dx[n] = ds
@@ -303,9 +312,10 @@ def capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best
     nv = n // 12
     for j in range(n + 1):
         x[j] = 0.0
-    for i in range(4):
-        for v in range(nv):
-            x[3 * (i * nv + v) + 2] = 0.5 * fmax / nv  # strictly inside every cone and cap
+    sets, ps = force_sets(mode, 4 * nv)
+    for i in range(sets):
+        for v in range(ps):
+            x[3 * (i * ps + v) + 2] = 0.5 * set_cap(fmax, mode) / ps  # strictly inside every cone and cap
     for a in range(6):
         nu[a] = 0.0
         lam_best[a] = 0.0

@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.forceclosure.capacity import capacity, capacity_one, capacity_work
-from simgrasp.forceclosure.kernels import LIMIT_CODES, patch_grasp_map, project_jaw, support
+from simgrasp.forceclosure.kernels import LIMIT_CODES, force_sets, patch_grasp_map, project_jaw, set_cap, support
 from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
 
 UNDECIDED = 255
@@ -199,10 +199,11 @@ def _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x
     """Run from the warm start f (in K) to the first certificate; returns (code, residual, bound, iterations).
 
     On return f holds the last iterate (in K) and u the dual direction of a rejection;
-    y, x_prev (12V,), r, v (6,), lam_buf (2V,) are scratch.
+    y, x_prev (12V,), r, v (6,), lam_buf (4V,) are scratch.
     """
     ncols = G.shape[1]
-    nv = ncols // 12
+    sets, ps = force_sets(mode, ncols // 3)
+    cap = set_cap(fmax, mode)
     for j in range(ncols):
         y[j] = f[j]
         x_prev[j] = f[j]
@@ -224,8 +225,8 @@ def _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x
             for a in range(6):
                 acc += P[j, a] * r[a]
             f[j] = y[j] - acc
-        for i in range(4):
-            project_jaw(f, 3 * nv * i, nv, mu, fmax, mode, lam_buf)
+        for i in range(sets):
+            project_jaw(f, 3 * ps * i, ps, mu, cap, mode, lam_buf)
         t_next = 0.5 * (1.0 + np.sqrt(1.0 + 4.0 * t * t))
         beta = (t - 1.0) / t_next
         # adaptive restart (O'Donoghue & Candès): momentum pointing uphill is reset
@@ -274,7 +275,7 @@ def _decide_batch(points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_it
         v = np.empty(6)
         r = np.empty(6)
         z = np.empty(6)
-        lam_buf = np.empty(2 * nv)
+        lam_buf = np.empty(4 * nv)  # a force set's breakpoints: up to 2 per point, 2V points a gripper
         for p in range(c * CHUNK, min(m, (c + 1) * CHUNK)):
             patch_grasp_map(points[p], normals[p], com, G, R)
             rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z)
@@ -326,6 +327,8 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
     m = points.shape[0]
     nv = points.shape[2]
     n = 12 * nv
+    sets, ps = force_sets(mode, 4 * nv)
+    cap = set_cap(fmax, mode)
     chunks = (m + CHUNK - 1) // CHUNK
     for c in nb.prange(chunks):
         G = np.empty((6, n))
@@ -339,7 +342,7 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
         r = np.empty(6)
         u = np.empty(6)
         f = np.empty(n)
-        lam_buf = np.empty(2 * nv)
+        lam_buf = np.empty(4 * nv)  # a force set's breakpoints: up to 2 per point, 2V points a gripper
         work = capacity_work(nv)
         x_best = np.empty(n + 1)
         lam_best = np.empty(6)
@@ -367,8 +370,8 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                         for a in range(6):
                             acc += P[j, a] * r[a]
                         f[j] -= acc
-                    for i in range(4):
-                        project_jaw(f, 3 * nv * i, nv, mu, fmax, mode, lam_buf)
+                    for i in range(sets):
+                        project_jaw(f, 3 * ps * i, ps, mu, cap, mode, lam_buf)
                     res = _residual(G, f, w, r)
                 if res < eps:
                     code[p] = 1

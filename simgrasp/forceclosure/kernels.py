@@ -10,6 +10,10 @@ set K_j (the force limit F, `force_limit`):
   most F: the jaw presses with at most its squeeze force, friction comes on top. For V = 1 this is
   the truncated cone {‖f_t‖ ≤ μ f_n, 0 ≤ f_n ≤ F}.
 - NORM: the cone with ‖f‖ ≤ F per point (the point-contact limit of earlier versions; V = 1).
+- GRIPPER: as NORMAL, but the cap is on each gripper: the normal forces of its two jaws together at
+  most 2F — coupled fingers squeezed with F each pass load from one jaw to the other, as the
+  simulated rack-and-pinion gripper does. The kernels loop over *force sets* (`force_sets`): the
+  4 jaws, or the 2 grippers' 2V points each.
 """
 
 from __future__ import annotations
@@ -20,7 +24,24 @@ import numpy as np
 # The force limit of a jaw, FCProblem.force_limit:
 NORMAL = 0  # "normal": the jaw's normal force at most F, friction on top
 NORM = 1  # "norm": each contact force's norm at most F
-LIMIT_CODES = {"normal": NORMAL, "norm": NORM}
+GRIPPER = 2  # "gripper": each gripper's two jaws' normal forces together at most 2F (coupled fingers)
+LIMIT_CODES = {"normal": NORMAL, "norm": NORM, "gripper": GRIPPER}
+
+
+@nb.njit(cache=True, inline="always")
+def force_sets(mode: int, points: int) -> tuple[int, int]:
+    """(sets, points per set) of a pair's `points` (4V) patch points: the force sets that share one
+    normal-force cap — each jaw (NORMAL, NORM) or each gripper's two jaws (GRIPPER). A set's points
+    are contiguous: jaws 0, 1 are the first gripper, 2, 3 the second."""
+    if mode == GRIPPER:
+        return 2, points // 2
+    return 4, points // 4
+
+
+@nb.njit(cache=True, inline="always")
+def set_cap(fmax: float, mode: int) -> float:
+    """The normal-force cap of one force set: F for a jaw, 2F for a gripper's two coupled jaws."""
+    return 2.0 * fmax if mode == GRIPPER else fmax
 
 
 @nb.njit(cache=True)
@@ -99,16 +120,17 @@ def cone_projection_norm(x: float, y: float, z: float, mu: float) -> float:
 def support(G, u, mu, fmax, mode):  # type: ignore[no-untyped-def]
     """σ_K(−Gᵀu) = max over f ∈ K of −uᵀG f = Σ_j σ_Kj(−G_jᵀ u), for G (6, 12V), u (6,).
 
-    NORMAL: a jaw's normal force F is best put on its best point (the maximum of a linear function
+    NORMAL, GRIPPER: a set's normal force cap is best put on its best point (the maximum of a linear function
     over {Σ_v f_n,v ≤ F}, each f_t,v up to μ f_n,v), so σ_Kj(c) = F·max(0, max_v μ‖c_t,v‖ + c_n,v).
     NORM: for a closed convex cone C the maximum over {f ∈ C, ‖f‖ ≤ F} is F·‖Π_C(c)‖ (Moreau).
     """
-    nv = G.shape[1] // 12
+    sets, ps = force_sets(mode, G.shape[1] // 3)
+    cap = set_cap(fmax, mode)
     total = 0.0
-    for j in range(4):
+    for j in range(sets):
         best = 0.0
-        for v in range(nv):
-            col = 3 * (j * nv + v)
+        for v in range(ps):
+            col = 3 * (j * ps + v)
             c0 = 0.0
             c1 = 0.0
             c2 = 0.0
@@ -116,13 +138,13 @@ def support(G, u, mu, fmax, mode):  # type: ignore[no-untyped-def]
                 c0 -= G[a, col] * u[a]
                 c1 -= G[a, col + 1] * u[a]
                 c2 -= G[a, col + 2] * u[a]
-            if mode == NORMAL:
+            if mode != NORM:
                 val = mu * np.sqrt(c0 * c0 + c1 * c1) + c2
                 if val > best:
                     best = val
             else:
                 total += fmax * cone_projection_norm(c0, c1, c2, mu)
-        total += fmax * best
+        total += cap * best
     return total
 
 
@@ -160,7 +182,8 @@ def _project_cone(f, base, mu, shift):  # type: ignore[no-untyped-def]
 
 @nb.njit(cache=True)
 def project_jaw(f, base, nv, mu, fmax, mode, lam_buf):  # type: ignore[no-untyped-def]
-    """In place: the Euclidean projection of a jaw's forces f[base : base + 3·nv] onto its force set.
+    """In place: the Euclidean projection of a force set's nv point forces f[base : base + 3·nv] onto
+    the set (a jaw, or a gripper's two jaws: `force_sets`); fmax is the set's cap (`set_cap`).
 
     NORMAL: min Σ_v ½‖x_v − f_v‖² over x_v in the cone with Σ_v x_n,v ≤ F. With the multiplier λ ≥ 0
     of the sum, x_v = Π_C(f_v − λ e_n); the sum of the normal parts is piecewise linear and
@@ -170,7 +193,7 @@ def project_jaw(f, base, nv, mu, fmax, mode, lam_buf):  # type: ignore[no-untype
     NORM: per point, onto the cone, then radially onto the ball (exact: the cone is a cone).
     lam_buf (≥ 2·nv) is scratch.
     """
-    if mode != NORMAL:
+    if mode == NORM:
         for v in range(nv):
             o = base + 3 * v
             _project_cone(f, o, mu, 0.0)

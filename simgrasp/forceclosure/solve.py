@@ -8,11 +8,8 @@ from simgrasp.forceclosure.problem import FCProblem, FCResult
 
 def solve_force_closure(problem: FCProblem, solver: str = "reference", quality: bool = True,
                         progress: bool = False, cfg: ForceClosureConfig | None = None) -> FCResult:
-    """Dispatch to the reference (cvxpy + Clarabel) or the fast (certified, compiled) path.
-
-    The "gripper" force limit (coupled jaws) is solved by the reference path whichever is asked: the
-    fast path's compiled kernels project onto each jaw's force set alone."""
-    if solver == "reference" or problem.force_limit == "gripper":
+    """Dispatch to the reference (cvxpy + Clarabel) or the fast (certified, compiled) path."""
+    if solver == "reference":
         from simgrasp.forceclosure.reference import solve_reference
 
         return solve_reference(problem, quality=quality, progress=progress)
