@@ -457,7 +457,7 @@ def test_the_outcome_code_table_keeps_the_old_codes_and_adds_the_new(box_file, s
         assert h5["pairs/sim/pad_contact_distance"].shape == (len(h5["pairs/index"]), 4)
         assert h5["pairs/sim/peak_acceleration"].attrs["units"] == "m/s^2"
         fc = h5["pairs/fc"].attrs
-        assert fc["force_limit"] == "normal" and fc["fmax"] == 60.0
+        assert fc["force_limit"] == "gripper" and fc["fmax"] == 60.0  # the default: coupled jaws
 
 
 def test_the_trial_measures_closing_without_impact(tall_box, perpendicular_pair, sim_cfg):
