@@ -8,7 +8,8 @@ per-pair cvxpy (a new problem for every pair, as the reference implementations d
 
 Rows: the drill with the sampler's default NMS (as `simgrasp sample --grasps 500` gives), then each
 of the demo's objects with its 100 sampled grasps (`configs/demo.yaml`). Contacts are the default
-pad patches (4 points a jaw, G is 6 x 48), the force limit `normal`. Each problem is solved by:
+pad patches (4 points a jaw, G is 6 x 48), the default force limit (`gripper`: each gripper's two
+jaws' normal forces at most 2F). Each problem is solved by:
 
 - decision + k* (default): the k* bracket to quality_rtol, whose certificates decide the pairs;
 - decision alone (`quality: false`): the same bracket, stopped once it excludes the load;
@@ -65,15 +66,18 @@ def pipeline_problem(name: str, grasps: int, seed: int, cache: Path) -> tuple[FC
 
 
 def per_pair_cvxpy(problem: FCProblem, count: int) -> tuple[float, np.ndarray]:
-    """A new cvxpy problem for every pair (patch points, each jaw's normal force at most F)."""
+    """A new cvxpy problem for every pair: patch points in their friction cones, the normal forces
+    capped per jaw at F ("normal") or per gripper at 2F ("gripper", the default)."""
     grasp, _, _ = problem_matrices(problem)
     nv = grasp.shape[2] // 12
+    jaws_per_cap, cap = (2, 2 * problem.fmax) if problem.force_limit == "gripper" else (1, problem.fmax)
     passed = np.zeros(count, dtype=bool)
     start = time.perf_counter()
     for k in range(count):
         f = cp.Variable(grasp.shape[2])
         cons = [cp.SOC(problem.mu * f[3 * q + 2], f[3 * q : 3 * q + 2]) for q in range(4 * nv)]
-        cons += [sum(f[3 * (j * nv + v) + 2] for v in range(nv)) <= problem.fmax for j in range(4)]
+        per_cap = jaws_per_cap * nv  # contiguous points: jaws 0, 1 are one gripper
+        cons += [sum(f[3 * (c * per_cap + v) + 2] for v in range(per_cap)) <= cap for c in range(4 // jaws_per_cap)]
         prob = cp.Problem(cp.Minimize(cp.norm(grasp[k] @ f + problem.wrench)), cons)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -140,7 +144,8 @@ def main() -> None:
                 drill_old = (len(problem) / t_old, np.array_equal(old.passed, with_k.passed))
         t_import, t_numba, t_first = first_call(problems[0][1], cache)
 
-    print(f"force closure, {args.threads} threads, pad patches (G 6 x 48), load 10 x the weight\n")
+    print(f"force closure, {args.threads} threads, pad patches (G 6 x 48), force limit "
+          f"{problems[0][1].force_limit}, load 10 x the weight\n")
     print("| object | pairs | decision alone, pairs/s | decision + k*, pairs/s | k* time / decision time "
           "| per-pair cvxpy, pairs/s | default × cvxpy | decisions equal | first-order | k* to Clarabel |")
     print("|---|---|---|---|---|---|---|---|---|---|")

@@ -30,6 +30,7 @@ from simgrasp.forceclosure.kernels import LIMIT_CODES, NORM, force_sets, patch_g
 
 FEASIBILITY_RTOL = 1e-6  # a lower bound s must balance s·ŵ to this fraction of the load
 T_GROWTH = 50.0  # the barrier parameter's factor per outer step
+RIDGE = 1e-10  # relative to S's largest diagonal entry, when S fails its Cholesky factorisation
 CENTRING_TOL = 1.0  # centring stops after a full Newton step from a KKT residual under CENTRING_TOL·(1 + t)
 CHUNK = 256  # pairs per parallel work item; scratch arrays are allocated once per chunk
 
@@ -262,7 +263,16 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
             acc += G[a, j] * (x[j] - Hg[j])
         b[a] = acc
     if not _cholesky6(S, L):
-        return False
+        # near the optimum a set's points can all but let go (one coupled jaw carries the load), and
+        # their cone barriers make S singular in floating point: a ridge keeps the step defined (the
+        # certificates do not depend on the step)
+        ridge = 0.0
+        for a in range(6):
+            ridge = max(ridge, S[a, a])
+        for a in range(6):
+            S[a, a] += RIDGE * ridge
+        if not _cholesky6(S, L):
+            return False
     _cholesky_solve6(L, b, Sb)
     _cholesky_solve6(L, w_unit, Sw)
     wSb = 0.0
@@ -291,7 +301,8 @@ def capacity_work(nv):  # type: ignore[no-untyped-def]
     n = 12 * nv
     return (np.empty(n + 1), np.empty(6), np.empty(6), np.empty(n), np.empty(n + 1), np.empty(n + 1), np.empty(6),
             np.empty((4 * nv, 3, 3)), np.empty(n), np.empty(4), np.empty((n, 6)), np.empty(n), np.empty(n),
-            np.empty(n), np.empty((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6), np.empty(6))
+            np.empty(n), np.empty((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6), np.empty(6), np.empty(n + 1),
+            np.empty(6))
 
 
 @nb.njit(cache=True)
@@ -304,10 +315,12 @@ def capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best
     stops as soon as the bracket excludes stop_at (a decision at that load, not k*).
 
     The barrier parameter t grows by T_GROWTH after each loose centring (stopped once a full
-    Newton step brings the KKT residual under CENTRING_TOL·(1 + t)); every t yields both bounds, so
-    the path-following settings change the work, never the certificates.
+    Newton step brings the KKT residual under CENTRING_TOL·(1 + t)); where a Newton system turns
+    singular (a set's points all but letting go: its cone barriers blow up) the method returns to
+    the last centred point and grows t by the square root of the last factor. Every t yields both
+    bounds, so the path-following settings change the work, never the certificates.
     """
-    (x, nu, nu_new, g, dx, xn, nun, Dinv, u, beta, HG, Hg, col, out, S, L, b, Sb, Sw) = work
+    (x, nu, nu_new, g, dx, xn, nun, Dinv, u, beta, HG, Hg, col, out, S, L, b, Sb, Sw, x_c, nu_c) = work
     n = G.shape[1]
     nv = n // 12
     for j in range(n + 1):
@@ -329,13 +342,17 @@ def capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best
     lower = 0.0
     upper = np.inf
     steps = 0
+    growth = T_GROWTH
+    t_c = -1.0  # the last t whose centring succeeded (x_c, nu_c its point); none yet
     while steps < max_newton:
+        stalled = False
         for _ in range(50):  # centring for this t
             steps += 1
             res = _kkt_residual(G, w_unit, x, nu, t, nv, mu, fmax, mode, g)
             if not _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, u, beta, HG, Hg,
                                      col, out, S, L, b, Sb, Sw):
-                return lower, upper, upper - lower <= rtol * upper + atol
+                stalled = True
+                break
             alpha = 1.0
             accepted = False
             for _ls in range(40):
@@ -385,7 +402,22 @@ def capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best
             return lower, upper, True
         if stop_at >= 0.0 and (lower > stop_at or upper < stop_at):
             return lower, upper, False
-        t *= T_GROWTH
+        if stalled:  # back to the last centred point, with a smaller step in t
+            growth = np.sqrt(growth)
+            if t_c < 0.0 or growth < 1.2:
+                return lower, upper, upper - lower <= rtol * upper + atol
+            for j in range(n + 1):
+                x[j] = x_c[j]
+            for a in range(6):
+                nu[a] = nu_c[a]
+            t = t_c * growth
+            continue
+        for j in range(n + 1):
+            x_c[j] = x[j]
+        for a in range(6):
+            nu_c[a] = nu[a]
+        t_c = t
+        t *= growth
     return lower, upper, upper - lower <= rtol * upper + atol
 
 
