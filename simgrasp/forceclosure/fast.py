@@ -9,8 +9,9 @@ Each pair is decided in two stages.
    gives the weak-duality bound (k − k_hi)/‖λ‖ ≥ eps. With `quality` the bracket is closed to
    `quality_rtol` (k* is stored); without it, it stops as soon as it excludes k.
 2. **The first-order decision**, for the pairs the bracket leaves open (k* ≈ k, rank(G) < 6):
-   the residual r = G f + w is minimised in the (G Gᵀ)⁻¹ metric over K = Π_i K_i, each jaw's force
-   set (by default the truncated cone {‖f_t‖ ≤ μ f_n, 0 ≤ f_n ≤ F}, see `kernels`), by accelerated
+   the residual r = G f + w is minimised in the (G Gᵀ)⁻¹ metric over K = Π_i K_i, the force sets
+   (`kernels.force_sets`: every point in its friction cone, the normal forces of each gripper's two
+   jaws capped at 2F by default, or of each jaw at F), by accelerated
    projected gradient (FISTA with adaptive restart). In that metric the gradient step of length 1
    is the Euclidean projection onto the affine set {G f = −w}, so the method is accelerated
    alternating projections between that set and K. Its certificates:
