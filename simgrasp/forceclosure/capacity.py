@@ -56,6 +56,15 @@ def _inside(f: NDArray[np.float64], nv: int, mu: float, fmax: float, mode: int) 
     return True
 
 
+@nb.njit(cache=True, inline="always")
+def _set_normal_sum(f, i, ps):  # type: ignore[no-untyped-def]
+    """Σ z over force set i's ps points: the normal force its cap bounds."""
+    zsum = 0.0
+    for v in range(ps):
+        zsum += f[3 * (i * ps + v) + 2]
+    return zsum
+
+
 @nb.njit(cache=True)
 def _barrier_grad(f, nv, mu, fmax, mode, g):  # type: ignore[no-untyped-def]
     """Gradient (12V,) of the barrier at f (strictly inside)."""
@@ -64,9 +73,7 @@ def _barrier_grad(f, nv, mu, fmax, mode, g):  # type: ignore[no-untyped-def]
     sets, ps = force_sets(mode, 4 * nv)
     cap = set_cap(fmax, mode)
     for i in range(sets):
-        zsum = 0.0
-        for v in range(ps):
-            zsum += f[3 * (i * ps + v) + 2]
+        zsum = _set_normal_sum(f, i, ps)
         for v in range(ps):
             o = 3 * (i * ps + v)
             a = f[o]
@@ -87,12 +94,12 @@ def _barrier_grad(f, nv, mu, fmax, mode, g):  # type: ignore[no-untyped-def]
 
 @nb.njit(cache=True)
 def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[no-untyped-def]
-    """The barrier Hessian's inverse, H_j⁻¹ = D_j⁻¹ − β_j u_j u_jᵀ per jaw.
+    """The barrier Hessian's inverse, H_j⁻¹ = D_j⁻¹ − β_j u_j u_jᵀ per force set j.
 
     Dinv (4V, 3, 3): inverses of the 3 × 3 point blocks D (cone barrier, and for "norm" the ball);
     u (12V,): D⁻¹ e with e the force set's normal components (a jaw, or a gripper's two: `force_sets`),
     β (sets,) = α/(1 + α eᵀD⁻¹e) with
-    α = 1/(F − Σ_v z_v)² (Sherman–Morrison for D + α e eᵀ); β = 0 for "norm".
+    α = 1/(cap − Σ z)² over the set (Sherman–Morrison for D + α e eᵀ); β = 0 for "norm".
     """
     mu2 = mu * mu
     F2 = fmax * fmax
@@ -100,9 +107,7 @@ def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[n
     sets, ps = force_sets(mode, 4 * nv)
     cap = set_cap(fmax, mode)
     for i in range(sets):
-        zsum = 0.0
-        for v in range(ps):
-            zsum += f[3 * (i * ps + v) + 2]
+        zsum = _set_normal_sum(f, i, ps)
         eDe = 0.0
         for v in range(ps):
             o = 3 * (i * ps + v)

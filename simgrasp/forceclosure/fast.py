@@ -34,7 +34,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.forceclosure.capacity import capacity, capacity_one, capacity_work
+from simgrasp.forceclosure.capacity import CHUNK, capacity, capacity_one, capacity_work
 from simgrasp.forceclosure.kernels import LIMIT_CODES, force_sets, patch_grasp_map, project_jaw, set_cap, support
 from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
 
@@ -249,7 +249,17 @@ def _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x
     return code, res, bound, it
 
 
-CHUNK = 256  # pairs per parallel work item; scratch buffers are allocated once per chunk
+@nb.njit(cache=True)
+def _jaw_forces(R, f, nv, out):  # type: ignore[no-untyped-def]
+    """out (4, 3): each jaw's total force in the object frame from the patch forces f (12V,) in the jaw frames R."""
+    for i in range(4):
+        for a in range(3):
+            acc = 0.0
+            for q in range(nv):
+                o = 3 * (i * nv + q)
+                for b in range(3):
+                    acc += R[i, a, b] * f[o + b]
+            out[i, a] = acc
 
 
 @nb.njit(cache=True, parallel=True)
@@ -287,27 +297,7 @@ def _decide_batch(points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_it
             code[p] = k
             loss[p] = res
             lower[p] = min(max(bound, 0.0), res)
-            for i in range(4):
-                for a in range(3):
-                    acc = 0.0
-                    for q in range(nv):
-                        o = 3 * (i * nv + q)
-                        for b in range(3):
-                            acc += R[i, a, b] * f[o + b]
-                    forces[p, i, a] = acc
-
-
-@nb.njit(cache=True)
-def _jaw_forces(R, f, nv, out):  # type: ignore[no-untyped-def]
-    """out (4, 3): each jaw's total force in the object frame from the patch forces f (12V,) in the jaw frames R."""
-    for i in range(4):
-        for a in range(3):
-            acc = 0.0
-            for q in range(nv):
-                o = 3 * (i * nv + q)
-                for b in range(3):
-                    acc += R[i, a, b] * f[o + b]
-            out[i, a] = acc
+            _jaw_forces(R, f, nv, forces[p])
 
 
 @nb.njit(cache=True, parallel=True)
