@@ -127,7 +127,7 @@ def write_scene(path: str, sv: SceneViews, target: int) -> None:
     /scene attrs names (every object, scene order) and target (its index); /scene/table_T_object
     (k, 4, 4) every object's settled pose; /scene/object_I (I != target) each neighbour's mesh
     (object frame), mass, com, inertia and friction."""
-    from simgrasp.store.dataset import describe
+    from simgrasp.store.dataset import describe, write_body
 
     with h5py.File(path, "a") as h5:
         group = h5.create_group("scene")
@@ -142,11 +142,5 @@ def write_scene(path: str, sv: SceneViews, target: int) -> None:
                 continue
             g = group.create_group(f"object_{i}")
             g.attrs["name"] = obj.name
-            describe(g.create_dataset("vertices", data=np.asarray(obj.mesh.vertices, np.float64)), "m", "object",
-                     doc="(V, 3) the neighbour's mesh, its own object frame")
-            describe(g.create_dataset("faces", data=np.asarray(obj.mesh.faces, np.int32)), "1",
-                     doc="(F, 3) vertex indices, outward winding")
-            describe(g.create_dataset("mass", data=np.float64(obj.mass)), "kg")
-            describe(g.create_dataset("com", data=obj.com), "m", "object", doc="(3,) centre of mass")
-            describe(g.create_dataset("inertia", data=obj.inertia), "kg m^2", "object axes about the centre of mass")
-            describe(g.create_dataset("friction", data=np.float64(obj.friction)), "1", doc="Coulomb coefficient mu")
+            write_body(g, obj.mesh, obj.mass, obj.com, obj.inertia, obj.friction,
+                       "(V, 3) the neighbour's mesh, its own object frame")

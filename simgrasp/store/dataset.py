@@ -12,6 +12,8 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import trimesh
+from numpy.typing import NDArray
 
 from simgrasp import SCHEMA_VERSION, __version__
 from simgrasp.collision.rules import Rule
@@ -58,6 +60,21 @@ def write_dataset(path: str | Path, result: PairsResult, cfg: Config, source: st
     return path
 
 
+def write_body(group: h5py.Group, mesh: trimesh.Trimesh, mass: float, com: NDArray[np.float64],
+               inertia: NDArray[np.float64], friction: float, vertices_doc: str) -> None:
+    """A rigid body's mesh and mass properties into `group`, in its own object frame: vertices
+    (V, 3), faces (F, 3), mass, com (3,), inertia (3, 3) about the com and friction, each described.
+    /object and each neighbour of /scene are written by it."""
+    describe(group.create_dataset("vertices", data=np.asarray(mesh.vertices, np.float64)), "m", "object",
+             doc=vertices_doc)
+    describe(group.create_dataset("faces", data=np.asarray(mesh.faces, np.int32)), "1",
+             doc="(F, 3) vertex indices, outward winding")
+    describe(group.create_dataset("mass", data=np.float64(mass)), "kg")
+    describe(group.create_dataset("com", data=com), "m", "object", doc="(3,) centre of mass")
+    describe(group.create_dataset("inertia", data=inertia), "kg m^2", "object axes about the centre of mass")
+    describe(group.create_dataset("friction", data=np.float64(friction)), "1", doc="Coulomb coefficient mu")
+
+
 def _fill(h5: h5py.File, result: PairsResult, cfg: Config, source: str) -> None:
     obj = result.obj
     h5.attrs["schema_version"] = SCHEMA_VERSION
@@ -72,14 +89,8 @@ def _fill(h5: h5py.File, result: PairsResult, cfg: Config, source: str) -> None:
     g_obj.attrs["scale"] = obj.scale
     g_obj.attrs["mesh_sha256"] = mesh_sha256(obj.mesh)
     g_obj.attrs["frame"] = "object: the mesh frame, metres"
-    describe(g_obj.create_dataset("vertices", data=np.asarray(obj.mesh.vertices, np.float64)), "m", "object",
-             doc="(V, 3) the mesh as the pipeline used it (scaled, repaired, merged), so the file is self-contained")
-    describe(g_obj.create_dataset("faces", data=np.asarray(obj.mesh.faces, np.int32)), "1",
-             doc="(F, 3) vertex indices, outward winding")
-    describe(g_obj.create_dataset("mass", data=np.float64(obj.mass)), "kg")
-    describe(g_obj.create_dataset("com", data=obj.com), "m", "object", doc="(3,) centre of mass")
-    describe(g_obj.create_dataset("inertia", data=obj.inertia), "kg m^2", "object axes about the centre of mass")
-    describe(g_obj.create_dataset("friction", data=np.float64(obj.friction)), "1", doc="Coulomb coefficient mu")
+    write_body(g_obj, obj.mesh, obj.mass, obj.com, obj.inertia, obj.friction,
+               "(V, 3) the mesh as the pipeline used it (scaled, repaired, merged), so the file is self-contained")
     describe(g_obj.create_dataset("gravity", data=obj.gravity), "1", "object",
              doc="(3,) unit direction of gravity")
     if obj.world_T_object is not None:
