@@ -44,6 +44,9 @@ contacts:                    # where each jaw touches the object (simgrasp.force
   seat_angle_deg: 5.0        # degrees, seat normals: the object seats flat on the jaw where its surface under the jaw
   seat_depth: 0.01           # m, within seat_depth of the first touch, turns this parallel to it; else the contact
                              # keeps its own normal (a tilted flat face on the jaw's edge)
+  seat_turn_deg: 10.0        # degrees, pad model: squeezed between the two jaws, the object turns up to this to lie
+                             # flush with them, and the patch is taken there (0: where the jaws first touch); the
+                             # same turn as sim.push_rotation_deg, beyond which a trial counts as pushed
 
 force_closure:
   k: 10.0                    # the load is k x the object's weight, along gravity

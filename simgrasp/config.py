@@ -67,6 +67,7 @@ class ContactConfig:
     feature_angle_deg: float = 30.0  # degrees, faces that turn less than this are smoothed together
     seat_angle_deg: float = 5.0  # degrees, pad normals: the object seats on the jaw face where its surface is this parallel
     seat_depth: float = 0.01  # m, ... within this of the jaw's first touch
+    seat_turn_deg: float = 10.0  # degrees, pad model: the object may turn up to this to seat between the two jaws
 
 
 @dataclass(frozen=True)
@@ -328,6 +329,8 @@ def validate_config(cfg: Config, source: str) -> None:
     for name, value in positive.items():
         if not value > 0:
             raise InputError(source, f"'{name}' must be > 0, got {value}")
+    if not 0.0 <= cfg.contacts.seat_turn_deg < 45.0:
+        raise InputError(source, f"'contacts.seat_turn_deg' must be in [0, 45), got {cfg.contacts.seat_turn_deg}")
     if cfg.contacts.normals in ("pad", "seat") and cfg.contacts.jaw != "pad":
         raise InputError(source, f"'contacts.normals: {cfg.contacts.normals}' needs 'contacts.jaw: pad' (a jaw line "
                          "has no face); use 'mesh' or 'sdf'")

@@ -9,7 +9,9 @@ along −y. Two jaw models (`contacts.jaw`):
   the face; each walks λ ∈ [0, w] to the first SDF crossing, refined by bisection. The face first
   touches at the smallest λ; the contact is the centroid of the crossings within `pad_tolerance`
   of it (a point, a line or a patch, as a flat pad touches: a patch's centroid is where its normal
-  force acts under an even pressure). This is where the simulated pads touch.
+  force acts under an even pressure). This is where the simulated pads touch. Before the patch is
+  taken the object turns, by up to `seat_turn_deg`, to lie flush between the two jaws (`seated`):
+  squeezed, a surface pair tilted against the jaws turns until it seats, as in the simulator.
 - **line**: the jaw is its line of action through g1 or g2 (the point-finger model): the first
   crossing on that one line.
 
@@ -211,14 +213,16 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
                   pad: PadFace | None = None, pad_spacing: float = 0.002, pad_tolerance: float = 5e-4,
                   feature_angle_deg: float = 30.0, opening: NDArray[np.float64] | None = None,
                   pad_normals: bool | str = False, max_lag: float = np.inf, seat_angle_deg: float = 5.0,
-                  seat_depth: float = 0.01) -> GraspContacts:
+                  seat_depth: float = 0.01, seat_turn_deg: float = 0.0) -> GraspContacts:
     """Each jaw's contact point and inward normal, object frame.
 
     pad: the jaw face (the pad model); None: the line model. mesh: normals from this mesh (the
     mesh model); None: from the SDF gradient. pad_normals (with a mesh): True: the normal is the jaw
     face's (the closing direction), as a flat jaw presses once the object has seated on it; "seat":
     only where the object can seat without turning much (`_seats`), else the mesh's. max_lag (pad model): a grasp whose best common lines lag
-    more than this behind a jaw's first touch is UNBALANCED. opening (N,): where the jaws start, t ∓ (opening/2)·y
+    more than this behind a jaw's first touch is UNBALANCED. seat_turn_deg (pad model): the object
+    turns up to this to seat flush between the jaws before the patch and the lag are taken
+    (`seated`; 0: where the jaws first touch). opening (N,): where the jaws start, t ∓ (opening/2)·y
     (the gripper's pre-grasp opening, so a face that touches before the jaw line does is seen);
     default the grasp widths.
     """
@@ -258,7 +262,10 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
         lam = np.full((b - a, xo.shape[1], zo.shape[0]), np.inf)
         _face_search(values, origin, float(sdf.spacing), starts[a:b], dirs[a:b], ax[a:b], az[a:b], reach[a:b],
                      np.ascontiguousarray(xo[a:b]), zo, step, tolerance, lam)
-        hit, lag = _common_region(lam.reshape(g1 - g0, 2, xo.shape[1], zo.shape[0]), pad_tolerance)
+        lam4 = lam.reshape(g1 - g0, 2, xo.shape[1], zo.shape[0])
+        if pad is not None and seat_turn_deg > 0.0:
+            lam4 = seated(lam4, xo[a:b:2], zo, np.tan(np.deg2rad(seat_turn_deg)), max_lag)
+        hit, lag = _common_region(lam4, pad_tolerance)
         hit = np.repeat(hit, 2, axis=0)  # (J, nx, nz): the same lines for both jaws of a grasp
         st = status[a:b]
         st[(st == JawContact.OK) & ~hit.reshape(b - a, -1).any(axis=1)] = JawContact.MISSED
@@ -338,6 +345,50 @@ def _patch_extremes(hit: NDArray[np.bool_], crossing: NDArray[np.float64]) -> ND
     return out
 
 
+def seated(lam: NDArray[np.float64], xo: NDArray[np.float64], zo: NDArray[np.float64],
+           max_slope: float, window: float = np.inf) -> NDArray[np.float64]:
+    """The crossings lam (N, 2, nx, nz) of each grasp's two jaws as they are once the object has
+    turned to seat between them; xo (N, nx) and zo (nz,) are the face lines' offsets along x and z.
+
+    Two parallel jaws closing on a surface pair tilted against them first touch it at opposite
+    ends, and the couple of their forces turns the object until it lies flush. A turn of the object
+    by small angles moves the surface under line (x, z) along the closing axis by δ = a·x + b·z: one
+    jaw meets it δ later and the other δ earlier, while the thickness between them, λ1 + λ2, stays.
+    So the turn that seats it is the tilt of the mid-surface m = (λ1 − λ2)/2, fitted by least squares
+    over the lines that both jaws cross where the object is within `window` of its thickest (the
+    smallest λ1 + λ2): the lines the jaws can still press once it has turned, not those that slip
+    past an edge onto another face. The seated crossings are λ1 − δ and λ2 + δ. The tilt is
+    capped at `max_slope` (tan of the largest turn): a surface tilted more stays where the jaws first
+    meet it. A wedge (faces that are not parallel) has a flat mid-surface and keeps its contact at
+    its thick end, as no turn lets two parallel jaws press it flush.
+    """
+    both = np.isfinite(lam[:, 0]) & np.isfinite(lam[:, 1])  # (N, nx, nz)
+    span = np.where(both, lam[:, 0] + lam[:, 1], np.inf)  # how far both jaws travel: less where it is thicker
+    both &= span <= span.min(axis=(1, 2), keepdims=True) + window
+    weight = both.astype(np.float64)
+    count = weight.sum(axis=(1, 2))  # (N,)
+    mid = np.where(both, 0.5 * (np.where(both, lam[:, 0], 0.0) - np.where(both, lam[:, 1], 0.0)), 0.0)
+    x = np.broadcast_to(xo[:, :, None], both.shape)
+    z = np.broadcast_to(zo[None, None, :], both.shape)
+    safe = np.maximum(count, 1.0)
+    xc = x - ((weight * x).sum(axis=(1, 2)) / safe)[:, None, None]  # centred on the lines that count,
+    zc = z - ((weight * z).sum(axis=(1, 2)) / safe)[:, None, None]  # so the tilt is apart from the shift
+    normal = np.empty((len(lam), 2, 2))  # (N, 2, 2) the normal equations of m ≈ c + a·x + b·z in (a, b)
+    normal[:, 0, 0] = (weight * xc * xc).sum(axis=(1, 2))
+    normal[:, 0, 1] = normal[:, 1, 0] = (weight * xc * zc).sum(axis=(1, 2))
+    normal[:, 1, 1] = (weight * zc * zc).sum(axis=(1, 2))
+    rhs = np.stack([(weight * xc * mid).sum(axis=(1, 2)), (weight * zc * mid).sum(axis=(1, 2))], axis=1)
+    slope = np.einsum("nij,nj->ni", np.linalg.pinv(normal, rcond=1e-8), rhs)  # (N, 2); 0 along an unseen axis
+    slope[count < 3] = 0.0
+    size = np.linalg.norm(slope, axis=1)
+    slope *= (np.minimum(size, max_slope) / np.where(size > 0, size, 1.0))[:, None]
+    shift = slope[:, 0, None, None] * x + slope[:, 1, None, None] * z  # (N, nx, nz) δ
+    out = lam.copy()
+    out[:, 0] -= shift
+    out[:, 1] += shift
+    return out
+
+
 def _common_region(lam: NDArray[np.float64], tolerance: float) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
     """(N, nx, nz) the lines both jaws press on, from their crossings lam (N, 2, nx, nz), and (N,)
     their lag: how far the object must be pushed or turned, after a jaw first touches, before both
@@ -368,4 +419,4 @@ def jaw_contacts(grasps: Grasps, sdf: SDFGrid, mesh: trimesh.Trimesh | MeshNorma
                          opening=opening if use_pad else None,
                          pad_normals={"pad": True, "seat": "seat"}.get(cfg.normals, False),
                          max_lag=cfg.max_lag if use_pad else np.inf, seat_angle_deg=cfg.seat_angle_deg,
-                         seat_depth=cfg.seat_depth)
+                         seat_depth=cfg.seat_depth, seat_turn_deg=cfg.seat_turn_deg)

@@ -1,0 +1,94 @@
+"""Seating: two parallel jaws turn a tilted surface pair flush before the patch is taken.
+
+Hand-derived cases on a 3 mm plate held from above by one grasp (approach −z, closing y, so the
+pad's length runs along z and its height along x):
+- tilted by α about x (against the pad's length), the jaws first touch it at opposite ends, and
+  a row's lag is the larger of its distances past the two first touches, tan α · |z − z_end|. The
+  least lag is midway, and the rows within pad_tolerance (0.5 mm) of it form a band
+  2 · 0.5 mm / tan α long: 9.5 mm at 6° with no turn;
+- with a turn allowed up to 10° the plate lies flush and the patch covers the plate under the
+  whole pad; a turn capped at 3° leaves a 3° tilt: a band 2 · 0.5 mm / tan 3° = 19 mm long;
+- a wedge (faces 1 mm apart at the top, 7 mm at the bottom) has no tilt to remove: no turn lets
+  two parallel jaws press it flush. Its faces open by 1.5 mm per 40 mm each, so its patch stays
+  the band 0.5 mm / 0.0375 = 13 mm long at its thick end, the pad's fingertips.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from conftest import grasp_row
+
+from simgrasp.config import config_from_dict
+from simgrasp.errors import InputError
+from simgrasp.forceclosure.contacts import PadFace, find_contacts
+from simgrasp.grasps.array import Grasps
+from simgrasp.objects.sdf import build_sdf
+
+PAD = PadFace(0.06, 0.02)
+PLATE_TOP = 0.04  # m, the plate spans z ∈ [−0.04, 0.04]
+
+
+def tilted_plate(tilt_deg: float) -> trimesh.Trimesh:
+    """A 80 x 3 x 80 mm plate (thin along y) turned by tilt_deg about x."""
+    plate = trimesh.creation.box(extents=(0.08, 0.003, 2 * PLATE_TOP))
+    plate.apply_transform(trimesh.transformations.rotation_matrix(np.deg2rad(tilt_deg), [1, 0, 0]))
+    return plate
+
+
+def from_above() -> Grasps:
+    """One grasp closing along y across the plate; its fingertips reach 3.5 cm below the top."""
+    return Grasps(grasp_row([0.0, 0.0, 0.03], x=[0, 0, -1], y=[0, 1, 0], width=0.03, depth=0.025)[None])
+
+
+def patch_length(mesh: trimesh.Trimesh, seat_turn_deg: float) -> tuple[float, np.ndarray]:
+    """The patch's extent along the pad's length (world z) and the contacts (2, 3)."""
+    sdf = build_sdf(mesh, 0.001, 0.01)
+    gc = find_contacts(from_above(), sdf, pad=PAD, pad_normals=True, max_lag=0.003, seat_turn_deg=seat_turn_deg)
+    assert gc.ok.all(), gc.status
+    z = gc.patches[0, :, :, 2]  # (2 jaws, 4 points)
+    return float((z.max(axis=1) - z.min(axis=1)).max()), gc.points[0]
+
+
+def test_a_tilted_plate_seats_flush_when_the_turn_is_allowed():
+    unseated, _ = patch_length(tilted_plate(6.0), 0.0)
+    seated, points = patch_length(tilted_plate(6.0), 10.0)
+    assert unseated == pytest.approx(2 * 0.0005 / np.tan(np.deg2rad(6.0)), abs=0.0025)  # 2 mm rows
+    # flush: the patch runs from the fingertips (z = 5 mm) up to the plate's top edge (about 40 mm)
+    assert 0.03 < seated < 0.04
+    # the contacts are still points of the plate's two faces, 3 mm apart across it
+    gap = (points[1] - points[0]) @ np.array([0.0, np.cos(np.deg2rad(6.0)), np.sin(np.deg2rad(6.0))])
+    assert gap == pytest.approx(0.003, abs=4e-4)
+
+
+def test_a_turn_capped_below_the_tilt_leaves_a_band_set_by_the_residual_tilt():
+    capped, _ = patch_length(tilted_plate(6.0), 3.0)
+    band = 2 * 0.0005 / np.tan(np.deg2rad(3.0))  # 19 mm of rows within pad_tolerance of the best
+    assert capped == pytest.approx(band, abs=0.0025)
+
+
+def test_a_flush_plate_is_unchanged_by_seating():
+    flush0, _ = patch_length(tilted_plate(0.0), 0.0)
+    flush10, _ = patch_length(tilted_plate(0.0), 10.0)
+    assert flush0 == pytest.approx(flush10, abs=1e-9) and flush0 > 0.03
+
+
+def test_a_wedge_keeps_its_contact_at_the_thick_end():
+    top, bottom = 0.0005, 0.0035  # half thicknesses at z = +40 mm and −40 mm
+    corners = [[x, s * h, z] for x in (-0.04, 0.04) for z, h in ((PLATE_TOP, top), (-PLATE_TOP, bottom))
+               for s in (-1, 1)]
+    wedge = trimesh.convex.convex_hull(np.array(corners))
+    length0, points0 = patch_length(wedge, 0.0)
+    length10, points10 = patch_length(wedge, 10.0)
+    assert np.allclose(points0, points10, atol=1e-9) and length0 == pytest.approx(length10, abs=1e-9)
+    band = 0.0005 / ((bottom - top) / (2 * PLATE_TOP))  # 13 mm
+    assert length10 == pytest.approx(band, abs=0.0025)
+    # from the thickest part that the pad reaches, the row of its fingertips at z = 5 mm, up
+    assert points10[:, 2] == pytest.approx(0.005 + 0.5 * length10, abs=0.0015)
+
+
+@pytest.mark.parametrize("value", [-1.0, 45.0, float("nan")])
+def test_seat_turn_outside_its_range_is_a_config_error(value):
+    with pytest.raises(InputError, match="seat_turn_deg"):
+        config_from_dict({"contacts": {"seat_turn_deg": value}}, "test.yaml")
