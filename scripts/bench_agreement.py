@@ -1,12 +1,15 @@
 #!/usr/bin/env python
 """Label fidelity: how often the analytic label (force closure at k = 10) and the MuJoCo trial agree.
 
-    python scripts/bench_agreement.py [--objects banana,mug] [--grasps 150] [--trials 40] [--seed 0]
+    python scripts/bench_agreement.py [--objects banana,mug] [--grasps 150] [--trials 40] [--seeds 0,1,2,3]
                                       [--workers 2] [--dump trials.npz]
 
-For each shipped object, as `simgrasp demo --grasps 150 --sim 40` does: sample the grasps (seeded by
-object), run the analytic pipeline, then simulate a seeded sample of the pairs, half analytically
-passing and half failing where the object has failing pairs. It prints
+For each shipped object and each seed S, as `simgrasp demo --grasps 150 --sim 40` does with `seed: S`
+in its config: sample the grasps (seeded by S and the object), run the analytic pipeline, then
+simulate a seeded sample of the pairs, half analytically passing and half failing where the object
+has failing pairs. One seed decides
+about 20 trials of an object, too few to tell 80 % from 60 %, so the tables pool four seeds by
+default, and a table per seed shows the spread. It prints
 
 - per object, the 2 x 2 table of analytic pass/fail against held/dropped, the agreement over the
   trials that end held or dropped, and the trials counted apart (sim error, supported, pushed, knocked);
@@ -115,7 +118,9 @@ def main() -> None:
     parser.add_argument("--objects", default=None, help="comma-separated shipped objects (default: all nine)")
     parser.add_argument("--grasps", type=int, default=150)
     parser.add_argument("--trials", type=int, default=40)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", default="0,1,2,3",
+                        help="comma-separated seeds; each one samples, selects and simulates anew, and the tables "
+                             "pool them (default 0,1,2,3: 40 trials an object decide too few pairs for one seed)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--zero", type=int, default=10,
                         help="also simulate up to this many pairs with k* = 0 per object, for the k* table only")
@@ -136,32 +141,36 @@ def main() -> None:
         for part in parents:
             node = node.setdefault(part, {})
         node[leaf] = yaml.safe_load(value)
-    data["seed"] = args.seed
+    seeds = [int(v) for v in args.seeds.split(",")]
+    data["seed"] = seeds[0]
     base = config_from_dict(data, "bench_agreement")
     base = dataclasses.replace(base, sim=dataclasses.replace(base.sim, workers=args.workers))
     codes = outcome_names()
-    rows: dict[str, list] = {k: [] for k in ("object", "pair", "quality", "passed", "outcome", "extra", "constructed",
-                                             "quality_alt", "passed_alt")}
+    rows: dict[str, list] = {k: [] for k in ("object", "seed", "pair", "quality", "passed", "outcome", "extra",
+                                             "constructed", "quality_alt", "passed_alt")}
     figures: dict[str, list] = {}
     extra: dict[str, list] = {"contacts": [], "normals": []}
     t_total = time.perf_counter()
     t_sim = 0.0
-    def simulate(name: str, obj, grasps: Grasps, cfg, tmp: str, constructed: bool = False) -> float:  # type: ignore[no-untyped-def]
-        """The analytic pipeline and the trials of one object; its rows go to `rows`, `figures`, `extra`."""
+    def simulate(name: str, obj, grasps: Grasps, cfg, tmp: str, constructed: bool = False,  # type: ignore[no-untyped-def]
+                 label: str | None = None) -> float:
+        """The analytic pipeline and the trials of one object (its file `name`, its rows `label`); its rows
+        go to `rows`, `figures`, `extra`."""
         result = run_pairs(obj, grasps, cfg)
         path = write_dataset(Path(tmp) / f"{name}.h5", result, cfg, source=f"bench:{name}")
         inp = read_sim_input(path, cfg)
         gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
         chosen = np.empty(0, np.int64) if constructed else select_pairs(inp.passed, str(args.trials), cfg)
         zero = np.setdiff1d(np.flatnonzero(result.fc.quality <= K_ZERO), chosen)
-        zero = np.sort(np.random.default_rng(args.seed).permutation(zero)[: args.zero])
+        zero = np.sort(np.random.default_rng(cfg.seed).permutation(zero)[: args.zero])
         is_zero = np.isin(np.sort(np.concatenate([chosen, zero])), zero)
         chosen = np.sort(np.concatenate([chosen, zero]))
         t0 = time.perf_counter()
         summary = run_sim(inp, chosen, cfg, gripper, progress=False)
         rows["extra"] += is_zero.tolist()
         rows["constructed"] += [constructed] * len(chosen)
-        rows["object"] += [name] * len(chosen)
+        rows["object"] += [label or name] * len(chosen)
+        rows["seed"] += [cfg.seed] * len(chosen)
         rows["pair"] += chosen.tolist()
         rows["quality"] += result.fc.quality[chosen].tolist()
         rows["passed"] += result.fc.passed[chosen].tolist()
@@ -183,12 +192,14 @@ def main() -> None:
         return time.perf_counter() - t0
 
     with tempfile.TemporaryDirectory() as tmp:
-        for name in names:
-            mesh, meta = load_shipped(name)
-            cfg = shipped_config(base, meta)
-            obj = make_object(mesh, cfg, name=name, mesh_path=str(meta.mesh_path), mass=meta.mass)
-            sampled = sample_grasps(obj, cfg, object_rng(args.seed, name), count=args.grasps)
-            t_sim += simulate(name, obj, sampled.grasps, cfg, tmp)
+        for seed in seeds:
+            seeded = dataclasses.replace(base, seed=seed)
+            for name in names:
+                mesh, meta = load_shipped(name)
+                cfg = shipped_config(seeded, meta)
+                obj = make_object(mesh, cfg, name=name, mesh_path=str(meta.mesh_path), mass=meta.mass)
+                sampled = sample_grasps(obj, cfg, object_rng(seed, name), count=args.grasps)
+                t_sim += simulate(f"{name}_{seed}", obj, sampled.grasps, cfg, tmp, label=name)
         for k, (half, offset) in enumerate(ZERO_CASES if args.zero > 0 else ()):
             name = f"dumbbell_{k}"
             mesh = spiked_dumbbell(half, offset)
@@ -224,6 +235,20 @@ def main() -> None:
     for name in names:
         print(line(name, obj_col == name))
     print(line("**all**", np.ones(len(outcome), dtype=bool)))
+    if len(seeds) > 1:
+        seed_col = np.asarray(rows["seed"])[main]
+        agree_all = (passed & (outcome == HELD)) | (~passed & (outcome == DROPPED))
+        decided_main = (outcome == HELD) | (outcome == DROPPED)
+
+        def cell(sel: np.ndarray) -> str:
+            n = int((sel & decided_main).sum())
+            return f"{(sel & agree_all).sum() / n:.0%} [{n}]" if n else "-"
+
+        print("\nAgreement per seed [held or dropped trials]:\n\n| object | " + " | ".join(f"seed {v}" for v in seeds)
+              + " |\n|---|" + "---|" * len(seeds))
+        for name in [*names, "**all**"]:
+            sel = obj_col == name if name != "**all**" else np.ones(len(outcome), dtype=bool)
+            print(f"| {name} | " + " | ".join(cell(sel & (seed_col == v)) for v in seeds) + " |")
     if args.relabel:
         passed_alt = np.asarray(rows["passed_alt"], dtype=bool)[main]
         k_alt = np.asarray(rows["quality_alt"], dtype=float)[main]
@@ -272,8 +297,8 @@ def main() -> None:
           f"{int(constructed.sum())} constructed) in {t_sim:.0f} s of "
           f"simulation ({args.workers} workers), {wall:.0f} s in all")
     if args.dump:
-        np.savez(args.dump, object=np.asarray(rows["object"]), pair=np.asarray(rows["pair"]), quality=k_all,
-                 passed=np.asarray(rows["passed"], dtype=bool), outcome=outcome_all, extra=extra_all,
+        np.savez(args.dump, object=np.asarray(rows["object"]), seed=np.asarray(rows["seed"]),
+                 pair=np.asarray(rows["pair"]), quality=k_all, passed=np.asarray(rows["passed"], dtype=bool), outcome=outcome_all, extra=extra_all,
                  constructed=constructed,
                  contacts=np.concatenate(extra["contacts"]), normals=np.concatenate(extra["normals"]),
                  **{f"fig_{key}": np.concatenate(v) for key, v in figures.items()})
