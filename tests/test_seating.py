@@ -30,10 +30,10 @@ PAD = PadFace(0.06, 0.02)
 PLATE_TOP = 0.04  # m, the plate spans z ∈ [−0.04, 0.04]
 
 
-def tilted_plate(tilt_deg: float) -> trimesh.Trimesh:
-    """A 80 x 3 x 80 mm plate (thin along y) turned by tilt_deg about x."""
+def tilted_plate(tilt_deg: float, axis: tuple[float, float, float] = (1, 0, 0)) -> trimesh.Trimesh:
+    """A 80 x 3 x 80 mm plate (thin along y) turned by tilt_deg about `axis`."""
     plate = trimesh.creation.box(extents=(0.08, 0.003, 2 * PLATE_TOP))
-    plate.apply_transform(trimesh.transformations.rotation_matrix(np.deg2rad(tilt_deg), [1, 0, 0]))
+    plate.apply_transform(trimesh.transformations.rotation_matrix(np.deg2rad(tilt_deg), axis))
     return plate
 
 
@@ -42,13 +42,14 @@ def from_above() -> Grasps:
     return Grasps(grasp_row([0.0, 0.0, 0.03], x=[0, 0, -1], y=[0, 1, 0], width=0.03, depth=0.025)[None])
 
 
-def patch_length(mesh: trimesh.Trimesh, seat_turn_deg: float) -> tuple[float, np.ndarray]:
-    """The patch's extent along the pad's length (world z) and the contacts (2, 3)."""
+def patch_length(mesh: trimesh.Trimesh, seat_turn_deg: float, along: int = 2) -> tuple[float, np.ndarray]:
+    """The patch's extent along world axis `along` (2: the pad's length, 0: its height) and the
+    contacts (2, 3)."""
     sdf = build_sdf(mesh, 0.001, 0.01)
     gc = find_contacts(from_above(), sdf, pad=PAD, pad_normals=True, max_lag=0.003, seat_turn_deg=seat_turn_deg)
     assert gc.ok.all(), gc.status
-    z = gc.patches[0, :, :, 2]  # (2 jaws, 4 points)
-    return float((z.max(axis=1) - z.min(axis=1)).max()), gc.points[0]
+    c = gc.patches[0, :, :, along]  # (2 jaws, 4 points)
+    return float((c.max(axis=1) - c.min(axis=1)).max()), gc.points[0]
 
 
 def test_a_tilted_plate_seats_flush_when_the_turn_is_allowed():
@@ -60,6 +61,15 @@ def test_a_tilted_plate_seats_flush_when_the_turn_is_allowed():
     # the contacts are still points of the plate's two faces, 3 mm apart across it
     gap = (points[1] - points[0]) @ np.array([0.0, np.cos(np.deg2rad(6.0)), np.sin(np.deg2rad(6.0))])
     assert gap == pytest.approx(0.003, abs=4e-4)
+
+
+@pytest.mark.parametrize("tilt_deg", [6.0, -6.0])
+def test_a_plate_tilted_across_the_pad_seats_over_the_pad_height(tilt_deg):
+    # turned about z (the approach axis), the plate tilts along the pad's 20 mm height (world x)
+    unseated, _ = patch_length(tilted_plate(tilt_deg, (0, 0, 1)), 0.0, along=0)
+    seated, _ = patch_length(tilted_plate(tilt_deg, (0, 0, 1)), 10.0, along=0)
+    assert unseated == pytest.approx(2 * 0.0005 / np.tan(np.deg2rad(6.0)), abs=0.0025)
+    assert seated == pytest.approx(PAD.height, abs=1e-3)  # the pad's whole height lies flush
 
 
 def test_a_turn_capped_below_the_tilt_leaves_a_band_set_by_the_residual_tilt():
