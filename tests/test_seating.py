@@ -22,7 +22,7 @@ from conftest import grasp_row
 
 from simgrasp.config import config_from_dict
 from simgrasp.errors import InputError
-from simgrasp.forceclosure.contacts import PadFace, find_contacts
+from simgrasp.forceclosure.contacts import PadFace, find_contacts, seated
 from simgrasp.grasps.array import Grasps
 from simgrasp.objects.sdf import build_sdf
 
@@ -102,3 +102,55 @@ def test_a_wedge_keeps_its_contact_at_the_thick_end():
 def test_seat_turn_outside_its_range_is_a_config_error(value):
     with pytest.raises(InputError, match="seat_turn_deg"):
         config_from_dict({"contacts": {"seat_turn_deg": value}}, "test.yaml")
+
+
+def _synthetic(a: float, b: float, thickness: np.ndarray | float = 0.003) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """lam (1, 2, 31, 11) of a flat surface pair whose mid-surface tilts by (a, b) along x and z,
+    on the pad's 2 mm grid; xo (1, 31), zo (11,)."""
+    xo = np.linspace(-0.03, 0.03, 31)[None, :]
+    zo = np.linspace(-0.01, 0.01, 11)
+    mid = a * xo[0, :, None] + b * zo[None, :]
+    opening = 0.05
+    gap = np.broadcast_to(np.asarray(thickness, dtype=float), mid.shape)
+    lam1 = 0.5 * (opening - gap) + mid  # jaw 1 at y = −w/2 closing along +y meets the surface at m − gap/2
+    lam2 = 0.5 * (opening - gap) - mid
+    return np.stack([lam1, lam2])[None], xo, zo
+
+
+def test_seated_removes_a_tilt_within_the_cap_on_both_axes():
+    lam, xo, zo = _synthetic(0.05, -0.08)  # |(a, b)| = 0.094 < tan 10° = 0.176
+    out = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))
+    assert np.allclose(out[0, 0], out[0, 0, 0, 0], atol=1e-12) and np.allclose(out[0, 1], out[0, 1, 0, 0], atol=1e-12)
+
+
+def test_seated_caps_the_tilt_by_its_norm_not_per_axis():
+    a = b = 0.15  # each under tan 10° = 0.176, their norm 0.212 over it
+    lam, xo, zo = _synthetic(a, b)
+    out = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))
+    left = 0.5 * (out[0, 0] - out[0, 1])  # the mid-surface after the turn: the rest of the tilt
+    fit = np.linalg.lstsq(np.stack([np.ones(31 * 11), np.repeat(xo[0], 11), np.tile(zo, 31)], axis=1),
+                          left.reshape(-1), rcond=None)[0]
+    rest = np.hypot(a, b) - np.tan(np.deg2rad(10.0))  # along (1, 1): the tilt the cap leaves
+    assert fit[1:] == pytest.approx(np.full(2, rest / np.sqrt(2)), abs=1e-9)
+
+
+def test_seated_ignores_lines_where_the_object_is_thinner_than_its_thickest_by_more_than_the_window():
+    thickness = np.full((31, 11), 0.004)
+    thickness[:5] = 0.0005  # an edge: lines that meet a far thinner part, tilted the other way
+    lam, xo, zo = _synthetic(0.05, 0.0, thickness)
+    lam[0, 0, :5] -= 0.3 * xo[0, :5, None]  # their mid-surface turns by −0.15 more
+    lam[0, 1, :5] += 0.3 * xo[0, :5, None]
+    out = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)), window=0.003)
+    # on the thick lines the tilt 0.05 is removed exactly: the thin ones did not enter the fit
+    assert np.allclose(out[0, 0, 5:], out[0, 0, 5, 0], atol=1e-12)
+    skewed = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))  # no window: the edge lines bend the fit
+    assert not np.allclose(skewed[0, 0, 5:], skewed[0, 0, 5, 0], atol=1e-5)
+
+
+def test_seated_leaves_grasps_with_fewer_than_three_common_lines_alone():
+    lam, xo, zo = _synthetic(0.05, 0.0)
+    lam[0, 0, :, :] = np.inf
+    lam[0, 0, 3, 4] = lam[0, 1, 3, 4]  # one line both jaws cross
+    lam[0, 0, 9, 4] = lam[0, 1, 9, 4]  # and a second
+    out = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))
+    assert np.array_equal(out, lam)

@@ -357,10 +357,13 @@ def seated(lam: NDArray[np.float64], xo: NDArray[np.float64], zo: NDArray[np.flo
     So the turn that seats it is the tilt of the mid-surface m = (λ1 − λ2)/2, fitted by least squares
     over the lines that both jaws cross where the object is within `window` of its thickest (the
     smallest λ1 + λ2): the lines the jaws can still press once it has turned, not those that slip
-    past an edge onto another face. The seated crossings are λ1 − δ and λ2 + δ. The tilt is
-    capped at `max_slope` (tan of the largest turn): a surface tilted more stays where the jaws first
-    meet it. A wedge (faces that are not parallel) has a flat mid-surface and keeps its contact at
-    its thick end, as no turn lets two parallel jaws press it flush.
+    past an edge onto another face (the window is `max_lag`, so raising it widens the fit too).
+    The seated crossings are λ1 − δ and λ2 + δ. The tilt's norm is capped at `max_slope` (tan of
+    the largest turn): a surface tilted more turns by the cap and keeps the rest of its tilt. A
+    symmetric wedge (faces opening equally about a mid-plane parallel to the jaws) has a flat
+    mid-surface and keeps its contact at its thick end, as no turn lets two parallel jaws press it
+    flush; an asymmetric one turns by half its opening angle. Normals and contact points are not
+    turned (the caller's: the jaw face's normal and the unturned surface points).
     """
     both = np.isfinite(lam[:, 0]) & np.isfinite(lam[:, 1])  # (N, nx, nz)
     span = np.where(both, lam[:, 0] + lam[:, 1], np.inf)  # how far both jaws travel: less where it is thicker
