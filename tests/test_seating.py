@@ -63,6 +63,21 @@ def test_a_tilted_plate_seats_flush_when_the_turn_is_allowed():
     assert gap == pytest.approx(0.003, abs=4e-4)
 
 
+@pytest.mark.parametrize("axis", [(1, 0, 0), (0, 0, 1)])
+@pytest.mark.parametrize("tilt_deg", [6.0, -6.0, 15.0])
+def test_the_seated_jaw_presses_along_the_face_normal_within_the_turn(axis, tilt_deg):
+    """Turned flush, the jaw's normal in the object's frame is the plate's face normal; tilted 15°,
+    the 10° turn leaves 5° between them (the unturned jaw normal, y, is 6° or 15° off)."""
+    plate = tilted_plate(tilt_deg, axis)
+    gc = find_contacts(from_above(), build_sdf(plate, 0.001, 0.01), pad=PAD, pad_normals=True, max_lag=0.003,
+                       seat_turn_deg=10.0)
+    assert gc.ok.all()
+    rot = trimesh.transformations.rotation_matrix(np.deg2rad(tilt_deg), axis)[:3, :3]
+    face = rot @ np.array([0.0, 1.0, 0.0])  # the inward normal of the face jaw 1 presses
+    angle = np.degrees(np.arccos(np.clip(gc.normals[0] @ face * [1, -1], -1, 1)))  # jaw 2 presses the other face
+    assert angle == pytest.approx(np.full(2, max(0.0, abs(tilt_deg) - 10.0)), abs=0.1)
+
+
 @pytest.mark.parametrize("tilt_deg", [6.0, -6.0])
 def test_a_plate_tilted_across_the_pad_seats_over_the_pad_height(tilt_deg):
     # turned about z (the approach axis), the plate tilts along the pad's 20 mm height (world x)
@@ -119,14 +134,15 @@ def _synthetic(a: float, b: float, thickness: np.ndarray | float = 0.003) -> tup
 
 def test_seated_removes_a_tilt_within_the_cap_on_both_axes():
     lam, xo, zo = _synthetic(0.05, -0.08)  # |(a, b)| = 0.094 < tan 10° = 0.176
-    out = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))
+    out, tilt = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))
     assert np.allclose(out[0, 0], out[0, 0, 0, 0], atol=1e-12) and np.allclose(out[0, 1], out[0, 1, 0, 0], atol=1e-12)
+    assert tilt[0] == pytest.approx([0.05, -0.08], abs=1e-12)
 
 
 def test_seated_caps_the_tilt_by_its_norm_not_per_axis():
     a = b = 0.15  # each under tan 10° = 0.176, their norm 0.212 over it
     lam, xo, zo = _synthetic(a, b)
-    out = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))
+    out, _ = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))
     left = 0.5 * (out[0, 0] - out[0, 1])  # the mid-surface after the turn: the rest of the tilt
     fit = np.linalg.lstsq(np.stack([np.ones(31 * 11), np.repeat(xo[0], 11), np.tile(zo, 31)], axis=1),
                           left.reshape(-1), rcond=None)[0]
@@ -140,10 +156,10 @@ def test_seated_ignores_lines_where_the_object_is_thinner_than_its_thickest_by_m
     lam, xo, zo = _synthetic(0.05, 0.0, thickness)
     lam[0, 0, :5] -= 0.3 * xo[0, :5, None]  # their mid-surface turns by −0.15 more
     lam[0, 1, :5] += 0.3 * xo[0, :5, None]
-    out = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)), window=0.003)
+    out, _ = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)), window=0.003)
     # on the thick lines the tilt 0.05 is removed exactly: the thin ones did not enter the fit
     assert np.allclose(out[0, 0, 5:], out[0, 0, 5, 0], atol=1e-12)
-    skewed = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))  # no window: the edge lines bend the fit
+    skewed, _ = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))  # no window: the edge lines bend the fit
     assert not np.allclose(skewed[0, 0, 5:], skewed[0, 0, 5, 0], atol=1e-5)
 
 
@@ -152,5 +168,5 @@ def test_seated_leaves_grasps_with_fewer_than_three_common_lines_alone():
     lam[0, 0, :, :] = np.inf
     lam[0, 0, 3, 4] = lam[0, 1, 3, 4]  # one line both jaws cross
     lam[0, 0, 9, 4] = lam[0, 1, 9, 4]  # and a second
-    out = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))
-    assert np.array_equal(out, lam)
+    out, tilt = seated(lam, xo, zo, np.tan(np.deg2rad(10.0)))
+    assert np.array_equal(out, lam) and np.array_equal(tilt, np.zeros((1, 2)))

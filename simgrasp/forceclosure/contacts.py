@@ -16,8 +16,9 @@ along −y. Two jaw models (`contacts.jaw`):
   crossing on that one line.
 
 Normals (`contacts.normals`): **pad** (default, pad model) is the jaw face's own normal, the
-closing direction: a flat jaw presses along its normal once the object has seated on it, which the
-squeeze does (the simulated objects turn a median 2° while the jaws close). **seat** keeps the
+closing direction as the seated object sees it (`seated_normals`): a flat jaw presses along its
+normal once the object has seated on it, which the squeeze does (the simulated objects turn a
+median 2° while the jaws close). **seat** keeps the
 mesh normal where the object would have to turn more than a little to seat (no surface under the
 face within `seat_depth` turns within `seat_angle_deg` of the jaw: a flat face tilted against it).
 **mesh** takes the inward normal from the triangle mesh:
@@ -263,8 +264,10 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
         _face_search(values, origin, float(sdf.spacing), starts[a:b], dirs[a:b], ax[a:b], az[a:b], reach[a:b],
                      np.ascontiguousarray(xo[a:b]), zo, step, tolerance, lam)
         lam4 = lam.reshape(g1 - g0, 2, xo.shape[1], zo.shape[0])
+        tilt = np.zeros((b - a, 2))  # (J, 2) each jaw's seating turn, the same for both jaws of a grasp
         if pad is not None and seat_turn_deg > 0.0:
-            lam4 = seated(lam4, xo[a:b:2], zo, np.tan(np.deg2rad(seat_turn_deg)), max_lag)
+            lam4, slope = seated(lam4, xo[a:b:2], zo, np.tan(np.deg2rad(seat_turn_deg)), max_lag)
+            tilt = np.repeat(slope, 2, axis=0)
         hit, lag = _common_region(lam4, pad_tolerance)
         hit = np.repeat(hit, 2, axis=0)  # (J, nx, nz): the same lines for both jaws of a grasp
         st = status[a:b]
@@ -278,8 +281,8 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
         if patches is not None:
             patches[a:b] = _patch_extremes(hit, crossing)
         good = st == JawContact.OK
-        if pad_normals is True:  # a flat jaw presses along its own normal: the closing direction
-            normals[a:b][good] = dirs[a:b][good]
+        if pad_normals is True:  # a flat jaw presses along its own normal: the closing direction, turned by the seat
+            normals[a:b][good] = seated_normals(dirs[a:b], ax[a:b], az[a:b], tilt)[good]
         elif mn is not None and good.any():
             jaw, ia, ib = np.nonzero(hit & good[:, None, None])
             inward = mn.inward(crossing[jaw, ia, ib], dirs[a:b][jaw])
@@ -345,10 +348,11 @@ def _patch_extremes(hit: NDArray[np.bool_], crossing: NDArray[np.float64]) -> ND
     return out
 
 
-def seated(lam: NDArray[np.float64], xo: NDArray[np.float64], zo: NDArray[np.float64],
-           max_slope: float, window: float = np.inf) -> NDArray[np.float64]:
+def seated(lam: NDArray[np.float64], xo: NDArray[np.float64], zo: NDArray[np.float64], max_slope: float,
+           window: float = np.inf) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The crossings lam (N, 2, nx, nz) of each grasp's two jaws as they are once the object has
-    turned to seat between them; xo (N, nx) and zo (nz,) are the face lines' offsets along x and z.
+    turned to seat between them, and the turn as the tilt (N, 2) (a, b) it removed; xo (N, nx) and
+    zo (nz,) are the face lines' offsets along x and z.
 
     Two parallel jaws closing on a surface pair tilted against them first touch it at opposite
     ends, and the couple of their forces turns the object until it lies flush. A turn of the object
@@ -362,8 +366,8 @@ def seated(lam: NDArray[np.float64], xo: NDArray[np.float64], zo: NDArray[np.flo
     the largest turn): a surface tilted more turns by the cap and keeps the rest of its tilt. A
     symmetric wedge (faces opening equally about a mid-plane parallel to the jaws) has a flat
     mid-surface and keeps its contact at its thick end, as no turn lets two parallel jaws press it
-    flush; an asymmetric one turns by half its opening angle. Normals and contact points are not
-    turned (the caller's: the jaw face's normal and the unturned surface points).
+    flush; an asymmetric one turns by half its opening angle. In the object's frame the turned jaw
+    presses along y − a·x̂ − b·ẑ (jaw 1; jaw 2 the opposite): `seated_normals`.
     """
     both = np.isfinite(lam[:, 0]) & np.isfinite(lam[:, 1])  # (N, nx, nz)
     span = np.where(both, lam[:, 0] + lam[:, 1], np.inf)  # how far both jaws travel: less where it is thicker
@@ -389,7 +393,18 @@ def seated(lam: NDArray[np.float64], xo: NDArray[np.float64], zo: NDArray[np.flo
     out = lam.copy()
     out[:, 0] -= shift
     out[:, 1] += shift
-    return out
+    return out, slope
+
+
+def seated_normals(dirs: NDArray[np.float64], approach: NDArray[np.float64], across: NDArray[np.float64],
+                   tilt: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(J, 3) each jaw's face normal in the object's frame once the object has turned by `tilt` (J, 2)
+    (a, b) from `seated`: the mid-surface m = c + a·x + b·z of the fit has the normal
+    y − a·x̂ − b·ẑ, and the turn lays it on the jaw. dirs (J, 3) the jaws' closing directions
+    (+y for jaw 1, −y for jaw 2), approach x̂ and across ẑ = x̂ × y (J, 3)."""
+    sign = np.einsum("jk,jk->j", dirs, np.cross(across, approach))[:, None]  # +1 jaw 1 (y = ẑ × x̂), −1 jaw 2
+    turned = dirs - sign * (tilt[:, :1] * approach + tilt[:, 1:] * across)
+    return turned / np.linalg.norm(turned, axis=1, keepdims=True)
 
 
 def _common_region(lam: NDArray[np.float64], tolerance: float) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
