@@ -295,3 +295,23 @@ def test_the_jaw_projection_is_the_euclidean_one():
         cons.append(sum(x[3 * i + 2] for i in range(nv)) <= FMAX)
         cp.Problem(cp.Minimize(cp.sum_squares(x - v)), cons).solve(solver=cp.CLARABEL)
         assert np.allclose(got, x.value, atol=1e-5), trial
+
+
+@pytest.mark.parametrize("side", [-1.0, 1.0])
+def test_a_load_within_the_k_star_bracket_of_k_star_is_decided_without_the_reference(regimes, side):
+    """k* within quality_rtol (1e-3) of the load: the first bracket cannot tell, and with the
+    first-order method starved (max_iter 1) neither can it; the tighter re-bracket decides it, as
+    k* says: held at load = k*(1 − 2e-4), not at k*(1 + 2e-4)."""
+    prob = regimes["noise30"]  # 0.45 kg
+    idx = np.arange(8)
+    k_star = solve_reference(dataclasses.replace(prob, contacts=prob.contacts[idx], normals=prob.normals[idx]),
+                             quality=True).quality  # in weights of 0.45 kg; k* scales as 1 / mass
+    idx, k_star = idx[k_star > 1.0], k_star[k_star > 1.0]  # pairs that hold something
+    assert len(idx) >= 5
+    for i, k0 in zip(idx, k_star):
+        mass = 0.45 * k0 / (10.0 * (1.0 - side * 2e-4))  # this mass's k* is 10·(1 − side·2e-4), the load 10
+        one = problem(prob.contacts[i : i + 1], prob.normals[i : i + 1], mass, gravity=(0.3, -0.2, -1.0),
+                      com=(0.004, 0, 0.003))
+        fast = solve_fast(one, quality=True, settings=FastSettings(max_iter=1, check_every=1))
+        assert fast.undecided == 0
+        assert bool(fast.passed[0]) == (side < 0)

@@ -22,8 +22,13 @@ Each pair is decided in two stages.
      and a bound ≥ eps proves that no feasible f reaches eps. u is taken from the residual
      (its Euclidean and its metric direction; the better bound is kept).
 
-Pairs undecided after the iteration budget go to the Clarabel reference path; their count is
-returned, and so is the count of k* brackets left open (also solved there).
+3. **The tight re-bracket** (`_rebracket`), for the full-rank pairs both stages left open (k*
+   within the bracket's width of k, where the first-order method converges slowly): the bracket
+   again, to a relative width of 1e-9, stopping as soon as it excludes k, deciding from the same
+   certificates.
+
+Pairs undecided after that go to the Clarabel reference path; their count is returned, and so is
+the count of k* brackets left open (also solved there).
 """
 
 from __future__ import annotations
@@ -388,6 +393,34 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                         _jaw_forces(R, f, nv, forces[p])
 
 
+REBRACKET_TOL = 1e-9  # the tighter bracket (relative and in weights) for the pairs both methods left open
+
+
+def _rebracket(problem: FCProblem, contacts: NDArray[np.float64], normals: NDArray[np.float64],
+               com: NDArray[np.float64], mode: int, settings: FastSettings, forces: NDArray[np.float64],
+               loss: NDArray[np.float64], lower: NDArray[np.float64], code: NDArray[np.int64],
+               rank: NDArray[np.int64]) -> None:
+    """The pairs of full rank that neither the k* bracket nor the first-order method decided (k*
+    within the bracket's width of the load): bracket k* again to REBRACKET_TOL, stopping once it
+    excludes the load, and decide from its certificates as `_quality_batch` does. Only pairs whose
+    k* lies within a hair of the load stay open for the reference. Updates the arrays in place."""
+    open_ = np.flatnonzero((code == 0) & (rank == 6))
+    if open_.size == 0:
+        return
+    n = open_.size
+    f_forces, f_loss, f_lower = np.zeros((n, 4, 3)), np.zeros(n), np.zeros(n)
+    f_code, f_rank = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+    k_lo, k_hi, settled = np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.bool_)
+    load = float(np.linalg.norm(problem.wrench) / np.linalg.norm(problem.unit_wrench))
+    _quality_batch(np.ascontiguousarray(contacts[open_]), np.ascontiguousarray(normals[open_]), com, problem.wrench,
+                   problem.unit_wrench, load, problem.mu, problem.fmax, mode, problem.eps, problem.rank_tol,
+                   REBRACKET_TOL, REBRACKET_TOL, 4 * settings.quality_newton, True, f_forces, f_loss, f_lower,
+                   f_code, f_rank, k_lo, k_hi, settled)
+    done = f_code != 0
+    forces[open_[done]], loss[open_[done]], lower[open_[done]] = f_forces[done], f_loss[done], f_lower[done]
+    code[open_[done]] = f_code[done]
+
+
 def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings = FastSettings(),
                progress: bool = False) -> FCResult:
     """Batched force closure over all M pairs; undecided pairs fall back to Clarabel.
@@ -439,6 +472,8 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
         full_rank = rank == 6
         quality_value = np.where(full_rank, 0.5 * (k_lo + k_hi), 0.0)
         unsettled = np.flatnonzero(~settled & full_rank)
+    if settings.bracket:
+        _rebracket(problem, contacts, normals, com, mode, settings, forces, loss, lower, code, rank)
     status = np.where(code == 1, FCStatus.CERT_ACCEPT, np.where(code == 2, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
     undecided = np.flatnonzero(status == UNDECIDED)
     if undecided.size or unsettled.size:
