@@ -1,6 +1,6 @@
 """Fast force-closure path: batched, compiled solvers whose decisions carry certificates.
 
-Each pair is decided in two stages.
+Each pair is decided in up to three stages.
 
 1. **The k* bracket** (`capacity.capacity_one`, a barrier method): k* ∈ [k_lo, k_hi], with a
    primal point of K holding k_lo·ŵ and a dual λ bounding k_hi. When the load multiple k lies
