@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
@@ -16,6 +20,16 @@ MU = 0.35
 FMAX = 60.0
 K = 10.0
 G = 9.81
+
+
+def load_script(name: str) -> ModuleType:
+    """scripts/<name>.py imported as a module `name` (the scripts are not a package)."""
+    path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
 
 
 def critical_mass(mu: float = MU, fmax: float = FMAX, k: float = K) -> float:

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
 import shutil
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 import yaml
+from conftest import load_script
 
 from simgrasp.errors import InputError
 from simgrasp.objects.sdf import build_sdf
@@ -126,11 +125,7 @@ def test_models_folder_can_be_overridden(tmp_path, monkeypatch):
 
 
 def _make_objects_module():
-    spec = importlib.util.spec_from_file_location("make_objects", ROOT / "scripts" / "make_objects.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["make_objects"] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_script("make_objects")
 
 
 def test_regenerating_gives_the_committed_files():

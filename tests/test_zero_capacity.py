@@ -7,12 +7,10 @@ apex_grasps): two grippers closing on the apexes of two octahedra, all four cont
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import load_script
 
 from simgrasp.config import CoACDConfig, Config, SDFConfig, SimConfig
 from simgrasp.gripper.geometry import gripper_for
@@ -22,16 +20,10 @@ from simgrasp.sim.run import read_sim_input, run_sim
 from simgrasp.sim.trial import DROPPED
 from simgrasp.store.dataset import write_dataset
 
-ROOT = Path(__file__).resolve().parents[1]
-
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_agreement", ROOT / "scripts" / "bench_agreement.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_agreement"] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_script("bench_agreement")
 
 
 @pytest.fixture
