@@ -374,7 +374,7 @@ def seated(lam: NDArray[np.float64], xo: NDArray[np.float64], zo: NDArray[np.flo
     both &= span <= span.min(axis=(1, 2), keepdims=True) + window
     weight = both.astype(np.float64)
     count = weight.sum(axis=(1, 2))  # (N,)
-    mid = np.where(both, 0.5 * (np.where(both, lam[:, 0], 0.0) - np.where(both, lam[:, 1], 0.0)), 0.0)
+    mid = 0.5 * (np.where(both, lam[:, 0], 0.0) - np.where(both, lam[:, 1], 0.0))  # 0 off the fit's lines
     x = np.broadcast_to(xo[:, :, None], both.shape)
     z = np.broadcast_to(zo[None, None, :], both.shape)
     safe = np.maximum(count, 1.0)

@@ -393,6 +393,11 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                         _jaw_forces(R, f, nv, forces[p])
 
 
+def load_multiple(problem: FCProblem) -> float:
+    """k, the load in weights: ‖w‖ / ‖ŵ‖ (the wrench is k times one weight's)."""
+    return float(np.linalg.norm(problem.wrench) / np.linalg.norm(problem.unit_wrench))
+
+
 REBRACKET_TOL = 1e-9  # the tighter bracket (relative and in weights) for the pairs both methods left open
 
 
@@ -411,7 +416,7 @@ def _rebracket(problem: FCProblem, contacts: NDArray[np.float64], normals: NDArr
     f_forces, f_loss, f_lower = np.zeros((n, 4, 3)), np.zeros(n), np.zeros(n)
     f_code, f_rank = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
     k_lo, k_hi, settled = np.zeros(n), np.zeros(n), np.zeros(n, dtype=np.bool_)
-    load = float(np.linalg.norm(problem.wrench) / np.linalg.norm(problem.unit_wrench))
+    load = load_multiple(problem)
     _quality_batch(np.ascontiguousarray(contacts[open_]), np.ascontiguousarray(normals[open_]), com, problem.wrench,
                    problem.unit_wrench, load, problem.mu, problem.fmax, mode, problem.eps, problem.rank_tol,
                    REBRACKET_TOL, REBRACKET_TOL, 4 * settings.quality_newton, True, f_forces, f_loss, f_lower,
@@ -446,7 +451,7 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     first_order = np.arange(m)
     if m and settings.bracket:
         k_lo, k_hi, settled = np.zeros(m), np.zeros(m), np.zeros(m, dtype=np.bool_)
-        load = float(np.linalg.norm(problem.wrench) / np.linalg.norm(problem.unit_wrench))
+        load = load_multiple(problem)
         _quality_batch(contacts, normals, com, problem.wrench, problem.unit_wrench, load, problem.mu, problem.fmax,
                        mode, problem.eps, problem.rank_tol, settings.quality_rtol, settings.quality_atol,
                        settings.quality_newton, not quality, forces, loss, lower, code, rank, k_lo, k_hi, settled)
