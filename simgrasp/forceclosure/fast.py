@@ -40,7 +40,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.forceclosure.capacity import CHUNK, capacity, capacity_one, capacity_work
-from simgrasp.forceclosure.kernels import LIMIT_CODES, force_sets, patch_grasp_map, project_jaw, set_cap, support
+from simgrasp.forceclosure.dual import dual_one, dual_work
+from simgrasp.forceclosure.kernels import LIMIT_CODES, NORM, force_sets, patch_grasp_map, project_jaw, set_cap, support
 from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
 
 UNDECIDED = 255
@@ -308,8 +309,10 @@ def _decide_batch(points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_it
 @nb.njit(cache=True, parallel=True)
 def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol, rtol, atol, max_newton,
                    decision_only, forces, loss, lower, code, rank, k_lo, k_hi, settled):  # type: ignore[no-untyped-def]
-    """k* brackets [k_lo, k_hi] (`capacity_one`) and, from their certificates, the decision at the
-    load w = load·ŵ, per pair with patch points (M, 4, V, 3):
+    """k* brackets [k_lo, k_hi] and, from their certificates (`_bracket_decision`), the decision at
+    the load w = load·ŵ, per pair with patch points (M, 4, V, 3). The bracket comes from the dual
+    barrier (`dual.dual_one`, the "normal" and "gripper" limits) and, where that leaves it open or
+    its certificate does not carry at the load, from the primal one (`capacity.capacity_one`):
 
     - accept (code 1) when k_lo > load: the primal point of k_lo scaled by load/k_lo stays in K
       (K is convex and holds 0); its balance is restored by the least-norm correction
@@ -323,8 +326,6 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
     m = points.shape[0]
     nv = points.shape[2]
     n = 12 * nv
-    sets, ps = force_sets(mode, 4 * nv)
-    cap = set_cap(fmax, mode)
     chunks = (m + CHUNK - 1) // CHUNK
     for c in nb.prange(chunks):
         G = np.empty((6, n))
@@ -340,57 +341,85 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
         f = np.empty(n)
         lam_buf = np.empty(4 * nv)  # a force set's breakpoints: up to 2 per point, 2V points a gripper
         work = capacity_work(nv)
+        dwork = dual_work(nv)
         x_best = np.empty(n + 1)
         lam_best = np.empty(6)
         for p in range(c * CHUNK, min(m, (c + 1) * CHUNK)):
             patch_grasp_map(points[p], normals[p], com, G, R)
             rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z)
-            lo, hi, ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, lam_best,
-                                      load if decision_only else -1.0)
+            stop_at = load if decision_only else -1.0
+            from_dual = False
+            if mode != NORM:
+                lo, hi, ok, _ = dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, dwork, x_best, lam_best,
+                                         stop_at)
+                from_dual = ok or (stop_at >= 0.0 and (lo > stop_at or hi < stop_at))
+            if not from_dual:
+                lo, hi, ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, lam_best,
+                                          stop_at)
+            code[p] = 0
+            if rank[p] == 6:
+                code[p] = _bracket_decision(G, P, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u,
+                                            lam_buf, forces[p], loss, lower, p)
+                if code[p] == 0 and from_dual and (lo > load or hi < load):
+                    # the dual's certificate did not carry at the load (its λ long on a flat dual, say):
+                    # the primal barrier's bracket, whose multiplier stays bounded
+                    lo, hi, ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best,
+                                              lam_best, stop_at)
+                    code[p] = _bracket_decision(G, P, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r,
+                                                u, lam_buf, forces[p], loss, lower, p)
             k_lo[p] = lo
             k_hi[p] = hi
             settled[p] = ok
-            code[p] = 0
-            if rank[p] != 6:
-                continue
-            if lo > load:
-                scale = load / lo
-                for j in range(n):
-                    f[j] = scale * x_best[j]
-                res = _residual(G, f, w, r)
-                for _ in range(3):  # restore the balance, stay in K
-                    if res < eps:
-                        break
-                    for j in range(n):
-                        acc = 0.0
-                        for a in range(6):
-                            acc += P[j, a] * r[a]
-                        f[j] -= acc
-                    for i in range(sets):
-                        project_jaw(f, 3 * ps * i, ps, mu, cap, mode, lam_buf)
-                    res = _residual(G, f, w, r)
-                if res < eps:
-                    code[p] = 1
-                    loss[p] = res
-                    lower[p] = 0.0
-                    _jaw_forces(R, f, nv, forces[p])
-            elif hi < load:
-                nrm = 0.0
+
+
+@nb.njit(cache=True)
+def _bracket_decision(G, P, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u, lam_buf, forces_p,
+                      loss, lower, p):  # type: ignore[no-untyped-def]
+    """The decision at the load from a k* bracket [lo, hi] and its certificates (`_quality_batch`):
+    1 accept, 2 reject (loss[p], lower[p] and forces_p (4, 3) filled), 0 neither carried."""
+    n = G.shape[1]
+    nv = n // 12
+    sets, ps = force_sets(mode, 4 * nv)
+    cap = set_cap(fmax, mode)
+    if lo > load:
+        scale = load / lo
+        for j in range(n):
+            f[j] = scale * x_best[j]
+        res = _residual(G, f, w, r)
+        for _ in range(3):  # restore the balance, stay in K
+            if res < eps:
+                break
+            for j in range(n):
+                acc = 0.0
                 for a in range(6):
-                    nrm += lam_best[a] * lam_best[a]
-                nrm = np.sqrt(nrm)
-                if nrm > 0.0:
-                    for a in range(6):
-                        u[a] = lam_best[a] / nrm
-                    bound = _dual_bound(G, w, u, mu, fmax, mode)
-                    if bound >= eps:
-                        for j in range(n):
-                            f[j] = x_best[j]  # in K: the primal point of k_lo (0 when none was found)
-                        res = _residual(G, f, w, r)
-                        code[p] = 2
-                        loss[p] = res
-                        lower[p] = min(bound, res)
-                        _jaw_forces(R, f, nv, forces[p])
+                    acc += P[j, a] * r[a]
+                f[j] -= acc
+            for i in range(sets):
+                project_jaw(f, 3 * ps * i, ps, mu, cap, mode, lam_buf)
+            res = _residual(G, f, w, r)
+        if res < eps:
+            loss[p] = res
+            lower[p] = 0.0
+            _jaw_forces(R, f, nv, forces_p)
+            return 1
+    elif hi < load:
+        nrm = 0.0
+        for a in range(6):
+            nrm += lam_best[a] * lam_best[a]
+        nrm = np.sqrt(nrm)
+        if nrm > 0.0:
+            for a in range(6):
+                u[a] = lam_best[a] / nrm
+            bound = _dual_bound(G, w, u, mu, fmax, mode)
+            if bound >= eps:
+                for j in range(n):
+                    f[j] = x_best[j]  # in K: the primal point of k_lo (0 when none was found)
+                res = _residual(G, f, w, r)
+                loss[p] = res
+                lower[p] = min(bound, res)
+                _jaw_forces(R, f, nv, forces_p)
+                return 2
+    return 0
 
 
 def load_multiple(problem: FCProblem) -> float:

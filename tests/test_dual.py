@@ -1,0 +1,156 @@
+"""The dual barrier for k* (`forceclosure.dual`): hand-derived capacities, its certificates, the
+Clarabel reference, and invariance under a rigid transform."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from simgrasp.config import ForceClosureConfig
+from simgrasp.forceclosure.dual import dual_one, dual_work
+from simgrasp.forceclosure.kernels import GRIPPER, NORMAL, patch_grasp_map, support
+from simgrasp.forceclosure.problem import make_problem
+from simgrasp.forceclosure.reference import solve_reference
+
+MU = 0.5
+FMAX = 60.0
+MASS = 0.5
+G0 = 9.81
+R = 0.03
+
+
+def grasp_map(points: np.ndarray, normals: np.ndarray, com: np.ndarray) -> np.ndarray:
+    """G (6, 12V) for jaw patch points (4, V, 3) and inward jaw normals (4, 3)."""
+    G = np.empty((6, 12 * points.shape[1]))
+    patch_grasp_map(np.ascontiguousarray(points), np.ascontiguousarray(normals), com, G, np.empty((4, 3, 3)))
+    return G
+
+
+def bracket(G: np.ndarray, w_unit: np.ndarray, mode: int, rtol: float = 1e-3, atol: float = 1e-3,
+            stop_at: float = -1.0):
+    nv = G.shape[1] // 12
+    x_best, lam_best = np.empty(12 * nv + 1), np.empty(6)
+    lo, hi, ok, steps = dual_one(G, w_unit, MU, FMAX, mode, rtol, atol, 400, dual_work(nv), x_best, lam_best, stop_at)
+    return lo, hi, ok, steps, x_best, lam_best
+
+
+def pad(centres: np.ndarray, normals: np.ndarray, half: float) -> np.ndarray:
+    """(4, 4, 3): the corners of a square pad of half-width `half` on each jaw's contact plane."""
+    out = np.empty((4, 4, 3))
+    for j in range(4):
+        n = normals[j]
+        a = np.cross(n, [0.0, 0.0, 1.0] if abs(n[2]) < 0.9 else [1.0, 0.0, 0.0])
+        a /= np.linalg.norm(a)
+        b = np.cross(n, a)
+        for v, (sa, sb) in enumerate([(1, 1), (1, -1), (-1, 1), (-1, -1)]):
+            out[j, v] = centres[j] + half * (sa * a + sb * b)
+    return out
+
+
+def two_pinches() -> tuple[np.ndarray, np.ndarray]:
+    """Two grippers pinching a sphere's equator along x and along y: contacts (4, 3), inward normals."""
+    points = R * np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])
+    return points, -points / R
+
+
+WEIGHT_DOWN = np.array([0.0, 0.0, -MASS * G0, 0.0, 0.0, 0.0])
+
+
+@pytest.mark.parametrize("mode", [NORMAL, GRIPPER])
+@pytest.mark.parametrize("patch", [False, True])
+def test_four_jaws_holding_by_friction_alone_hold_four_mu_f(mode, patch):
+    """Gravity along the jaw faces: only friction holds. Opposed jaws press equally (F each, also under
+    the gripper's 2F cap), so each carries μF and the four 4μF: k* = 4μF / (m g) = 24.46."""
+    points, normals = two_pinches()
+    pts = pad(points, normals, 0.005) if patch else points[:, None, :]
+    lo, hi, ok, _, _, _ = bracket(grasp_map(pts, normals, np.zeros(3)), WEIGHT_DOWN, mode)
+    k_star = 4 * MU * FMAX / (MASS * G0)
+    assert ok
+    assert lo <= k_star * (1 + 1e-9) and hi >= k_star * (1 - 1e-9)
+    assert hi - lo <= 1e-3 * hi + 1e-3
+
+
+def test_collinear_jaws_hold_the_weight_but_no_torque_about_their_common_axis():
+    """All four contacts on the x axis (rank(G) = 5): friction still lifts 4μF / (m g), but a torque
+    about x meets no force at all, so k* = 0 there."""
+    points = np.array([[R, 0, 0], [-R, 0, 0], [2 * R, 0, 0], [-2 * R, 0, 0]])
+    normals = -np.sign(points[:, :1]) * np.array([1.0, 0, 0])
+    G = grasp_map(points[:, None, :], normals, np.zeros(3))
+    assert np.linalg.matrix_rank(G) == 5
+    lo, hi, ok, _, _, _ = bracket(G, WEIGHT_DOWN, GRIPPER)
+    k_star = 4 * MU * FMAX / (MASS * G0)
+    assert ok and lo <= k_star * (1 + 1e-9) <= hi * (1 + 2e-9) and hi - lo <= 1e-3 * hi + 1e-3
+    twist = np.array([0.0, 0.0, 0.0, -MASS * G0 * 0.01, 0.0, 0.0])
+    lo, hi, ok, _, _, _ = bracket(G, twist, GRIPPER)
+    assert ok and lo == 0.0 and hi <= 1e-3
+
+
+def test_the_load_above_the_bracket_stops_early():
+    """stop_at: the bracket stops as soon as it excludes the load, in fewer steps than k* to 1e-3."""
+    points, normals = two_pinches()
+    G = grasp_map(points[:, None, :], normals, np.zeros(3))
+    k_star = 4 * MU * FMAX / (MASS * G0)
+    full = bracket(G, WEIGHT_DOWN, GRIPPER)
+    above = bracket(G, WEIGHT_DOWN, GRIPPER, stop_at=1.5 * k_star)
+    below = bracket(G, WEIGHT_DOWN, GRIPPER, stop_at=0.5 * k_star)
+    assert above[1] < 1.5 * k_star and below[0] > 0.5 * k_star
+    assert above[3] < full[3] and below[3] < full[3]
+
+
+def random_pairs(m: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Two noisy antipodal grasps on a sphere per pair: contacts (M, 4, 3), inward normals."""
+    d = rng.normal(size=(m, 2, 3))
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    points = R * np.stack([d[:, 0], -d[:, 0], d[:, 1], -d[:, 1]], axis=1)
+    normals = -points / R + rng.normal(scale=0.15, size=points.shape)
+    return points, normals / np.linalg.norm(normals, axis=-1, keepdims=True)
+
+
+@pytest.fixture(scope="module")
+def random_case():
+    rng = np.random.default_rng(3)
+    points, normals = random_pairs(40, rng)
+    patches = np.stack([pad(points[i], normals[i], 0.004) for i in range(len(points))])
+    com = np.array([0.003, -0.002, 0.001])
+    gravity = np.array([0.2, -0.1, -1.0])
+    problem = make_problem(points, normals, com, MASS, gravity, MU, ForceClosureConfig(force_limit="gripper"),
+                           fmax=FMAX, patches=patches)
+    return problem, solve_reference(problem, quality=True).quality
+
+
+def test_the_brackets_hold_their_certificates_and_the_reference_k_star(random_case):
+    problem, k_ref = random_case
+    cap = 2 * FMAX
+    w_unit = problem.unit_wrench
+    for i in range(len(problem)):
+        G = grasp_map(problem.patches[i], problem.normals[i], problem.com)
+        lo, hi, ok, _, x_best, lam = bracket(G, w_unit, GRIPPER)
+        assert ok, f"pair {i} not settled"
+        assert lo - 1e-6 * max(lo, 1) <= k_ref[i] <= hi + 1e-6 * max(hi, 1), (i, lo, hi, k_ref[i])
+        assert hi - lo <= 1e-3 * hi + 1e-3
+        # upper: λ on ŵᵀλ = 1 whose support is the bound
+        assert w_unit @ lam == pytest.approx(1.0, abs=1e-9)
+        assert support(G, lam, MU, FMAX, GRIPPER) == pytest.approx(hi, rel=1e-12)
+        # lower: forces in their cones and caps that balance lo·ŵ
+        f = x_best[:-1].reshape(-1, 3)
+        assert x_best[-1] == lo
+        if lo > 0:
+            assert np.all(np.hypot(f[:, 0], f[:, 1]) <= MU * f[:, 2] * (1 + 1e-12))
+            assert np.all(f[:, 2].reshape(2, -1).sum(axis=1) <= cap)
+            assert np.linalg.norm(G @ x_best[:-1] + lo * w_unit) <= 1e-6 * lo * np.linalg.norm(w_unit)
+
+
+def test_a_rigid_transform_leaves_k_star_alone(random_case):
+    problem, _ = random_case
+    rng = np.random.default_rng(11)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    rot = q * np.sign(np.linalg.det(q))
+    shift = np.array([0.4, -0.2, 0.9])
+    moved_unit = np.concatenate([rot @ problem.unit_wrench[:3], rot @ problem.unit_wrench[3:]])
+    for i in range(10):
+        G = grasp_map(problem.patches[i], problem.normals[i], problem.com)
+        G_moved = grasp_map(problem.patches[i] @ rot.T + shift, problem.normals[i] @ rot.T, rot @ problem.com + shift)
+        lo, hi, _, _, _, _ = bracket(G, problem.unit_wrench, GRIPPER)
+        lo2, hi2, _, _, _, _ = bracket(G_moved, moved_unit, GRIPPER)
+        assert max(lo, lo2) <= min(hi, hi2) * (1 + 1e-9)  # the two brackets hold the same k*
+        assert 0.5 * (lo + hi) == pytest.approx(0.5 * (lo2 + hi2), rel=2e-3, abs=2e-3)
