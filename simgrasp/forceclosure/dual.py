@@ -10,10 +10,14 @@ with c_v = −G_vᵀλ (3,) in point v's contact frame, over the force sets j (`
 cap = `kernels.set_cap`; the "normal" and "gripper" limits). In second-order-cone form each point's
 constraint is s_v = (m_j − c_n,v, μ c_t,v) ∈ Q³, linear in y = (λ, m) (6 + sets,). The barrier
 method minimises t·Σ_j cap·m_j − Σ_v log(s_vᵀJ s_v) − Σ_j log m_j (J = diag(1, −1, −1)) on
-ŵᵀλ = 1 from the strictly feasible start λ = ŵ/‖ŵ‖², by Newton steps with backtracking; after
-each centring t grows by up to T_GROWTH, less when the bracket is within that of its tolerance. A
-Newton step solves a (6 + sets)² system (equilibrated, refined once) built point by point from
-fixed 6-vectors, against the primal method's 12V + 1 variables and its 6 × 6 Schur complement.
+ŵᵀλ = 1 from the strictly feasible start λ = ŵ/‖ŵ‖², by Newton steps with backtracking. After
+each centring t grows by up to T_GROWTH (less when the bracket is within that of its tolerance),
+and the point moves by its full Newton step and then along the central path's tangent to the new
+t (halved until inside). A Newton step sums each point's cone Hessian into the 6 × 6 λ block
+(point-last arrays, so the sums over a pair's points vectorise), eliminates the bounds m (their
+block is diagonal: the sets do not couple), and solves the equilibrated 6 × 6 Schur complement
+for −∇, ŵ and the tangent with one Cholesky factor — against the primal method's 12V + 1
+variables.
 
 The primal point is that of the centred point's Newton step (the barrier's linearised gradient):
 z_v = −(∇ψ_v(s_v) + ∇²ψ_v(s_v)·Δs_v)/t ∈ Q³ and the force f_v = (−μ z_v1, −μ z_v2, z_v0) in its
@@ -38,96 +42,101 @@ import numpy as np
 from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL
 from simgrasp.forceclosure.kernels import force_sets, set_cap
 
-T_GROWTH = 20.0  # the barrier parameter's largest factor per centring
-T_START = 30.0  # the first t, in units of (points + sets)/φ(λ₀): a gap of 1/30 of the start's bound
-CENTRED = 0.25  # centring ends once the Newton decrement² / 2 is under this (a full step is then near-exact)
+T_GROWTH = 50.0  # the barrier parameter's largest factor per centring
+T_START = 100.0  # the first t, in units of (points + sets)/φ(λ₀): a barrier gap of 1/100 of the start's bound
+CENTRED = 0.5  # centring ends once the Newton decrement² / 2 is under this (δ < 1: the full step stays inside)
 MAX_SETS = 4  # the force sets a pair has at most (four jaws)
-NY = 6 + MAX_SETS
-DAMPED = 0.14  # a full Newton step once the decrement² is under this (δ < 0.38: quadratic convergence)
-SNAP = 1e-9  # a force over its cone or cap by at most this fraction (rounding) is put back onto it  # Newton variables: λ and one bound per set (unused ones stay out of the system)
+NY = 6 + MAX_SETS  # Newton variables at most: λ and one bound per set
+SNAP = 1e-9  # a force over its cone or cap by at most this fraction (rounding) is put back onto it
 
 
 @nb.njit(cache=True)
 def dual_work(nv):  # type: ignore[no-untyped-def]
-    """The scratch arrays `dual_one` needs for V = nv points per jaw."""
+    """The scratch arrays `dual_one` needs for V = nv points per jaw (per-point arrays point-last,
+    so that the loops over a pair's points are contiguous and vectorise)."""
     npts = 4 * nv
     return (np.empty(NY), np.empty(NY), np.empty(NY), np.empty(NY), np.empty((NY, NY)), np.zeros((NY, NY)),
-            np.empty(NY), np.empty(NY), np.empty((npts, 3, 6)), np.empty((npts, 21)), np.empty(NY),
-            np.empty(NY), np.empty(6), np.empty(12 * nv))
+            np.empty(NY), np.empty(NY), np.empty((3, 6, npts)), np.empty((21, npts)), np.empty(NY), np.empty(NY),
+            np.empty(6), np.empty(12 * nv), np.empty((3, npts)), np.empty((3, npts)), np.empty((6, npts)),
+            np.empty((6, npts)), np.empty(npts), np.empty(npts), np.empty(NY))
 
 
 @nb.njit(cache=True)
 def _rows(G, mu, npts, rows, P):  # type: ignore[no-untyped-def]
-    """Per point v: the λ-parts of s_v's rows, rows[v] (3, 6) = (G_n, −μ G_t1, −μ G_t2), and
-    P[v] (21,) = the lower triangle of r0 r0ᵀ − r1 r1ᵀ − r2 r2ᵀ (the λλ block of −J's pull-back)."""
+    """The λ-parts of each point's slack rows, rows (3, 6, 4V): rows[:, :, v] = (G_n, −μ G_t1, −μ G_t2)
+    of point v, and P (21, 4V): the lower triangle of r0 r0ᵀ − r1 r1ᵀ − r2 r2ᵀ per point (the λλ
+    block of −J's pull-back)."""
     for k in range(npts):
         o = 3 * k
         for a in range(6):
-            rows[k, 0, a] = G[a, o + 2]
-            rows[k, 1, a] = -mu * G[a, o]
-            rows[k, 2, a] = -mu * G[a, o + 1]
-        q = 0
-        for a in range(6):
-            for b in range(a + 1):
-                P[k, q] = (rows[k, 0, a] * rows[k, 0, b] - rows[k, 1, a] * rows[k, 1, b]
-                           - rows[k, 2, a] * rows[k, 2, b])
-                q += 1
-
-
-@nb.njit(cache=True, inline="always")
-def _slacks(rows, y, k, j):  # type: ignore[no-untyped-def]
-    """s_v (3 floats) for point k of set j at y = (λ, m)."""
-    s0 = y[6 + j]
-    s1 = 0.0
-    s2 = 0.0
+            rows[0, a, k] = G[a, o + 2]
+            rows[1, a, k] = -mu * G[a, o]
+            rows[2, a, k] = -mu * G[a, o + 1]
+    q = 0
     for a in range(6):
-        s0 += rows[k, 0, a] * y[a]
-        s1 += rows[k, 1, a] * y[a]
-        s2 += rows[k, 2, a] * y[a]
-    return s0, s1, s2
+        for b in range(a + 1):
+            for k in range(npts):
+                P[q, k] = rows[0, a, k] * rows[0, b, k] - rows[1, a, k] * rows[1, b, k] - rows[2, a, k] * rows[2, b, k]
+            q += 1
 
 
 @nb.njit(cache=True)
-def _barrier(rows, y, t, cap, sets, ps):  # type: ignore[no-untyped-def]
-    """t·Σ cap·m_j − Σ log(sᵀJs) − Σ log m_j at y, or inf outside the cones (one log per set)."""
+def _slacks(rows, y, sets, ps, S, with_m):  # type: ignore[no-untyped-def]
+    """S (3, 4V): every point's slack s_v at y = (λ, m); without with_m, the λ part only (m = 0)."""
+    npts = sets * ps
+    for c in range(3):
+        for k in range(npts):
+            S[c, k] = 0.0
+    for a in range(6):
+        ya = y[a]
+        for c in range(3):
+            for k in range(npts):
+                S[c, k] += rows[c, a, k] * ya
+    if with_m:
+        for j in range(sets):
+            for v in range(ps):
+                S[0, j * ps + v] += y[6 + j]
+
+
+@nb.njit(cache=True)
+def _barrier(rows, y, t, cap, sets, ps, S):  # type: ignore[no-untyped-def]
+    """t·Σ cap·m_j − Σ log(sᵀJs) − Σ log m_j at y, or inf outside the cones (one log per set);
+    S (3, 4V) is scratch."""
+    for j in range(sets):
+        if y[6 + j] <= 0.0:
+            return np.inf
+    _slacks(rows, y, sets, ps, S, True)
     val = 0.0
     for j in range(sets):
         m = y[6 + j]
-        if m <= 0.0:
-            return np.inf
         prod = m
         for v in range(ps):
-            s0, s1, s2 = _slacks(rows, y, j * ps + v, j)
-            q = s0 * s0 - s1 * s1 - s2 * s2
-            if s0 <= 0.0 or q <= 0.0:
+            k = j * ps + v
+            q = S[0, k] * S[0, k] - S[1, k] * S[1, k] - S[2, k] * S[2, k]
+            if S[0, k] <= 0.0 or q <= 0.0:
                 return np.inf
             prod *= q
         if prod < 1e-290:  # the product could underflow: the logs one by one
             val += t * cap * m - np.log(m)
             for v in range(ps):
-                s0, s1, s2 = _slacks(rows, y, j * ps + v, j)
-                val -= np.log(s0 * s0 - s1 * s1 - s2 * s2)
+                k = j * ps + v
+                val -= np.log(S[0, k] * S[0, k] - S[1, k] * S[1, k] - S[2, k] * S[2, k])
         else:
             val += t * cap * m - np.log(prod)
     return val
 
 
 @nb.njit(cache=True)
-def _upper(rows, lam, mu, cap, sets, ps):  # type: ignore[no-untyped-def]
-    """σ_K(−Gᵀλ) = Σ_j cap·max(0, max_v μ‖c_t,v‖ + c_n,v) with c_n = −r0·λ, μ c_t = (r1, r2)·λ."""
+def _upper(rows, lam, cap, sets, ps, S):  # type: ignore[no-untyped-def]
+    """σ_K(−Gᵀλ) = Σ_j cap·max(0, max_v μ‖c_t,v‖ + c_n,v), with c_n = −r0·λ and μ c_t = (r1·λ, r2·λ);
+    S (3, 4V) is scratch."""
+    _slacks(rows, lam, sets, ps, S, False)
     total = 0.0
     for j in range(sets):
         best = 0.0
         for v in range(ps):
             k = j * ps + v
-            cn = 0.0
-            u1 = 0.0
-            u2 = 0.0
-            for a in range(6):
-                cn -= rows[k, 0, a] * lam[a]
-                u1 += rows[k, 1, a] * lam[a]
-                u2 += rows[k, 2, a] * lam[a]
-            x = np.sqrt(u1 * u1 + u2 * u2) + cn
+            x = np.sqrt(S[1, k] * S[1, k] + S[2, k] * S[2, k]) - S[0, k]
             if x > best:
                 best = x
         total += cap * best
@@ -135,38 +144,10 @@ def _upper(rows, lam, mu, cap, sets, ps):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def _solve(L, b, out, n):  # type: ignore[no-untyped-def]
-    """Solve L Lᵀ out = b for the leading n × n factor L."""
-    for r in range(n):
-        acc = b[r]
-        for k in range(r):
-            acc -= L[r, k] * out[k]
-        out[r] = acc / L[r, r]
-    for r in range(n - 1, -1, -1):
-        acc = out[r]
-        for k in range(r + 1, n):
-            acc -= L[k, r] * out[k]
-        out[r] = acc / L[r, r]
-
-
-@nb.njit(cache=True)
-def _refined_solve(S, L, b, out, corr, n):  # type: ignore[no-untyped-def]
-    """Solve S out = b (S symmetric, L its Cholesky factor) with one step of iterative refinement."""
-    _solve(L, b, out, n)
-    for r in range(n):
-        acc = b[r]
-        for c in range(n):
-            acc -= S[r, c] * out[c]
-        corr[r] = acc
-    _solve(L, corr, corr, n)
-    for r in range(n):
-        out[r] += corr[r]
-
-
-@nb.njit(cache=True)
-def _cholesky(S, L, n):  # type: ignore[no-untyped-def]
-    """The Cholesky factor of the leading n × n block of S; False if it is not positive definite."""
-    for r in range(n):
+def _cholesky6(S, L, dinv):  # type: ignore[no-untyped-def]
+    """The Cholesky factor L of the lower triangle of S (6, 6) and the inverse of its diagonal;
+    False if S is not positive definite. Fixed size, so the loops unroll."""
+    for r in range(6):
         for c in range(r + 1):
             acc = S[r, c]
             for k in range(c):
@@ -175,102 +156,160 @@ def _cholesky(S, L, n):  # type: ignore[no-untyped-def]
                 if acc <= 0.0:
                     return False
                 L[r, r] = np.sqrt(acc)
+                dinv[r] = 1.0 / L[r, r]
             else:
-                L[r, c] = acc / L[c, c]
+                L[r, c] = acc * dinv[c]
     return True
 
 
 @nb.njit(cache=True)
-def _newton(rows, P, y, t, cap, sets, ps, w_unit, grad, H, L, d, y1, y2, rhs, wr, sc, corr):  # type: ignore[no-untyped-def]
+def _solve6x2(L, dinv, x1, x2):  # type: ignore[no-untyped-def]
+    """In place, L Lᵀ x = b for two right-hand sides x1, x2 (6,), with the factor of `_cholesky6`."""
+    for r in range(6):
+        acc1 = x1[r]
+        acc2 = x2[r]
+        for k in range(r):
+            acc1 -= L[r, k] * x1[k]
+            acc2 -= L[r, k] * x2[k]
+        x1[r] = acc1 * dinv[r]
+        x2[r] = acc2 * dinv[r]
+    for r in range(5, -1, -1):
+        acc1 = x1[r]
+        acc2 = x2[r]
+        for k in range(r + 1, 6):
+            acc1 -= L[k, r] * x1[k]
+            acc2 -= L[k, r] * x2[k]
+        x1[r] = acc1 * dinv[r]
+        x2[r] = acc2 * dinv[r]
+
+
+@nb.njit(cache=True, fastmath={"reassoc", "contract", "nsz"})
+def _newton(rows, P, y, t, cap, sets, ps, w_unit, grad, H, L, d, y1, y2, rhs, sc, corr, S, W, AW, gk, ak, tan):  # type: ignore[no-untyped-def]
     """The Newton direction d (6 + sets,) of t·Σ cap m_j − Σ log(sᵀJs) − Σ log m_j at y on
-    ŵᵀλ = 1; returns the decrement² −∇ᵀd, or −1 when the Hessian is singular. grad, H, L, y1, y2,
-    rhs, wr are scratch (grad and H are left at y)."""
-    ny = 6 + sets
-    for a in range(ny):
-        grad[a] = 0.0
+    ŵᵀλ = 1, and in tan the central path's tangent dy/dt there; returns the decrement² −∇ᵀd, or −1
+    when the Hessian is singular. grad is left at y; H, L, y1, y2, rhs, sc, corr, S (3, 4V),
+    W, AW (6, 4V), gk, ak (4V,) are scratch. The sums over a pair's points are reassociated
+    (vectorised); each is still the same for the same input."""
+    npts = sets * ps
+    _slacks(rows, y, sets, ps, S, True)
+    # −log(sᵀJs): ∇_s = −2Js/q, ∇²_s = 4 Js sᵀJ/q² − 2J/q with Js = (s0, −s1, −s2)
+    for k in range(npts):
+        q = S[0, k] * S[0, k] - S[1, k] * S[1, k] - S[2, k] * S[2, k]
+        gk[k] = -2.0 / q
+        ak[k] = 4.0 / (q * q)
+    for a in range(6):
+        for k in range(npts):
+            wk = S[0, k] * rows[0, a, k] - S[1, k] * rows[1, a, k] - S[2, k] * rows[2, a, k]
+            W[a, k] = wk
+            AW[a, k] = ak[k] * wk
+    for a in range(6):
+        acc = 0.0
+        for k in range(npts):
+            acc += gk[k] * W[a, k]
+        grad[a] = acc
+    q = 0
+    for a in range(6):
         for b in range(a + 1):
-            H[a, b] = 0.0
+            acc = 0.0
+            for k in range(npts):
+                acc += AW[a, k] * W[b, k] + gk[k] * P[q, k]
+            H[a, b] = acc
+            q += 1
+    # the m_j rows (∂s_v/∂m_j = e_0 for the set's points; the sets do not couple, so H_mm is
+    # diagonal): m is eliminated, leaving the 6 × 6 Schur complement A − B D⁻¹ Bᵀ for λ
+    for a in range(6):
+        rhs[a] = -grad[a]
     for j in range(sets):
         mj = y[6 + j]
-        grad[6 + j] += t * cap - 1.0 / mj
-        H[6 + j, 6 + j] += 1.0 / (mj * mj)
-        for v in range(ps):
-            k = j * ps + v
-            s0, s1, s2 = _slacks(rows, y, k, j)
-            q = s0 * s0 - s1 * s1 - s2 * s2
-            # −log(sᵀJs): ∇_s = −2Js/q, ∇²_s = 4 Js sᵀJ/q² − 2J/q; Js = (s0, −s1, −s2)
-            g = -2.0 / q
-            al = 4.0 / (q * q)
-            for a in range(6):
-                wr[a] = s0 * rows[k, 0, a] - s1 * rows[k, 1, a] - s2 * rows[k, 2, a]
-                grad[a] += g * wr[a]
-            grad[6 + j] += g * s0
-            qq = 0
-            for a in range(6):
-                wa = al * wr[a]
-                for b in range(a + 1):
-                    H[a, b] += wa * wr[b] + g * P[k, qq]
-                    qq += 1
-            for b in range(6):  # the m_j row: ∂s/∂m_j = e_0
-                H[6 + j, b] += al * s0 * wr[b] + g * rows[k, 0, b]
-            H[6 + j, 6 + j] += al * s0 * s0 + g
-    # equilibrate (the slacks of the points that carry the load shrink like 1/t, so H's scale spans
-    # many decades), factor, and refine each solve once
-    for a in range(ny):
-        sc[a] = 1.0 / np.sqrt(H[a, a]) if H[a, a] > 0.0 else 1.0
-    for a in range(ny):
+        lo = j * ps
+        gm = t * cap - 1.0 / mj
+        hmm = 1.0 / (mj * mj)
+        for k in range(lo, lo + ps):
+            gm += gk[k] * S[0, k]
+            hmm += ak[k] * S[0, k] * S[0, k] + gk[k]
+        grad[6 + j] = gm
+        sc[6 + j] = hmm
+        for b in range(6):
+            acc = 0.0
+            for k in range(lo, lo + ps):
+                acc += AW[b, k] * S[0, k] + gk[k] * rows[0, b, k]
+            L[6 + j, b] = acc  # B's column j, kept in the spare rows of L
+        for a in range(6):
+            ba = L[6 + j, a] / hmm
+            rhs[a] += ba * gm
+            for b in range(a + 1):
+                H[a, b] -= ba * L[6 + j, b]
+    # equilibrate (the slacks of the points that carry the load shrink like 1/t, so the scale of
+    # the system spans many decades), factor, and solve for the reduced −∇ and ŵ together
+    for a in range(6):
+        y2[a] = 1.0 / np.sqrt(H[a, a]) if H[a, a] > 0.0 else 1.0
+    for a in range(6):
         for b in range(a + 1):
-            H[a, b] *= sc[a] * sc[b]
-            H[b, a] = H[a, b]
-    if not _cholesky(H, L, ny):
-        for a in range(ny):
+            H[a, b] *= y2[a] * y2[b]
+    if not _cholesky6(H, L, corr):
+        for a in range(6):
             H[a, a] += 1e-12
-        if not _cholesky(H, L, ny):
+        if not _cholesky6(H, L, corr):
             return -1.0
-    for a in range(ny):
-        rhs[a] = -grad[a] * sc[a]
-    _refined_solve(H, L, rhs, y1, corr, ny)
-    for a in range(ny):
-        rhs[a] = w_unit[a] * sc[a] if a < 6 else 0.0
-    _refined_solve(H, L, rhs, y2, corr, ny)
-    for a in range(ny):
-        y1[a] *= sc[a]
-        y2[a] *= sc[a]
+    for a in range(6):  # the tangent's reduced right-hand side: B D⁻¹ c_m (c = ∇ Σ cap m_j)
+        acc = 0.0
+        for j in range(sets):
+            acc += L[6 + j, a] * cap / sc[6 + j]
+        tan[a] = acc * y2[a]
+    for a in range(6):
+        y1[a] = rhs[a] * y2[a]
+        d[a] = w_unit[a] * y2[a]
+    _solve6x2(L, corr, y1, d)  # y1 = S⁻¹r, d = S⁻¹ŵ in the scaled variables
+    _solve6x2(L, corr, tan, rhs)  # tan = S⁻¹ B D⁻¹ c_m (rhs: spare)
     wy1 = 0.0
     wy2 = 0.0
+    wt = 0.0
     for a in range(6):
+        y1[a] *= y2[a]
+        d[a] *= y2[a]
+        tan[a] *= y2[a]
         wy1 += w_unit[a] * y1[a]
-        wy2 += w_unit[a] * y2[a]
+        wy2 += w_unit[a] * d[a]
+        wt += w_unit[a] * tan[a]
     dec2 = 0.0
-    for a in range(ny):
-        d[a] = y1[a] - y2[a] * wy1 / wy2
+    for a in range(6):
+        tan[a] -= d[a] * wt / wy2
+        d[a] = y1[a] - d[a] * wy1 / wy2
         dec2 -= grad[a] * d[a]
+    for j in range(sets):  # back-substitution: d_m = D⁻¹(−∇_m − Bᵀ d_λ), and the tangent's
+        acc = -grad[6 + j]
+        acc_t = -cap
+        for b in range(6):
+            acc -= L[6 + j, b] * d[b]
+            acc_t -= L[6 + j, b] * tan[b]
+        d[6 + j] = acc / sc[6 + j]
+        tan[6 + j] = acc_t / sc[6 + j]
+        dec2 -= grad[6 + j] * d[6 + j]
     return max(dec2, 0.0)
 
 
 @nb.njit(cache=True)
-def _newton_forces(G, rows, y, d, t, mu, cap, sets, ps, w_unit, f, wr):  # type: ignore[no-untyped-def]
+def _newton_forces(G, rows, y, d, t, mu, cap, sets, ps, w_unit, f, wr, S, E):  # type: ignore[no-untyped-def]
     """The primal point of the Newton step d at y: z_v = −(∇_sψ_v + ∇²_sψ_v Δs_v)/t with Δs_v the
     step's change of s_v, f_v = (−μ z_v1, −μ z_v2, z_v0). Its wrench balances s·ŵ up to rounding
     (the Newton system's λ rows); returns s = −ŵᵀG f/‖ŵ‖², or −1 when a point leaves its cone or a
-    set its cap (a decrement too large). wr (6,) ends as G f."""
+    set its cap (a decrement too large). wr (6,) ends as G f; S, E (3, 4V) are scratch."""
     wn2 = 0.0
     for a in range(6):
         wn2 += w_unit[a] * w_unit[a]
+    _slacks(rows, y, sets, ps, S, True)
+    _slacks(rows, d, sets, ps, E, True)
     for j in range(sets):
         zsum = 0.0
-        dm = d[6 + j]
         for v in range(ps):
             k = j * ps + v
-            s0, s1, s2 = _slacks(rows, y, k, j)
+            s0 = S[0, k]
+            s1 = S[1, k]
+            s2 = S[2, k]
+            e0 = E[0, k]
+            e1 = E[1, k]
+            e2 = E[2, k]
             q = s0 * s0 - s1 * s1 - s2 * s2
-            e0 = dm
-            e1 = 0.0
-            e2 = 0.0
-            for a in range(6):
-                e0 += rows[k, 0, a] * d[a]
-                e1 += rows[k, 1, a] * d[a]
-                e2 += rows[k, 2, a] * d[a]
             jsd = s0 * e0 - s1 * e1 - s2 * e2  # (Js)ᵀΔs
             # z = (2 Js/q − 4 (Js·Δs) Js/q² + 2 JΔs/q)/t
             z0 = (2.0 * s0 / q - 4.0 * jsd * s0 / (q * q) + 2.0 * e0 / q) / t
@@ -313,7 +352,7 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
     `work` from `dual_work`. x_best (12V + 1,) ends as the certified primal point (f, s = lower) and
     lam_best (6,) as the dual λ (λᵀŵ = 1) with σ_K(−Gᵀλ) = upper, as in `capacity.capacity_one`.
     With stop_at ≥ 0 the method stops as soon as the bracket excludes stop_at."""
-    y, grad, d, yn, H, L, y1, y2, rows, P, sc, corr, wr, f = work
+    y, grad, d, yn, H, L, y1, y2, rows, P, sc, corr, wr, f, S, E, W, AW, gk, ak, tan = work
     n = G.shape[1]
     npts = n // 3
     sets, ps = force_sets(mode, npts)
@@ -330,19 +369,18 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
     for j in range(n + 1):
         x_best[j] = 0.0
     lower = 0.0
-    upper = _upper(rows, y, mu, cap, sets, ps)
+    upper = _upper(rows, y, cap, sets, ps, S)
     for a in range(6):
         lam_best[a] = y[a]
     if upper <= atol:  # no set pushes against ŵ enough to matter: k* ≤ atol
         return 0.0, upper, True, 0
     # strictly feasible bounds: each set's max, plus a margin of the largest one
+    _slacks(rows, y, sets, ps, S, False)
     for j in range(sets):
         best = 0.0
-        y[6 + j] = 0.0
         for v in range(ps):
             k = j * ps + v
-            s0, s1, s2 = _slacks(rows, y, k, j)
-            x = np.sqrt(s1 * s1 + s2 * s2) - s0  # μ‖c_t‖ + c_n
+            x = np.sqrt(S[1, k] * S[1, k] + S[2, k] * S[2, k]) - S[0, k]  # μ‖c_t‖ + c_n
             if x > best:
                 best = x
         y[6 + j] = best
@@ -359,20 +397,21 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
         here = np.inf  # the barrier's value at y for this t, once known
         for _ in range(50):  # centring at t
             steps += 1
-            dec2 = _newton(rows, P, y, t, cap, sets, ps, w_unit, grad, H, L, d, y1, y2, yn, wr, sc, corr)
+            dec2 = _newton(rows, P, y, t, cap, sets, ps, w_unit, grad, H, L, d, y1, y2, yn, sc, corr, S, W, AW, gk,
+                           ak, tan)
             if dec2 < 0.0:
                 return lower, upper, upper - lower <= rtol * upper + atol, steps
             if 0.5 * dec2 < CENTRED:
                 centred = True
                 break
             if here == np.inf:
-                here = _barrier(rows, y, t, cap, sets, ps)
+                here = _barrier(rows, y, t, cap, sets, ps, S)
             alpha = 1.0
             accepted = False
             for _ls in range(40):
                 for a in range(ny):
                     yn[a] = y[a] + alpha * d[a]
-                trial = _barrier(rows, yn, t, cap, sets, ps)
+                trial = _barrier(rows, yn, t, cap, sets, ps, S)
                 if trial <= here - 0.25 * alpha * dec2:
                     accepted = True
                     break
@@ -389,14 +428,14 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
         if wl > 0.0:
             for a in range(6):
                 yn[a] = y[a] / wl
-            bound = _upper(rows, yn, mu, cap, sets, ps)
+            bound = _upper(rows, yn, cap, sets, ps, S)
             if bound < upper:
                 upper = bound
                 for a in range(6):
                     lam_best[a] = yn[a]
         s = lower
         if centred:
-            s = _newton_forces(G, rows, y, d, t, mu, cap, sets, ps, w_unit, f, wr)
+            s = _newton_forces(G, rows, y, d, t, mu, cap, sets, ps, w_unit, f, wr, S, E)
             if s > lower:
                 res2 = 0.0
                 for a in range(6):
@@ -407,12 +446,6 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
                     for jj in range(n):
                         x_best[jj] = f[jj]
                     x_best[n] = s
-            # the centred point's own Newton step is a full one inside the cones (decrement < 1)
-            for a in range(ny):
-                yn[a] = y[a] + d[a]
-            if _barrier(rows, yn, t, cap, sets, ps) < np.inf:
-                for a in range(ny):
-                    y[a] = yn[a]
         if upper - lower <= rtol * upper + atol or upper <= 0.0:
             return lower, upper, True, steps
         if stop_at >= 0.0 and (lower > stop_at or upper < stop_at):
@@ -423,5 +456,17 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
         # most T_GROWTH (a larger t only costs conditioning)
         tol = rtol * upper + atol
         gap = upper - max(s, lower)
-        t *= min(T_GROWTH, max(2.0, gap / (0.5 * tol)))
+        t_next = t * min(T_GROWTH, max(2.0, gap / (0.5 * tol)))
+        # predictor: the centred point's full Newton step (δ < 1: inside), then along the central
+        # path's tangent dy/dt = −H⁻¹∇(Σ cap m) (on ŵᵀλ = 1) to t_next, halved until inside
+        step = t_next - t
+        for _ in range(30):
+            for a in range(ny):
+                yn[a] = y[a] + d[a] + step * tan[a]
+            if _barrier(rows, yn, t_next, cap, sets, ps, S) < np.inf:
+                for a in range(ny):
+                    y[a] = yn[a]
+                break
+            step *= 0.5
+        t = t_next
     return lower, upper, upper - lower <= rtol * upper + atol, steps
