@@ -151,13 +151,41 @@ def test_read_only_package_and_home_cache_kernels_in_a_temporary_folder(tmp_path
     monkeypatch.setattr(numba_cache, "PACKAGE_DIR", Path("/proc/simgrasp"))
     monkeypatch.setattr(Path, "home", staticmethod(lambda: Path("/proc/home")))
     monkeypatch.setattr(numba_cache.tempfile, "gettempdir", lambda: str(tmp_path))
+    monkeypatch.setattr(numba_cache, "source_key", lambda: "0123456789abcdef")
     note = numba_cache.ensure_numba_cache()
     folder = Path(os.environ["NUMBA_CACHE_DIR"])
-    assert folder.parent == tmp_path and folder.is_dir()
+    assert folder.parent.parent == tmp_path and folder.name == "0123456789abcdef" and folder.is_dir()
     assert note is not None and "read-only" in note and str(folder) in note
     monkeypatch.setattr(numba_cache, "PACKAGE_DIR", REPO / "simgrasp")
     monkeypatch.delenv("NUMBA_CACHE_DIR")
-    assert numba_cache.ensure_numba_cache() is None  # a writable package: numba's own default
+    assert numba_cache.ensure_numba_cache() is None  # a writable package: no note, its own folder
+    assert Path(os.environ["NUMBA_CACHE_DIR"]) == REPO / "simgrasp" / "__pycache__" / "numba" / "0123456789abcdef"
+
+
+def test_an_edited_source_gets_a_fresh_kernel_cache_and_the_old_one_goes(tmp_path, monkeypatch):
+    """numba checks a kernel only against its own file: an edit of a file it calls must change the
+    cache folder (the key digests every source), and the old folder is removed."""
+    import simgrasp.fileio.numba_cache as numba_cache
+
+    package = tmp_path / "pkg"
+    (package / "sub").mkdir(parents=True)
+    (package / "fast.py").write_text("from pkg.sub.dual import step\n")
+    (package / "sub" / "dual.py").write_text("def step(): return 1\n")
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    monkeypatch.setattr(numba_cache, "PACKAGE_DIR", package)
+    first = numba_cache.source_key()
+    assert first == numba_cache.source_key(package) and len(first) == 16
+    assert numba_cache.ensure_numba_cache() is None
+    old = Path(os.environ["NUMBA_CACHE_DIR"])
+    assert old == package / "__pycache__" / "numba" / first and old.is_dir()
+    (old / "kernel.nbi").write_bytes(b"old machine code")
+    (package / "sub" / "dual.py").write_text("def step(): return 2\n")
+    assert numba_cache.source_key() != first
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    numba_cache.ensure_numba_cache()
+    new = Path(os.environ["NUMBA_CACHE_DIR"])
+    assert new.parent == old.parent and new != old and new.is_dir()
+    assert not old.exists()
 
 
 def test_kernels_cache_in_numba_cache_dir(tmp_path):
