@@ -32,29 +32,25 @@ from simgrasp.objects.cache import mesh_sha256
 from simgrasp.objects.model import load_mesh
 from simgrasp.sim import DEFAULT_SELECT
 from simgrasp.sim.decomposition import convex_parts
-from simgrasp.sim.scene import SceneContext, SceneIndex, SimObject, build_scene
-from simgrasp.sim.trial import (
+from simgrasp.sim.outcomes import (
     DROPPED,
     HELD,
     KNOCKED,
-    OUTCOME_NAMES,
+    NOT_RUN,
+    OUTCOME_TABLE,
     PUSHED,
     SIM_ERROR,
     SUPPORTED,
-    TrialResult,
-    run_trial,
 )
+from simgrasp.sim.scene import SceneContext, SceneIndex, SimObject, build_scene
+from simgrasp.sim.trial import TrialResult, run_trial
 from simgrasp.sim.workers import worker_pool
 
-NOT_RUN = -1
-# the code table of /pairs/sim/outcome (its attribute `outcome_codes`); codes 0-2 never change meaning
-OUTCOME_CODES = {NOT_RUN: "not run", **OUTCOME_NAMES}
 FIGURES = ("slip_close_translation", "slip_close_rotation", "slip_shake_translation", "slip_shake_rotation",
            "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time",
            "close_penetration", "squeeze_penetration", "pad_contact_distance", "peak_acceleration",
            "support_fraction", "close_time", "approach_motion", "pad_contact_centroid", "centre_shift",
            "pad_patch_distance", "knock_translation", "knock_rotation", "neighbour_motion")
-OUTCOME_TABLE = ", ".join(f"{code} {name}" for code, name in sorted(OUTCOME_CODES.items()))
 FIGURE_SHAPES = {"pad_contact_distance": (4,), "pad_contact_centroid": (4, 3), "centre_shift": (2,),
                  "pad_patch_distance": (4,)}  # per pair; every other figure is one number per pair
 # units and frame of each /pairs/sim dataset (their `units` and `meaning` attributes)

@@ -60,11 +60,9 @@ from simgrasp.config import SimConfig
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import GripperGeometry
 from simgrasp.gripper.placement import object_T_base, opening_widths
+from simgrasp.sim.outcomes import DROPPED, HELD, KNOCKED, PUSHED, SIM_ERROR, SUPPORTED
 from simgrasp.sim.scene import SceneIndex
 
-DROPPED, HELD, SIM_ERROR, SUPPORTED, PUSHED, KNOCKED = 0, 1, 2, 3, 4, 5
-OUTCOME_NAMES = {DROPPED: "dropped", HELD: "held", SIM_ERROR: "sim error", SUPPORTED: "supported", PUSHED: "pushed",
-                 KNOCKED: "knocked"}
 MAX_SPEED = 50.0  # m/s; faster than this is divergence
 MAX_CONTACTS_RECORDED = 32
 CHECK_EVERY = 5  # steps between slip, contact and acceleration checks (10 ms at 2 ms)

@@ -147,7 +147,7 @@ def _fill(h5: h5py.File, result: PairsResult, cfg: Config, source: str) -> None:
     describe(g_fc.create_dataset("quality_status", data=fc.quality_status.astype(np.uint8)), "code",
              codes=code_table(FCStatus), doc="(M,) the solver's outcome for k*")
 
-    from simgrasp.sim.run import OUTCOME_TABLE  # the simulator's code table; deferred: it imports MuJoCo
+    from simgrasp.sim.outcomes import OUTCOME_TABLE  # the simulator's code table (no MuJoCo import)
 
     g_sim = g_pairs.create_group("sim")
     outcome = g_sim.create_dataset("outcome", data=np.full(m, SIM_NOT_RUN, dtype=np.int8))
