@@ -8,8 +8,9 @@ import pytest
 
 from simgrasp.config import ForceClosureConfig
 from simgrasp.forceclosure.dual import dual_one, dual_work
+from simgrasp.forceclosure.fast import solve_fast
 from simgrasp.forceclosure.kernels import GRIPPER, NORMAL, patch_grasp_map, support
-from simgrasp.forceclosure.problem import make_problem
+from simgrasp.forceclosure.problem import FCStatus, make_problem
 from simgrasp.forceclosure.reference import solve_reference
 
 MU = 0.5
@@ -154,3 +155,81 @@ def test_a_rigid_transform_leaves_k_star_alone(random_case):
         lo2, hi2, _, _, _, _ = bracket(G_moved, moved_unit, GRIPPER)
         assert max(lo, lo2) <= min(hi, hi2) * (1 + 1e-9)  # the two brackets hold the same k*
         assert 0.5 * (lo + hi) == pytest.approx(0.5 * (lo2 + hi2), rel=2e-3, abs=2e-3)
+
+
+@pytest.fixture(scope="module")
+def point_case():
+    """Point contacts under the per-jaw cap ("normal"), with the reference k*."""
+    rng = np.random.default_rng(5)
+    points, normals = random_pairs(40, rng)
+    problem = make_problem(points, normals, np.array([0.002, 0.0, -0.003]), MASS, np.array([-0.3, 0.1, -1.0]), MU,
+                           ForceClosureConfig(force_limit="normal"), fmax=FMAX)
+    return problem, solve_reference(problem, quality=True).quality
+
+
+def test_point_contacts_under_the_per_jaw_cap_bracket_the_reference_k_star(point_case):
+    problem, k_ref = point_case
+    for i in range(len(problem)):
+        G = grasp_map(problem.contacts[i][:, None, :], problem.normals[i], problem.com)
+        lo, hi, ok, _, _, lam = bracket(G, problem.unit_wrench, NORMAL)
+        assert ok and lo <= hi and hi - lo <= 1e-3 * hi + 1e-3
+        assert lo - 1e-6 * max(lo, 1) <= k_ref[i] <= hi + 1e-6 * max(hi, 1), (i, lo, hi, k_ref[i])
+        assert support(G, lam, MU, FMAX, NORMAL) == pytest.approx(hi, rel=1e-12)
+
+
+def test_a_bracket_stopped_at_a_load_still_holds_k_star(random_case):
+    """stop_at ends the bracket early, but its ends are certificates all the same."""
+    problem, k_ref = random_case
+    for i in range(len(problem)):
+        G = grasp_map(problem.patches[i], problem.normals[i], problem.com)
+        for load in (0.5 * k_ref[i], 0.99 * k_ref[i], 1.01 * k_ref[i], 2.0 * k_ref[i]):
+            lo, hi, _, _, _, _ = bracket(G, problem.unit_wrench, GRIPPER, stop_at=load)
+            assert lo - 1e-6 * max(lo, 1) <= k_ref[i] <= hi + 1e-6 * max(hi, 1)
+            assert lo > load or hi < load, "stopped before the bracket excluded the load"
+
+
+def test_tight_tolerances_keep_the_lower_end_below_the_upper_one(random_case):
+    """The recovered forces' balance error grows with t: at tolerances the dual cannot reach, the
+    bracket must stay ordered and honest, settled or not."""
+    problem, k_ref = random_case
+    for i in range(len(problem)):
+        G = grasp_map(problem.patches[i], problem.normals[i], problem.com)
+        lo, hi, _, _, _, _ = bracket(G, problem.unit_wrench, GRIPPER, rtol=1e-5, atol=1e-5)
+        assert lo <= hi
+        assert lo <= k_ref[i] * (1 + 1e-6) + 1e-6 and hi >= k_ref[i] * (1 - 1e-6) - 1e-6
+
+
+def test_jaws_that_all_push_one_way_hold_nothing():
+    """Every inward normal along +x: no force set can push along −x, so a load along +x meets no
+    resistance (k* = 0, the dual's minimum at infinity). The bracket says so, and the fast path
+    rejects the pair with a certificate (through the primal bracket, whose multiplier stays bounded)."""
+    points = np.array([[-R, 0, 0], [-R, 0.01, 0], [-R, 0, 0.01], [-R, -0.01, 0]])
+    normals = np.tile([1.0, 0.0, 0.0], (4, 1))
+    load = np.array([MASS * G0 * 0.8, 0.0, -MASS * G0 * 0.6, 0.0, 0.0, 0.0])
+    lo, hi, ok, _, _, _ = bracket(grasp_map(points[:, None, :], normals, np.zeros(3)), load, GRIPPER)
+    assert ok and lo == 0.0 and hi <= 1e-3
+    problem = make_problem(points[None], normals[None], np.zeros(3), MASS, np.array([0.8, 0.0, -0.6]), MU,
+                           ForceClosureConfig(force_limit="gripper"), fmax=FMAX)
+    result = solve_fast(problem)
+    assert not result.passed[0] and result.status[0] == FCStatus.CERT_REJECT and result.undecided == 0
+    assert result.loss_bounds()[0][0] >= problem.eps
+
+
+def test_a_load_a_hair_from_k_star_is_decided_without_crashing():
+    """The tight re-bracket (rtol 1e-9, the primal barrier) drives a patch point onto its cone's
+    boundary in floating point: its 3 × 3 barrier block turns singular, and the method must retreat,
+    not divide by zero (this pair raised ZeroDivisionError before)."""
+    rng = np.random.default_rng(12)
+    points, normals = random_pairs(60, rng)
+    patches = pad(points[1], normals[1], 0.004)[None]
+    com, gravity = np.array([0.003, -0.002, 0.001]), np.array([0.2, -0.1, -1.0])
+
+    def one(k: float):
+        cfg = ForceClosureConfig(force_limit="gripper", k=k)
+        return make_problem(points[1:2], normals[1:2], com, MASS, gravity, MU, cfg, fmax=FMAX, patches=patches)
+
+    k_ref = float(solve_reference(one(10.0), quality=True).quality[0])
+    for k in (k_ref * (1 - 1e-6), k_ref * (1 - 3e-7), k_ref * (1 + 1e-6)):
+        for quality in (False, True):
+            result = solve_fast(one(k), quality=quality)
+            assert result.undecided == 1 or result.passed[0] == (k < k_ref)

@@ -94,7 +94,8 @@ def _barrier_grad(f, nv, mu, fmax, mode, g):  # type: ignore[no-untyped-def]
 
 @nb.njit(cache=True)
 def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[no-untyped-def]
-    """The barrier Hessian's inverse, H_j⁻¹ = D_j⁻¹ − β_j u_j u_jᵀ per force set j.
+    """The barrier Hessian's inverse, H_j⁻¹ = D_j⁻¹ − β_j u_j u_jᵀ per force set j; False when a
+    point block is singular in floating point (its point on the cone's boundary), True otherwise.
 
     Dinv (4V, 3, 3): inverses of the 3 × 3 point blocks D (cone barrier, and for "norm" the ball);
     u (12V,): D⁻¹ e with e the force set's normal components (a jaw, or a gripper's two: `force_sets`),
@@ -129,6 +130,8 @@ def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[n
             det = (h[0, 0] * (h[1, 1] * h[2, 2] - h[1, 2] * h[2, 1])
                    - h[0, 1] * (h[1, 0] * h[2, 2] - h[1, 2] * h[2, 0])
                    + h[0, 2] * (h[1, 0] * h[2, 1] - h[1, 1] * h[2, 0]))
+            if not (det > 0.0 and det < np.inf):  # a point on its cone's boundary in floating point
+                return False
             k = i * ps + v
             Dinv[k, 0, 0] = (h[1, 1] * h[2, 2] - h[1, 2] * h[2, 1]) / det
             Dinv[k, 0, 1] = (h[0, 2] * h[2, 1] - h[0, 1] * h[2, 2]) / det
@@ -147,6 +150,7 @@ def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[n
             beta[i] = alpha / (1.0 + alpha * eDe)
         else:
             beta[i] = 0.0
+    return True
 
 
 @nb.njit(cache=True)
@@ -237,7 +241,8 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
     """
     n = G.shape[1]
     sets, ps = force_sets(mode, 4 * nv)
-    _barrier_hess_parts(x, nv, mu, fmax, mode, Dinv, u, beta)
+    if not _barrier_hess_parts(x, nv, mu, fmax, mode, Dinv, u, beta):
+        return False
     _hinv_apply(g, sets, ps, Dinv, u, beta, Hg)
     # S = Σ_points G_k D_k⁻¹ G_kᵀ − Σ_sets β_j (G u_j)(G u_j)ᵀ, lower triangle, point block by point block
     for a in range(6):

@@ -26,8 +26,11 @@ normal forces Σ_v f_n,v = cap − (1 − Δm_j/m_j)/(t m_j) < cap. Certified bo
 
 - upper: σ_K(−Gᵀλ) at λ/ŵᵀλ (exact, closed-form) — weak duality;
 - lower: s = −ŵᵀG f/‖ŵ‖² for that f (a point over its cone, or a set over its cap, by at most
-  SNAP, from rounding, is put back onto it), kept only when ‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s·‖ŵ‖
-  — the primal method's acceptance rule.
+  SNAP, from rounding, is put back onto it), kept only when ‖λ‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s
+  for the best λ so far: for any λ on ŵᵀλ = 1, s ≤ σ_K(−Gᵀλ) + ‖λ‖·‖G f + s ŵ‖ (weak duality with
+  the residual), so s cannot pass the upper end by more than that share. (The residual grows like
+  t², so the method does not settle tolerances below about 1e-5: the primal method takes those.)
+  The returned lower end is clamped to the upper one.
 
 A pair this does not settle (a singular Newton system, the step budget, a tolerance below what
 double precision resolves) is left to the primal barrier (`capacity.capacity_one`); the
@@ -40,7 +43,7 @@ import numba as nb
 import numpy as np
 
 from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL
-from simgrasp.forceclosure.kernels import force_sets, set_cap
+from simgrasp.forceclosure.kernels import NORM, force_sets, set_cap
 
 T_GROWTH = 50.0  # the barrier parameter's largest factor per centring
 T_START = 100.0  # the first t, in units of (points + sets)/φ(λ₀): a barrier gap of 1/100 of the start's bound
@@ -116,7 +119,7 @@ def _barrier(rows, y, t, cap, sets, ps, S):  # type: ignore[no-untyped-def]
             if S[0, k] <= 0.0 or q <= 0.0:
                 return np.inf
             prod *= q
-        if prod < 1e-290:  # the product could underflow: the logs one by one
+        if not (1e-290 < prod < 1e290):  # the product could under- or overflow: the logs one by one
             val += t * cap * m - np.log(m)
             for v in range(ps):
                 k = j * ps + v
@@ -329,7 +332,7 @@ def _newton_forces(G, rows, y, d, t, mu, cap, sets, ps, w_unit, f, wr, S, E):  #
         if not (zsum <= (1.0 + SNAP) * cap):
             return -1.0
         if zsum > cap:  # over its cap by rounding: into it
-            sc = cap / zsum
+            sc = (1.0 - 1e-15) * cap / zsum
             for v in range(ps):
                 o = 3 * (j * ps + v)
                 f[o] *= sc
@@ -354,6 +357,12 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
     With stop_at ≥ 0 the method stops as soon as the bracket excludes stop_at."""
     y, grad, d, yn, H, L, y1, y2, rows, P, sc, corr, wr, f, S, E, W, AW, gk, ak, tan = work
     n = G.shape[1]
+    for j in range(n + 1):
+        x_best[j] = 0.0
+    if mode == NORM:  # the per-point ball limit has another support function: not this method's
+        for a in range(6):
+            lam_best[a] = 0.0
+        return 0.0, np.inf, False, 0
     npts = n // 3
     sets, ps = force_sets(mode, npts)
     cap = set_cap(fmax, mode)
@@ -362,12 +371,9 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
     wn2 = 0.0
     for a in range(6):
         wn2 += w_unit[a] * w_unit[a]
-    wn = np.sqrt(wn2)
     for a in range(6):
         y[a] = w_unit[a] / wn2
         lam_best[a] = 0.0
-    for j in range(n + 1):
-        x_best[j] = 0.0
     lower = 0.0
     upper = _upper(rows, y, cap, sets, ps, S)
     for a in range(6):
@@ -400,7 +406,7 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
             dec2 = _newton(rows, P, y, t, cap, sets, ps, w_unit, grad, H, L, d, y1, y2, yn, sc, corr, S, W, AW, gk,
                            ak, tan)
             if dec2 < 0.0:
-                return lower, upper, upper - lower <= rtol * upper + atol, steps
+                return min(lower, upper), upper, upper - lower <= rtol * upper + atol, steps
             if 0.5 * dec2 < CENTRED:
                 centred = True
                 break
@@ -441,17 +447,22 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
                 for a in range(6):
                     r = wr[a] + s * w_unit[a]
                     res2 += r * r
-                if np.sqrt(res2) <= FEASIBILITY_RTOL * s * wn:
+                # s − k* ≤ ‖λ‖‖G f + s ŵ‖ for any λ on ŵᵀλ = 1 (weak duality with the residual),
+                # so the rule is the primal method's, in units of ‖λ‖ instead of 1/‖ŵ‖
+                lam_norm = 0.0
+                for a in range(6):
+                    lam_norm += lam_best[a] * lam_best[a]
+                if np.sqrt(res2 * lam_norm) <= FEASIBILITY_RTOL * s:
                     lower = s
                     for jj in range(n):
                         x_best[jj] = f[jj]
                     x_best[n] = s
         if upper - lower <= rtol * upper + atol or upper <= 0.0:
-            return lower, upper, True, steps
+            return min(lower, upper), upper, True, steps
         if stop_at >= 0.0 and (lower > stop_at or upper < stop_at):
-            return lower, upper, False, steps
+            return min(lower, upper), upper, False, steps
         if not centred:
-            return lower, upper, False, steps
+            return min(lower, upper), upper, False, steps
         # the gap (upper − s) shrinks like 1/t: grow t to about where it halves the tolerance, by at
         # most T_GROWTH (a larger t only costs conditioning)
         tol = rtol * upper + atol
@@ -469,4 +480,4 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
                 break
             step *= 0.5
         t = t_next
-    return lower, upper, upper - lower <= rtol * upper + atol, steps
+    return min(lower, upper), upper, upper - lower <= rtol * upper + atol, steps

@@ -45,6 +45,7 @@ from simgrasp.forceclosure.kernels import LIMIT_CODES, NORM, force_sets, patch_g
 from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
 
 UNDECIDED = 255
+DUAL_MIN_RTOL = 1e-5  # below this k* tolerance the dual barrier does not settle (`dual`): the primal one brackets
 
 
 @dataclass(frozen=True)
@@ -349,7 +350,7 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
             rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z)
             stop_at = load if decision_only else -1.0
             from_dual = False
-            if mode != NORM:
+            if mode != NORM and rtol >= DUAL_MIN_RTOL:
                 lo, hi, ok, _ = dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, dwork, x_best, lam_best,
                                          stop_at)
                 from_dual = ok or (stop_at >= 0.0 and (lo > stop_at or hi < stop_at))
@@ -362,11 +363,14 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                                             lam_buf, forces[p], loss, lower, p)
                 if code[p] == 0 and from_dual and (lo > load or hi < load):
                     # the dual's certificate did not carry at the load (its λ long on a flat dual, say):
-                    # the primal barrier's bracket, whose multiplier stays bounded
-                    lo, hi, ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best,
-                                              lam_best, stop_at)
-                    code[p] = _bracket_decision(G, P, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r,
-                                                u, lam_buf, forces[p], loss, lower, p)
+                    # the primal barrier's bracket, whose multiplier stays bounded, decides; its k*
+                    # bracket replaces the dual's only if it is settled too
+                    lo2, hi2, ok2 = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best,
+                                                 lam_best, stop_at)
+                    code[p] = _bracket_decision(G, P, w, load, lo2, hi2, x_best, lam_best, mu, fmax, mode, eps, R, f,
+                                                r, u, lam_buf, forces[p], loss, lower, p)
+                    if ok2 or not ok:
+                        lo, hi, ok = lo2, hi2, ok2
             k_lo[p] = lo
             k_hi[p] = hi
             settled[p] = ok
