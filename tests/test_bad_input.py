@@ -156,10 +156,12 @@ def test_read_only_package_and_home_cache_kernels_in_a_temporary_folder(tmp_path
     folder = Path(os.environ["NUMBA_CACHE_DIR"])
     assert folder.parent.parent == tmp_path and folder.name == "0123456789abcdef" and folder.is_dir()
     assert note is not None and "read-only" in note and str(folder) in note
-    monkeypatch.setattr(numba_cache, "PACKAGE_DIR", REPO / "simgrasp")
+    writable = tmp_path / "pkg"  # not the repository's own package: ensure_numba_cache prunes other keys
+    writable.mkdir()
+    monkeypatch.setattr(numba_cache, "PACKAGE_DIR", writable)
     monkeypatch.delenv("NUMBA_CACHE_DIR")
     assert numba_cache.ensure_numba_cache() is None  # a writable package: no note, its own folder
-    assert Path(os.environ["NUMBA_CACHE_DIR"]) == REPO / "simgrasp" / "__pycache__" / "numba" / "0123456789abcdef"
+    assert Path(os.environ["NUMBA_CACHE_DIR"]) == writable / "__pycache__" / "numba" / "0123456789abcdef"
 
 
 def test_an_edited_source_gets_a_fresh_kernel_cache_and_the_old_one_goes(tmp_path, monkeypatch):
