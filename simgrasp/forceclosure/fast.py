@@ -2,7 +2,9 @@
 
 Each pair is decided in up to three stages.
 
-1. **The k* bracket** (`capacity.capacity_one`, a barrier method): k* ∈ [k_lo, k_hi], with a
+1. **The k* bracket** (`dual.dual_one`, a barrier method on the dual in 6 + sets variables; the
+   primal barrier `capacity.capacity_one` where that does not settle, where its certificate does
+   not carry at the load, for the "norm" limit and below DUAL_MIN_RTOL): k* ∈ [k_lo, k_hi], with a
    primal point of K holding k_lo·ŵ and a dual λ bounding k_hi. When the load multiple k lies
    outside the bracket, its certificates decide: k_lo > k gives feasible forces for k·ŵ (the k_lo
    point scaled by k/k_lo, balance restored and re-projected, residual < eps checked); k_hi < k
