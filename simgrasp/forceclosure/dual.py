@@ -352,9 +352,11 @@ def _newton_forces(G, rows, y, d, t, mu, cap, sets, ps, w_unit, f, wr, S, E):  #
 @nb.njit(cache=True)
 def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, lam_best, stop_at=-1.0):  # type: ignore[no-untyped-def]
     """(lower, upper, settled, steps) for one pair, G (6, 12V), force limit "normal" or "gripper";
-    `work` from `dual_work`. x_best (12V + 1,) ends as the certified primal point (f, s = lower) and
-    lam_best (6,) as the dual λ (λᵀŵ = 1) with σ_K(−Gᵀλ) = upper, as in `capacity.capacity_one`.
-    With stop_at ≥ 0 the method stops as soon as the bracket excludes stop_at."""
+    `work` from `dual_work`. x_best (12V + 1,) ends as the certified primal point (f, s), the
+    returned lower = min(s, upper), and lam_best (6,) as the dual λ (λᵀŵ = 1 up to rounding) with
+    σ_K(−Gᵀλ) = upper, as in `capacity.capacity_one`; a pair that holds nothing may leave ‖λ‖ large
+    (its dual's minimum at infinity). With stop_at ≥ 0 the method stops as soon as the bracket
+    excludes stop_at."""
     y, grad, d, yn, H, L, y1, y2, rows, P, sc, corr, wr, f, S, E, W, AW, gk, ak, tan = work
     n = G.shape[1]
     for j in range(n + 1):
