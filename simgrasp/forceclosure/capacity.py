@@ -174,8 +174,9 @@ def _hinv_apply(x, sets, ps, Dinv, u, beta, out):  # type: ignore[no-untyped-def
 
 
 @nb.njit(cache=True)
-def _cholesky6(S, L):  # type: ignore[no-untyped-def]
-    """The Cholesky factor L (6, 6, lower) of a symmetric positive definite S; False if S is not."""
+def _cholesky6(S, L, dinv):  # type: ignore[no-untyped-def]
+    """The Cholesky factor L (6, 6, lower) of the lower triangle of a symmetric S and the inverse of
+    its diagonal, dinv (6,); False if S is not positive definite. Fixed size, so the loops unroll."""
     for r in range(6):
         for c in range(r + 1):
             acc = S[r, c]
@@ -185,24 +186,25 @@ def _cholesky6(S, L):  # type: ignore[no-untyped-def]
                 if acc <= 0.0:
                     return False
                 L[r, r] = np.sqrt(acc)
+                dinv[r] = 1.0 / L[r, r]
             else:
-                L[r, c] = acc / L[c, c]
+                L[r, c] = acc * dinv[c]
     return True
 
 
 @nb.njit(cache=True, inline="always")
-def _cholesky_solve6(L, b, out):  # type: ignore[no-untyped-def]
-    """Solve L Lᵀ out = b (6,) with the factor from `_cholesky6`."""
+def _cholesky_solve6(L, dinv, b, out):  # type: ignore[no-untyped-def]
+    """Solve L Lᵀ out = b (6,) with the factor and inverse diagonal from `_cholesky6`; out may be b."""
     for r in range(6):
         acc = b[r]
         for k in range(r):
             acc -= L[r, k] * out[k]
-        out[r] = acc / L[r, r]
+        out[r] = acc * dinv[r]
     for r in range(5, -1, -1):
         acc = out[r]
         for k in range(r + 1, 6):
             acc -= L[k, r] * out[k]
-        out[r] = acc / L[r, r]
+        out[r] = acc * dinv[r]
 
 
 @nb.njit(cache=True)
@@ -230,14 +232,14 @@ def _kkt_residual(G, w_unit, x, nu, t, nv, mu, fmax, mode, g):  # type: ignore[n
 
 @nb.njit(cache=True)
 def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, u, beta, HG, Hg, col, out, S, L, b, Sb,
-                      Sw):  # type: ignore[no-untyped-def]
+                      Sw, dinv):  # type: ignore[no-untyped-def]
     """Infeasible-start Newton step for min −t s + ψ(f) s.t. G f + s ŵ = 0, by block elimination.
 
     KKT: H Δf + Gᵀν = −g,  ŵᵀν = t,  G Δf + ŵ Δs = −r. With S = G H⁻¹ Gᵀ and
     b = r − G H⁻¹ g: ν = S⁻¹(b + ŵ Δs), Δs = (t − ŵᵀS⁻¹b) / (ŵᵀS⁻¹ŵ), Δf = −H⁻¹(g + Gᵀν).
     S is formed point block by point block (H⁻¹ is block-diagonal plus a rank-one term per jaw), and
     Δf takes one more H⁻¹ product. Dinv, u, beta, HG (12V, 6), Hg, col, out (12V,), S, L (6, 6),
-    b, Sb, Sw (6,) are scratch.
+    b, Sb, Sw, dinv (6,) are scratch.
     """
     n = G.shape[1]
     sets, ps = force_sets(mode, 4 * nv)
@@ -272,7 +274,7 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
         for j in range(n):
             acc += G[a, j] * (x[j] - Hg[j])
         b[a] = acc
-    if not _cholesky6(S, L):
+    if not _cholesky6(S, L, dinv):
         # near the optimum a set's points can all but let go (one coupled jaw carries the load), and
         # their cone barriers make S singular in floating point: a ridge keeps the step defined (the
         # certificates do not depend on the step)
@@ -281,10 +283,10 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
             ridge = max(ridge, S[a, a])
         for a in range(6):
             S[a, a] += RIDGE * ridge
-        if not _cholesky6(S, L):
+        if not _cholesky6(S, L, dinv):
             return False
-    _cholesky_solve6(L, b, Sb)
-    _cholesky_solve6(L, w_unit, Sw)
+    _cholesky_solve6(L, dinv, b, Sb)
+    _cholesky_solve6(L, dinv, w_unit, Sw)
     wSb = 0.0
     wSw = 0.0
     for a in range(6):
@@ -312,7 +314,7 @@ def capacity_work(nv):  # type: ignore[no-untyped-def]
     return (np.empty(n + 1), np.empty(6), np.empty(6), np.empty(n), np.empty(n + 1), np.empty(n + 1), np.empty(6),
             np.empty((4 * nv, 3, 3)), np.empty(n), np.empty(4), np.empty((n, 6)), np.empty(n), np.empty(n),
             np.empty(n), np.empty((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6), np.empty(6), np.empty(n + 1),
-            np.empty(6))
+            np.empty(6), np.empty(6))
 
 
 @nb.njit(cache=True)
@@ -330,7 +332,7 @@ def capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best
     the last centred point and grows t by the square root of the last factor. Every t yields both
     bounds, so the path-following settings change the work, never the certificates.
     """
-    (x, nu, nu_new, g, dx, xn, nun, Dinv, u, beta, HG, Hg, col, out, S, L, b, Sb, Sw, x_c, nu_c) = work
+    (x, nu, nu_new, g, dx, xn, nun, Dinv, u, beta, HG, Hg, col, out, S, L, b, Sb, Sw, x_c, nu_c, dinv) = work
     n = G.shape[1]
     nv = n // 12
     for j in range(n + 1):
@@ -360,7 +362,7 @@ def capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best
             steps += 1
             res = _kkt_residual(G, w_unit, x, nu, t, nv, mu, fmax, mode, g)
             if not _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, u, beta, HG, Hg,
-                                     col, out, S, L, b, Sb, Sw):
+                                     col, out, S, L, b, Sb, Sw, dinv):
                 stalled = True
                 break
             alpha = 1.0

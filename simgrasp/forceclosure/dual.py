@@ -42,7 +42,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL
+from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6, _cholesky_solve6
 from simgrasp.forceclosure.kernels import NORM, force_sets, set_cap
 
 T_GROWTH = 50.0  # the barrier parameter's largest factor per centring
@@ -146,46 +146,6 @@ def _upper(rows, lam, cap, sets, ps, S):  # type: ignore[no-untyped-def]
     return total
 
 
-@nb.njit(cache=True)
-def _cholesky6(S, L, dinv):  # type: ignore[no-untyped-def]
-    """The Cholesky factor L of the lower triangle of S (6, 6) and the inverse of its diagonal;
-    False if S is not positive definite. Fixed size, so the loops unroll."""
-    for r in range(6):
-        for c in range(r + 1):
-            acc = S[r, c]
-            for k in range(c):
-                acc -= L[r, k] * L[c, k]
-            if r == c:
-                if acc <= 0.0:
-                    return False
-                L[r, r] = np.sqrt(acc)
-                dinv[r] = 1.0 / L[r, r]
-            else:
-                L[r, c] = acc * dinv[c]
-    return True
-
-
-@nb.njit(cache=True)
-def _solve6x2(L, dinv, x1, x2):  # type: ignore[no-untyped-def]
-    """In place, L Lᵀ x = b for two right-hand sides x1, x2 (6,), with the factor of `_cholesky6`."""
-    for r in range(6):
-        acc1 = x1[r]
-        acc2 = x2[r]
-        for k in range(r):
-            acc1 -= L[r, k] * x1[k]
-            acc2 -= L[r, k] * x2[k]
-        x1[r] = acc1 * dinv[r]
-        x2[r] = acc2 * dinv[r]
-    for r in range(5, -1, -1):
-        acc1 = x1[r]
-        acc2 = x2[r]
-        for k in range(r + 1, 6):
-            acc1 -= L[k, r] * x1[k]
-            acc2 -= L[k, r] * x2[k]
-        x1[r] = acc1 * dinv[r]
-        x2[r] = acc2 * dinv[r]
-
-
 @nb.njit(cache=True, fastmath={"reassoc", "contract", "nsz"})
 def _newton(rows, P, y, t, cap, sets, ps, w_unit, grad, H, L, d, y1, y2, rhs, sc, corr, S, W, AW, gk, ak, tan):  # type: ignore[no-untyped-def]
     """The Newton direction d (6 + sets,) of t·Σ cap m_j − Σ log(sᵀJs) − Σ log m_j at y on
@@ -262,8 +222,9 @@ def _newton(rows, P, y, t, cap, sets, ps, w_unit, grad, H, L, d, y1, y2, rhs, sc
     for a in range(6):
         y1[a] = rhs[a] * y2[a]
         d[a] = w_unit[a] * y2[a]
-    _solve6x2(L, corr, y1, d)  # y1 = S⁻¹r, d = S⁻¹ŵ in the scaled variables
-    _solve6x2(L, corr, tan, rhs)  # tan = S⁻¹ B D⁻¹ c_m (rhs: spare)
+    _cholesky_solve6(L, corr, y1, y1)  # y1 = S⁻¹r, d = S⁻¹ŵ, tan = S⁻¹ B D⁻¹ c_m in the scaled variables
+    _cholesky_solve6(L, corr, d, d)
+    _cholesky_solve6(L, corr, tan, tan)
     wy1 = 0.0
     wy2 = 0.0
     wt = 0.0
