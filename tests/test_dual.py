@@ -1,4 +1,4 @@
-"""The dual barrier for k* (`forceclosure.dual`): hand-derived capacities, its certificates, the
+"""The dual interior-point method for k* (`forceclosure.dual`): hand-derived capacities, its certificates, the
 Clarabel reference, and invariance under a rigid transform."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from simgrasp.config import ForceClosureConfig
-from simgrasp.forceclosure.dual import dual_one, dual_work
+from simgrasp.forceclosure.dual import _max_step, _scaling, dual_one, dual_work
 from simgrasp.forceclosure.fast import solve_fast
 from simgrasp.forceclosure.kernels import GRIPPER, NORMAL, patch_grasp_map, support
 from simgrasp.forceclosure.problem import FCStatus, make_problem
@@ -233,3 +233,66 @@ def test_a_load_a_hair_from_k_star_is_decided_without_crashing():
         for quality in (False, True):
             result = solve_fast(one(k), quality=quality)
             assert result.undecided == 1 or result.passed[0] == (k < k_ref)
+
+
+def interior_points(count: int, rng: np.random.Generator) -> np.ndarray:
+    """(3, count) random points strictly inside Q³ = {x₀ ≥ ‖(x₁, x₂)‖}, some near its boundary."""
+    tail = rng.normal(size=(2, count)) * rng.uniform(0.01, 10.0, count)
+    return np.vstack([np.linalg.norm(tail, axis=0) * (1.0 + rng.uniform(1e-4, 2.0, count)), tail])
+
+
+def symmetric(packed: np.ndarray, k: int) -> np.ndarray:
+    """The 3 × 3 symmetric matrix of point k from its packed entries 00, 11, 22, 01, 02, 12 (6, K)."""
+    e = packed[:, k]
+    return np.array([[e[0], e[3], e[4]], [e[3], e[1], e[5]], [e[4], e[5], e[2]]])
+
+
+def test_the_nesterov_todd_scaling_maps_s_and_z_to_one_point():
+    """W z = W⁻¹ s = Λ for every cone pair (the defining property of the NT scaling), W⁻¹ is W's
+    inverse, Q = W⁻², W is symmetric positive definite, and the sets' bounds scale by √(m/z)."""
+    rng = np.random.default_rng(3)
+    npts, sets = 16, 2
+    S, Z = interior_points(npts, rng), interior_points(npts, rng)
+    y = np.concatenate([np.zeros(6), [0.7, 3.0], np.zeros(2)])
+    zm = np.array([2.0, 0.01, 0.0, 0.0])
+    W, Wi, Q, Lam, lin = (np.empty((6, npts)), np.empty((6, npts)), np.empty((6, npts)), np.empty((3, npts)),
+                          np.empty((4, 4)))
+    _scaling(S, Z, y, zm, sets, npts, W, Wi, Q, Lam, lin)
+    for k in range(npts):
+        Wk, Wik = symmetric(W, k), symmetric(Wi, k)
+        np.testing.assert_allclose(Wk @ Z[:, k], Lam[:, k], rtol=1e-9, atol=1e-12 * np.abs(Lam[:, k]).max())
+        np.testing.assert_allclose(Wik @ S[:, k], Lam[:, k], rtol=1e-9, atol=1e-12 * np.abs(Lam[:, k]).max())
+        np.testing.assert_allclose(Wk @ Wik, np.eye(3), atol=1e-9)
+        np.testing.assert_allclose(symmetric(Q, k), Wik @ Wik, rtol=1e-9, atol=1e-12 * np.abs(Wik).max() ** 2)
+        assert np.linalg.eigvalsh(Wk).min() > 0
+    np.testing.assert_allclose(lin[0, :sets], np.sqrt(y[6:8] / zm[:sets]))
+    np.testing.assert_allclose(lin[3, :sets], np.sqrt(y[6:8] * zm[:sets]))
+
+
+def test_the_step_to_the_cone_boundary_lands_on_it():
+    """_max_step: from x inside Q³ along d, x + α d lies on the boundary (x₀ = ‖(x₁, x₂)‖) and
+    x + 0.999 α d inside; a direction inside the cone never leaves it (α ≈ 1e300); the sets'
+    bounds stop at zero."""
+    rng = np.random.default_rng(4)
+    npts = 200
+    X = interior_points(npts, rng)
+    D = rng.normal(size=(3, npts)) * rng.uniform(0.01, 10.0, npts)
+    inside = interior_points(npts, rng)  # a direction in Q never reaches the boundary
+    zero_y, zero_z = np.concatenate([np.zeros(6), np.ones(4)]), np.ones(4)
+    no_set = np.zeros(10)
+    for k in range(npts):
+        x, d = X[:, k:k + 1].copy(), D[:, k:k + 1].copy()
+        alpha = _max_step(x, d, inside[:, k:k + 1].copy(), inside[:, k:k + 1].copy(), zero_y, no_set, zero_z,
+                          np.zeros(4), 0, 1)
+        if alpha < 1e299:
+            edge = x[:, 0] + alpha * d[:, 0]
+            assert edge[0] >= 0 and abs(edge[0] - np.linalg.norm(edge[1:])) <= 1e-8 * np.linalg.norm(edge)
+            near = x[:, 0] + 0.999 * alpha * d[:, 0]
+            assert near[0] > np.linalg.norm(near[1:])
+        else:
+            assert d[0, 0] >= np.linalg.norm(d[1:, 0]) - 1e-12
+        assert _max_step(x, inside[:, k:k + 1].copy(), x, inside[:, k:k + 1].copy(), zero_y, no_set, zero_z,
+                         np.zeros(4), 0, 1) > 1e299
+    dy = np.concatenate([np.zeros(6), [-0.5, 0.0, 0.0, 0.0]])
+    assert _max_step(X[:, :1].copy(), X[:, :1].copy(), X[:, :1].copy(), X[:, :1].copy(), zero_y, dy, zero_z,
+                     np.zeros(4), 1, 1) == pytest.approx(2.0)

@@ -1,5 +1,6 @@
-"""k*, the largest multiple of the object's weight a pair holds, from its dual: a barrier method in
-the six multipliers and one bound per force set, with the primal barrier's certificates (`capacity`).
+"""k*, the largest multiple of the object's weight a pair holds, from its dual: a primal-dual
+interior-point method (Mehrotra's predictor-corrector, Nesterov-Todd scaling) in the six multipliers
+and one bound per force set, with the primal barrier's certificates (`capacity`).
 
 By weak duality, for every λ (6,) with ŵᵀλ = 1 and every (f, s) with G f + s ŵ = 0, f ∈ K:
 s = −λᵀG f ≤ σ_K(−Gᵀλ), so
@@ -7,34 +8,36 @@ s = −λᵀG f ≤ σ_K(−Gᵀλ), so
     k* = min_{ŵᵀλ = 1} σ_K(−Gᵀλ) = min Σ_j cap·m_j   s.t.  m_j ≥ 0,  m_j ≥ μ‖c_t,v‖ + c_n,v  (v ∈ j),
 
 with c_v = −G_vᵀλ (3,) in point v's contact frame, over the force sets j (`kernels.force_sets`;
-cap = `kernels.set_cap`; the "normal" and "gripper" limits). In second-order-cone form each point's
-constraint is s_v = (m_j − c_n,v, μ c_t,v) ∈ Q³, linear in y = (λ, m) (6 + sets,). The barrier
-method minimises t·Σ_j cap·m_j − Σ_v log(s_vᵀJ s_v) − Σ_j log m_j (J = diag(1, −1, −1)) on
-ŵᵀλ = 1 from the strictly feasible start λ = ŵ/‖ŵ‖², by Newton steps with backtracking. After
-each centring t grows by up to T_GROWTH (less when the bracket is within that of its tolerance),
-and the point moves by its full Newton step and then along the central path's tangent to the new
-t (halved until inside). A Newton step sums each point's cone Hessian into the 6 × 6 λ block
-(point-last arrays, so the sums over a pair's points vectorise), eliminates the bounds m (their
-block is diagonal: the sets do not couple), and solves the equilibrated 6 × 6 Schur complement
-for −∇, ŵ and the tangent with one Cholesky factor — against the primal method's 12V + 1
-variables.
+cap = `kernels.set_cap`; the "normal" and "gripper" limits). In conic form the variables are
+y = (λ, m) (6 + sets,), the slacks s = M y: per point s_v = (m_j − c_n,v, μ c_t,v) ∈ Q³ and per
+set s_j = m_j ≥ 0, with ŵᵀλ = 1. Its conic dual has one z_v ∈ Q³ per point and z_j ≥ 0 per set,
+Mᵀz = c + ν (ŵ, 0): the λ rows say G f = ν ŵ for the forces f_v = (−μ z_v1, −μ z_v2, z_v0), each
+in its friction cone, and the m rows Σ_v f_n,v + z_j = cap, so the dual is the primal k* problem,
+held load −ν.
 
-The primal point is that of the centred point's Newton step (the barrier's linearised gradient):
-z_v = −(∇ψ_v(s_v) + ∇²ψ_v(s_v)·Δs_v)/t ∈ Q³ and the force f_v = (−μ z_v1, −μ z_v2, z_v0) in its
-friction cone; the Newton system's λ rows make G f + s ŵ = 0 up to rounding, its m rows each set's
-normal forces Σ_v f_n,v = cap − (1 − Δm_j/m_j)/(t m_j) < cap. Certified bounds, as in `capacity`:
+Each iteration scales every cone pair (s, z) by its Nesterov-Todd point, sums M_vᵀ W_v⁻² M_v into
+the 6 × 6 λ block, eliminates the bounds m (their block is diagonal: the sets do not couple),
+factors the equilibrated 6 × 6 Schur complement once, and solves it twice: the affine (predictor)
+direction, then the combined one with Mehrotra's centring σ = ρ³ and second-order correction
+(CVXOPT's `coneqp` equations, here with 6 + sets unknowns instead of the primal's 12V + 1). The
+step goes STEP_FRACTION of the way to the cones' boundary, at most 1. The start is strictly
+feasible in (λ, m) (λ = ŵ/‖ŵ‖², each bound above its set's largest point value) and keeps ŵᵀλ = 1
+and s = M y exactly; z starts at pure normal forces that fill each cap, so only the force balance
+starts unequal, and each step reduces its residual by the factor 1 − α. About five iterations
+settle a pair to 1e-3.
+
+Certified bounds, as in `capacity`:
 
 - upper: σ_K(−Gᵀλ) at λ/ŵᵀλ (exact, closed-form) — weak duality;
-- lower: s = −ŵᵀG f/‖ŵ‖² for that f (a point over its cone, or a set over its cap, by at most
-  SNAP, from rounding, is put back onto it), kept only when ‖λ‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s
-  for the best λ so far: for any λ on ŵᵀλ = 1, s ≤ σ_K(−Gᵀλ) + ‖λ‖·‖G f + s ŵ‖ (weak duality with
-  the residual), so s cannot pass the upper end by more than that share. (The residual grows like
-  t², so the method does not settle tolerances below about 1e-5: the primal method takes those.)
-  The returned lower end is clamped to the upper one.
+- lower: s = −ŵᵀG f/‖ŵ‖² for the forces of z (each in its cone; a set over its cap by rounding is
+  scaled into it), kept only when ‖λ‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s for the best λ so far: for
+  any λ on ŵᵀλ = 1, s ≤ σ_K(−Gᵀλ) + ‖λ‖·‖G f + s ŵ‖ (weak duality with the residual), so s
+  cannot pass the upper end by more than that share. The returned lower end is clamped to the
+  upper one.
 
-A pair this does not settle (a singular Newton system, the step budget, a tolerance below what
-double precision resolves) is left to the primal barrier (`capacity.capacity_one`); the
-certificates do not depend on the path, only the work does.
+A pair this does not settle (a singular Schur complement, a stalled step, the iteration budget) is
+left to the primal barrier (`capacity.capacity_one`); the certificates do not depend on the path,
+only the work does.
 """
 
 from __future__ import annotations
@@ -45,42 +48,40 @@ import numpy as np
 from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6, _cholesky_solve6
 from simgrasp.forceclosure.kernels import NORM, force_sets, set_cap
 
-T_GROWTH = 50.0  # the barrier parameter's largest factor per centring
-T_START = 100.0  # the first t, in units of (points + sets)/φ(λ₀): a barrier gap of 1/100 of the start's bound
-CENTRED = 0.5  # centring ends once the Newton decrement² / 2 is under this (δ < 1: the full step stays inside)
+STEP_FRACTION = 0.99  # of the step to the cones' boundary
+MIN_STEP = 1e-10  # a shorter step is a stall: the pair goes to the primal method
 MAX_SETS = 4  # the force sets a pair has at most (four jaws)
-NY = 6 + MAX_SETS  # Newton variables at most: λ and one bound per set
-SNAP = 1e-9  # a force over its cone or cap by at most this fraction (rounding) is put back onto it
+NY = 6 + MAX_SETS  # unknowns at most: λ and one bound per set
+FAST = {"reassoc", "contract", "nsz", "arcp"}  # reassociated (vectorised) sums; the certificates are computed without
 
 
 @nb.njit(cache=True)
 def dual_work(nv):  # type: ignore[no-untyped-def]
-    """The scratch arrays `dual_one` needs for V = nv points per jaw (per-point arrays point-last,
-    so that the loops over a pair's points are contiguous and vectorise)."""
+    """The scratch arrays `dual_one` needs for V = nv points per jaw. Per-point arrays are
+    point-last, (rows, 4V), so the loops over a pair's points are contiguous and vectorise:
+    rows (3, 6, 4V), the slacks S and forces Z (3, 4V), the scalings W, W⁻¹ and W⁻² (6, 4V: the
+    entries 00, 11, 22, 01, 02, 12 of each symmetric 3 × 3), the scaled points Λ (3, 4V),
+    W⁻² rows (3, 6, 4V), the right-hand sides E and the directions ΔS, ΔZ (3, 4V); per set
+    (MAX_SETS,) or y-sized (NY,) vectors, and 6 × 6 matrices for the Schur complement."""
     npts = 4 * nv
-    return (np.empty(NY), np.empty(NY), np.empty(NY), np.empty(NY), np.empty((NY, NY)), np.zeros((NY, NY)),
-            np.empty(NY), np.empty(NY), np.empty((3, 6, npts)), np.empty((21, npts)), np.empty(NY), np.empty(NY),
-            np.empty(6), np.empty(12 * nv), np.empty((3, npts)), np.empty((3, npts)), np.empty((6, npts)),
-            np.empty((6, npts)), np.empty(npts), np.empty(npts), np.empty(NY))
+    return (np.empty(NY), np.empty(MAX_SETS), np.empty((3, 6, npts)), np.empty((3, npts)), np.empty((3, npts)),
+            np.empty((6, npts)), np.empty((6, npts)), np.empty((6, npts)), np.empty((3, npts)),
+            np.empty((3, 6, npts)), np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty((6, MAX_SETS)),
+            np.empty(MAX_SETS), np.empty((4, MAX_SETS)), np.empty(NY), np.empty((3, npts)), np.empty(MAX_SETS),
+            np.empty((3, npts)), np.empty((3, npts)), np.empty(NY), np.empty(MAX_SETS), np.empty(NY), np.empty(6),
+            np.empty(6), np.empty(12 * nv), np.empty(6), np.empty(6))
 
 
 @nb.njit(cache=True)
-def _rows(G, mu, npts, rows, P):  # type: ignore[no-untyped-def]
+def _rows(G, mu, npts, rows):  # type: ignore[no-untyped-def]
     """The λ-parts of each point's slack rows, rows (3, 6, 4V): rows[:, :, v] = (G_n, −μ G_t1, −μ G_t2)
-    of point v, and P (21, 4V): the lower triangle of r0 r0ᵀ − r1 r1ᵀ − r2 r2ᵀ per point (the λλ
-    block of −J's pull-back)."""
+    of point v, so that s_v = rows_vᵀλ + m_j e₀."""
     for k in range(npts):
         o = 3 * k
         for a in range(6):
             rows[0, a, k] = G[a, o + 2]
             rows[1, a, k] = -mu * G[a, o]
             rows[2, a, k] = -mu * G[a, o + 1]
-    q = 0
-    for a in range(6):
-        for b in range(a + 1):
-            for k in range(npts):
-                P[q, k] = rows[0, a, k] * rows[0, b, k] - rows[1, a, k] * rows[1, b, k] - rows[2, a, k] * rows[2, b, k]
-            q += 1
 
 
 @nb.njit(cache=True)
@@ -102,34 +103,6 @@ def _slacks(rows, y, sets, ps, S, with_m):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def _barrier(rows, y, t, cap, sets, ps, S):  # type: ignore[no-untyped-def]
-    """t·Σ cap·m_j − Σ log(sᵀJs) − Σ log m_j at y, or inf outside the cones (one log per set);
-    S (3, 4V) is scratch."""
-    for j in range(sets):
-        if y[6 + j] <= 0.0:
-            return np.inf
-    _slacks(rows, y, sets, ps, S, True)
-    val = 0.0
-    for j in range(sets):
-        m = y[6 + j]
-        prod = m
-        for v in range(ps):
-            k = j * ps + v
-            q = S[0, k] * S[0, k] - S[1, k] * S[1, k] - S[2, k] * S[2, k]
-            if S[0, k] <= 0.0 or q <= 0.0:
-                return np.inf
-            prod *= q
-        if not (1e-290 < prod < 1e290):  # the product could under- or overflow: the logs one by one
-            val += t * cap * m - np.log(m)
-            for v in range(ps):
-                k = j * ps + v
-                val -= np.log(S[0, k] * S[0, k] - S[1, k] * S[1, k] - S[2, k] * S[2, k])
-        else:
-            val += t * cap * m - np.log(prod)
-    return val
-
-
-@nb.njit(cache=True)
 def _upper(rows, lam, cap, sets, ps, S):  # type: ignore[no-untyped-def]
     """σ_K(−Gᵀλ) = Σ_j cap·max(0, max_v μ‖c_t,v‖ + c_n,v), with c_n = −r0·λ and μ c_t = (r1·λ, r2·λ);
     S (3, 4V) is scratch."""
@@ -146,179 +119,334 @@ def _upper(rows, lam, cap, sets, ps, S):  # type: ignore[no-untyped-def]
     return total
 
 
-@nb.njit(cache=True, fastmath={"reassoc", "contract", "nsz"})
-def _newton(rows, P, y, t, cap, sets, ps, w_unit, grad, H, L, d, y1, y2, rhs, sc, corr, S, W, AW, gk, ak, tan):  # type: ignore[no-untyped-def]
-    """The Newton direction d (6 + sets,) of t·Σ cap m_j − Σ log(sᵀJs) − Σ log m_j at y on
-    ŵᵀλ = 1, and in tan the central path's tangent dy/dt there; returns the decrement² −∇ᵀd, or −1
-    when the Hessian is singular. grad is left at y; H, L, y1, y2, rhs, sc, corr, S (3, 4V),
-    W, AW (6, 4V), gk, ak (4V,) are scratch. The sums over a pair's points are reassociated
-    (vectorised); each is still the same for the same input."""
+@nb.njit(cache=True, inline="always")
+def _residual(rows, S, Z, y, zm, nu, w_unit, cap, sets, ps, rd):  # type: ignore[no-untyped-def]
+    """rd (NY,) = Mᵀz − c − ν(ŵ, 0): the forces' balance G f − νŵ (6) and each set's
+    Σ f_n + z_j − cap; returns the duality measure sᵀz / (points + sets)."""
     npts = sets * ps
-    _slacks(rows, y, sets, ps, S, True)
-    # −log(sᵀJs): ∇_s = −2Js/q, ∇²_s = 4 Js sᵀJ/q² − 2J/q with Js = (s0, −s1, −s2)
-    for k in range(npts):
-        q = S[0, k] * S[0, k] - S[1, k] * S[1, k] - S[2, k] * S[2, k]
-        gk[k] = -2.0 / q
-        ak[k] = 4.0 / (q * q)
-    for a in range(6):
-        for k in range(npts):
-            wk = S[0, k] * rows[0, a, k] - S[1, k] * rows[1, a, k] - S[2, k] * rows[2, a, k]
-            W[a, k] = wk
-            AW[a, k] = ak[k] * wk
     for a in range(6):
         acc = 0.0
         for k in range(npts):
-            acc += gk[k] * W[a, k]
-        grad[a] = acc
-    q = 0
+            acc += rows[0, a, k] * Z[0, k] + rows[1, a, k] * Z[1, k] + rows[2, a, k] * Z[2, k]
+        rd[a] = acc - w_unit[a] * nu
+    gap = 0.0
+    for j in range(sets):
+        acc = 0.0
+        for k in range(j * ps, (j + 1) * ps):
+            acc += Z[0, k]
+        rd[6 + j] = acc + zm[j] - cap
+        gap += y[6 + j] * zm[j]
+    for k in range(npts):
+        gap += S[0, k] * Z[0, k] + S[1, k] * Z[1, k] + S[2, k] * Z[2, k]
+    return gap / (npts + sets)
+
+
+@nb.njit(cache=True, inline="always")
+def _scaling(S, Z, y, zm, sets, npts, W, Wi, Q, Lam, lin):  # type: ignore[no-untyped-def]
+    """The Nesterov-Todd scaling of every cone pair: for points, W = η(2 v vᵀ − J) (6, 4V) with
+    v = w̄^½, w̄ = (s̄ + J z̄)/(2γ) the normalised scaling point, η = (sᵀJs / zᵀJz)^¼, so that
+    W z = W⁻¹ s = Λ; W⁻¹ = (2 Jv vᵀJ − J)/η, Q = W⁻²; for the sets' bounds (lin (4, sets): W, W⁻¹,
+    W⁻² and Λ) the scalar √(m/z_j)."""
+    for k in range(npts):
+        s0 = S[0, k]
+        s1 = S[1, k]
+        s2 = S[2, k]
+        z0 = Z[0, k]
+        z1 = Z[1, k]
+        z2 = Z[2, k]
+        ns = np.sqrt(s0 * s0 - s1 * s1 - s2 * s2)
+        nz = np.sqrt(z0 * z0 - z1 * z1 - z2 * z2)
+        g2 = 2.0 * np.sqrt(0.5 * (1.0 + (s0 * z0 + s1 * z1 + s2 * z2) / (ns * nz)))
+        b0 = (s0 / ns + z0 / nz) / g2
+        b1 = (s1 / ns - z1 / nz) / g2
+        b2 = (s2 / ns - z2 / nz) / g2
+        vn = 1.0 / np.sqrt(2.0 * (b0 + 1.0))  # v = (w̄ + e)/√(2(w̄₀ + 1)) = w̄^½
+        v0 = (b0 + 1.0) * vn
+        v1 = b1 * vn
+        v2 = b2 * vn
+        eta = np.sqrt(ns / nz)
+        w00 = eta * (2.0 * v0 * v0 - 1.0)
+        w11 = eta * (2.0 * v1 * v1 + 1.0)
+        w22 = eta * (2.0 * v2 * v2 + 1.0)
+        w01 = eta * 2.0 * v0 * v1
+        w02 = eta * 2.0 * v0 * v2
+        w12 = eta * 2.0 * v1 * v2
+        W[0, k] = w00
+        W[1, k] = w11
+        W[2, k] = w22
+        W[3, k] = w01
+        W[4, k] = w02
+        W[5, k] = w12
+        ie = 1.0 / eta
+        i00 = (2.0 * v0 * v0 - 1.0) * ie
+        i11 = (2.0 * v1 * v1 + 1.0) * ie
+        i22 = (2.0 * v2 * v2 + 1.0) * ie
+        i01 = -2.0 * v0 * v1 * ie
+        i02 = -2.0 * v0 * v2 * ie
+        i12 = 2.0 * v1 * v2 * ie
+        Wi[0, k] = i00
+        Wi[1, k] = i11
+        Wi[2, k] = i22
+        Wi[3, k] = i01
+        Wi[4, k] = i02
+        Wi[5, k] = i12
+        Q[0, k] = i00 * i00 + i01 * i01 + i02 * i02
+        Q[1, k] = i01 * i01 + i11 * i11 + i12 * i12
+        Q[2, k] = i02 * i02 + i12 * i12 + i22 * i22
+        Q[3, k] = i00 * i01 + i01 * i11 + i02 * i12
+        Q[4, k] = i00 * i02 + i01 * i12 + i02 * i22
+        Q[5, k] = i01 * i02 + i11 * i12 + i12 * i22
+        Lam[0, k] = w00 * z0 + w01 * z1 + w02 * z2
+        Lam[1, k] = w01 * z0 + w11 * z1 + w12 * z2
+        Lam[2, k] = w02 * z0 + w12 * z1 + w22 * z2
+    for j in range(sets):
+        m = y[6 + j]
+        lin[0, j] = np.sqrt(m / zm[j])
+        lin[1, j] = 1.0 / lin[0, j]
+        lin[2, j] = zm[j] / m
+        lin[3, j] = np.sqrt(m * zm[j])
+
+
+@nb.njit(cache=True, inline="always")
+def _factor(rows, Q, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit):  # type: ignore[no-untyped-def]
+    """Sum Mᵀ W⁻² M: its λλ block into H (6, 6), the λ-m columns into B (6, sets) and the diagonal
+    m block into D (sets,); factor the equilibrated Schur complement H − B D⁻¹ Bᵀ (L, dinv, with
+    the equilibration in `scale`) and leave its solve with ŵ in wsol; returns ŵᵀ wsol, or −1 when
+    the complement is singular."""
+    npts = sets * ps
+    for a in range(6):
+        for k in range(npts):
+            r0 = rows[0, a, k]
+            r1 = rows[1, a, k]
+            r2 = rows[2, a, k]
+            QR[0, a, k] = Q[0, k] * r0 + Q[3, k] * r1 + Q[4, k] * r2
+            QR[1, a, k] = Q[3, k] * r0 + Q[1, k] * r1 + Q[5, k] * r2
+            QR[2, a, k] = Q[4, k] * r0 + Q[5, k] * r1 + Q[2, k] * r2
     for a in range(6):
         for b in range(a + 1):
             acc = 0.0
             for k in range(npts):
-                acc += AW[a, k] * W[b, k] + gk[k] * P[q, k]
+                acc += rows[0, a, k] * QR[0, b, k] + rows[1, a, k] * QR[1, b, k] + rows[2, a, k] * QR[2, b, k]
             H[a, b] = acc
-            q += 1
-    # the m_j rows (∂s_v/∂m_j = e_0 for the set's points; the sets do not couple, so H_mm is
-    # diagonal): m is eliminated, leaving the 6 × 6 Schur complement A − B D⁻¹ Bᵀ for λ
-    for a in range(6):
-        rhs[a] = -grad[a]
     for j in range(sets):
-        mj = y[6 + j]
-        lo = j * ps
-        gm = t * cap - 1.0 / mj
-        hmm = 1.0 / (mj * mj)
-        for k in range(lo, lo + ps):
-            gm += gk[k] * S[0, k]
-            hmm += ak[k] * S[0, k] * S[0, k] + gk[k]
-        grad[6 + j] = gm
-        sc[6 + j] = hmm
+        dd = lin[2, j]
+        for k in range(j * ps, (j + 1) * ps):
+            dd += Q[0, k]
+        D[j] = dd
         for b in range(6):
             acc = 0.0
-            for k in range(lo, lo + ps):
-                acc += AW[b, k] * S[0, k] + gk[k] * rows[0, b, k]
-            L[6 + j, b] = acc  # B's column j, kept in the spare rows of L
-        for a in range(6):
-            ba = L[6 + j, a] / hmm
-            rhs[a] += ba * gm
-            for b in range(a + 1):
-                H[a, b] -= ba * L[6 + j, b]
-    # equilibrate (the slacks of the points that carry the load shrink like 1/t, so the scale of
-    # the system spans many decades), factor, and solve for the reduced −∇ and ŵ together
-    for a in range(6):
-        y2[a] = 1.0 / np.sqrt(H[a, a]) if H[a, a] > 0.0 else 1.0
+            for k in range(j * ps, (j + 1) * ps):
+                acc += QR[0, b, k]
+            B[b, j] = acc
     for a in range(6):
         for b in range(a + 1):
-            H[a, b] *= y2[a] * y2[b]
-    if not _cholesky6(H, L, corr):
+            acc = H[a, b]
+            for j in range(sets):
+                acc -= B[a, j] * B[b, j] / D[j]
+            H[a, b] = acc
+    for a in range(6):  # equilibrate: the scales of the load-carrying points span many decades
+        scale[a] = 1.0 / np.sqrt(H[a, a]) if H[a, a] > 0.0 else 1.0
+    for a in range(6):
+        for b in range(a + 1):
+            H[a, b] *= scale[a] * scale[b]
+    if not _cholesky6(H, L, dinv):  # rank(G) < 6: λ has a direction no point sees, a tiny ridge fixes it
         for a in range(6):
             H[a, a] += 1e-12
-        if not _cholesky6(H, L, corr):
+        if not _cholesky6(H, L, dinv):
             return -1.0
-    for a in range(6):  # the tangent's reduced right-hand side: B D⁻¹ c_m (c = ∇ Σ cap m_j)
-        acc = 0.0
+    for a in range(6):
+        wsol[a] = w_unit[a] * scale[a]
+    _cholesky_solve6(L, dinv, wsol, wsol)
+    wx = 0.0
+    for a in range(6):
+        wsol[a] *= scale[a]
+        wx += w_unit[a] * wsol[a]
+    return wx
+
+
+@nb.njit(cache=True, inline="always")
+def _direction(rows, rd, E, Em, Q, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm):  # type: ignore[no-untyped-def]
+    """The step for the scaled complementarity right-hand side, given as E = W⁻¹ d̃ (3, 4V) and
+    Em (sets,): solves Mᵀ W⁻² M Δy + (ŵ, 0) Δν = rd + Mᵀ E, ŵᵀΔλ = 0 (g (NY,) scratch), and
+    fills Δy = (Δλ, Δm) (NY,), ΔS = M Δy and ΔZ = E − W⁻² ΔS (3, 4V), ΔZm (sets,); returns Δν."""
+    npts = sets * ps
+    for a in range(6):
+        acc = rd[a]
+        for k in range(npts):
+            acc += rows[0, a, k] * E[0, k] + rows[1, a, k] * E[1, k] + rows[2, a, k] * E[2, k]
+        g[a] = acc
+    for j in range(sets):
+        acc = rd[6 + j] + Em[j]
+        for k in range(j * ps, (j + 1) * ps):
+            acc += E[0, k]
+        g[6 + j] = acc
+    for a in range(6):
+        acc = g[a]
         for j in range(sets):
-            acc += L[6 + j, a] * cap / sc[6 + j]
-        tan[a] = acc * y2[a]
+            acc -= B[a, j] * g[6 + j] / D[j]
+        dy[a] = acc * scale[a]
+    _cholesky_solve6(L, dinv, dy, dy)
+    wd = 0.0
     for a in range(6):
-        y1[a] = rhs[a] * y2[a]
-        d[a] = w_unit[a] * y2[a]
-    _cholesky_solve6(L, corr, y1, y1)  # y1 = S⁻¹r, d = S⁻¹ŵ, tan = S⁻¹ B D⁻¹ c_m in the scaled variables
-    _cholesky_solve6(L, corr, d, d)
-    _cholesky_solve6(L, corr, tan, tan)
-    wy1 = 0.0
-    wy2 = 0.0
-    wt = 0.0
+        dy[a] *= scale[a]
+        wd += w_unit[a] * dy[a]
+    dnu = wd / wx
     for a in range(6):
-        y1[a] *= y2[a]
-        d[a] *= y2[a]
-        tan[a] *= y2[a]
-        wy1 += w_unit[a] * y1[a]
-        wy2 += w_unit[a] * d[a]
-        wt += w_unit[a] * tan[a]
-    dec2 = 0.0
-    for a in range(6):
-        tan[a] -= d[a] * wt / wy2
-        d[a] = y1[a] - d[a] * wy1 / wy2
-        dec2 -= grad[a] * d[a]
-    for j in range(sets):  # back-substitution: d_m = D⁻¹(−∇_m − Bᵀ d_λ), and the tangent's
-        acc = -grad[6 + j]
-        acc_t = -cap
+        dy[a] -= dnu * wsol[a]
+    for j in range(sets):
+        acc = g[6 + j]
         for b in range(6):
-            acc -= L[6 + j, b] * d[b]
-            acc_t -= L[6 + j, b] * tan[b]
-        d[6 + j] = acc / sc[6 + j]
-        tan[6 + j] = acc_t / sc[6 + j]
-        dec2 -= grad[6 + j] * d[6 + j]
-    return max(dec2, 0.0)
+            acc -= B[b, j] * dy[b]
+        dy[6 + j] = acc / D[j]
+        dZm[j] = Em[j] - lin[2, j] * dy[6 + j]
+    for c in range(3):
+        for k in range(npts):
+            dS[c, k] = 0.0
+    for a in range(6):
+        da = dy[a]
+        for c in range(3):
+            for k in range(npts):
+                dS[c, k] += rows[c, a, k] * da
+    for j in range(sets):
+        for k in range(j * ps, (j + 1) * ps):
+            dS[0, k] += dy[6 + j]
+    for k in range(npts):
+        d0 = dS[0, k]
+        d1 = dS[1, k]
+        d2 = dS[2, k]
+        dZ[0, k] = E[0, k] - (Q[0, k] * d0 + Q[3, k] * d1 + Q[4, k] * d2)
+        dZ[1, k] = E[1, k] - (Q[3, k] * d0 + Q[1, k] * d1 + Q[5, k] * d2)
+        dZ[2, k] = E[2, k] - (Q[4, k] * d0 + Q[5, k] * d1 + Q[2, k] * d2)
+    return dnu
+
+
+@nb.njit(cache=True, inline="always")
+def _cone_inverse_step(X, dX, npts):  # type: ignore[no-untyped-def]
+    """max(0, max_k 1/α_k) over the points' cones: α_k the step from X[:, k] along dX[:, k] to its
+    cone's boundary (`_max_step`)."""
+    inv = 0.0
+    for k in range(npts):
+        x0 = X[0, k]
+        x1 = X[1, k]
+        x2 = X[2, k]
+        d0 = dX[0, k]
+        d1 = dX[1, k]
+        d2 = dX[2, k]
+        rn = 1.0 / np.sqrt(x0 * x0 - x1 * x1 - x2 * x2)
+        b0 = x0 * rn
+        b1 = x1 * rn
+        b2 = x2 * rn
+        xd = b0 * d0 - b1 * d1 - b2 * d2
+        fct = (xd + d0) / (b0 + 1.0)
+        r1 = (d1 - fct * b1) * rn
+        r2 = (d2 - fct * b2) * rn
+        inv = max(inv, np.sqrt(r1 * r1 + r2 * r2) - xd * rn)
+    return inv
+
+
+@nb.njit(cache=True, inline="always")
+def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts):  # type: ignore[no-untyped-def]
+    """The largest α with s + αΔs and z + αΔz in their cones (both strictly inside; about 1e300
+    when unbounded): for x ∈ int Q³ the boundary is at 1/max(0, ‖ρ₁‖ − ρ₀), ρ = x^(−½)∘d∘x^(−½) in
+    the normalised frame of x (ECOS's formula)."""
+    inv = max(_cone_inverse_step(S, dS, npts), _cone_inverse_step(Z, dZ, npts))
+    for j in range(sets):
+        inv = max(inv, -dy[6 + j] / y[6 + j])
+        inv = max(inv, -dZm[j] / zm[j])
+    return 1.0 / max(inv, 1e-300)
+
+
+@nb.njit(cache=True, inline="always")
+def _corrector(Z, zm, W, Wi, Lam, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em):  # type: ignore[no-untyped-def]
+    """Mehrotra's combined right-hand side from the affine step (ΔS, ΔZ): d̃ = −Λ + Λ⧹(σμe −
+    (W⁻¹ΔS)∘(WΔZ)) (∘ the Jordan product of Q³, ⧹ its inverse), returned as E = W⁻¹ d̃ =
+    −z + W⁻¹(Λ⧹…) (3, 4V) and Em (sets,)."""
+    for k in range(npts):
+        d0 = dS[0, k]
+        d1 = dS[1, k]
+        d2 = dS[2, k]
+        a0 = Wi[0, k] * d0 + Wi[3, k] * d1 + Wi[4, k] * d2
+        a1 = Wi[3, k] * d0 + Wi[1, k] * d1 + Wi[5, k] * d2
+        a2 = Wi[4, k] * d0 + Wi[5, k] * d1 + Wi[2, k] * d2
+        e0 = dZ[0, k]
+        e1 = dZ[1, k]
+        e2 = dZ[2, k]
+        b0 = W[0, k] * e0 + W[3, k] * e1 + W[4, k] * e2
+        b1 = W[3, k] * e0 + W[1, k] * e1 + W[5, k] * e2
+        b2 = W[4, k] * e0 + W[5, k] * e1 + W[2, k] * e2
+        t0 = smu - (a0 * b0 + a1 * b1 + a2 * b2)
+        t1 = -(a0 * b1 + b0 * a1)
+        t2 = -(a0 * b2 + b0 * a2)
+        l0 = Lam[0, k]
+        l1 = Lam[1, k]
+        l2 = Lam[2, k]
+        u0 = (l0 * t0 - l1 * t1 - l2 * t2) / (l0 * l0 - l1 * l1 - l2 * l2)
+        u1 = (t1 - u0 * l1) / l0
+        u2 = (t2 - u0 * l2) / l0
+        E[0, k] = -Z[0, k] + Wi[0, k] * u0 + Wi[3, k] * u1 + Wi[4, k] * u2
+        E[1, k] = -Z[1, k] + Wi[3, k] * u0 + Wi[1, k] * u1 + Wi[5, k] * u2
+        E[2, k] = -Z[2, k] + Wi[4, k] * u0 + Wi[5, k] * u1 + Wi[2, k] * u2
+    for j in range(sets):
+        ab = (dy[6 + j] * lin[1, j]) * (lin[0, j] * dZm[j])
+        Em[j] = -zm[j] + lin[1, j] * (smu - ab) / lin[3, j]
 
 
 @nb.njit(cache=True)
-def _newton_forces(G, rows, y, d, t, mu, cap, sets, ps, w_unit, f, wr, S, E):  # type: ignore[no-untyped-def]
-    """The primal point of the Newton step d at y: z_v = −(∇_sψ_v + ∇²_sψ_v Δs_v)/t with Δs_v the
-    step's change of s_v, f_v = (−μ z_v1, −μ z_v2, z_v0). Its wrench balances s·ŵ up to rounding
-    (the Newton system's λ rows); returns s = −ŵᵀG f/‖ŵ‖², or −1 when a point leaves its cone or a
-    set its cap (a decrement too large). wr (6,) ends as G f; S, E (3, 4V) are scratch."""
-    wn2 = 0.0
-    for a in range(6):
-        wn2 += w_unit[a] * w_unit[a]
-    _slacks(rows, y, sets, ps, S, True)
-    _slacks(rows, d, sets, ps, E, True)
+def _held(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr):  # type: ignore[no-untyped-def]
+    """The load the forces of z hold, or −1 when it is not certified: f_v = (−μ z_v1, −μ z_v2, z_v0)
+    in f (12V,) (a point over its cone by rounding put onto it, a set over its cap scaled into it),
+    s = −ŵᵀG f/‖ŵ‖², kept when ‖λ_best‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s; wr (6,) ends as G f."""
     for j in range(sets):
         zsum = 0.0
         for v in range(ps):
+            zsum += Z[0, j * ps + v]
+        scale = (1.0 - 1e-15) * cap / zsum if zsum > cap else 1.0
+        for v in range(ps):
             k = j * ps + v
-            s0 = S[0, k]
-            s1 = S[1, k]
-            s2 = S[2, k]
-            e0 = E[0, k]
-            e1 = E[1, k]
-            e2 = E[2, k]
-            q = s0 * s0 - s1 * s1 - s2 * s2
-            jsd = s0 * e0 - s1 * e1 - s2 * e2  # (Js)ᵀΔs
-            # z = (2 Js/q − 4 (Js·Δs) Js/q² + 2 JΔs/q)/t
-            z0 = (2.0 * s0 / q - 4.0 * jsd * s0 / (q * q) + 2.0 * e0 / q) / t
-            z1 = (-2.0 * s1 / q + 4.0 * jsd * s1 / (q * q) - 2.0 * e1 / q) / t
-            z2 = (-2.0 * s2 / q + 4.0 * jsd * s2 / (q * q) - 2.0 * e2 / q) / t
-            zt = np.sqrt(z1 * z1 + z2 * z2)
-            if not (z0 > 0.0 and zt <= (1.0 + SNAP) * z0):
+            z0 = Z[0, k]
+            z1 = Z[1, k]
+            z2 = Z[2, k]
+            if not z0 > 0.0:
                 return -1.0
-            if zt >= z0:  # over its cone by rounding: onto it
+            zt = np.sqrt(z1 * z1 + z2 * z2)
+            if zt >= z0:
                 z1 *= (1.0 - 1e-15) * z0 / zt
                 z2 *= (1.0 - 1e-15) * z0 / zt
             o = 3 * k
-            f[o] = -mu * z1
-            f[o + 1] = -mu * z2
-            f[o + 2] = z0
-            zsum += z0
-        if not (zsum <= (1.0 + SNAP) * cap):
-            return -1.0
-        if zsum > cap:  # over its cap by rounding: into it
-            sc = (1.0 - 1e-15) * cap / zsum
-            for v in range(ps):
-                o = 3 * (j * ps + v)
-                f[o] *= sc
-                f[o + 1] *= sc
-                f[o + 2] *= sc
+            f[o] = -mu * z1 * scale
+            f[o + 1] = -mu * z2 * scale
+            f[o + 2] = z0 * scale
+    wn2 = 0.0
+    s = 0.0
     for a in range(6):
         acc = 0.0
         for jj in range(G.shape[1]):
             acc += G[a, jj] * f[jj]
         wr[a] = acc
-    s = 0.0
+        s -= w_unit[a] * acc
+        wn2 += w_unit[a] * w_unit[a]
+    s /= wn2
+    res2 = 0.0
+    lam2 = 0.0
     for a in range(6):
-        s -= w_unit[a] * wr[a]
-    return s / wn2
+        r = wr[a] + s * w_unit[a]
+        res2 += r * r
+        lam2 += lam_best[a] * lam_best[a]
+    if s > 0.0 and np.sqrt(res2 * lam2) <= FEASIBILITY_RTOL * s:
+        return s
+    return -1.0
 
 
-@nb.njit(cache=True)
-def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, lam_best, stop_at=-1.0):  # type: ignore[no-untyped-def]
-    """(lower, upper, settled, steps) for one pair, G (6, 12V), force limit "normal" or "gripper";
-    `work` from `dual_work`. x_best (12V + 1,) ends as the certified primal point (f, s), the
-    returned lower = min(s, upper), and lam_best (6,) as the dual λ (λᵀŵ = 1 up to rounding) with
-    σ_K(−Gᵀλ) = upper, as in `capacity.capacity_one`; a pair that holds nothing may leave ‖λ‖ large
-    (its dual's minimum at infinity). With stop_at ≥ 0 the method stops as soon as the bracket
-    excludes stop_at."""
-    y, grad, d, yn, H, L, y1, y2, rows, P, sc, corr, wr, f, S, E, W, AW, gk, ak, tan = work
+@nb.njit(cache=True, fastmath=FAST, error_model="numpy")
+def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_best, stop_at=-1.0):  # type: ignore[no-untyped-def]
+    """(lower, upper, settled, iterations) for one pair, G (6, 12V), force limit "normal" or
+    "gripper"; `work` from `dual_work`. x_best (12V + 1,) ends as the certified primal point
+    (f, s), the returned lower = min(s, upper), and lam_best (6,) as the dual λ (λᵀŵ = 1 up to
+    rounding) with σ_K(−Gᵀλ) = upper, as in `capacity.capacity_one`; a pair that holds nothing may
+    leave ‖λ‖ large (its dual's minimum at infinity). With stop_at ≥ 0 the method stops as soon as
+    the bracket excludes stop_at."""
+    (y, zm, rows, S, Z, W, Wi, Q, Lam, QR, H, L, dinv, B, D, lin, rd, E, Em, dS, dZ, dy, dZm, g, scale, wsol, f, wr,
+     lam) = work
     n = G.shape[1]
     for j in range(n + 1):
         x_best[j] = 0.0
@@ -329,118 +457,105 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, la
     npts = n // 3
     sets, ps = force_sets(mode, npts)
     cap = set_cap(fmax, mode)
-    ny = 6 + sets
-    _rows(G, mu, npts, rows, P)
+    _rows(G, mu, npts, rows)
     wn2 = 0.0
     for a in range(6):
         wn2 += w_unit[a] * w_unit[a]
     for a in range(6):
         y[a] = w_unit[a] / wn2
-        lam_best[a] = 0.0
+        lam_best[a] = y[a]
     lower = 0.0
     upper = _upper(rows, y, cap, sets, ps, S)
-    for a in range(6):
-        lam_best[a] = y[a]
     if upper <= atol:  # no set pushes against ŵ enough to matter: k* ≤ atol
         return 0.0, upper, True, 0
-    # strictly feasible bounds: each set's max, plus a margin of the largest one
+    # strictly feasible bounds: each set's largest point value, plus half the largest of them
     _slacks(rows, y, sets, ps, S, False)
+    top = 0.0
     for j in range(sets):
         best = 0.0
         for v in range(ps):
             k = j * ps + v
-            x = np.sqrt(S[1, k] * S[1, k] + S[2, k] * S[2, k]) - S[0, k]  # μ‖c_t‖ + c_n
-            if x > best:
-                best = x
+            best = max(best, np.sqrt(S[1, k] * S[1, k] + S[2, k] * S[2, k]) - S[0, k])  # μ‖c_t‖ + c_n
         y[6 + j] = best
-    margin = 0.0
+        top = max(top, best)
     for j in range(sets):
-        margin = max(margin, y[6 + j])
-    margin = 0.5 * margin + 1e-9
+        y[6 + j] += 0.5 * top + 1e-9
+    # forces: pure normal forces that fill each set's cap with its bound's multiplier
+    fill = cap / (ps + 1)
+    for k in range(npts):
+        Z[0, k] = fill
+        Z[1, k] = 0.0
+        Z[2, k] = 0.0
     for j in range(sets):
-        y[6 + j] += margin
-    t = T_START * (sets + npts) / upper  # the barrier's duality gap is about (sets + points)/t
-    steps = 0
-    while steps < max_newton:
-        centred = False
-        here = np.inf  # the barrier's value at y for this t, once known
-        for _ in range(50):  # centring at t
-            steps += 1
-            dec2 = _newton(rows, P, y, t, cap, sets, ps, w_unit, grad, H, L, d, y1, y2, yn, sc, corr, S, W, AW, gk,
-                           ak, tan)
-            if dec2 < 0.0:
-                return min(lower, upper), upper, upper - lower <= rtol * upper + atol, steps
-            if 0.5 * dec2 < CENTRED:
-                centred = True
-                break
-            if here == np.inf:
-                here = _barrier(rows, y, t, cap, sets, ps, S)
-            alpha = 1.0
-            accepted = False
-            for _ls in range(40):
-                for a in range(ny):
-                    yn[a] = y[a] + alpha * d[a]
-                trial = _barrier(rows, yn, t, cap, sets, ps, S)
-                if trial <= here - 0.25 * alpha * dec2:
-                    accepted = True
-                    break
-                alpha *= 0.5
-            if not accepted or steps >= max_newton:
-                break
-            here = trial
-            for a in range(ny):
-                y[a] = yn[a]
-        # upper: σ_K(−Gᵀλ) at λ/ŵᵀλ
+        zm[j] = fill
+    nu = 0.0
+    for a in range(6):
+        acc = 0.0
+        for k in range(npts):
+            acc += rows[0, a, k] * fill
+        nu += w_unit[a] * acc
+    nu /= wn2
+    it = 0
+    while it < max_iter:
+        it += 1
+        _slacks(rows, y, sets, ps, S, True)
+        gap = _residual(rows, S, Z, y, zm, nu, w_unit, cap, sets, ps, rd)
+        _scaling(S, Z, y, zm, sets, npts, W, Wi, Q, Lam, lin)
+        wx = _factor(rows, Q, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit)
+        if not wx > 0.0:
+            break
+        # predictor: d̃ = −Λ, i.e. E = −z
+        for c in range(3):
+            for k in range(npts):
+                E[c, k] = -Z[c, k]
+        for j in range(sets):
+            Em[j] = -zm[j]
+        _direction(rows, rd, E, Em, Q, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm)
+        step = min(1.0, _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts))
+        after = 0.0  # sᵀz after that step
+        for c in range(3):
+            for k in range(npts):
+                after += (S[c, k] + step * dS[c, k]) * (Z[c, k] + step * dZ[c, k])
+        for j in range(sets):
+            after += (y[6 + j] + step * dy[6 + j]) * (zm[j] + step * dZm[j])
+        rho = max(0.0, min(1.0, after / (gap * (npts + sets))))
+        # corrector: centring σ = ρ³ and the second-order term
+        _corrector(Z, zm, W, Wi, Lam, lin, dS, dZ, dy, dZm, rho * rho * rho * gap, sets, npts, E, Em)
+        dnu = _direction(rows, rd, E, Em, Q, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ,
+                         dZm)
+        step = min(1.0, STEP_FRACTION * _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts))
+        if not step > MIN_STEP:
+            break
+        for a in range(6 + sets):
+            y[a] += step * dy[a]
+        for j in range(sets):
+            zm[j] += step * dZm[j]
+        for c in range(3):
+            for k in range(npts):
+                Z[c, k] += step * dZ[c, k]
+        nu += step * dnu
+        # certificates: upper from λ, lower from the forces once the estimated gap allows
         wl = 0.0
         for a in range(6):
             wl += w_unit[a] * y[a]
         if wl > 0.0:
             for a in range(6):
-                yn[a] = y[a] / wl
-            bound = _upper(rows, yn, cap, sets, ps, S)
+                lam[a] = y[a] / wl
+            bound = _upper(rows, lam, cap, sets, ps, S)
             if bound < upper:
                 upper = bound
                 for a in range(6):
-                    lam_best[a] = yn[a]
-        s = lower
-        if centred:
-            s = _newton_forces(G, rows, y, d, t, mu, cap, sets, ps, w_unit, f, wr, S, E)
-            if s > lower:
-                res2 = 0.0
-                for a in range(6):
-                    r = wr[a] + s * w_unit[a]
-                    res2 += r * r
-                # s − k* ≤ ‖λ‖‖G f + s ŵ‖ for any λ on ŵᵀλ = 1 (weak duality with the residual),
-                # so the rule is the primal method's, in units of ‖λ‖ instead of 1/‖ŵ‖
-                lam_norm = 0.0
-                for a in range(6):
-                    lam_norm += lam_best[a] * lam_best[a]
-                if np.sqrt(res2 * lam_norm) <= FEASIBILITY_RTOL * s:
-                    lower = s
-                    for jj in range(n):
-                        x_best[jj] = f[jj]
-                    x_best[n] = s
-        if upper - lower <= rtol * upper + atol or upper <= 0.0:
-            return min(lower, upper), upper, True, steps
-        if stop_at >= 0.0 and (lower > stop_at or upper < stop_at):
-            return min(lower, upper), upper, False, steps
-        if not centred:
-            return min(lower, upper), upper, False, steps
-        # the gap (upper − s) shrinks like 1/t: grow t to about where it halves the tolerance, by at
-        # most T_GROWTH (a larger t only costs conditioning)
+                    lam_best[a] = lam[a]
         tol = rtol * upper + atol
-        gap = upper - max(s, lower)
-        t_next = t * min(T_GROWTH, max(2.0, gap / (0.5 * tol)))
-        # predictor: the centred point's full Newton step (δ < 1: inside), then along the central
-        # path's tangent dy/dt = −H⁻¹∇(Σ cap m) (on ŵᵀλ = 1) to t_next, halved until inside
-        step = t_next - t
-        for _ in range(30):
-            for a in range(ny):
-                yn[a] = y[a] + d[a] + step * tan[a]
-            if _barrier(rows, yn, t_next, cap, sets, ps, S) < np.inf:
-                for a in range(ny):
-                    y[a] = yn[a]
-                break
-            step *= 0.5
-        t = t_next
-    return min(lower, upper), upper, upper - lower <= rtol * upper + atol, steps
+        if upper + nu <= tol or (stop_at >= 0.0 and -nu > stop_at):
+            s = _held(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr)
+            if s > lower:
+                lower = s
+                for jj in range(n):
+                    x_best[jj] = f[jj]
+                x_best[n] = s
+        if upper - lower <= tol or upper <= 0.0:
+            return min(lower, upper), upper, True, it
+        if stop_at >= 0.0 and (lower > stop_at or upper < stop_at):
+            return min(lower, upper), upper, False, it
+    return min(lower, upper), upper, upper - lower <= rtol * upper + atol, it

@@ -2,7 +2,7 @@
 
 Each pair is decided in up to three stages.
 
-1. **The k* bracket** (`dual.dual_one`, a barrier method on the dual in 6 + sets variables; the
+1. **The k* bracket** (`dual.dual_one`, a primal-dual interior-point method on the dual in 6 + sets variables; the
    primal barrier `capacity.capacity_one` where that does not settle, where its certificate does
    not carry at the load, for the "norm" limit and below DUAL_MIN_RTOL): k* ∈ [k_lo, k_hi], with a
    primal point of K holding k_lo·ŵ and a dual λ bounding k_hi. When the load multiple k lies
@@ -47,7 +47,7 @@ from simgrasp.forceclosure.kernels import LIMIT_CODES, NORM, force_sets, patch_g
 from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
 
 UNDECIDED = 255
-DUAL_MIN_RTOL = 1e-5  # below this k* tolerance the dual barrier does not settle (`dual`): the primal one brackets
+DUAL_MIN_RTOL = 1e-5  # below this k* tolerance (the tight re-bracket) the primal barrier brackets, not `dual`
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,7 @@ class FastSettings:
     check_every: int = 4  # certificate checks every this many iterations
     quality_rtol: float = 1e-3  # k* is bracketed to within quality_rtol·k* + quality_atol
     quality_atol: float = 1e-3  # in multiples of the object's weight
-    quality_newton: int = 400  # Newton-step budget per pair for k*
+    quality_newton: int = 400  # iteration budget per pair for k* (interior-point or Newton steps)
     threads: int = 0  # compiled threads; 0 uses every core numba sees
     bracket: bool = True  # decide from the k* bracket's certificates first; False: the first-order decision only
 
@@ -99,8 +99,8 @@ def _power_rayleigh(A, v, z, iterations):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def _metric(G, rank_tol, P, Minv, GG, L, v, z):  # type: ignore[no-untyped-def]
-    """Fill P = Gᵀ (G Gᵀ + δI)⁻¹ (12, 6) and Minv = (G Gᵀ + δI)⁻¹ (6, 6); return rank(G).
+def _metric(G, rank_tol, P, Minv, GG, L, v, z, with_p=True):  # type: ignore[no-untyped-def]
+    """Fill Minv = (G Gᵀ + δI)⁻¹ (6, 6) and, with_p, P = Gᵀ (G Gᵀ + δI)⁻¹ (12V, 6); return rank(G).
 
     rank(G) = 6 iff λmin(G Gᵀ) > rank_tol²·λmax(G Gᵀ), the same rule as singular values of G
     above rank_tol × the largest. λmax comes from power iteration on G Gᵀ, λmin from inverse
@@ -151,6 +151,8 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z):  # type: ignore[no-untyped-def]
     rho = _power_rayleigh(Minv, v, z, 12)
     lmin = 1.0 / rho - delta if rho > 0 else 0.0
     rank = 6 if lmin > rank_tol * rank_tol * lmax else 5
+    if not with_p:
+        return rank
     for j in range(ncols):
         for b in range(6):
             acc = 0.0
@@ -314,7 +316,7 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                    decision_only, forces, loss, lower, code, rank, k_lo, k_hi, settled):  # type: ignore[no-untyped-def]
     """k* brackets [k_lo, k_hi] and, from their certificates (`_bracket_decision`), the decision at
     the load w = load·ŵ, per pair with patch points (M, 4, V, 3). The bracket comes from the dual
-    barrier (`dual.dual_one`, the "normal" and "gripper" limits) and, where that leaves it open or
+    interior-point method (`dual.dual_one`, the "normal" and "gripper" limits) and, where that leaves it open or
     its certificate does not carry at the load, from the primal one (`capacity.capacity_one`):
 
     - accept (code 1) when k_lo > load: the primal point of k_lo scaled by load/k_lo stays in K
@@ -349,7 +351,7 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
         lam_best = np.empty(6)
         for p in range(c * CHUNK, min(m, (c + 1) * CHUNK)):
             patch_grasp_map(points[p], normals[p], com, G, R)
-            rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z)
+            rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z, False)
             stop_at = load if decision_only else -1.0
             from_dual = False
             if mode != NORM and rtol >= DUAL_MIN_RTOL:
@@ -361,7 +363,7 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                                           stop_at)
             code[p] = 0
             if rank[p] == 6:
-                code[p] = _bracket_decision(G, P, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u,
+                code[p] = _bracket_decision(G, Minv, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u,
                                             lam_buf, forces[p], loss, lower, p)
                 if code[p] == 0 and from_dual and (lo > load or hi < load):
                     # the dual's certificate did not carry at the load (its λ long on a flat dual, say):
@@ -369,7 +371,7 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                     # bracket replaces the dual's only if it is settled too
                     lo2, hi2, ok2 = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best,
                                                  lam_best, stop_at)
-                    code[p] = _bracket_decision(G, P, w, load, lo2, hi2, x_best, lam_best, mu, fmax, mode, eps, R, f,
+                    code[p] = _bracket_decision(G, Minv, w, load, lo2, hi2, x_best, lam_best, mu, fmax, mode, eps, R, f,
                                                 r, u, lam_buf, forces[p], loss, lower, p)
                     if ok2 or not ok:
                         lo, hi, ok = lo2, hi2, ok2
@@ -379,10 +381,11 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
 
 
 @nb.njit(cache=True)
-def _bracket_decision(G, P, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u, lam_buf, forces_p,
+def _bracket_decision(G, Minv, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u, lam_buf, forces_p,
                       loss, lower, p):  # type: ignore[no-untyped-def]
     """The decision at the load from a k* bracket [lo, hi] and its certificates (`_quality_batch`):
-    1 accept, 2 reject (loss[p], lower[p] and forces_p (4, 3) filled), 0 neither carried."""
+    1 accept, 2 reject (loss[p], lower[p] and forces_p (4, 3) filled), 0 neither carried.
+    Minv (6, 6) = (G Gᵀ + δI)⁻¹ (`_metric`); u (6,) is scratch."""
     n = G.shape[1]
     nv = n // 12
     sets, ps = force_sets(mode, 4 * nv)
@@ -395,10 +398,15 @@ def _bracket_decision(G, P, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, e
         for _ in range(3):  # restore the balance, stay in K
             if res < eps:
                 break
+            for a in range(6):  # the least-norm correction −Gᵀ(G Gᵀ)⁻¹ r
+                acc = 0.0
+                for b in range(6):
+                    acc += Minv[a, b] * r[b]
+                u[a] = acc
             for j in range(n):
                 acc = 0.0
                 for a in range(6):
-                    acc += P[j, a] * r[a]
+                    acc += G[a, j] * u[a]
                 f[j] -= acc
             for i in range(sets):
                 project_jaw(f, 3 * ps * i, ps, mu, cap, mode, lam_buf)
