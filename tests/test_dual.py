@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from simgrasp.config import ForceClosureConfig
-from simgrasp.forceclosure.dual import _max_step, _scaling, dual_one, dual_work
+from simgrasp.forceclosure.dual import LAM_ROW, Q_ROW, W_ROW, WI_ROW, _max_step, _scaling, dual_one, dual_work
 from simgrasp.forceclosure.fast import solve_fast
 from simgrasp.forceclosure.kernels import GRIPPER, NORMAL, patch_grasp_map, support
 from simgrasp.forceclosure.problem import FCStatus, make_problem
@@ -255,9 +255,9 @@ def test_the_nesterov_todd_scaling_maps_s_and_z_to_one_point():
     S, Z = interior_points(npts, rng), interior_points(npts, rng)
     y = np.concatenate([np.zeros(6), [0.7, 3.0], np.zeros(2)])
     zm = np.array([2.0, 0.01, 0.0, 0.0])
-    W, Wi, Q, Lam, lin = (np.empty((6, npts)), np.empty((6, npts)), np.empty((6, npts)), np.empty((3, npts)),
-                          np.empty((4, 4)))
-    _scaling(S, Z, y, zm, sets, npts, W, Wi, Q, Lam, lin)
+    T, lin = np.empty((21, npts)), np.empty((4, 4))
+    _scaling(S, Z, y, zm, sets, npts, np.empty((4, npts)), T, lin)
+    W, Wi, Q, Lam = T[W_ROW:W_ROW + 6], T[WI_ROW:WI_ROW + 6], T[Q_ROW:Q_ROW + 6], T[LAM_ROW:LAM_ROW + 3]
     for k in range(npts):
         Wk, Wik = symmetric(W, k), symmetric(Wi, k)
         np.testing.assert_allclose(Wk @ Z[:, k], Lam[:, k], rtol=1e-9, atol=1e-12 * np.abs(Lam[:, k]).max())
@@ -283,7 +283,7 @@ def test_the_step_to_the_cone_boundary_lands_on_it():
     for k in range(npts):
         x, d = X[:, k:k + 1].copy(), D[:, k:k + 1].copy()
         alpha = _max_step(x, d, inside[:, k:k + 1].copy(), inside[:, k:k + 1].copy(), zero_y, no_set, zero_z,
-                          np.zeros(4), 0, 1)
+                          np.zeros(4), 0, 1, np.empty(1))
         if alpha < 1e299:
             edge = x[:, 0] + alpha * d[:, 0]
             assert edge[0] >= 0 and abs(edge[0] - np.linalg.norm(edge[1:])) <= 1e-8 * np.linalg.norm(edge)
@@ -292,7 +292,7 @@ def test_the_step_to_the_cone_boundary_lands_on_it():
         else:
             assert d[0, 0] >= np.linalg.norm(d[1:, 0]) - 1e-12
         assert _max_step(x, inside[:, k:k + 1].copy(), x, inside[:, k:k + 1].copy(), zero_y, no_set, zero_z,
-                         np.zeros(4), 0, 1) > 1e299
+                         np.zeros(4), 0, 1, np.empty(1)) > 1e299
     dy = np.concatenate([np.zeros(6), [-0.5, 0.0, 0.0, 0.0]])
     assert _max_step(X[:, :1].copy(), X[:, :1].copy(), X[:, :1].copy(), X[:, :1].copy(), zero_y, dy, zero_z,
-                     np.zeros(4), 1, 1) == pytest.approx(2.0)
+                     np.zeros(4), 1, 1, np.empty(1)) == pytest.approx(2.0)

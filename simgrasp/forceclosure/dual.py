@@ -52,6 +52,7 @@ STEP_FRACTION = 0.99  # of the step to the cones' boundary
 MIN_STEP = 1e-10  # a shorter step is a stall: the pair goes to the primal method
 MAX_SETS = 4  # the force sets a pair has at most (four jaws)
 NY = 6 + MAX_SETS  # unknowns at most: λ and one bound per set
+W_ROW, WI_ROW, Q_ROW, LAM_ROW = 0, 6, 12, 18  # the rows of W, W⁻¹, W⁻² and Λ in the scaling array (21, 4V)
 FAST = {"reassoc", "contract", "nsz", "arcp"}  # reassociated (vectorised) sums; the certificates are computed without
 
 
@@ -59,14 +60,12 @@ FAST = {"reassoc", "contract", "nsz", "arcp"}  # reassociated (vectorised) sums;
 def dual_work(nv):  # type: ignore[no-untyped-def]
     """The scratch arrays `dual_one` needs for V = nv points per jaw. Per-point arrays are
     point-last, (rows, 4V), so the loops over a pair's points are contiguous and vectorise:
-    rows (3, 6, 4V), the slacks S and forces Z (3, 4V), the scalings W, W⁻¹ and W⁻² (6, 4V: the
-    entries 00, 11, 22, 01, 02, 12 of each symmetric 3 × 3), the scaled points Λ (3, 4V),
-    W⁻² rows (3, 6, 4V), the right-hand sides E and the directions ΔS, ΔZ (3, 4V); per set
+    rows (3, 6, 4V), the slacks S and forces Z (3, 4V), scratch V (4, 4V), the scalings W, W⁻¹,
+    W⁻² and the scaled points Λ (21, 4V, `_scaling`), W⁻² rows (3, 6, 4V), the right-hand sides E and the directions ΔS, ΔZ (3, 4V); per set
     (MAX_SETS,) or y-sized (NY,) vectors, and 6 × 6 matrices for the Schur complement."""
     npts = 4 * nv
     return (np.empty(NY), np.empty(MAX_SETS), np.empty((3, 6, npts)), np.empty((3, npts)), np.empty((3, npts)),
-            np.empty((6, npts)), np.empty((6, npts)), np.empty((6, npts)), np.empty((3, npts)),
-            np.empty((3, 6, npts)), np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty((6, MAX_SETS)),
+            np.empty((4, npts)), np.empty((21, npts)), np.empty((3, 6, npts)), np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty((6, MAX_SETS)),
             np.empty(MAX_SETS), np.empty((4, MAX_SETS)), np.empty(NY), np.empty((3, npts)), np.empty(MAX_SETS),
             np.empty((3, npts)), np.empty((3, npts)), np.empty(NY), np.empty(MAX_SETS), np.empty(NY), np.empty(6),
             np.empty(6), np.empty(12 * nv), np.empty(6), np.empty(6))
@@ -141,12 +140,15 @@ def _residual(rows, S, Z, y, zm, nu, w_unit, cap, sets, ps, rd):  # type: ignore
     return gap / (npts + sets)
 
 
-@nb.njit(cache=True, inline="always")
-def _scaling(S, Z, y, zm, sets, npts, W, Wi, Q, Lam, lin):  # type: ignore[no-untyped-def]
-    """The Nesterov-Todd scaling of every cone pair: for points, W = η(2 v vᵀ − J) (6, 4V) with
-    v = w̄^½, w̄ = (s̄ + J z̄)/(2γ) the normalised scaling point, η = (sᵀJs / zᵀJz)^¼, so that
-    W z = W⁻¹ s = Λ; W⁻¹ = (2 Jv vᵀJ − J)/η, Q = W⁻²; for the sets' bounds (lin (4, sets): W, W⁻¹,
-    W⁻² and Λ) the scalar √(m/z_j)."""
+@nb.njit(cache=True, fastmath=FAST | {"nnan"}, error_model="numpy")
+def _scaling(S, Z, y, zm, sets, npts, V, T, lin):  # type: ignore[no-untyped-def]
+    """The Nesterov-Todd scaling of every cone pair, into T (21, 4V): for points, W = η(2 v vᵀ − J)
+    (rows W_ROW:W_ROW + 6, the entries 00, 11, 22, 01, 02, 12) with v = w̄^½, w̄ = (s̄ + J z̄)/(2γ)
+    the normalised scaling point, η = (sᵀJs / zᵀJz)^¼, so that W z = W⁻¹ s = Λ (rows LAM_ROW:+3);
+    W⁻¹ = (2 Jv vᵀJ − J)/η (WI_ROW:+6), Q = W⁻² (Q_ROW:+6); for the sets' bounds (lin (4, sets):
+    W, W⁻¹, W⁻² and Λ) the scalar √(m/z_j). V (4, 4V) holds v and η between the two loops (each
+    writes one array, so both vectorise); compiled apart and assuming no NaN, for the vector
+    square roots: a NaN here can only mis-size a step, never a certificate."""
     for k in range(npts):
         s0 = S[0, k]
         s1 = S[1, k]
@@ -161,22 +163,27 @@ def _scaling(S, Z, y, zm, sets, npts, W, Wi, Q, Lam, lin):  # type: ignore[no-un
         b1 = (s1 / ns - z1 / nz) / g2
         b2 = (s2 / ns - z2 / nz) / g2
         vn = 1.0 / np.sqrt(2.0 * (b0 + 1.0))  # v = (w̄ + e)/√(2(w̄₀ + 1)) = w̄^½
-        v0 = (b0 + 1.0) * vn
-        v1 = b1 * vn
-        v2 = b2 * vn
-        eta = np.sqrt(ns / nz)
+        V[0, k] = (b0 + 1.0) * vn
+        V[1, k] = b1 * vn
+        V[2, k] = b2 * vn
+        V[3, k] = np.sqrt(ns / nz)
+    for k in range(npts):
+        v0 = V[0, k]
+        v1 = V[1, k]
+        v2 = V[2, k]
+        eta = V[3, k]
         w00 = eta * (2.0 * v0 * v0 - 1.0)
         w11 = eta * (2.0 * v1 * v1 + 1.0)
         w22 = eta * (2.0 * v2 * v2 + 1.0)
         w01 = eta * 2.0 * v0 * v1
         w02 = eta * 2.0 * v0 * v2
         w12 = eta * 2.0 * v1 * v2
-        W[0, k] = w00
-        W[1, k] = w11
-        W[2, k] = w22
-        W[3, k] = w01
-        W[4, k] = w02
-        W[5, k] = w12
+        T[W_ROW + 0, k] = w00
+        T[W_ROW + 1, k] = w11
+        T[W_ROW + 2, k] = w22
+        T[W_ROW + 3, k] = w01
+        T[W_ROW + 4, k] = w02
+        T[W_ROW + 5, k] = w12
         ie = 1.0 / eta
         i00 = (2.0 * v0 * v0 - 1.0) * ie
         i11 = (2.0 * v1 * v1 + 1.0) * ie
@@ -184,21 +191,24 @@ def _scaling(S, Z, y, zm, sets, npts, W, Wi, Q, Lam, lin):  # type: ignore[no-un
         i01 = -2.0 * v0 * v1 * ie
         i02 = -2.0 * v0 * v2 * ie
         i12 = 2.0 * v1 * v2 * ie
-        Wi[0, k] = i00
-        Wi[1, k] = i11
-        Wi[2, k] = i22
-        Wi[3, k] = i01
-        Wi[4, k] = i02
-        Wi[5, k] = i12
-        Q[0, k] = i00 * i00 + i01 * i01 + i02 * i02
-        Q[1, k] = i01 * i01 + i11 * i11 + i12 * i12
-        Q[2, k] = i02 * i02 + i12 * i12 + i22 * i22
-        Q[3, k] = i00 * i01 + i01 * i11 + i02 * i12
-        Q[4, k] = i00 * i02 + i01 * i12 + i02 * i22
-        Q[5, k] = i01 * i02 + i11 * i12 + i12 * i22
-        Lam[0, k] = w00 * z0 + w01 * z1 + w02 * z2
-        Lam[1, k] = w01 * z0 + w11 * z1 + w12 * z2
-        Lam[2, k] = w02 * z0 + w12 * z1 + w22 * z2
+        T[WI_ROW + 0, k] = i00
+        T[WI_ROW + 1, k] = i11
+        T[WI_ROW + 2, k] = i22
+        T[WI_ROW + 3, k] = i01
+        T[WI_ROW + 4, k] = i02
+        T[WI_ROW + 5, k] = i12
+        T[Q_ROW + 0, k] = i00 * i00 + i01 * i01 + i02 * i02
+        T[Q_ROW + 1, k] = i01 * i01 + i11 * i11 + i12 * i12
+        T[Q_ROW + 2, k] = i02 * i02 + i12 * i12 + i22 * i22
+        T[Q_ROW + 3, k] = i00 * i01 + i01 * i11 + i02 * i12
+        T[Q_ROW + 4, k] = i00 * i02 + i01 * i12 + i02 * i22
+        T[Q_ROW + 5, k] = i01 * i02 + i11 * i12 + i12 * i22
+        z0 = Z[0, k]
+        z1 = Z[1, k]
+        z2 = Z[2, k]
+        T[LAM_ROW + 0, k] = w00 * z0 + w01 * z1 + w02 * z2
+        T[LAM_ROW + 1, k] = w01 * z0 + w11 * z1 + w12 * z2
+        T[LAM_ROW + 2, k] = w02 * z0 + w12 * z1 + w22 * z2
     for j in range(sets):
         m = y[6 + j]
         lin[0, j] = np.sqrt(m / zm[j])
@@ -208,7 +218,7 @@ def _scaling(S, Z, y, zm, sets, npts, W, Wi, Q, Lam, lin):  # type: ignore[no-un
 
 
 @nb.njit(cache=True, inline="always")
-def _factor(rows, Q, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit):  # type: ignore[no-untyped-def]
+def _factor(rows, T, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit):  # type: ignore[no-untyped-def]
     """Sum Mᵀ W⁻² M: its λλ block into H (6, 6), the λ-m columns into B (6, sets) and the diagonal
     m block into D (sets,); factor the equilibrated Schur complement H − B D⁻¹ Bᵀ (L, dinv, with
     the equilibration in `scale`) and leave its solve with ŵ in wsol; returns ŵᵀ wsol, or −1 when
@@ -219,9 +229,9 @@ def _factor(rows, Q, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit): 
             r0 = rows[0, a, k]
             r1 = rows[1, a, k]
             r2 = rows[2, a, k]
-            QR[0, a, k] = Q[0, k] * r0 + Q[3, k] * r1 + Q[4, k] * r2
-            QR[1, a, k] = Q[3, k] * r0 + Q[1, k] * r1 + Q[5, k] * r2
-            QR[2, a, k] = Q[4, k] * r0 + Q[5, k] * r1 + Q[2, k] * r2
+            QR[0, a, k] = T[Q_ROW + 0, k] * r0 + T[Q_ROW + 3, k] * r1 + T[Q_ROW + 4, k] * r2
+            QR[1, a, k] = T[Q_ROW + 3, k] * r0 + T[Q_ROW + 1, k] * r1 + T[Q_ROW + 5, k] * r2
+            QR[2, a, k] = T[Q_ROW + 4, k] * r0 + T[Q_ROW + 5, k] * r1 + T[Q_ROW + 2, k] * r2
     for a in range(6):
         for b in range(a + 1):
             acc = 0.0
@@ -231,7 +241,7 @@ def _factor(rows, Q, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit): 
     for j in range(sets):
         dd = lin[2, j]
         for k in range(j * ps, (j + 1) * ps):
-            dd += Q[0, k]
+            dd += T[Q_ROW + 0, k]
         D[j] = dd
         for b in range(6):
             acc = 0.0
@@ -265,10 +275,8 @@ def _factor(rows, Q, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit): 
 
 
 @nb.njit(cache=True, inline="always")
-def _direction(rows, rd, E, Em, Q, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm):  # type: ignore[no-untyped-def]
-    """The step for the scaled complementarity right-hand side, given as E = W⁻¹ d̃ (3, 4V) and
-    Em (sets,): solves Mᵀ W⁻² M Δy + (ŵ, 0) Δν = rd + Mᵀ E, ŵᵀΔλ = 0 (g (NY,) scratch), and
-    fills Δy = (Δλ, Δm) (NY,), ΔS = M Δy and ΔZ = E − W⁻² ΔS (3, 4V), ΔZm (sets,); returns Δν."""
+def _right_hand_side(rows, rd, E, Em, sets, ps, g):  # type: ignore[no-untyped-def]
+    """g (NY,) = rd + Mᵀ E: the λ rows Σ_v rows_vᵀ E_v, the m rows Σ_v E_v0 + Em_j."""
     npts = sets * ps
     for a in range(6):
         acc = rd[a]
@@ -280,6 +288,18 @@ def _direction(rows, rd, E, Em, Q, lin, sets, ps, L, dinv, B, D, scale, wsol, wx
         for k in range(j * ps, (j + 1) * ps):
             acc += E[0, k]
         g[6 + j] = acc
+
+
+@nb.njit(cache=True, inline="always")
+def _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm,  # type: ignore[no-untyped-def]
+               g_given):
+    """The step for the scaled complementarity right-hand side, given as E = W⁻¹ d̃ (3, 4V) and
+    Em (sets,): solves Mᵀ W⁻² M Δy + (ŵ, 0) Δν = g = rd + Mᵀ E, ŵᵀΔλ = 0 (g (NY,) is formed here
+    unless g_given), and fills Δy = (Δλ, Δm) (NY,), ΔS = M Δy and ΔZ = E − W⁻² ΔS (3, 4V),
+    ΔZm (sets,); returns Δν."""
+    npts = sets * ps
+    if not g_given:
+        _right_hand_side(rows, rd, E, Em, sets, ps, g)
     for a in range(6):
         acc = g[a]
         for j in range(sets):
@@ -314,17 +334,18 @@ def _direction(rows, rd, E, Em, Q, lin, sets, ps, L, dinv, B, D, scale, wsol, wx
         d0 = dS[0, k]
         d1 = dS[1, k]
         d2 = dS[2, k]
-        dZ[0, k] = E[0, k] - (Q[0, k] * d0 + Q[3, k] * d1 + Q[4, k] * d2)
-        dZ[1, k] = E[1, k] - (Q[3, k] * d0 + Q[1, k] * d1 + Q[5, k] * d2)
-        dZ[2, k] = E[2, k] - (Q[4, k] * d0 + Q[5, k] * d1 + Q[2, k] * d2)
+        dZ[0, k] = E[0, k] - (T[Q_ROW + 0, k] * d0 + T[Q_ROW + 3, k] * d1 + T[Q_ROW + 4, k] * d2)
+        dZ[1, k] = E[1, k] - (T[Q_ROW + 3, k] * d0 + T[Q_ROW + 1, k] * d1 + T[Q_ROW + 5, k] * d2)
+        dZ[2, k] = E[2, k] - (T[Q_ROW + 4, k] * d0 + T[Q_ROW + 5, k] * d1 + T[Q_ROW + 2, k] * d2)
     return dnu
 
 
-@nb.njit(cache=True, inline="always")
-def _cone_inverse_step(X, dX, npts):  # type: ignore[no-untyped-def]
+@nb.njit(cache=True, fastmath=FAST | {"nnan"}, error_model="numpy")
+def _cone_inverse_step(X, dX, npts, out):  # type: ignore[no-untyped-def]
     """max(0, max_k 1/α_k) over the points' cones: α_k the step from X[:, k] along dX[:, k] to its
-    cone's boundary (`_max_step`)."""
-    inv = 0.0
+    cone's boundary (`_max_step`); out (4V,) is scratch. The values are stored, then reduced, so
+    that the first loop vectorises; compiled apart and assuming no NaN, for the vector square
+    roots: a NaN here can only mis-size a step, never a certificate (`_upper`, `_held`)."""
     for k in range(npts):
         x0 = X[0, k]
         x1 = X[1, k]
@@ -340,16 +361,20 @@ def _cone_inverse_step(X, dX, npts):  # type: ignore[no-untyped-def]
         fct = (xd + d0) / (b0 + 1.0)
         r1 = (d1 - fct * b1) * rn
         r2 = (d2 - fct * b2) * rn
-        inv = max(inv, np.sqrt(r1 * r1 + r2 * r2) - xd * rn)
+        out[k] = np.sqrt(r1 * r1 + r2 * r2) - xd * rn
+    inv = 0.0
+    for k in range(npts):
+        if out[k] > inv:
+            inv = out[k]
     return inv
 
 
 @nb.njit(cache=True, inline="always")
-def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts):  # type: ignore[no-untyped-def]
+def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, out):  # type: ignore[no-untyped-def]
     """The largest α with s + αΔs and z + αΔz in their cones (both strictly inside; about 1e300
     when unbounded): for x ∈ int Q³ the boundary is at 1/max(0, ‖ρ₁‖ − ρ₀), ρ = x^(−½)∘d∘x^(−½) in
-    the normalised frame of x (ECOS's formula)."""
-    inv = max(_cone_inverse_step(S, dS, npts), _cone_inverse_step(Z, dZ, npts))
+    the normalised frame of x (ECOS's formula); out (4V,) is scratch."""
+    inv = max(_cone_inverse_step(S, dS, npts, out), _cone_inverse_step(Z, dZ, npts, out))
     for j in range(sets):
         inv = max(inv, -dy[6 + j] / y[6 + j])
         inv = max(inv, -dZm[j] / zm[j])
@@ -357,7 +382,7 @@ def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts):  # type: ignore[no-unty
 
 
 @nb.njit(cache=True, inline="always")
-def _corrector(Z, zm, W, Wi, Lam, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em):  # type: ignore[no-untyped-def]
+def _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em):  # type: ignore[no-untyped-def]
     """Mehrotra's combined right-hand side from the affine step (ΔS, ΔZ): d̃ = −Λ + Λ⧹(σμe −
     (W⁻¹ΔS)∘(WΔZ)) (∘ the Jordan product of Q³, ⧹ its inverse), returned as E = W⁻¹ d̃ =
     −z + W⁻¹(Λ⧹…) (3, 4V) and Em (sets,)."""
@@ -365,27 +390,27 @@ def _corrector(Z, zm, W, Wi, Lam, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em):
         d0 = dS[0, k]
         d1 = dS[1, k]
         d2 = dS[2, k]
-        a0 = Wi[0, k] * d0 + Wi[3, k] * d1 + Wi[4, k] * d2
-        a1 = Wi[3, k] * d0 + Wi[1, k] * d1 + Wi[5, k] * d2
-        a2 = Wi[4, k] * d0 + Wi[5, k] * d1 + Wi[2, k] * d2
+        a0 = T[WI_ROW + 0, k] * d0 + T[WI_ROW + 3, k] * d1 + T[WI_ROW + 4, k] * d2
+        a1 = T[WI_ROW + 3, k] * d0 + T[WI_ROW + 1, k] * d1 + T[WI_ROW + 5, k] * d2
+        a2 = T[WI_ROW + 4, k] * d0 + T[WI_ROW + 5, k] * d1 + T[WI_ROW + 2, k] * d2
         e0 = dZ[0, k]
         e1 = dZ[1, k]
         e2 = dZ[2, k]
-        b0 = W[0, k] * e0 + W[3, k] * e1 + W[4, k] * e2
-        b1 = W[3, k] * e0 + W[1, k] * e1 + W[5, k] * e2
-        b2 = W[4, k] * e0 + W[5, k] * e1 + W[2, k] * e2
+        b0 = T[W_ROW + 0, k] * e0 + T[W_ROW + 3, k] * e1 + T[W_ROW + 4, k] * e2
+        b1 = T[W_ROW + 3, k] * e0 + T[W_ROW + 1, k] * e1 + T[W_ROW + 5, k] * e2
+        b2 = T[W_ROW + 4, k] * e0 + T[W_ROW + 5, k] * e1 + T[W_ROW + 2, k] * e2
         t0 = smu - (a0 * b0 + a1 * b1 + a2 * b2)
         t1 = -(a0 * b1 + b0 * a1)
         t2 = -(a0 * b2 + b0 * a2)
-        l0 = Lam[0, k]
-        l1 = Lam[1, k]
-        l2 = Lam[2, k]
+        l0 = T[LAM_ROW + 0, k]
+        l1 = T[LAM_ROW + 1, k]
+        l2 = T[LAM_ROW + 2, k]
         u0 = (l0 * t0 - l1 * t1 - l2 * t2) / (l0 * l0 - l1 * l1 - l2 * l2)
         u1 = (t1 - u0 * l1) / l0
         u2 = (t2 - u0 * l2) / l0
-        E[0, k] = -Z[0, k] + Wi[0, k] * u0 + Wi[3, k] * u1 + Wi[4, k] * u2
-        E[1, k] = -Z[1, k] + Wi[3, k] * u0 + Wi[1, k] * u1 + Wi[5, k] * u2
-        E[2, k] = -Z[2, k] + Wi[4, k] * u0 + Wi[5, k] * u1 + Wi[2, k] * u2
+        E[0, k] = -Z[0, k] + T[WI_ROW + 0, k] * u0 + T[WI_ROW + 3, k] * u1 + T[WI_ROW + 4, k] * u2
+        E[1, k] = -Z[1, k] + T[WI_ROW + 3, k] * u0 + T[WI_ROW + 1, k] * u1 + T[WI_ROW + 5, k] * u2
+        E[2, k] = -Z[2, k] + T[WI_ROW + 4, k] * u0 + T[WI_ROW + 5, k] * u1 + T[WI_ROW + 2, k] * u2
     for j in range(sets):
         ab = (dy[6 + j] * lin[1, j]) * (lin[0, j] * dZm[j])
         Em[j] = -zm[j] + lin[1, j] * (smu - ab) / lin[3, j]
@@ -445,7 +470,7 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_
     rounding) with σ_K(−Gᵀλ) = upper, as in `capacity.capacity_one`; a pair that holds nothing may
     leave ‖λ‖ large (its dual's minimum at infinity). With stop_at ≥ 0 the method stops as soon as
     the bracket excludes stop_at."""
-    (y, zm, rows, S, Z, W, Wi, Q, Lam, QR, H, L, dinv, B, D, lin, rd, E, Em, dS, dZ, dy, dZm, g, scale, wsol, f, wr,
+    (y, zm, rows, S, Z, V, T, QR, H, L, dinv, B, D, lin, rd, E, Em, dS, dZ, dy, dZm, g, scale, wsol, f, wr,
      lam) = work
     n = G.shape[1]
     for j in range(n + 1):
@@ -500,18 +525,21 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_
         it += 1
         _slacks(rows, y, sets, ps, S, True)
         gap = _residual(rows, S, Z, y, zm, nu, w_unit, cap, sets, ps, rd)
-        _scaling(S, Z, y, zm, sets, npts, W, Wi, Q, Lam, lin)
-        wx = _factor(rows, Q, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit)
+        _scaling(S, Z, y, zm, sets, npts, V, T, lin)
+        wx = _factor(rows, T, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit)
         if not wx > 0.0:
             break
-        # predictor: d̃ = −Λ, i.e. E = −z
+        # predictor: d̃ = −Λ, i.e. E = −z, for which rd + Mᵀ E = −c − (ŵ, 0) ν
         for c in range(3):
             for k in range(npts):
                 E[c, k] = -Z[c, k]
+        for a in range(6):
+            g[a] = -w_unit[a] * nu
         for j in range(sets):
             Em[j] = -zm[j]
-        _direction(rows, rd, E, Em, Q, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm)
-        step = min(1.0, _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts))
+            g[6 + j] = -cap
+        _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm, True)
+        step = min(1.0, _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V[0]))
         after = 0.0  # sᵀz after that step
         for c in range(3):
             for k in range(npts):
@@ -520,10 +548,10 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_
             after += (y[6 + j] + step * dy[6 + j]) * (zm[j] + step * dZm[j])
         rho = max(0.0, min(1.0, after / (gap * (npts + sets))))
         # corrector: centring σ = ρ³ and the second-order term
-        _corrector(Z, zm, W, Wi, Lam, lin, dS, dZ, dy, dZm, rho * rho * rho * gap, sets, npts, E, Em)
-        dnu = _direction(rows, rd, E, Em, Q, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ,
-                         dZm)
-        step = min(1.0, STEP_FRACTION * _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts))
+        _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, rho * rho * rho * gap, sets, npts, E, Em)
+        dnu = _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ,
+                         dZm, False)
+        step = min(1.0, STEP_FRACTION * _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V[0]))
         if not step > MIN_STEP:
             break
         for a in range(6 + sets):
