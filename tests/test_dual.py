@@ -7,7 +7,18 @@ import numpy as np
 import pytest
 
 from simgrasp.config import ForceClosureConfig
-from simgrasp.forceclosure.dual import LAM_ROW, Q_ROW, W_ROW, WI_ROW, _max_step, _scaling, dual_one, dual_work
+from simgrasp.forceclosure.dual import (
+    LAM_ROW,
+    Q_ROW,
+    W_ROW,
+    WI_ROW,
+    _max_step,
+    _rows,
+    _scaling,
+    _upper,
+    dual_one,
+    dual_work,
+)
 from simgrasp.forceclosure.fast import solve_fast
 from simgrasp.forceclosure.kernels import GRIPPER, NORMAL, patch_grasp_map, support
 from simgrasp.forceclosure.problem import FCStatus, make_problem
@@ -296,3 +307,15 @@ def test_the_step_to_the_cone_boundary_lands_on_it():
     dy = np.concatenate([np.zeros(6), [-0.5, 0.0, 0.0, 0.0]])
     assert _max_step(X[:, :1].copy(), X[:, :1].copy(), X[:, :1].copy(), X[:, :1].copy(), zero_y, dy, zero_z,
                      np.zeros(4), 1, 1, np.empty(1)) == pytest.approx(2.0)
+
+
+def test_a_nan_multiplier_gives_no_upper_bound():
+    """σ_K(−Gᵀλ) at a λ with a NaN is NaN, not 0: a NaN slack must not be skipped as "no point
+    pushes", or a broken iterate would certify k* ≤ 0."""
+    points, normals = two_pinches()
+    G = grasp_map(pad(points, normals, 0.004), normals, np.zeros(3))
+    rows = np.empty((3, 6, 16))
+    _rows(G, MU, 16, rows)
+    lam = np.array([0.0, 0.0, np.nan, 0.0, 0.0, 0.0])
+    assert np.isnan(_upper(rows, lam, 2 * FMAX, 2, 8, np.empty((3, 16))))
+    assert _upper(rows, WEIGHT_DOWN / (WEIGHT_DOWN @ WEIGHT_DOWN), 2 * FMAX, 2, 8, np.empty((3, 16))) > 0

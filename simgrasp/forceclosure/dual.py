@@ -22,15 +22,16 @@ direction, then the combined one with Mehrotra's centring σ = ρ³ and second-o
 (CVXOPT's `coneqp` equations, here with 6 + sets unknowns instead of the primal's 12V + 1). The
 step goes STEP_FRACTION of the way to the cones' boundary, at most 1. The start is strictly
 feasible in (λ, m) (λ = ŵ/‖ŵ‖², each bound above its set's largest point value) and keeps ŵᵀλ = 1
-and s = M y exactly; z starts at pure normal forces that fill each cap, so only the force balance
+and s = M y (up to rounding); z starts at pure normal forces that fill each cap, so only the force balance
 starts unequal, and each step reduces its residual by the factor 1 − α. About five iterations
 settle a pair to 1e-3.
 
 Certified bounds, as in `capacity`:
 
 - upper: σ_K(−Gᵀλ) at λ/ŵᵀλ (exact, closed-form) — weak duality;
-- lower: s = −ŵᵀG f/‖ŵ‖² for the forces of z (each in its cone; a set over its cap by rounding is
-  scaled into it), kept only when ‖λ‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s for the best λ so far: for
+- lower: s = −ŵᵀG f/‖ŵ‖² for the forces of z, projected into K (a point outside its cone put onto
+  it, a set over its cap scaled into it: both only from rounding or an unfinished residual), kept
+  only when ‖λ‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s for the best λ so far: for
   any λ on ŵᵀλ = 1, s ≤ σ_K(−Gᵀλ) + ‖λ‖·‖G f + s ŵ‖ (weak duality with the residual), so s
   cannot pass the upper end by more than that share. The returned lower end is clamped to the
   upper one.
@@ -112,7 +113,7 @@ def _upper(rows, lam, cap, sets, ps, S):  # type: ignore[no-untyped-def]
         for v in range(ps):
             k = j * ps + v
             x = np.sqrt(S[1, k] * S[1, k] + S[2, k] * S[2, k]) - S[0, k]
-            if x > best:
+            if not x <= best:  # a NaN propagates (and is then rejected), it is not skipped
                 best = x
         total += cap * best
     return total
@@ -148,7 +149,8 @@ def _scaling(S, Z, y, zm, sets, npts, V, T, lin):  # type: ignore[no-untyped-def
     W⁻¹ = (2 Jv vᵀJ − J)/η (WI_ROW:+6), Q = W⁻² (Q_ROW:+6); for the sets' bounds (lin (4, sets):
     W, W⁻¹, W⁻² and Λ) the scalar √(m/z_j). V (4, 4V) holds v and η between the two loops (each
     writes one array, so both vectorise); compiled apart and assuming no NaN, for the vector
-    square roots: a NaN here can only mis-size a step, never a certificate."""
+    square roots: a NaN here can only spoil a step, which `dual_one` then treats as a stall; the
+    certificates (`_upper`, `_held`) are computed apart and reject NaNs."""
     for k in range(npts):
         s0 = S[0, k]
         s1 = S[1, k]
@@ -345,7 +347,7 @@ def _cone_inverse_step(X, dX, npts, out):  # type: ignore[no-untyped-def]
     """max(0, max_k 1/α_k) over the points' cones: α_k the step from X[:, k] along dX[:, k] to its
     cone's boundary (`_max_step`); out (4V,) is scratch. The values are stored, then reduced, so
     that the first loop vectorises; compiled apart and assuming no NaN, for the vector square
-    roots: a NaN here can only mis-size a step, never a certificate (`_upper`, `_held`)."""
+    roots: a NaN here can only spoil a step, which `dual_one` then treats as a stall."""
     for k in range(npts):
         x0 = X[0, k]
         x1 = X[1, k]
@@ -372,8 +374,8 @@ def _cone_inverse_step(X, dX, npts, out):  # type: ignore[no-untyped-def]
 @nb.njit(cache=True, inline="always")
 def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, out):  # type: ignore[no-untyped-def]
     """The largest α with s + αΔs and z + αΔz in their cones (both strictly inside; about 1e300
-    when unbounded): for x ∈ int Q³ the boundary is at 1/max(0, ‖ρ₁‖ − ρ₀), ρ = x^(−½)∘d∘x^(−½) in
-    the normalised frame of x (ECOS's formula); out (4V,) is scratch."""
+    when unbounded): for x ∈ int Q³ the boundary is at 1/max(0, ‖ρ₁‖ − ρ₀), ρ = P(x^(−½)) d (P the
+    quadratic representation) in the normalised frame of x (ECOS's formula); out (4V,) is scratch."""
     inv = max(_cone_inverse_step(S, dS, npts, out), _cone_inverse_step(Z, dZ, npts, out))
     for j in range(sets):
         inv = max(inv, -dy[6 + j] / y[6 + j])
@@ -419,7 +421,8 @@ def _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em):  # type:
 @nb.njit(cache=True)
 def _held(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr):  # type: ignore[no-untyped-def]
     """The load the forces of z hold, or −1 when it is not certified: f_v = (−μ z_v1, −μ z_v2, z_v0)
-    in f (12V,) (a point over its cone by rounding put onto it, a set over its cap scaled into it),
+    in f (12V,), projected into K (a point outside its cone put onto it, a set over its cap scaled
+    into it; the balance check below is what certifies),
     s = −ŵᵀG f/‖ŵ‖², kept when ‖λ_best‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s; wr (6,) ends as G f."""
     for j in range(sets):
         zsum = 0.0
@@ -552,7 +555,13 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_
         dnu = _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ,
                          dZm, False)
         step = min(1.0, STEP_FRACTION * _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V[0]))
-        if not step > MIN_STEP:
+        probe = dnu + step  # a NaN or inf anywhere in the direction is a stall, not a step
+        for a in range(6 + sets):
+            probe += dy[a]
+        for c in range(3):
+            for k in range(npts):
+                probe += dZ[c, k]
+        if not (step > MIN_STEP and np.isfinite(probe)):
             break
         for a in range(6 + sets):
             y[a] += step * dy[a]
@@ -566,7 +575,7 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_
         wl = 0.0
         for a in range(6):
             wl += w_unit[a] * y[a]
-        if wl > 0.0:
+        if wl > 0.0 and np.isfinite(wl):
             for a in range(6):
                 lam[a] = y[a] / wl
             bound = _upper(rows, lam, cap, sets, ps, S)
