@@ -41,7 +41,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.forceclosure.capacity import CHUNK, capacity, capacity_one, capacity_work
+from simgrasp.forceclosure.capacity import CHUNK, _cholesky6, capacity, capacity_one, capacity_work
 from simgrasp.forceclosure.dual import dual_one, dual_work
 from simgrasp.forceclosure.kernels import LIMIT_CODES, NORM, force_sets, patch_grasp_map, project_jaw, set_cap, support
 from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
@@ -100,12 +100,16 @@ def _power_rayleigh(A, v, z, iterations):  # type: ignore[no-untyped-def]
 
 @nb.njit(cache=True)
 def _metric(G, rank_tol, P, Minv, GG, L, v, z, with_p=True):  # type: ignore[no-untyped-def]
-    """Fill Minv = (G Gᵀ + δI)⁻¹ (6, 6) and, with_p, P = Gᵀ (G Gᵀ + δI)⁻¹ (12V, 6); return rank(G).
+    """Fill L (6, 6, lower), the Cholesky factor of G Gᵀ + δI, and with_p P = Gᵀ (G Gᵀ + δI)⁻¹
+    (12V, 6) and Minv = (G Gᵀ + δI)⁻¹ (6, 6); return rank(G).
 
     rank(G) = 6 iff λmin(G Gᵀ) > rank_tol²·λmax(G Gᵀ), the same rule as singular values of G
     above rank_tol × the largest. λmax comes from power iteration on G Gᵀ, λmin from inverse
     iteration with the Cholesky factor; δ = 1e-12·λmax keeps the factor defined when G is
-    rank-deficient. GG, L (6, 6), v, z (6,) are scratch.
+    rank-deficient. Without with_p, a Cholesky factor of G Gᵀ − rank_tol²·tr(G Gᵀ)·I certifies
+    λmin > rank_tol²·tr ≥ rank_tol²·λmax first, which the estimates would confirm (the power
+    iteration's λmax is at most the true one, the inverse iteration's λmin at least the true one),
+    so they run only where it fails. GG (6, 6), v, z (6,) are scratch.
     """
     ncols = G.shape[1]
     for a in range(6):
@@ -115,13 +119,28 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z, with_p=True):  # type: ignore[no-
                 acc += G[a, j] * G[b, j]
             GG[a, b] = acc
             GG[b, a] = acc
+    trace = 0.0
+    for a in range(6):
+        trace += GG[a, a]
+    if not with_p:
+        shift = rank_tol * rank_tol * trace
+        for a in range(6):
+            GG[a, a] -= shift
+        certified = _cholesky6(GG, L, z)
+        for a in range(6):
+            GG[a, a] += shift
+        if certified:  # rank 6; L becomes the factor of G Gᵀ + δI with δ = 1e-12·tr/6 ≤ 1e-12·λmax
+            delta = 1e-12 * trace / 6.0
+            for a in range(6):
+                GG[a, a] += delta
+            _cholesky6(GG, L, z)
+            for a in range(6):
+                GG[a, a] -= delta
+            return 6
     # λmax by power iteration from a generic start
     for a in range(6):
         v[a] = 1.0 + 0.37 * a
     lmax = _power_rayleigh(GG, v, z, 12)
-    trace = 0.0
-    for a in range(6):
-        trace += GG[a, a]
     lmax = max(lmax, trace / 6.0)
     delta = 1e-12 * lmax
     # Cholesky of G Gᵀ + δ I
@@ -363,7 +382,7 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                                           stop_at)
             code[p] = 0
             if rank[p] == 6:
-                code[p] = _bracket_decision(G, Minv, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u,
+                code[p] = _bracket_decision(G, L, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u,
                                             lam_buf, forces[p], loss, lower, p)
                 if code[p] == 0 and from_dual and (lo > load or hi < load):
                     # the dual's certificate did not carry at the load (its λ long on a flat dual, say):
@@ -371,7 +390,7 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                     # bracket replaces the dual's only if it is settled too
                     lo2, hi2, ok2 = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best,
                                                  lam_best, stop_at)
-                    code[p] = _bracket_decision(G, Minv, w, load, lo2, hi2, x_best, lam_best, mu, fmax, mode, eps, R, f,
+                    code[p] = _bracket_decision(G, L, w, load, lo2, hi2, x_best, lam_best, mu, fmax, mode, eps, R, f,
                                                 r, u, lam_buf, forces[p], loss, lower, p)
                     if ok2 or not ok:
                         lo, hi, ok = lo2, hi2, ok2
@@ -381,11 +400,11 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
 
 
 @nb.njit(cache=True)
-def _bracket_decision(G, Minv, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u, lam_buf, forces_p,
+def _bracket_decision(G, L, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u, lam_buf, forces_p,
                       loss, lower, p):  # type: ignore[no-untyped-def]
     """The decision at the load from a k* bracket [lo, hi] and its certificates (`_quality_batch`):
     1 accept, 2 reject (loss[p], lower[p] and forces_p (4, 3) filled), 0 neither carried.
-    Minv (6, 6) = (G Gᵀ + δI)⁻¹ (`_metric`); u (6,) is scratch."""
+    L (6, 6) is the Cholesky factor of G Gᵀ + δI (`_metric`); u (6,) is scratch."""
     n = G.shape[1]
     nv = n // 12
     sets, ps = force_sets(mode, 4 * nv)
@@ -398,11 +417,16 @@ def _bracket_decision(G, Minv, w, load, lo, hi, x_best, lam_best, mu, fmax, mode
         for _ in range(3):  # restore the balance, stay in K
             if res < eps:
                 break
-            for a in range(6):  # the least-norm correction −Gᵀ(G Gᵀ)⁻¹ r
-                acc = 0.0
-                for b in range(6):
-                    acc += Minv[a, b] * r[b]
-                u[a] = acc
+            for a in range(6):  # the least-norm correction −Gᵀ(G Gᵀ)⁻¹ r: u = (L Lᵀ)⁻¹ r
+                acc = r[a]
+                for b in range(a):
+                    acc -= L[a, b] * u[b]
+                u[a] = acc / L[a, a]
+            for a in range(5, -1, -1):
+                acc = u[a]
+                for b in range(a + 1, 6):
+                    acc -= L[b, a] * u[b]
+                u[a] = acc / L[a, a]
             for j in range(n):
                 acc = 0.0
                 for a in range(6):
