@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from simgrasp.config import ForceClosureConfig
-from simgrasp.forceclosure.fast import FastSettings, solve_fast
+from simgrasp.forceclosure.fast import FastSettings, _metric, solve_fast
 from simgrasp.forceclosure.problem import FCProblem, FCStatus, make_problem
 from simgrasp.forceclosure.reference import solve_reference
 from simgrasp.forceclosure.solve import solve_force_closure
@@ -315,3 +315,31 @@ def test_a_load_within_the_k_star_bracket_of_k_star_is_decided_without_the_refer
         fast = solve_fast(one, quality=True, settings=FastSettings(max_iter=1, check_every=1))
         assert fast.undecided == 0
         assert bool(fast.passed[0]) == (side < 0)
+
+
+def test_the_certified_rank_agrees_with_the_power_iterations_and_the_singular_values():
+    """`_metric` without P certifies rank 6 by a Cholesky factor of G Gᵀ − τ²·tr·I and skips the
+    power iterations; on grasp maps from well-conditioned to rank-deficient (a column space shrunk
+    towards 5 dimensions) it gives the same rank as with them (with_p) and as the singular values
+    of G (σ_min > τ·σ_max), away from the threshold, and its factor L solves G Gᵀ + δI."""
+    rng = np.random.default_rng(5)
+    tol = 1e-6
+    ranks = []
+    for scale in np.concatenate([np.ones(20), 10.0 ** -rng.uniform(2, 12, 40), np.zeros(5)]):
+        U, _, Vt = np.linalg.svd(rng.normal(size=(6, 48)), full_matrices=False)
+        s = rng.uniform(0.5, 2.0, 6)
+        s[5] *= scale
+        G = (U * s) @ Vt
+        sv = np.linalg.svd(G, compute_uv=False)
+        if abs(np.log10(max(sv[-1], 1e-300) / sv[0] / tol)) < 0.5:
+            continue  # within a factor 3 of the threshold: the estimates may round either way
+        expected = 6 if sv[-1] > tol * sv[0] else 5
+        out = [np.empty((48, 6)), np.empty((6, 6)), np.empty((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6)]
+        fast_rank = _metric(G, tol, *out, False)
+        L = out[3].copy()
+        full = [np.empty((48, 6)), np.empty((6, 6)), np.empty((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6)]
+        assert fast_rank == _metric(G, tol, *full, True) == expected
+        A = G @ G.T
+        np.testing.assert_allclose(np.tril(L) @ np.tril(L).T, A, rtol=0, atol=1e-9 * np.trace(A))
+        ranks.append(fast_rank)
+    assert 5 in ranks and 6 in ranks
