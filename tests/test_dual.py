@@ -267,7 +267,11 @@ def test_the_nesterov_todd_scaling_maps_s_and_z_to_one_point():
     y = np.concatenate([np.zeros(6), [0.7, 3.0], np.zeros(2)])
     zm = np.array([2.0, 0.01, 0.0, 0.0])
     T, lin = np.empty((21, npts)), np.empty((4, 4))
-    _scaling(S, Z, y, zm, sets, npts, np.empty((4, npts)), T, lin)
+    V = np.empty((6, npts))
+    _scaling(S, Z, y, zm, sets, npts, V, T, lin)
+    J = np.array([1.0, -1.0, -1.0])
+    np.testing.assert_allclose(V[4], 1 / np.sqrt((J[:, None] * S * S).sum(0)), rtol=1e-12)
+    np.testing.assert_allclose(V[5], 1 / np.sqrt((J[:, None] * Z * Z).sum(0)), rtol=1e-12)
     W, Wi, Q, Lam = T[W_ROW:W_ROW + 6], T[WI_ROW:WI_ROW + 6], T[Q_ROW:Q_ROW + 6], T[LAM_ROW:LAM_ROW + 3]
     for k in range(npts):
         Wk, Wik = symmetric(W, k), symmetric(Wi, k)
@@ -278,6 +282,14 @@ def test_the_nesterov_todd_scaling_maps_s_and_z_to_one_point():
         assert np.linalg.eigvalsh(Wk).min() > 0
     np.testing.assert_allclose(lin[0, :sets], np.sqrt(y[6:8] / zm[:sets]))
     np.testing.assert_allclose(lin[3, :sets], np.sqrt(y[6:8] * zm[:sets]))
+
+
+def step(s: np.ndarray, ds: np.ndarray, z: np.ndarray, dz: np.ndarray, y: np.ndarray, dy: np.ndarray,
+         zm: np.ndarray, dzm: np.ndarray, sets: int) -> float:
+    """`_max_step` for one point's cone pair (3, 1), with the norms `_scaling` leaves in V's rows 4, 5."""
+    V = np.zeros((6, 1))
+    V[4], V[5] = 1 / np.sqrt(s[0] ** 2 - s[1] ** 2 - s[2] ** 2), 1 / np.sqrt(z[0] ** 2 - z[1] ** 2 - z[2] ** 2)
+    return _max_step(s, ds, z, dz, y, dy, zm, dzm, sets, 1, V, np.empty(1))
 
 
 def test_the_step_to_the_cone_boundary_lands_on_it():
@@ -292,9 +304,8 @@ def test_the_step_to_the_cone_boundary_lands_on_it():
     zero_y, zero_z = np.concatenate([np.zeros(6), np.ones(4)]), np.ones(4)
     no_set = np.zeros(10)
     for k in range(npts):
-        x, d = X[:, k:k + 1].copy(), D[:, k:k + 1].copy()
-        alpha = _max_step(x, d, inside[:, k:k + 1].copy(), inside[:, k:k + 1].copy(), zero_y, no_set, zero_z,
-                          np.zeros(4), 0, 1, np.empty(1))
+        x, d, e = X[:, k:k + 1].copy(), D[:, k:k + 1].copy(), inside[:, k:k + 1].copy()
+        alpha = step(x, d, e, e, zero_y, no_set, zero_z, np.zeros(4), 0)
         if alpha < 1e299:
             edge = x[:, 0] + alpha * d[:, 0]
             assert edge[0] >= 0 and abs(edge[0] - np.linalg.norm(edge[1:])) <= 1e-8 * np.linalg.norm(edge)
@@ -302,11 +313,10 @@ def test_the_step_to_the_cone_boundary_lands_on_it():
             assert near[0] > np.linalg.norm(near[1:])
         else:
             assert d[0, 0] >= np.linalg.norm(d[1:, 0]) - 1e-12
-        assert _max_step(x, inside[:, k:k + 1].copy(), x, inside[:, k:k + 1].copy(), zero_y, no_set, zero_z,
-                         np.zeros(4), 0, 1, np.empty(1)) > 1e299
+        assert step(x, e, x, e, zero_y, no_set, zero_z, np.zeros(4), 0) > 1e299
     dy = np.concatenate([np.zeros(6), [-0.5, 0.0, 0.0, 0.0]])
-    assert _max_step(X[:, :1].copy(), X[:, :1].copy(), X[:, :1].copy(), X[:, :1].copy(), zero_y, dy, zero_z,
-                     np.zeros(4), 1, 1, np.empty(1)) == pytest.approx(2.0)
+    x = X[:, :1].copy()
+    assert step(x, x, x, x, zero_y, dy, zero_z, np.zeros(4), 1) == pytest.approx(2.0)
 
 
 def test_a_nan_multiplier_gives_no_upper_bound():

@@ -60,16 +60,18 @@ FAST = {"reassoc", "contract", "nsz", "arcp"}  # reassociated (vectorised) sums;
 @nb.njit(cache=True)
 def dual_work(nv):  # type: ignore[no-untyped-def]
     """The scratch arrays `dual_one` needs for V = nv points per jaw. Per-point arrays are
-    point-last, (rows, 4V), so the loops over a pair's points are contiguous and vectorise:
-    rows (3, 6, 4V), the slacks S and forces Z (3, 4V), scratch V (4, 4V), the scalings W, W⁻¹,
-    W⁻² and the scaled points Λ (21, 4V, `_scaling`), W⁻² rows (3, 6, 4V), the right-hand sides E and the directions ΔS, ΔZ (3, 4V); per set
-    (MAX_SETS,) or y-sized (NY,) vectors, and 6 × 6 matrices for the Schur complement."""
+    point-last, (rows, 4V), so the loops over a pair's points are contiguous and vectorise: rows
+    (3, 6, 4V), the slacks S and forces Z (3, 4V), the scaling's scratch V (6, 4V), the scalings
+    W, W⁻¹, W⁻² and the scaled points Λ (21, 4V, `_scaling`), W⁻² rows (3, 6, 4V), the right-hand
+    sides E and the directions ΔS, ΔZ (3, 4V); per set (MAX_SETS,) or y-sized (NY,) vectors, 6 × 6
+    matrices for the Schur complement, and a last (4V,) scratch for the steps."""
     npts = 4 * nv
     return (np.empty(NY), np.empty(MAX_SETS), np.empty((3, 6, npts)), np.empty((3, npts)), np.empty((3, npts)),
-            np.empty((4, npts)), np.empty((21, npts)), np.empty((3, 6, npts)), np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty((6, MAX_SETS)),
-            np.empty(MAX_SETS), np.empty((4, MAX_SETS)), np.empty(NY), np.empty((3, npts)), np.empty(MAX_SETS),
-            np.empty((3, npts)), np.empty((3, npts)), np.empty(NY), np.empty(MAX_SETS), np.empty(NY), np.empty(6),
-            np.empty(6), np.empty(12 * nv), np.empty(6), np.empty(6))
+            np.empty((6, npts)), np.empty((21, npts)), np.empty((3, 6, npts)), np.empty((6, 6)), np.empty((6, 6)),
+            np.empty(6), np.empty((6, MAX_SETS)), np.empty(MAX_SETS), np.empty((4, MAX_SETS)), np.empty(NY),
+            np.empty((3, npts)), np.empty(MAX_SETS), np.empty((3, npts)), np.empty((3, npts)), np.empty(NY),
+            np.empty(MAX_SETS), np.empty(NY), np.empty(6), np.empty(6), np.empty(12 * nv), np.empty(6), np.empty(6),
+            np.empty(npts))
 
 
 @nb.njit(cache=True)
@@ -147,7 +149,7 @@ def _scaling(S, Z, y, zm, sets, npts, V, T, lin):  # type: ignore[no-untyped-def
     (rows W_ROW:W_ROW + 6, the entries 00, 11, 22, 01, 02, 12) with v = w̄^½, w̄ = (s̄ + J z̄)/(2γ)
     the normalised scaling point, η = (sᵀJs / zᵀJz)^¼, so that W z = W⁻¹ s = Λ (rows LAM_ROW:+3);
     W⁻¹ = (2 Jv vᵀJ − J)/η (WI_ROW:+6), Q = W⁻² (Q_ROW:+6); for the sets' bounds (lin (4, sets):
-    W, W⁻¹, W⁻² and Λ) the scalar √(m/z_j). V (4, 4V) holds v and η between the two loops (each
+    W, W⁻¹, W⁻² and Λ) the scalar √(m/z_j). V (6, 4V) holds v, η, 1/√(sᵀJs) and 1/√(zᵀJz) (each
     writes one array, so both vectorise); compiled apart and assuming no NaN, for the vector
     square roots: a NaN here can only spoil a step, which `dual_one` then treats as a stall; the
     certificates (`_upper`, `_held`) are computed apart and reject NaNs."""
@@ -169,6 +171,8 @@ def _scaling(S, Z, y, zm, sets, npts, V, T, lin):  # type: ignore[no-untyped-def
         V[1, k] = b1 * vn
         V[2, k] = b2 * vn
         V[3, k] = np.sqrt(ns / nz)
+        V[4, k] = 1.0 / ns
+        V[5, k] = 1.0 / nz
     for k in range(npts):
         v0 = V[0, k]
         v1 = V[1, k]
@@ -343,11 +347,12 @@ def _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx
 
 
 @nb.njit(cache=True, fastmath=FAST | {"nnan"}, error_model="numpy")
-def _cone_inverse_step(X, dX, npts, out):  # type: ignore[no-untyped-def]
+def _cone_inverse_step(X, rnorm, dX, npts, out):  # type: ignore[no-untyped-def]
     """max(0, max_k 1/α_k) over the points' cones: α_k the step from X[:, k] along dX[:, k] to its
-    cone's boundary (`_max_step`); out (4V,) is scratch. The values are stored, then reduced, so
-    that the first loop vectorises; compiled apart and assuming no NaN, for the vector square
-    roots: a NaN here can only spoil a step, which `dual_one` then treats as a stall."""
+    cone's boundary (`_max_step`), with rnorm (4V,) = 1/√(xᵀJx) (`_scaling`); out (4V,) is
+    scratch. The values are stored, then reduced, so that the first loop vectorises; compiled
+    apart and assuming no NaN, for the vector square roots: a NaN here can only spoil a step,
+    which `dual_one` then treats as a stall."""
     for k in range(npts):
         x0 = X[0, k]
         x1 = X[1, k]
@@ -355,7 +360,7 @@ def _cone_inverse_step(X, dX, npts, out):  # type: ignore[no-untyped-def]
         d0 = dX[0, k]
         d1 = dX[1, k]
         d2 = dX[2, k]
-        rn = 1.0 / np.sqrt(x0 * x0 - x1 * x1 - x2 * x2)
+        rn = rnorm[k]
         b0 = x0 * rn
         b1 = x1 * rn
         b2 = x2 * rn
@@ -372,11 +377,11 @@ def _cone_inverse_step(X, dX, npts, out):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, inline="always")
-def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, out):  # type: ignore[no-untyped-def]
+def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out):  # type: ignore[no-untyped-def]
     """The largest α with s + αΔs and z + αΔz in their cones (both strictly inside; about 1e300
     when unbounded): for x ∈ int Q³ the boundary is at 1/max(0, ‖ρ₁‖ − ρ₀), ρ = P(x^(−½)) d (P the
-    quadratic representation) in the normalised frame of x (ECOS's formula); out (4V,) is scratch."""
-    inv = max(_cone_inverse_step(S, dS, npts, out), _cone_inverse_step(Z, dZ, npts, out))
+    quadratic representation) in the normalised frame of x (ECOS's formula); V from `_scaling`, out (4V,) is scratch."""
+    inv = max(_cone_inverse_step(S, V[4], dS, npts, out), _cone_inverse_step(Z, V[5], dZ, npts, out))
     for j in range(sets):
         inv = max(inv, -dy[6 + j] / y[6 + j])
         inv = max(inv, -dZm[j] / zm[j])
@@ -474,7 +479,7 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_
     leave ‖λ‖ large (its dual's minimum at infinity). With stop_at ≥ 0 the method stops as soon as
     the bracket excludes stop_at."""
     (y, zm, rows, S, Z, V, T, QR, H, L, dinv, B, D, lin, rd, E, Em, dS, dZ, dy, dZm, g, scale, wsol, f, wr,
-     lam) = work
+     lam, out) = work
     n = G.shape[1]
     for j in range(n + 1):
         x_best[j] = 0.0
@@ -542,7 +547,7 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_
             Em[j] = -zm[j]
             g[6 + j] = -cap
         _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm, True)
-        step = min(1.0, _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V[0]))
+        step = min(1.0, _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out))
         after = 0.0  # sᵀz after that step
         for c in range(3):
             for k in range(npts):
@@ -554,7 +559,7 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_
         _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, rho * rho * rho * gap, sets, npts, E, Em)
         dnu = _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ,
                          dZm, False)
-        step = min(1.0, STEP_FRACTION * _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V[0]))
+        step = min(1.0, STEP_FRACTION * _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out))
         probe = dnu + step  # a NaN or inf anywhere in the direction is a stall, not a step
         for a in range(6 + sets):
             probe += dy[a]
