@@ -51,6 +51,7 @@ from simgrasp.forceclosure.kernels import NORM, force_sets, set_cap
 
 STEP_FRACTION = 0.99  # of the step to the cones' boundary
 MIN_STEP = 1e-10  # a shorter step is a stall: the pair goes to the primal method
+CLOSE_FACTOR = 10.0  # σ_K(−Gᵀλ) is evaluated once the method's own gap is within this many tolerances
 MAX_SETS = 4  # the force sets a pair has at most (four jaws)
 NY = 6 + MAX_SETS  # unknowns at most: λ and one bound per set
 W_ROW, WI_ROW, Q_ROW, LAM_ROW = 0, 6, 12, 18  # the rows of W, W⁻¹, W⁻² and Λ in the scaling array (21, 4V)
@@ -576,11 +577,17 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_
             for k in range(npts):
                 Z[c, k] += step * dZ[c, k]
         nu += step * dnu
-        # certificates: upper from λ, lower from the forces once the estimated gap allows
+        # certificates: upper from λ once the bounds' own objective Σ cap·m_j (≥ σ_K(−Gᵀλ)) comes
+        # within CLOSE_FACTOR tolerances of the forces' estimate −ν (always when deciding a load),
+        # lower from the forces once the estimated gap allows
+        objective = 0.0
+        for j in range(sets):
+            objective += cap * y[6 + j]
         wl = 0.0
         for a in range(6):
             wl += w_unit[a] * y[a]
-        if wl > 0.0 and np.isfinite(wl):
+        near = stop_at >= 0.0 or objective + nu <= CLOSE_FACTOR * (rtol * objective + atol)
+        if near and wl > 0.0 and np.isfinite(wl):
             for a in range(6):
                 lam[a] = y[a] / wl
             bound = _upper(rows, lam, cap, sets, ps, S)
