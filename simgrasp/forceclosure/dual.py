@@ -22,13 +22,15 @@ direction, then the combined one with Mehrotra's centring σ = ρ³ and second-o
 (CVXOPT's `coneqp` equations, here with 6 + sets unknowns instead of the primal's 12V + 1). The
 step goes STEP_FRACTION of the way to the cones' boundary, at most 1. The start is strictly
 feasible in (λ, m) (λ = ŵ/‖ŵ‖², each bound above its set's largest point value) and keeps ŵᵀλ = 1
-and s = M y (up to rounding); z starts at pure normal forces that fill each cap, so only the force balance
-starts unequal, and each step reduces its residual by the factor 1 − α. About five iterations
-settle a pair to 1e-3.
+and s = M y (up to rounding); z starts at pure normal forces that fill each cap, so only the force
+balance starts unequal, and each step reduces its residual by the factor 1 − α. About five
+iterations settle a pair to 1e-3.
 
 Certified bounds, as in `capacity`:
 
-- upper: σ_K(−Gᵀλ) at λ/ŵᵀλ (exact, closed-form) — weak duality;
+- upper: σ_K(−Gᵀλ) at λ/ŵᵀλ (exact, closed-form) — weak duality; evaluated once the method's
+  own gap Σ cap·m_j + ν is within CLOSE_FACTOR tolerances, and at every iteration when deciding a
+  load (Σ cap·m_j itself bounds it from above);
 - lower: s = −ŵᵀG f/‖ŵ‖² for the forces of z, projected into K (a point outside its cone put onto
   it, a set over its cap scaled into it: both only from rounding or an unfinished residual), kept
   only when ‖λ‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s for the best λ so far: for
