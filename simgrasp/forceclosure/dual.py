@@ -125,22 +125,34 @@ def _upper(rows, lam, cap, sets, ps, S):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, inline="always")
+def _add_transpose(rows, X, Xm, sets, ps, out):  # type: ignore[no-untyped-def]
+    """out (NY,) += Mᵀ(X, Xm) for per-point 3-vectors X (3, 4V) and per-set scalars Xm (sets,): the
+    λ rows Σ_v rows_vᵀ X_v, the m rows Σ_{v ∈ j} X_v0 + Xm_j."""
+    npts = sets * ps
+    for a in range(6):
+        acc = out[a]
+        for k in range(npts):
+            acc += rows[0, a, k] * X[0, k] + rows[1, a, k] * X[1, k] + rows[2, a, k] * X[2, k]
+        out[a] = acc
+    for j in range(sets):
+        acc = out[6 + j] + Xm[j]
+        for k in range(j * ps, (j + 1) * ps):
+            acc += X[0, k]
+        out[6 + j] = acc
+
+
+@nb.njit(cache=True, inline="always")
 def _residual(rows, S, Z, y, zm, nu, w_unit, cap, sets, ps, rd):  # type: ignore[no-untyped-def]
     """rd (NY,) = Mᵀz − c − ν(ŵ, 0): the forces' balance G f − νŵ (6) and each set's
     Σ f_n + z_j − cap; returns the duality measure sᵀz / (points + sets)."""
     npts = sets * ps
     for a in range(6):
-        acc = 0.0
-        for k in range(npts):
-            acc += rows[0, a, k] * Z[0, k] + rows[1, a, k] * Z[1, k] + rows[2, a, k] * Z[2, k]
-        rd[a] = acc - w_unit[a] * nu
+        rd[a] = -w_unit[a] * nu
     gap = 0.0
     for j in range(sets):
-        acc = 0.0
-        for k in range(j * ps, (j + 1) * ps):
-            acc += Z[0, k]
-        rd[6 + j] = acc + zm[j] - cap
+        rd[6 + j] = -cap
         gap += y[6 + j] * zm[j]
+    _add_transpose(rows, Z, zm, sets, ps, rd)
     for k in range(npts):
         gap += S[0, k] * Z[0, k] + S[1, k] * Z[1, k] + S[2, k] * Z[2, k]
     return gap / (npts + sets)
@@ -284,22 +296,6 @@ def _factor(rows, T, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit): 
 
 
 @nb.njit(cache=True, inline="always")
-def _right_hand_side(rows, rd, E, Em, sets, ps, g):  # type: ignore[no-untyped-def]
-    """g (NY,) = rd + Mᵀ E: the λ rows Σ_v rows_vᵀ E_v, the m rows Σ_v E_v0 + Em_j."""
-    npts = sets * ps
-    for a in range(6):
-        acc = rd[a]
-        for k in range(npts):
-            acc += rows[0, a, k] * E[0, k] + rows[1, a, k] * E[1, k] + rows[2, a, k] * E[2, k]
-        g[a] = acc
-    for j in range(sets):
-        acc = rd[6 + j] + Em[j]
-        for k in range(j * ps, (j + 1) * ps):
-            acc += E[0, k]
-        g[6 + j] = acc
-
-
-@nb.njit(cache=True, inline="always")
 def _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm,  # type: ignore[no-untyped-def]
                g_given):
     """The step for the scaled complementarity right-hand side, given as E = W⁻¹ d̃ (3, 4V) and
@@ -307,8 +303,10 @@ def _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx
     unless g_given), and fills Δy = (Δλ, Δm) (NY,), ΔS = M Δy and ΔZ = E − W⁻² ΔS (3, 4V),
     ΔZm (sets,); returns Δν."""
     npts = sets * ps
-    if not g_given:
-        _right_hand_side(rows, rd, E, Em, sets, ps, g)
+    if not g_given:  # g = rd + Mᵀ E
+        for a in range(6 + sets):
+            g[a] = rd[a]
+        _add_transpose(rows, E, Em, sets, ps, g)
     for a in range(6):
         acc = g[a]
         for j in range(sets):
@@ -328,17 +326,7 @@ def _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx
             acc -= B[b, j] * dy[b]
         dy[6 + j] = acc / D[j]
         dZm[j] = Em[j] - lin[2, j] * dy[6 + j]
-    for c in range(3):
-        for k in range(npts):
-            dS[c, k] = 0.0
-    for a in range(6):
-        da = dy[a]
-        for c in range(3):
-            for k in range(npts):
-                dS[c, k] += rows[c, a, k] * da
-    for j in range(sets):
-        for k in range(j * ps, (j + 1) * ps):
-            dS[0, k] += dy[6 + j]
+    _slacks(rows, dy, sets, ps, dS, True)  # ΔS = M Δy
     for k in range(npts):
         d0 = dS[0, k]
         d1 = dS[1, k]

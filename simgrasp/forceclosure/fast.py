@@ -98,6 +98,21 @@ def _power_rayleigh(A, v, z, iterations):  # type: ignore[no-untyped-def]
     return rho
 
 
+@nb.njit(cache=True, inline="always")
+def _factor_solve(L, b, out):  # type: ignore[no-untyped-def]
+    """out (6,) = (L Lᵀ)⁻¹ b for a lower Cholesky factor L (6, 6); out may be b."""
+    for a in range(6):
+        acc = b[a]
+        for k in range(a):
+            acc -= L[a, k] * out[k]
+        out[a] = acc / L[a, a]
+    for a in range(5, -1, -1):
+        acc = out[a]
+        for k in range(a + 1, 6):
+            acc -= L[k, a] * out[k]
+        out[a] = acc / L[a, a]
+
+
 @nb.njit(cache=True)
 def _metric(G, rank_tol, P, Minv, GG, L, v, z, with_p=True):  # type: ignore[no-untyped-def]
     """Fill L (6, 6, lower), the Cholesky factor of G Gᵀ + δI, and with_p P = Gᵀ (G Gᵀ + δI)⁻¹
@@ -155,15 +170,10 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z, with_p=True):  # type: ignore[no-
                 L[a, b] = acc / L[b, b]
     for col in range(6):
         for a in range(6):
-            acc = 1.0 if a == col else 0.0
-            for k in range(a):
-                acc -= L[a, k] * z[k]
-            z[a] = acc / L[a, a]
-        for a in range(5, -1, -1):
-            acc = z[a]
-            for k in range(a + 1, 6):
-                acc -= L[k, a] * Minv[k, col]
-            Minv[a, col] = acc / L[a, a]
+            z[a] = 1.0 if a == col else 0.0
+        _factor_solve(L, z, z)
+        for a in range(6):
+            Minv[a, col] = z[a]
     # λmin by inverse iteration: the largest eigenvalue of Minv is 1 / (λmin + δ)
     for a in range(6):
         v[a] = 1.0 - 0.29 * a
@@ -417,16 +427,7 @@ def _bracket_decision(G, L, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, e
         for _ in range(3):  # restore the balance, stay in K
             if res < eps:
                 break
-            for a in range(6):  # the least-norm correction −Gᵀ(G Gᵀ)⁻¹ r: u = (L Lᵀ)⁻¹ r
-                acc = r[a]
-                for b in range(a):
-                    acc -= L[a, b] * u[b]
-                u[a] = acc / L[a, a]
-            for a in range(5, -1, -1):
-                acc = u[a]
-                for b in range(a + 1, 6):
-                    acc -= L[b, a] * u[b]
-                u[a] = acc / L[a, a]
+            _factor_solve(L, r, u)  # the least-norm correction −Gᵀ(G Gᵀ)⁻¹ r: u = (L Lᵀ)⁻¹ r
             for j in range(n):
                 acc = 0.0
                 for a in range(6):
