@@ -57,13 +57,12 @@ CLOSE_FACTOR = 10.0  # σ_K(−Gᵀλ) is evaluated once the method's own gap is
 MAX_SETS = 4  # the force sets a pair has at most (four jaws)
 NY = 6 + MAX_SETS  # unknowns at most: λ and one bound per set
 W_ROW, WI_ROW, Q_ROW, LAM_ROW = 0, 6, 12, 18  # the rows of W, W⁻¹, W⁻² and Λ in the scaling array (21, 4V)
-FAST = {"reassoc", "contract", "nsz", "arcp"}  # reassociated (vectorised) sums; the certificates are computed without
 
 
 @nb.njit(cache=True)
 def dual_work(nv):  # type: ignore[no-untyped-def]
     """The scratch arrays `dual_one` needs for V = nv points per jaw. Per-point arrays are
-    point-last, (rows, 4V), so the loops over a pair's points are contiguous and vectorise: rows
+    point-last, (rows, 4V), so the loops over a pair's points are contiguous: rows
     (3, 6, 4V), the slacks S and forces Z (3, 4V), the scaling's scratch V (6, 4V), the scalings
     W, W⁻¹, W⁻² and the scaled points Λ (21, 4V, `_scaling`), W⁻² rows (3, 6, 4V), the right-hand
     sides E and the directions ΔS, ΔZ (3, 4V); per set (MAX_SETS,) or y-sized (NY,) vectors, 6 × 6
@@ -158,16 +157,14 @@ def _residual(rows, S, Z, y, zm, nu, w_unit, cap, sets, ps, rd):  # type: ignore
     return gap / (npts + sets)
 
 
-@nb.njit(cache=True, fastmath=FAST | {"nnan"}, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def _scaling(S, Z, y, zm, sets, npts, V, T, lin):  # type: ignore[no-untyped-def]
     """The Nesterov-Todd scaling of every cone pair, into T (21, 4V): for points, W = η(2 v vᵀ − J)
     (rows W_ROW:W_ROW + 6, the entries 00, 11, 22, 01, 02, 12) with v = w̄^½, w̄ = (s̄ + J z̄)/(2γ)
     the normalised scaling point, η = (sᵀJs / zᵀJz)^¼, so that W z = W⁻¹ s = Λ (rows LAM_ROW:+3);
     W⁻¹ = (2 Jv vᵀJ − J)/η (WI_ROW:+6), Q = W⁻² (Q_ROW:+6); for the sets' bounds (lin (4, sets):
-    W, W⁻¹, W⁻² and Λ) the scalar √(m/z_j). V (6, 4V) holds v, η, 1/√(sᵀJs) and 1/√(zᵀJz) (each
-    writes one array, so both vectorise); compiled apart and assuming no NaN, for the vector
-    square roots: a NaN here can only spoil a step, which `dual_one` then treats as a stall; the
-    certificates (`_upper`, `_held`) are computed apart and reject NaNs."""
+    W, W⁻¹, W⁻² and Λ) the scalar √(m/z_j). V (6, 4V) holds v, η, 1/√(sᵀJs) and 1/√(zᵀJz)
+    between the two loops. A NaN here can only spoil a step, which `dual_one` treats as a stall."""
     for k in range(npts):
         s0 = S[0, k]
         s1 = S[1, k]
@@ -337,13 +334,11 @@ def _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx
     return dnu
 
 
-@nb.njit(cache=True, fastmath=FAST | {"nnan"}, error_model="numpy")
+@nb.njit(cache=True, inline="always")
 def _cone_inverse_step(X, rnorm, dX, npts, out):  # type: ignore[no-untyped-def]
     """max(0, max_k 1/α_k) over the points' cones: α_k the step from X[:, k] along dX[:, k] to its
     cone's boundary (`_max_step`), with rnorm (4V,) = 1/√(xᵀJx) (`_scaling`); out (4V,) is
-    scratch. The values are stored, then reduced, so that the first loop vectorises; compiled
-    apart and assuming no NaN, for the vector square roots: a NaN here can only spoil a step,
-    which `dual_one` then treats as a stall."""
+    scratch. A NaN here can only spoil a step, which `dual_one` treats as a stall."""
     for k in range(npts):
         x0 = X[0, k]
         x1 = X[1, k]
@@ -461,7 +456,9 @@ def _held(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr):  # type: ignore[no-
     return -1.0
 
 
-@nb.njit(cache=True, fastmath=FAST, error_model="numpy")
+# No fast-math anywhere here: with it, a process that compiles these kernels and one that loads
+# them from numba's cache got k* apart by up to 6e-10, and a seed must give identical results.
+@nb.njit(cache=True, error_model="numpy")
 def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_best, stop_at=-1.0):  # type: ignore[no-untyped-def]
     """(lower, upper, settled, iterations) for one pair, G (6, 12V), force limit "normal" or
     "gripper"; `work` from `dual_work`. x_best (12V + 1,) ends as the certified primal point
