@@ -171,15 +171,15 @@ def configured_gripper(cfg: Config, config_path: str | None) -> GripperGeometry:
 
     return gripper_for(cfg.gripper.model, cfg.gripper.max_width, source=config_path or "default config")
 def cmd_sample(args: argparse.Namespace) -> int:
-    from simgrasp.objects.model import load_mesh, make_object
+    from simgrasp.objects.model import load_solid, make_object
     from simgrasp.sampler import sample_grasps
 
     cfg = load_config(args.config)
     check_output_file(args.out)
     if args.grasps is not None and args.grasps <= 0:
         raise InputError(None, f"--grasps must be > 0, got {args.grasps}")
-    mesh = load_mesh(args.mesh, args.scale, cfg.object.repair)
-    obj = make_object(mesh, cfg, name=Path(args.mesh).stem, mesh_path=str(Path(args.mesh).resolve()),
+    solid = load_solid(args.mesh, args.scale, cfg.object.repair, cfg.sdf.cache_dir)
+    obj = make_object(solid, cfg, name=Path(args.mesh).stem, mesh_path=str(Path(args.mesh).resolve()),
                       scale=args.scale, mass=args.mass, density=args.density)
     _compile_kernels()
     seed = cfg.seed if args.seed is None else args.seed
@@ -194,7 +194,7 @@ def cmd_sample(args: argparse.Namespace) -> int:
 
 def cmd_pairs(args: argparse.Namespace) -> int:
     from simgrasp.grasps.array import load_grasps
-    from simgrasp.objects.model import load_mesh, make_object
+    from simgrasp.objects.model import load_solid, make_object
     from simgrasp.pipeline import run_pairs
     from simgrasp.store.dataset import write_dataset
     from simgrasp.summary import print_summary
@@ -210,8 +210,8 @@ def cmd_pairs(args: argparse.Namespace) -> int:
     if ids.size > 1:
         raise InputError(args.grasps, f"grasps of {ids.size} objects (ids {', '.join(map(str, ids[:5]))}); "
                                       "--mesh takes one object's grasps in its frame (a scene: --graspnet)")
-    mesh = load_mesh(args.mesh, args.scale, cfg.object.repair)
-    obj = make_object(mesh, cfg, name=Path(args.mesh).stem, mesh_path=str(Path(args.mesh).resolve()),
+    solid = load_solid(args.mesh, args.scale, cfg.object.repair, cfg.sdf.cache_dir)
+    obj = make_object(solid, cfg, name=Path(args.mesh).stem, mesh_path=str(Path(args.mesh).resolve()),
                       scale=args.scale, mass=args.mass, density=args.density)
     _compile_kernels()
     result = run_pairs(obj, grasps, cfg, progress=progress.enabled(), gripper=gripper)

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from simgrasp.collision.rules import CollisionResult, CollisionScene, collision_stage
 from simgrasp.config import Config, PairingConfig
-from simgrasp.forceclosure.contacts import GraspContacts, JawContact, PadFace, jaw_contacts
+from simgrasp.forceclosure.contacts import GraspContacts, JawContact, PadFace, jaw_contacts, uses_mesh_normals
 from simgrasp.forceclosure.problem import FCResult, FCStatus, make_problem
 from simgrasp.forceclosure.solve import solve_force_closure
 from simgrasp.grasps.array import Grasps
@@ -93,7 +93,8 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
     pairs = form_pairs(grasps, cfg.pairing if cfg.pairing.distance_pruning else without_distance_pruning(cfg.pairing))
     n_distance = len(pairs)
     lap("pairing")
-    gc = jaw_contacts(grasps, obj.sdf, obj.mesh, cfg.contacts, PadFace(gripper.fingers.length, gripper.fingers.height),
+    mesh = obj.mesh if uses_mesh_normals(cfg.contacts) else None  # built (trimesh imported) only when used
+    gc = jaw_contacts(grasps, obj.sdf, mesh, cfg.contacts, PadFace(gripper.fingers.length, gripper.fingers.height),
                       opening_widths(grasps, gripper, cfg.collision.opening_margin))
     lap("contacts")
     collision = collision_stage(obj, grasps, pairs.index, cfg, gripper, scene, closed_widths(grasps, gc))

@@ -254,6 +254,6 @@ def collision_stage(obj: ObjectModel, grasps: Grasps, index: NDArray[np.integer]
         return CollisionResult.skipped(len(grasps), len(index))
     table = scene.table if scene is not None else None
     if table is None and cfg.collision.table:
-        table = support_plane(obj.mesh.vertices, obj.gravity)
+        table = support_plane(obj.solid.vertices, obj.gravity)
     obstacles = scene.obstacles if scene is not None else ()
     return prune_collisions(grasps, index, obj.sdf, gripper, cfg.collision, table, obstacles, closed_widths)

@@ -33,15 +33,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import TYPE_CHECKING
 
 import numba as nb
 import numpy as np
-import trimesh
 from numpy.typing import NDArray
 
 from simgrasp.grasps.array import Grasps
 from simgrasp.objects.sdf import SDFGrid
 from simgrasp.objects.sdf_kernel import phi_at
+
+if TYPE_CHECKING:
+    import trimesh
 
 
 class JawContact(IntEnum):
@@ -425,13 +428,18 @@ def _common_region(lam: NDArray[np.float64], tolerance: float) -> tuple[NDArray[
     return np.isfinite(lag) & (lag <= best + tolerance), best.reshape(-1)
 
 
+def uses_mesh_normals(cfg) -> bool:  # type: ignore[no-untyped-def]
+    """Whether the configured contact search (`contacts.normals`) takes normals from the mesh."""
+    return cfg.normals in ("mesh", "seat")
+
+
 def jaw_contacts(grasps: Grasps, sdf: SDFGrid, mesh: trimesh.Trimesh | MeshNormals | None, cfg, pad: PadFace,
                  opening: NDArray[np.float64] | None = None) -> GraspContacts:  # type: ignore[no-untyped-def]
     """The configured contact search (`contacts.*`: jaw model, normals) for the pipeline; the pad
     model starts at the gripper's pre-grasp opening (N,), the line model at the jaw endpoints."""
     use_pad = cfg.jaw == "pad"
     return find_contacts(grasps, sdf, cfg.tolerance, cfg.step_fraction,
-                         mesh=mesh if cfg.normals in ("mesh", "seat") else None,
+                         mesh=mesh if uses_mesh_normals(cfg) else None,
                          pad=pad if use_pad else None, pad_spacing=cfg.pad_spacing,
                          pad_tolerance=cfg.pad_tolerance, feature_angle_deg=cfg.feature_angle_deg,
                          opening=opening if use_pad else None,

@@ -8,17 +8,23 @@ from __future__ import annotations
 
 import hashlib
 from pathlib import Path
-from typing import Callable, TypeVar
+from typing import TYPE_CHECKING, Callable, TypeVar, Union
 
 import numpy as np
-import trimesh
 
 from simgrasp.fileio.progress import status
+
+if TYPE_CHECKING:
+    import trimesh
+
+    from simgrasp.objects.solid import SolidMesh
+
+    MeshLike = Union[trimesh.Trimesh, SolidMesh]  # anything with vertices (V, 3) and faces (F, 3)
 
 T = TypeVar("T")
 
 
-def _mesh_hash(mesh: trimesh.Trimesh, tag: str = "") -> "hashlib._Hash":
+def _mesh_hash(mesh: MeshLike, tag: str = "") -> "hashlib._Hash":
     h = hashlib.sha256()
     if tag:
         h.update(f"{tag}|".encode())
@@ -27,12 +33,12 @@ def _mesh_hash(mesh: trimesh.Trimesh, tag: str = "") -> "hashlib._Hash":
     return h
 
 
-def mesh_key(mesh: trimesh.Trimesh, tag: str) -> str:
+def mesh_key(mesh: MeshLike, tag: str) -> str:
     """32 hex digits from the tag (parameters, format version) and the mesh content."""
     return _mesh_hash(mesh, tag).hexdigest()[:32]
 
 
-def mesh_sha256(mesh: trimesh.Trimesh) -> str:
+def mesh_sha256(mesh: MeshLike) -> str:
     """SHA-256 of the mesh content: float64 vertices (V, 3) then int64 faces (F, 3), C order."""
     return _mesh_hash(mesh).hexdigest()
 

@@ -2,28 +2,38 @@
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
+from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 from numpy.typing import NDArray
 
 from simgrasp.config import Config
 from simgrasp.errors import InputError
+from simgrasp.objects.cache import cached
 from simgrasp.objects.sdf import SDFGrid, cached_sdf
+from simgrasp.objects.solid import SOLID_CACHE_VERSION, SolidMesh, read_solid, write_solid
+
+if TYPE_CHECKING:
+    import trimesh
 
 MIN_VOLUME = 1e-9  # m^3 (1 mm^3): below this a mesh is treated as having no volume
 MAX_EXTENT = 1.0  # m: a larger object is beyond any parallel-jaw gripper (and usually in millimetres)
 MAX_SDF_NODES = 30_000_000  # about 0.7 GB of nodes and values while the grid is built
+SELF_CONTAINED = {".obj", ".stl", ".ply", ".off"}  # formats whose triangles are all in the one file (load_solid)
 
 
 @dataclass(frozen=True)
 class ObjectModel:
-    """Everything the analytic checks need about one object, in its own (mesh) frame."""
+    """Everything the analytic checks need about one object, in its own (mesh) frame. `solid` holds
+    the checked mesh as arrays; `mesh`, the same triangles as a trimesh object, is built (and trimesh
+    imported) only when a stage asks for it."""
 
     name: str
-    mesh: trimesh.Trimesh
+    solid: SolidMesh
     mesh_path: str
     scale: float
     mass: float  # kg
@@ -33,6 +43,14 @@ class ObjectModel:
     gravity: NDArray[np.float64]  # (3,) unit vector, direction of gravity in the object frame
     sdf: SDFGrid
     world_T_object: NDArray[np.float64] | None = field(default=None)  # (4, 4) for scene objects
+    trimesh_mesh: trimesh.Trimesh | None = field(default=None, repr=False, compare=False)  # see `mesh`
+
+    @property
+    def mesh(self) -> trimesh.Trimesh:
+        """The object's triangles as a trimesh object: the one it was made from, else built from `solid`."""
+        if self.trimesh_mesh is None:
+            object.__setattr__(self, "trimesh_mesh", self.solid.to_trimesh())
+        return self.trimesh_mesh  # type: ignore[return-value]
 
 
 def load_mesh(path: str | Path, scale: float = 1.0, repair: bool = False) -> trimesh.Trimesh:
@@ -42,6 +60,8 @@ def load_mesh(path: str | Path, scale: float = 1.0, repair: bool = False) -> tri
     the winding consistent and outward. If the result is still not watertight it is refused.
     An inside-out (negative volume) closed mesh is always re-oriented.
     """
+    import trimesh
+
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "mesh file not found")
@@ -63,6 +83,8 @@ def load_mesh(path: str | Path, scale: float = 1.0, repair: bool = False) -> tri
 
 def open_edge_loops(mesh: trimesh.Trimesh) -> tuple[int, int]:
     """(holes, open edges): boundary edges (used by one face) and the loops they form."""
+    import trimesh
+
     edges = mesh.edges_sorted
     open_rows = trimesh.grouping.group_rows(edges, require_count=1)
     if len(open_rows) == 0:
@@ -79,6 +101,8 @@ def merged_bodies(mesh: trimesh.Trimesh, source: str | Path) -> trimesh.Trimesh:
     solid) and a wrong mass. Their boolean union (manifold3d) is the solid they describe; disjoint
     bodies come through unchanged.
     """
+    import trimesh
+
     bodies = mesh.split(only_watertight=False)
     if len(bodies) <= 1:
         return mesh
@@ -104,6 +128,8 @@ def checked_solid(mesh: trimesh.Trimesh, source: str | Path, repair: bool = Fals
     Refuses an object larger than MAX_EXTENT (a mesh in millimetres, most often); several closed
     bodies are merged into their union first (`merged_bodies`).
     """
+    import trimesh
+
     extent = float(np.max(mesh.extents))
     if not extent <= MAX_EXTENT:
         raise InputError(source, f"mesh is {extent:.4g} m across, more than any parallel-jaw gripper holds "
@@ -131,7 +157,31 @@ def checked_solid(mesh: trimesh.Trimesh, source: str | Path, repair: bool = Fals
     return mesh
 
 
-def check_sdf_size(mesh: trimesh.Trimesh, spacing: float, padding: float, source: str | Path | None) -> None:
+def load_solid(path: str | Path, scale: float = 1.0, repair: bool = False,
+               cache_dir: str | Path | None = None) -> SolidMesh:
+    """`load_mesh`'s checked mesh as a SolidMesh, from the on-disk cache when this file's bytes were
+    loaded before with the same scale and repair (no trimesh import then), else loaded and cached.
+    Only formats that hold all their triangles in the one file (SELF_CONTAINED) are cached; an
+    entry's key also holds trimesh's version, whose processing it reflects."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "mesh file not found")
+    if not scale > 0:
+        raise InputError(path, f"scale must be > 0, got {scale}")
+    if path.suffix.lower() not in SELF_CONTAINED:
+        cache_dir = None
+    key = ""
+    if cache_dir:
+        digest = hashlib.sha256(f"solid-v{SOLID_CACHE_VERSION}|{scale!r}|{bool(repair)}|"
+                                f"trimesh {metadata.version('trimesh')}|".encode())
+        digest.update(path.read_bytes())
+        key = f"solid-{digest.hexdigest()[:32]}"
+    return cached(cache_dir, key, lambda: SolidMesh.from_trimesh(load_mesh(path, scale, repair)), read_solid,
+                  write_solid, f"loading {path.name}")
+
+
+def check_sdf_size(mesh: trimesh.Trimesh | SolidMesh, spacing: float, padding: float,
+                   source: str | Path | None) -> None:
     """Refuse, before allocating it, an SDF grid over MAX_SDF_NODES; name the spacing that fits."""
     counts = np.maximum(np.ceil((mesh.extents + 2 * padding) / spacing) + 1, 2)
     nodes = float(np.prod(counts))
@@ -143,7 +193,7 @@ def check_sdf_size(mesh: trimesh.Trimesh, spacing: float, padding: float, source
 
 
 def make_object(
-    mesh: trimesh.Trimesh,
+    mesh: trimesh.Trimesh | SolidMesh,
     cfg: Config,
     *,
     name: str = "object",
@@ -155,36 +205,36 @@ def make_object(
     world_T_object: NDArray[np.float64] | None = None,
     sdf: SDFGrid | None = None,
 ) -> ObjectModel:
-    """Mass properties from the closed mesh; mass is given, or density × volume."""
+    """Mass properties from the closed mesh (a checked trimesh or a SolidMesh); mass is given, or density × volume."""
     if mass is not None and density is not None:
         raise InputError(mesh_path or None, "give a mass or a density, not both")
     if mass is not None and not (np.isfinite(mass) and mass > 0):
         raise InputError(mesh_path or None, f"mass must be a positive number, got {mass}")
     if density is not None and not (np.isfinite(density) and density > 0):
         raise InputError(mesh_path or None, f"density must be a positive number, got {density}")
-    volume = float(mesh.volume)
+    solid = mesh if isinstance(mesh, SolidMesh) else SolidMesh.from_trimesh(mesh)
     if mass is None:
-        mass = (cfg.object.density if density is None else density) * volume
-    # trimesh's inertia is for unit density about the centre of mass; rescale to the real mass
-    props = mesh.mass_properties
-    inertia = np.asarray(props["inertia"], dtype=np.float64) * (mass / float(props["mass"]))
+        mass = (cfg.object.density if density is None else density) * solid.volume
+    # the unit-density inertia about the centre of mass, rescaled to the real mass
+    inertia = solid.unit_inertia * (mass / solid.volume)
     g = np.asarray(cfg.object.gravity if gravity is None else gravity, dtype=np.float64)
     norm = np.linalg.norm(g)
     if not (np.all(np.isfinite(g)) and norm > 0):
         raise InputError(mesh_path or None, "gravity direction must be a finite non-zero vector")
     if sdf is None:
-        check_sdf_size(mesh, cfg.sdf.spacing, cfg.sdf.padding, mesh_path or name)
-        sdf = cached_sdf(mesh, cfg.sdf.spacing, cfg.sdf.padding, cfg.sdf.cache_dir, name)
+        check_sdf_size(solid, cfg.sdf.spacing, cfg.sdf.padding, mesh_path or name)
+        sdf = cached_sdf(solid, cfg.sdf.spacing, cfg.sdf.padding, cfg.sdf.cache_dir, name)
     return ObjectModel(
         name=name,
-        mesh=mesh,
+        solid=solid,
         mesh_path=mesh_path,
         scale=scale,
         mass=float(mass),
-        com=np.asarray(props["center_mass"], dtype=np.float64),
+        com=solid.center_mass.copy(),
         inertia=inertia,
         friction=cfg.object.friction,
         gravity=g / norm,
         sdf=sdf,
         world_T_object=world_T_object,
+        trimesh_mesh=None if isinstance(mesh, SolidMesh) else mesh,
     )

@@ -8,15 +8,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import igl
 import numpy as np
-import trimesh
 from numpy.typing import NDArray
 
 from simgrasp.errors import InputError
 from simgrasp.fileio.atomic import atomic_output
 from simgrasp.objects.cache import cached, mesh_key
+
+if TYPE_CHECKING:
+    from simgrasp.objects.cache import MeshLike
 
 SDF_CACHE_VERSION = 1
 
@@ -78,8 +80,10 @@ class SDFGrid:
         return phi.reshape(pts.shape[:-1]), grad.reshape(pts.shape)
 
 
-def build_sdf(mesh: trimesh.Trimesh, spacing: float, padding: float) -> SDFGrid:
+def build_sdf(mesh: MeshLike, spacing: float, padding: float) -> SDFGrid:
     """Exact signed distance (libigl, pseudonormal sign) at the nodes of a padded grid."""
+    import igl  # with the scipy.sparse it imports, 0.3 s: only where a grid is built
+
     lo = mesh.bounds[0] - padding
     hi = mesh.bounds[1] + padding
     counts = np.maximum(np.ceil((hi - lo) / spacing).astype(np.int64) + 1, 2)
@@ -94,7 +98,7 @@ def build_sdf(mesh: trimesh.Trimesh, spacing: float, padding: float) -> SDFGrid:
     return SDFGrid(values=np.asarray(signed).reshape(*counts), origin=lo.astype(np.float64), spacing=float(spacing))
 
 
-def mesh_cache_key(mesh: trimesh.Trimesh, spacing: float, padding: float) -> str:
+def mesh_cache_key(mesh: MeshLike, spacing: float, padding: float) -> str:
     return mesh_key(mesh, f"sdf-v{SDF_CACHE_VERSION}|{spacing:.9g}|{padding:.9g}")
 
 
@@ -116,7 +120,7 @@ def _write_atomic(path: Path, grid: SDFGrid) -> None:
         np.savez(fh, values=grid.values, origin=grid.origin, spacing=np.float64(grid.spacing))
 
 
-def cached_sdf(mesh: trimesh.Trimesh, spacing: float, padding: float, cache_dir: str | Path | None,
+def cached_sdf(mesh: MeshLike, spacing: float, padding: float, cache_dir: str | Path | None,
                name: str = "") -> SDFGrid:
     """The mesh's SDF grid, from the cache keyed by mesh content and resolution when possible."""
     what = f"building the SDF{f' of {name}' if name else ''} ({spacing * 1000:g} mm grid, cached afterwards)"

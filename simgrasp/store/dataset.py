@@ -11,8 +11,9 @@ from enum import IntEnum
 from pathlib import Path
 
 import h5py
+from typing import TYPE_CHECKING
+
 import numpy as np
-import trimesh
 from numpy.typing import NDArray
 
 from simgrasp import SCHEMA_VERSION, __version__
@@ -23,6 +24,9 @@ from simgrasp.forceclosure.contacts import JawContact
 from simgrasp.forceclosure.problem import FCStatus
 from simgrasp.objects.cache import mesh_sha256
 from simgrasp.pipeline import PairsResult
+
+if TYPE_CHECKING:
+    from simgrasp.objects.cache import MeshLike
 
 SIM_NOT_RUN = -1
 FORCE_LIMIT_MEANING = {
@@ -60,7 +64,7 @@ def write_dataset(path: str | Path, result: PairsResult, cfg: Config, source: st
     return path
 
 
-def write_body(group: h5py.Group, mesh: trimesh.Trimesh, mass: float, com: NDArray[np.float64],
+def write_body(group: h5py.Group, mesh: MeshLike, mass: float, com: NDArray[np.float64],
                inertia: NDArray[np.float64], friction: float, vertices_doc: str) -> None:
     """A rigid body's mesh and mass properties into `group`, in its own object frame: vertices
     (V, 3), faces (F, 3), mass, com (3,), inertia (3, 3) about the com and friction, each described.
@@ -87,9 +91,9 @@ def _fill(h5: h5py.File, result: PairsResult, cfg: Config, source: str) -> None:
     g_obj.attrs["name"] = obj.name
     g_obj.attrs["mesh_path"] = obj.mesh_path
     g_obj.attrs["scale"] = obj.scale
-    g_obj.attrs["mesh_sha256"] = mesh_sha256(obj.mesh)
+    g_obj.attrs["mesh_sha256"] = mesh_sha256(obj.solid)
     g_obj.attrs["frame"] = "object: the mesh frame, metres"
-    write_body(g_obj, obj.mesh, obj.mass, obj.com, obj.inertia, obj.friction,
+    write_body(g_obj, obj.solid, obj.mass, obj.com, obj.inertia, obj.friction,
                "(V, 3) the mesh as the pipeline used it (scaled, repaired, merged), so the file is self-contained")
     describe(g_obj.create_dataset("gravity", data=obj.gravity), "1", "object",
              doc="(3,) unit direction of gravity")
