@@ -9,10 +9,9 @@ from __future__ import annotations
 import datetime as dt
 from enum import IntEnum
 from pathlib import Path
-
-import h5py
 from typing import TYPE_CHECKING
 
+import h5py
 import numpy as np
 from numpy.typing import NDArray
 
