@@ -9,13 +9,16 @@ import pytest
 from simgrasp.config import ForceClosureConfig
 from simgrasp.forceclosure.dual import (
     LAM_ROW,
+    NY,
     Q_ROW,
     W_ROW,
     WI_ROW,
+    _bound,
     _max_step,
     _rows,
     _scaling,
     _upper,
+    dual_batch,
     dual_one,
     dual_work,
 )
@@ -258,6 +261,11 @@ def symmetric(packed: np.ndarray, k: int) -> np.ndarray:
     return np.array([[e[0], e[3], e[4]], [e[3], e[1], e[5]], [e[4], e[5], e[2]]])
 
 
+def lanes(rows: int, npts: int) -> tuple[np.ndarray, ...]:
+    """A tuple of `rows` (npts, 1) arrays: one lane's per-point rows, as `dual_work` lays them out."""
+    return tuple(np.zeros((npts, 1)) for _ in range(rows))
+
+
 def test_the_nesterov_todd_scaling_maps_s_and_z_to_one_point():
     """W z = W⁻¹ s = Λ for every cone pair (the defining property of the NT scaling), W⁻¹ is W's
     inverse, Q = W⁻², W is symmetric positive definite, and the sets' bounds scale by √(m/z)."""
@@ -266,12 +274,12 @@ def test_the_nesterov_todd_scaling_maps_s_and_z_to_one_point():
     S, Z = interior_points(npts, rng), interior_points(npts, rng)
     y = np.concatenate([np.zeros(6), [0.7, 3.0], np.zeros(2)])
     zm = np.array([2.0, 0.01, 0.0, 0.0])
-    T, lin = np.empty((21, npts)), np.empty((4, 4))
-    V = np.empty((6, npts))
-    _scaling(S, Z, y, zm, sets, npts, V, T, lin)
+    V, T, lin = lanes(6, npts), lanes(21, npts), np.empty((4, 4, 1))
+    _scaling(S[:, :, None].copy(), Z[:, :, None].copy(), y[:, None].copy(), zm[:, None].copy(), sets, npts, V, T, lin, 1)
+    T = np.array([row[:, 0] for row in T])
     J = np.array([1.0, -1.0, -1.0])
-    np.testing.assert_allclose(V[4], 1 / np.sqrt((J[:, None] * S * S).sum(0)), rtol=1e-12)
-    np.testing.assert_allclose(V[5], 1 / np.sqrt((J[:, None] * Z * Z).sum(0)), rtol=1e-12)
+    np.testing.assert_allclose(V[4][:, 0], 1 / np.sqrt((J[:, None] * S * S).sum(0)), rtol=1e-12)
+    np.testing.assert_allclose(V[5][:, 0], 1 / np.sqrt((J[:, None] * Z * Z).sum(0)), rtol=1e-12)
     W, Wi, Q, Lam = T[W_ROW:W_ROW + 6], T[WI_ROW:WI_ROW + 6], T[Q_ROW:Q_ROW + 6], T[LAM_ROW:LAM_ROW + 3]
     for k in range(npts):
         Wk, Wik = symmetric(W, k), symmetric(Wi, k)
@@ -280,16 +288,22 @@ def test_the_nesterov_todd_scaling_maps_s_and_z_to_one_point():
         np.testing.assert_allclose(Wk @ Wik, np.eye(3), atol=1e-9)
         np.testing.assert_allclose(symmetric(Q, k), Wik @ Wik, rtol=1e-9, atol=1e-12 * np.abs(Wik).max() ** 2)
         assert np.linalg.eigvalsh(Wk).min() > 0
-    np.testing.assert_allclose(lin[0, :sets], np.sqrt(y[6:8] / zm[:sets]))
-    np.testing.assert_allclose(lin[3, :sets], np.sqrt(y[6:8] * zm[:sets]))
+    np.testing.assert_allclose(lin[0, :sets, 0], np.sqrt(y[6:8] / zm[:sets]))
+    np.testing.assert_allclose(lin[3, :sets, 0], np.sqrt(y[6:8] * zm[:sets]))
 
 
 def step(s: np.ndarray, ds: np.ndarray, z: np.ndarray, dz: np.ndarray, y: np.ndarray, dy: np.ndarray,
          zm: np.ndarray, dzm: np.ndarray, sets: int) -> float:
-    """`_max_step` for one point's cone pair (3, 1), with the norms `_scaling` leaves in V's rows 4, 5."""
-    V = np.zeros((6, 1))
-    V[4], V[5] = 1 / np.sqrt(s[0] ** 2 - s[1] ** 2 - s[2] ** 2), 1 / np.sqrt(z[0] ** 2 - z[1] ** 2 - z[2] ** 2)
-    return _max_step(s, ds, z, dz, y, dy, zm, dzm, sets, 1, V, np.empty(1))
+    """`_max_step` for one point's cone pair (3, 1) on one lane, with the norms `_scaling` leaves in
+    V's rows 4, 5."""
+    V = lanes(6, 1)
+    V[4][0, 0], V[5][0, 0] = 1 / np.sqrt(s[0, 0] ** 2 - s[1, 0] ** 2 - s[2, 0] ** 2), 1 / np.sqrt(
+        z[0, 0] ** 2 - z[1, 0] ** 2 - z[2, 0] ** 2)
+    alpha = np.empty(1)
+    _max_step(s[:, :, None].copy(), ds[:, :, None].copy(), z[:, :, None].copy(), dz[:, :, None].copy(),
+              y[:, None].copy(), dy[:, None].copy(), zm[:, None].copy(), dzm[:, None].copy(), sets, 1, V,
+              np.empty((1, 1)), np.empty(1), np.empty(1), alpha, 1)
+    return float(alpha[0])
 
 
 def test_the_step_to_the_cone_boundary_lands_on_it():
@@ -328,4 +342,41 @@ def test_a_nan_multiplier_gives_no_upper_bound():
     _rows(G, MU, 16, rows)
     lam = np.array([0.0, 0.0, np.nan, 0.0, 0.0, 0.0])
     assert np.isnan(_upper(rows, lam, 2 * FMAX, 2, 8, np.empty((3, 16))))
+    y = np.zeros((NY, 2))  # the lanes' bound: lane 0 at that λ, lane 1 at ŵ/‖ŵ‖²
+    y[:6, 0], y[:6, 1] = lam, WEIGHT_DOWN / (WEIGHT_DOWN @ WEIGHT_DOWN)
+    bound = np.empty(2)
+    _bound(np.repeat(rows[..., None], 2, axis=3), y, np.ones(2), 2 * FMAX, 2, 8, np.empty((6, 2)),
+           np.empty((3, 16, 2)), np.empty(2), bound, 2)
+    assert np.isnan(bound[0]) and bound[1] == _upper(rows, y[:6, 1], 2 * FMAX, 2, 8, np.empty((3, 16)))
     assert _upper(rows, WEIGHT_DOWN / (WEIGHT_DOWN @ WEIGHT_DOWN), 2 * FMAX, 2, 8, np.empty((3, 16))) > 0
+
+
+def test_a_pair_gets_the_same_bracket_in_any_lane_and_any_batch(random_case):
+    """dual_batch runs pairs in lockstep lanes: a pair's bracket, iterations and certificates must not
+    depend on its lane, on its neighbours or on the lane count, bit for bit (a seed gives identical
+    results), and dual_one (one pair on one lane) gives the same."""
+    problem, _ = random_case
+    m = len(problem)
+    Gs = np.stack([grasp_map(problem.patches[i], problem.normals[i], problem.com) for i in range(m)])
+
+    def run(order: np.ndarray, nl: int, stop_at: float = -1.0):
+        n = Gs.shape[2]
+        out = (np.zeros((m, n + 1)), np.zeros((m, 6)), np.zeros(m), np.zeros(m), np.zeros(m, dtype=bool),
+               np.zeros(m, dtype=np.int64))
+        dual_batch(np.ascontiguousarray(Gs[order]), m, problem.unit_wrench, MU, FMAX, GRIPPER, 1e-3, 1e-3, 400,
+                   stop_at, dual_work(n // 12, nl), *out)
+        back = np.argsort(order)
+        return [a[back] for a in out]
+
+    ident = np.arange(m)
+    reference = run(ident, 32)
+    assert reference[5].min() >= 3 and len(set(reference[5])) > 2  # pairs finish at different iterations
+    for order, nl in ((ident, 8), (ident[::-1], 32), (np.random.default_rng(1).permutation(m), 16), (ident, 64)):
+        for a, b in zip(run(order, nl), reference):
+            assert np.array_equal(a, b)
+    for i in (0, 7, m - 1):
+        lo, hi, ok, steps, x_best, lam = bracket(Gs[i], problem.unit_wrench, GRIPPER)
+        assert (lo, hi, ok, steps) == (reference[2][i], reference[3][i], reference[4][i], reference[5][i])
+        assert np.array_equal(x_best, reference[0][i]) and np.array_equal(lam, reference[1][i])
+    stopped = run(ident[::-1], 8, stop_at=20.0)
+    assert all(np.array_equal(a, b) for a, b in zip(stopped, run(ident, 32, stop_at=20.0)))

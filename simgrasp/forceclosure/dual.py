@@ -41,40 +41,42 @@ Certified bounds, as in `capacity`:
 A pair this does not settle (a singular Schur complement, a stalled step, the iteration budget) is
 left to the primal barrier (`capacity.capacity_one`); the certificates do not depend on the path,
 only the work does.
+
+**Lanes.** `dual_batch` runs the method on LANES pairs at once, in lockstep: per-point arrays are
+(rows, points, lanes) and per-pair vectors (size, lanes), the lane index last and contiguous, so
+each arithmetic step is one loop over the lanes, which LLVM turns into SIMD instructions without
+fast-math (no reordering: a pair's result does not depend on its lane or its neighbours, which a
+test checks bit for bit). A lane whose pair settles, stalls or runs out of iterations takes the
+batch's next pair. The bookkeeping that branches (the certificates, the stopping tests, a pair's
+start) is scalar, lane by lane. Arrays written at several rows in one loop are tuples of 2-D
+arrays, and the kernel's array arguments are declared non-aliasing (`noalias.NoAliasCompiler`), so
+LLVM needs no run-time overlap checks; square roots use the `llvm.sqrt` intrinsic (`_sqrt`,
+correctly rounded like the C library's but without errno), so loops holding one vectorise.
+`dual_one` is the same method for one pair.
 """
 
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
+from llvmlite import ir as llvm_ir
+from numba.core import types
+from numba.extending import intrinsic
 
-from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6, _cholesky_solve6
+from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL
 from simgrasp.forceclosure.kernels import NORM, force_sets, set_cap
+from simgrasp.forceclosure.noalias import NoAliasCompiler
 
 STEP_FRACTION = 0.99  # of the step to the cones' boundary
 MIN_STEP = 1e-10  # a shorter step is a stall: the pair goes to the primal method
 CLOSE_FACTOR = 10.0  # σ_K(−Gᵀλ) is evaluated once the method's own gap is within this many tolerances
 MAX_SETS = 4  # the force sets a pair has at most (four jaws)
 NY = 6 + MAX_SETS  # unknowns at most: λ and one bound per set
-W_ROW, WI_ROW, Q_ROW, LAM_ROW = 0, 6, 12, 18  # the rows of W, W⁻¹, W⁻² and Λ in the scaling array (21, 4V)
+W_ROW, WI_ROW, Q_ROW, LAM_ROW = 0, 6, 12, 18  # the rows of W, W⁻¹, W⁻² and Λ in the scaling tuple T (21 rows)
+LANES = 32  # pairs in lockstep: each lane loop is then eight 4-wide vector steps
 
 
-@nb.njit(cache=True)
-def dual_work(nv):  # type: ignore[no-untyped-def]
-    """The scratch arrays `dual_one` needs for V = nv points per jaw. Per-point arrays are
-    point-last, (rows, 4V), so the loops over a pair's points are contiguous: rows
-    (3, 6, 4V), the slacks S and forces Z (3, 4V), the scaling's scratch V (6, 4V), the scalings
-    W, W⁻¹, W⁻² and the scaled points Λ (21, 4V, `_scaling`), W⁻² rows (3, 6, 4V), the right-hand
-    sides E and the directions ΔS, ΔZ (3, 4V); per set (MAX_SETS,) or y-sized (NY,) vectors, 6 × 6
-    matrices for the Schur complement, and a last (4V,) scratch for the steps."""
-    npts = 4 * nv
-    return (np.empty(NY), np.empty(MAX_SETS), np.empty((3, 6, npts)), np.empty((3, npts)), np.empty((3, npts)),
-            np.empty((6, npts)), np.empty((21, npts)), np.empty((3, 6, npts)), np.empty((6, 6)), np.empty((6, 6)),
-            np.empty(6), np.empty((6, MAX_SETS)), np.empty(MAX_SETS), np.empty((4, MAX_SETS)), np.empty(NY),
-            np.empty((3, npts)), np.empty(MAX_SETS), np.empty((3, npts)), np.empty((3, npts)), np.empty(NY),
-            np.empty(MAX_SETS), np.empty(NY), np.empty(6), np.empty(6), np.empty(12 * nv), np.empty(6), np.empty(6),
-            np.empty(npts))
-
+# --- one pair, contiguous: a pair's start and the tests' checks -------------------------------------------------
 
 @nb.njit(cache=True)
 def _rows(G, mu, npts, rows):  # type: ignore[no-untyped-def]
@@ -89,7 +91,7 @@ def _rows(G, mu, npts, rows):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
-def _slacks(rows, y, sets, ps, S, with_m):  # type: ignore[no-untyped-def]
+def _slacks_one(rows, y, sets, ps, S, with_m):  # type: ignore[no-untyped-def]
     """S (3, 4V): every point's slack s_v at y = (λ, m); without with_m, the λ part only (m = 0)."""
     npts = sets * ps
     for c in range(3):
@@ -110,7 +112,7 @@ def _slacks(rows, y, sets, ps, S, with_m):  # type: ignore[no-untyped-def]
 def _upper(rows, lam, cap, sets, ps, S):  # type: ignore[no-untyped-def]
     """σ_K(−Gᵀλ) = Σ_j cap·max(0, max_v μ‖c_t,v‖ + c_n,v), with c_n = −r0·λ and μ c_t = (r1·λ, r2·λ);
     S (3, 4V) is scratch."""
-    _slacks(rows, lam, sets, ps, S, False)
+    _slacks_one(rows, lam, sets, ps, S, False)
     total = 0.0
     for j in range(sets):
         best = 0.0
@@ -123,308 +125,541 @@ def _upper(rows, lam, cap, sets, ps, S):  # type: ignore[no-untyped-def]
     return total
 
 
-@nb.njit(cache=True, inline="always")
-def _add_transpose(rows, X, Xm, sets, ps, out):  # type: ignore[no-untyped-def]
-    """out (NY,) += Mᵀ(X, Xm) for per-point 3-vectors X (3, 4V) and per-set scalars Xm (sets,): the
-    λ rows Σ_v rows_vᵀ X_v, the m rows Σ_{v ∈ j} X_v0 + Xm_j."""
-    npts = sets * ps
-    for a in range(6):
-        acc = out[a]
-        for k in range(npts):
-            acc += rows[0, a, k] * X[0, k] + rows[1, a, k] * X[1, k] + rows[2, a, k] * X[2, k]
-        out[a] = acc
-    for j in range(sets):
-        acc = out[6 + j] + Xm[j]
-        for k in range(j * ps, (j + 1) * ps):
-            acc += X[0, k]
-        out[6 + j] = acc
+@intrinsic
+def _sqrt(typingctx, x):  # type: ignore[no-untyped-def]
+    """√x (float64), IEEE-rounded like np.sqrt; NaN for x < 0, without the C library's errno."""
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        fn = builder.module.declare_intrinsic("llvm.sqrt", [llvm_ir.DoubleType()])
+        return builder.call(fn, args)
 
-
-@nb.njit(cache=True, inline="always")
-def _residual(rows, S, Z, y, zm, nu, w_unit, cap, sets, ps, rd):  # type: ignore[no-untyped-def]
-    """rd (NY,) = Mᵀz − c − ν(ŵ, 0): the forces' balance G f − νŵ (6) and each set's
-    Σ f_n + z_j − cap; returns the duality measure sᵀz / (points + sets)."""
-    npts = sets * ps
-    for a in range(6):
-        rd[a] = -w_unit[a] * nu
-    gap = 0.0
-    for j in range(sets):
-        rd[6 + j] = -cap
-        gap += y[6 + j] * zm[j]
-    _add_transpose(rows, Z, zm, sets, ps, rd)
-    for k in range(npts):
-        gap += S[0, k] * Z[0, k] + S[1, k] * Z[1, k] + S[2, k] * Z[2, k]
-    return gap / (npts + sets)
-
-
-@nb.njit(cache=True, inline="always")
-def _scaling(S, Z, y, zm, sets, npts, V, T, lin):  # type: ignore[no-untyped-def]
-    """The Nesterov-Todd scaling of every cone pair, into T (21, 4V): for points, W = η(2 v vᵀ − J)
-    (rows W_ROW:W_ROW + 6, the entries 00, 11, 22, 01, 02, 12) with v = w̄^½, w̄ = (s̄ + J z̄)/(2γ)
-    the normalised scaling point, η = (sᵀJs / zᵀJz)^¼, so that W z = W⁻¹ s = Λ (rows LAM_ROW:+3);
-    W⁻¹ = (2 Jv vᵀJ − J)/η (WI_ROW:+6), Q = W⁻² (Q_ROW:+6); for the sets' bounds (lin (4, sets):
-    W, W⁻¹, W⁻² and Λ) the scalar √(m/z_j). V (6, 4V) holds v, η, 1/√(sᵀJs) and 1/√(zᵀJz)
-    between the two loops. A NaN here can only spoil a step, which `dual_one` treats as a stall."""
-    for k in range(npts):
-        s0 = S[0, k]
-        s1 = S[1, k]
-        s2 = S[2, k]
-        z0 = Z[0, k]
-        z1 = Z[1, k]
-        z2 = Z[2, k]
-        ns = np.sqrt(s0 * s0 - s1 * s1 - s2 * s2)
-        nz = np.sqrt(z0 * z0 - z1 * z1 - z2 * z2)
-        g2 = 2.0 * np.sqrt(0.5 * (1.0 + (s0 * z0 + s1 * z1 + s2 * z2) / (ns * nz)))
-        b0 = (s0 / ns + z0 / nz) / g2
-        b1 = (s1 / ns - z1 / nz) / g2
-        b2 = (s2 / ns - z2 / nz) / g2
-        vn = 1.0 / np.sqrt(2.0 * (b0 + 1.0))  # v = (w̄ + e)/√(2(w̄₀ + 1)) = w̄^½
-        V[0, k] = (b0 + 1.0) * vn
-        V[1, k] = b1 * vn
-        V[2, k] = b2 * vn
-        V[3, k] = np.sqrt(ns / nz)
-        V[4, k] = 1.0 / ns
-        V[5, k] = 1.0 / nz
-    for k in range(npts):
-        v0 = V[0, k]
-        v1 = V[1, k]
-        v2 = V[2, k]
-        eta = V[3, k]
-        w00 = eta * (2.0 * v0 * v0 - 1.0)
-        w11 = eta * (2.0 * v1 * v1 + 1.0)
-        w22 = eta * (2.0 * v2 * v2 + 1.0)
-        w01 = eta * 2.0 * v0 * v1
-        w02 = eta * 2.0 * v0 * v2
-        w12 = eta * 2.0 * v1 * v2
-        T[W_ROW + 0, k] = w00
-        T[W_ROW + 1, k] = w11
-        T[W_ROW + 2, k] = w22
-        T[W_ROW + 3, k] = w01
-        T[W_ROW + 4, k] = w02
-        T[W_ROW + 5, k] = w12
-        ie = 1.0 / eta
-        i00 = (2.0 * v0 * v0 - 1.0) * ie
-        i11 = (2.0 * v1 * v1 + 1.0) * ie
-        i22 = (2.0 * v2 * v2 + 1.0) * ie
-        i01 = -2.0 * v0 * v1 * ie
-        i02 = -2.0 * v0 * v2 * ie
-        i12 = 2.0 * v1 * v2 * ie
-        T[WI_ROW + 0, k] = i00
-        T[WI_ROW + 1, k] = i11
-        T[WI_ROW + 2, k] = i22
-        T[WI_ROW + 3, k] = i01
-        T[WI_ROW + 4, k] = i02
-        T[WI_ROW + 5, k] = i12
-        T[Q_ROW + 0, k] = i00 * i00 + i01 * i01 + i02 * i02
-        T[Q_ROW + 1, k] = i01 * i01 + i11 * i11 + i12 * i12
-        T[Q_ROW + 2, k] = i02 * i02 + i12 * i12 + i22 * i22
-        T[Q_ROW + 3, k] = i00 * i01 + i01 * i11 + i02 * i12
-        T[Q_ROW + 4, k] = i00 * i02 + i01 * i12 + i02 * i22
-        T[Q_ROW + 5, k] = i01 * i02 + i11 * i12 + i12 * i22
-        z0 = Z[0, k]
-        z1 = Z[1, k]
-        z2 = Z[2, k]
-        T[LAM_ROW + 0, k] = w00 * z0 + w01 * z1 + w02 * z2
-        T[LAM_ROW + 1, k] = w01 * z0 + w11 * z1 + w12 * z2
-        T[LAM_ROW + 2, k] = w02 * z0 + w12 * z1 + w22 * z2
-    for j in range(sets):
-        m = y[6 + j]
-        lin[0, j] = np.sqrt(m / zm[j])
-        lin[1, j] = 1.0 / lin[0, j]
-        lin[2, j] = zm[j] / m
-        lin[3, j] = np.sqrt(m * zm[j])
-
-
-@nb.njit(cache=True, inline="always")
-def _factor(rows, T, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit):  # type: ignore[no-untyped-def]
-    """Sum Mᵀ W⁻² M: its λλ block into H (6, 6), the λ-m columns into B (6, sets) and the diagonal
-    m block into D (sets,); factor the equilibrated Schur complement H − B D⁻¹ Bᵀ (L, dinv, with
-    the equilibration in `scale`) and leave its solve with ŵ in wsol; returns ŵᵀ wsol, or −1 when
-    the complement is singular."""
-    npts = sets * ps
-    for a in range(6):
-        for k in range(npts):
-            r0 = rows[0, a, k]
-            r1 = rows[1, a, k]
-            r2 = rows[2, a, k]
-            QR[0, a, k] = T[Q_ROW + 0, k] * r0 + T[Q_ROW + 3, k] * r1 + T[Q_ROW + 4, k] * r2
-            QR[1, a, k] = T[Q_ROW + 3, k] * r0 + T[Q_ROW + 1, k] * r1 + T[Q_ROW + 5, k] * r2
-            QR[2, a, k] = T[Q_ROW + 4, k] * r0 + T[Q_ROW + 5, k] * r1 + T[Q_ROW + 2, k] * r2
-    for a in range(6):
-        for b in range(a + 1):
-            acc = 0.0
-            for k in range(npts):
-                acc += rows[0, a, k] * QR[0, b, k] + rows[1, a, k] * QR[1, b, k] + rows[2, a, k] * QR[2, b, k]
-            H[a, b] = acc
-    for j in range(sets):
-        dd = lin[2, j]
-        for k in range(j * ps, (j + 1) * ps):
-            dd += T[Q_ROW + 0, k]
-        D[j] = dd
-        for b in range(6):
-            acc = 0.0
-            for k in range(j * ps, (j + 1) * ps):
-                acc += QR[0, b, k]
-            B[b, j] = acc
-    for a in range(6):
-        for b in range(a + 1):
-            acc = H[a, b]
-            for j in range(sets):
-                acc -= B[a, j] * B[b, j] / D[j]
-            H[a, b] = acc
-    for a in range(6):  # equilibrate: the scales of the load-carrying points span many decades
-        scale[a] = 1.0 / np.sqrt(H[a, a]) if H[a, a] > 0.0 else 1.0
-    for a in range(6):
-        for b in range(a + 1):
-            H[a, b] *= scale[a] * scale[b]
-    if not _cholesky6(H, L, dinv):  # rank(G) < 6: λ has a direction no point sees, a tiny ridge fixes it
-        for a in range(6):
-            H[a, a] += 1e-12
-        if not _cholesky6(H, L, dinv):
-            return -1.0
-    for a in range(6):
-        wsol[a] = w_unit[a] * scale[a]
-    _cholesky_solve6(L, dinv, wsol, wsol)
-    wx = 0.0
-    for a in range(6):
-        wsol[a] *= scale[a]
-        wx += w_unit[a] * wsol[a]
-    return wx
-
-
-@nb.njit(cache=True, inline="always")
-def _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm,  # type: ignore[no-untyped-def]
-               g_given):
-    """The step for the scaled complementarity right-hand side, given as E = W⁻¹ d̃ (3, 4V) and
-    Em (sets,): solves Mᵀ W⁻² M Δy + (ŵ, 0) Δν = g = rd + Mᵀ E, ŵᵀΔλ = 0 (g (NY,) is formed here
-    unless g_given), and fills Δy = (Δλ, Δm) (NY,), ΔS = M Δy and ΔZ = E − W⁻² ΔS (3, 4V),
-    ΔZm (sets,); returns Δν."""
-    npts = sets * ps
-    if not g_given:  # g = rd + Mᵀ E
-        for a in range(6 + sets):
-            g[a] = rd[a]
-        _add_transpose(rows, E, Em, sets, ps, g)
-    for a in range(6):
-        acc = g[a]
-        for j in range(sets):
-            acc -= B[a, j] * g[6 + j] / D[j]
-        dy[a] = acc * scale[a]
-    _cholesky_solve6(L, dinv, dy, dy)
-    wd = 0.0
-    for a in range(6):
-        dy[a] *= scale[a]
-        wd += w_unit[a] * dy[a]
-    dnu = wd / wx
-    for a in range(6):
-        dy[a] -= dnu * wsol[a]
-    for j in range(sets):
-        acc = g[6 + j]
-        for b in range(6):
-            acc -= B[b, j] * dy[b]
-        dy[6 + j] = acc / D[j]
-        dZm[j] = Em[j] - lin[2, j] * dy[6 + j]
-    _slacks(rows, dy, sets, ps, dS, True)  # ΔS = M Δy
-    for k in range(npts):
-        d0 = dS[0, k]
-        d1 = dS[1, k]
-        d2 = dS[2, k]
-        dZ[0, k] = E[0, k] - (T[Q_ROW + 0, k] * d0 + T[Q_ROW + 3, k] * d1 + T[Q_ROW + 4, k] * d2)
-        dZ[1, k] = E[1, k] - (T[Q_ROW + 3, k] * d0 + T[Q_ROW + 1, k] * d1 + T[Q_ROW + 5, k] * d2)
-        dZ[2, k] = E[2, k] - (T[Q_ROW + 4, k] * d0 + T[Q_ROW + 5, k] * d1 + T[Q_ROW + 2, k] * d2)
-    return dnu
-
-
-@nb.njit(cache=True, inline="always")
-def _cone_inverse_step(X, rnorm, dX, npts, out):  # type: ignore[no-untyped-def]
-    """max(0, max_k 1/α_k) over the points' cones: α_k the step from X[:, k] along dX[:, k] to its
-    cone's boundary (`_max_step`), with rnorm (4V,) = 1/√(xᵀJx) (`_scaling`); out (4V,) is
-    scratch. A NaN here can only spoil a step, which `dual_one` treats as a stall."""
-    for k in range(npts):
-        x0 = X[0, k]
-        x1 = X[1, k]
-        x2 = X[2, k]
-        d0 = dX[0, k]
-        d1 = dX[1, k]
-        d2 = dX[2, k]
-        rn = rnorm[k]
-        b0 = x0 * rn
-        b1 = x1 * rn
-        b2 = x2 * rn
-        xd = b0 * d0 - b1 * d1 - b2 * d2
-        fct = (xd + d0) / (b0 + 1.0)
-        r1 = (d1 - fct * b1) * rn
-        r2 = (d2 - fct * b2) * rn
-        out[k] = np.sqrt(r1 * r1 + r2 * r2) - xd * rn
-    inv = 0.0
-    for k in range(npts):
-        if out[k] > inv:
-            inv = out[k]
-    return inv
-
-
-@nb.njit(cache=True, inline="always")
-def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out):  # type: ignore[no-untyped-def]
-    """The largest α with s + αΔs and z + αΔz in their cones (both strictly inside; about 1e300
-    when unbounded): for x ∈ int Q³ the boundary is at 1/max(0, ‖ρ₁‖ − ρ₀), ρ = P(x^(−½)) d (P the
-    quadratic representation) in the normalised frame of x (ECOS's formula); V from `_scaling`, out (4V,) is scratch."""
-    inv = max(_cone_inverse_step(S, V[4], dS, npts, out), _cone_inverse_step(Z, V[5], dZ, npts, out))
-    for j in range(sets):
-        inv = max(inv, -dy[6 + j] / y[6 + j])
-        inv = max(inv, -dZm[j] / zm[j])
-    return 1.0 / max(inv, 1e-300)
-
-
-@nb.njit(cache=True, inline="always")
-def _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em):  # type: ignore[no-untyped-def]
-    """Mehrotra's combined right-hand side from the affine step (ΔS, ΔZ): d̃ = −Λ + Λ⧹(σμe −
-    (W⁻¹ΔS)∘(WΔZ)) (∘ the Jordan product of Q³, ⧹ its inverse), returned as E = W⁻¹ d̃ =
-    −z + W⁻¹(Λ⧹…) (3, 4V) and Em (sets,)."""
-    for k in range(npts):
-        d0 = dS[0, k]
-        d1 = dS[1, k]
-        d2 = dS[2, k]
-        a0 = T[WI_ROW + 0, k] * d0 + T[WI_ROW + 3, k] * d1 + T[WI_ROW + 4, k] * d2
-        a1 = T[WI_ROW + 3, k] * d0 + T[WI_ROW + 1, k] * d1 + T[WI_ROW + 5, k] * d2
-        a2 = T[WI_ROW + 4, k] * d0 + T[WI_ROW + 5, k] * d1 + T[WI_ROW + 2, k] * d2
-        e0 = dZ[0, k]
-        e1 = dZ[1, k]
-        e2 = dZ[2, k]
-        b0 = T[W_ROW + 0, k] * e0 + T[W_ROW + 3, k] * e1 + T[W_ROW + 4, k] * e2
-        b1 = T[W_ROW + 3, k] * e0 + T[W_ROW + 1, k] * e1 + T[W_ROW + 5, k] * e2
-        b2 = T[W_ROW + 4, k] * e0 + T[W_ROW + 5, k] * e1 + T[W_ROW + 2, k] * e2
-        t0 = smu - (a0 * b0 + a1 * b1 + a2 * b2)
-        t1 = -(a0 * b1 + b0 * a1)
-        t2 = -(a0 * b2 + b0 * a2)
-        l0 = T[LAM_ROW + 0, k]
-        l1 = T[LAM_ROW + 1, k]
-        l2 = T[LAM_ROW + 2, k]
-        u0 = (l0 * t0 - l1 * t1 - l2 * t2) / (l0 * l0 - l1 * l1 - l2 * l2)
-        u1 = (t1 - u0 * l1) / l0
-        u2 = (t2 - u0 * l2) / l0
-        E[0, k] = -Z[0, k] + T[WI_ROW + 0, k] * u0 + T[WI_ROW + 3, k] * u1 + T[WI_ROW + 4, k] * u2
-        E[1, k] = -Z[1, k] + T[WI_ROW + 3, k] * u0 + T[WI_ROW + 1, k] * u1 + T[WI_ROW + 5, k] * u2
-        E[2, k] = -Z[2, k] + T[WI_ROW + 4, k] * u0 + T[WI_ROW + 5, k] * u1 + T[WI_ROW + 2, k] * u2
-    for j in range(sets):
-        ab = (dy[6 + j] * lin[1, j]) * (lin[0, j] * dZm[j])
-        Em[j] = -zm[j] + lin[1, j] * (smu - ab) / lin[3, j]
+    return types.float64(types.float64), codegen
 
 
 @nb.njit(cache=True)
-def _held(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr):  # type: ignore[no-untyped-def]
-    """The load the forces of z hold, or −1 when it is not certified: f_v = (−μ z_v1, −μ z_v2, z_v0)
+def dual_work(nv, nl=LANES):  # type: ignore[no-untyped-def]
+    """Scratch for `dual_batch` (and `dual_one`) with V = nv points per jaw and nl lanes: per-point
+    arrays (rows, 4V + 1, nl) (one unused point, see below), the scalings V, T and the directions
+    E, ΔZ as tuples of (4V + 1, nl) rows, per-pair vectors (size, nl), per-lane scalars, and the
+    one-pair scratch of a pair's start."""
+    npts = 4 * nv + 1  # one unused point: rows 4V × nl × 8 bytes apart (4 KB for V = 4, nl = 32) share cache sets
+    V = np.empty((6, npts, nl))
+    T = np.empty((21, npts, nl))
+    Hp = np.empty((21, nl))
+    Bt = np.empty((6, MAX_SETS, nl))
+    E = np.empty((3, npts, nl))
+    dZ = np.empty((3, npts, nl))
+    return (np.empty((NY, nl)), np.empty((MAX_SETS, nl)), np.empty((3, 6, npts, nl)), np.empty((3, npts, nl)),
+            np.empty((3, npts, nl)), (V[0], V[1], V[2], V[3], V[4], V[5]),
+            (T[0], T[1], T[2], T[3], T[4], T[5], T[6], T[7], T[8], T[9], T[10], T[11], T[12], T[13], T[14], T[15], T[16],
+             T[17], T[18], T[19], T[20]),
+            ((Hp[0], Hp[1], Hp[2], Hp[3], Hp[4], Hp[5], Hp[6], Hp[7], Hp[8], Hp[9], Hp[10], Hp[11], Hp[12], Hp[13], Hp[14],
+              Hp[15], Hp[16], Hp[17], Hp[18], Hp[19], Hp[20]), (Bt[0], Bt[1], Bt[2], Bt[3], Bt[4], Bt[5])),
+            np.empty((6, 6, nl)), np.empty((6, 6, nl)), np.empty((6, nl)), np.empty((6, MAX_SETS, nl)),
+            np.empty((MAX_SETS, nl)), np.empty((4, MAX_SETS, nl)), np.empty((NY, nl)), (E[0], E[1], E[2]),
+            np.empty((MAX_SETS, nl)), np.empty((3, npts, nl)), (dZ[0], dZ[1], dZ[2]), np.empty((NY, nl)),
+            np.empty((MAX_SETS, nl)), np.empty((NY, nl)), np.empty((6, nl)), np.empty((6, nl)), np.empty((npts, nl)),
+            np.empty((14, nl)), np.zeros(nl, dtype=np.int64), np.zeros(nl, dtype=np.int64), np.empty(12 * nv),
+            np.empty(6), np.empty(6), np.empty((3, 6, 4 * nv)), np.empty((3, 4 * nv)), np.empty(NY), np.empty((6, nl)))
+
+
+# --- the lockstep arithmetic: every function works on all lanes -------------------------------------------------
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _slacks(rows, y, sets, ps, S, with_m, nl):  # type: ignore[no-untyped-def]
+    """S (3, 4V, nl): every point's slack s_v = rows_vᵀλ + m_j e₀ at y = (λ, m) (NY, nl); without
+    with_m, the λ part only (m = 0)."""
+    npts = sets * ps
+    for c in range(3):
+        for k in range(npts):
+            for ln in range(nl):
+                S[c][k, ln] = 0.0
+    for a in range(6):
+        for c in range(3):
+            for k in range(npts):
+                for ln in range(nl):
+                    S[c][k, ln] += rows[c, a, k, ln] * y[a, ln]
+    if with_m:
+        for j in range(sets):
+            for v in range(ps):
+                for ln in range(nl):
+                    S[0][j * ps + v, ln] += y[6 + j, ln]
+
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _add_transpose(rows, X, Xm, sets, ps, out, nl):  # type: ignore[no-untyped-def]
+    """out (NY, nl) += Mᵀ(X, Xm) for per-point 3-vectors X (3, 4V, nl) and per-set scalars Xm (sets,
+    nl): the λ rows Σ_v rows_vᵀ X_v, the m rows Σ_{v ∈ j} X_v0 + Xm_j."""
+    npts = sets * ps
+    for a in range(6):
+        for k in range(npts):
+            for ln in range(nl):
+                out[a, ln] += rows[0, a, k, ln] * X[0][k, ln] + rows[1, a, k, ln] * X[1][k, ln] + rows[2, a, k, ln] * X[2][k, ln]
+    for j in range(sets):
+        for ln in range(nl):
+            out[6 + j, ln] += Xm[j, ln]
+        for k in range(j * ps, (j + 1) * ps):
+            for ln in range(nl):
+                out[6 + j, ln] += X[0][k, ln]
+
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _scaling(S, Z, y, zm, sets, npts, V, T, lin, nl):  # type: ignore[no-untyped-def]
+    """The Nesterov-Todd scaling of every cone pair, into the tuple T of 21 rows (4V, nl): for points,
+    W = η(2 v vᵀ − J) (rows W_ROW:W_ROW + 6, the entries 00, 11, 22, 01, 02, 12) with v = w̄^½,
+    w̄ = (s̄ + J z̄)/(2γ) the normalised scaling point, η = (sᵀJs / zᵀJz)^¼, so that W z = W⁻¹ s =
+    Λ (rows LAM_ROW:+3); W⁻¹ = (2 Jv vᵀJ − J)/η (WI_ROW:+6), Q = W⁻² (Q_ROW:+6); for the sets'
+    bounds (lin (4, sets, nl): W, W⁻¹, W⁻² and Λ) the scalar √(m/z_j). The tuple V (6 rows) holds
+    v, η, 1/√(sᵀJs) and 1/√(zᵀJz) between the two loops. A NaN here can only spoil a step, which
+    `dual_batch` treats as a stall."""
+    for k in range(npts):
+        for ln in range(nl):
+            s0 = S[0][k, ln]
+            s1 = S[1][k, ln]
+            s2 = S[2][k, ln]
+            z0 = Z[0][k, ln]
+            z1 = Z[1][k, ln]
+            z2 = Z[2][k, ln]
+            ns = _sqrt(s0 * s0 - s1 * s1 - s2 * s2)
+            nz = _sqrt(z0 * z0 - z1 * z1 - z2 * z2)
+            ins = 1.0 / ns  # divisions are the slow vector operation: five a point, the rest multiply
+            inz = 1.0 / nz
+            ig = 1.0 / (2.0 * _sqrt(0.5 * (1.0 + (s0 * z0 + s1 * z1 + s2 * z2) * (ins * inz))))
+            b0 = (s0 * ins + z0 * inz) * ig
+            b1 = (s1 * ins - z1 * inz) * ig
+            b2 = (s2 * ins - z2 * inz) * ig
+            vn = 1.0 / _sqrt(2.0 * (b0 + 1.0))
+            V[0][k, ln] = (b0 + 1.0) * vn
+            V[1][k, ln] = b1 * vn
+            V[2][k, ln] = b2 * vn
+            V[3][k, ln] = _sqrt(ns * inz)
+            V[4][k, ln] = ins
+            V[5][k, ln] = inz
+    for k in range(npts):
+        for ln in range(nl):
+            v0 = V[0][k, ln]
+            v1 = V[1][k, ln]
+            v2 = V[2][k, ln]
+            eta = V[3][k, ln]
+            w00 = eta * (2.0 * v0 * v0 - 1.0)
+            w11 = eta * (2.0 * v1 * v1 + 1.0)
+            w22 = eta * (2.0 * v2 * v2 + 1.0)
+            w01 = eta * 2.0 * v0 * v1
+            w02 = eta * 2.0 * v0 * v2
+            w12 = eta * 2.0 * v1 * v2
+            T[W_ROW + 0][k, ln] = w00
+            T[W_ROW + 1][k, ln] = w11
+            T[W_ROW + 2][k, ln] = w22
+            T[W_ROW + 3][k, ln] = w01
+            T[W_ROW + 4][k, ln] = w02
+            T[W_ROW + 5][k, ln] = w12
+            ie = 1.0 / eta
+            i00 = (2.0 * v0 * v0 - 1.0) * ie
+            i11 = (2.0 * v1 * v1 + 1.0) * ie
+            i22 = (2.0 * v2 * v2 + 1.0) * ie
+            i01 = -2.0 * v0 * v1 * ie
+            i02 = -2.0 * v0 * v2 * ie
+            i12 = 2.0 * v1 * v2 * ie
+            T[WI_ROW + 0][k, ln] = i00
+            T[WI_ROW + 1][k, ln] = i11
+            T[WI_ROW + 2][k, ln] = i22
+            T[WI_ROW + 3][k, ln] = i01
+            T[WI_ROW + 4][k, ln] = i02
+            T[WI_ROW + 5][k, ln] = i12
+            T[Q_ROW + 0][k, ln] = i00 * i00 + i01 * i01 + i02 * i02
+            T[Q_ROW + 1][k, ln] = i01 * i01 + i11 * i11 + i12 * i12
+            T[Q_ROW + 2][k, ln] = i02 * i02 + i12 * i12 + i22 * i22
+            T[Q_ROW + 3][k, ln] = i00 * i01 + i01 * i11 + i02 * i12
+            T[Q_ROW + 4][k, ln] = i00 * i02 + i01 * i12 + i02 * i22
+            T[Q_ROW + 5][k, ln] = i01 * i02 + i11 * i12 + i12 * i22
+            z0 = Z[0][k, ln]
+            z1 = Z[1][k, ln]
+            z2 = Z[2][k, ln]
+            T[LAM_ROW + 0][k, ln] = w00 * z0 + w01 * z1 + w02 * z2
+            T[LAM_ROW + 1][k, ln] = w01 * z0 + w11 * z1 + w12 * z2
+            T[LAM_ROW + 2][k, ln] = w02 * z0 + w12 * z1 + w22 * z2
+    for j in range(sets):
+        for ln in range(nl):
+            m = y[6 + j, ln]
+            lin[0, j, ln] = _sqrt(m / zm[j, ln])
+            lin[1, j, ln] = 1.0 / lin[0, j, ln]
+            lin[2, j, ln] = zm[j, ln] / m
+            lin[3, j, ln] = _sqrt(m * zm[j, ln])
+
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _cholesky(H, L, dinv, bad, nl):  # type: ignore[no-untyped-def]
+    """`capacity._cholesky6` on every lane; bad[ln] = 1 where a pivot is not positive (that lane's
+    L is then not a factor)."""
+    for ln in range(nl):
+        bad[ln] = 0
+    for r in range(6):
+        for c in range(r + 1):
+            for ln in range(nl):
+                L[r, c, ln] = H[r, c, ln]
+            for k in range(c):
+                for ln in range(nl):
+                    L[r, c, ln] -= L[r, k, ln] * L[c, k, ln]
+            if r == c:
+                for ln in range(nl):
+                    acc = L[r, r, ln]
+                    if acc <= 0.0:
+                        bad[ln] = 1
+                    L[r, r, ln] = _sqrt(acc)
+                    dinv[r, ln] = 1.0 / L[r, r, ln]
+            else:
+                for ln in range(nl):
+                    L[r, c, ln] *= dinv[c, ln]
+
+
+@nb.njit(cache=True, inline="always")
+def _cholesky_one(H, L, dinv, ln):  # type: ignore[no-untyped-def]
+    """`capacity._cholesky6` on lane ln alone; False if that lane's H is not positive definite."""
+    for r in range(6):
+        for c in range(r + 1):
+            acc = H[r, c, ln]
+            for k in range(c):
+                acc -= L[r, k, ln] * L[c, k, ln]
+            if r == c:
+                if acc <= 0.0:
+                    return False
+                L[r, r, ln] = np.sqrt(acc)
+                dinv[r, ln] = 1.0 / L[r, r, ln]
+            else:
+                L[r, c, ln] = acc * dinv[c, ln]
+    return True
+
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _cholesky_solve(L, dinv, x, nl):  # type: ignore[no-untyped-def]
+    """x (≥6, nl) ← (L Lᵀ)⁻¹ x on every lane, as `capacity._cholesky_solve6` in place."""
+    for r in range(6):
+        for k in range(r):
+            for ln in range(nl):
+                x[r, ln] -= L[r, k, ln] * x[k, ln]
+        for ln in range(nl):
+            x[r, ln] *= dinv[r, ln]
+    for r in range(5, -1, -1):
+        for k in range(r + 1, 6):
+            for ln in range(nl):
+                x[r, ln] -= L[k, r, ln] * x[k, ln]
+        for ln in range(nl):
+            x[r, ln] *= dinv[r, ln]
+
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _factor(rows, T, lin, sets, ps, Hp, Bt, H, L, dinv, B, D, scale, wsol, w_unit, wx, bad, nl):  # type: ignore[no-untyped-def]
+    """Sum Mᵀ W⁻² M: its λλ block into H (6, 6, nl), the λ-m columns into B (6, sets, nl) and the
+    diagonal m block into D (sets, nl); factor the equilibrated Schur complement H − B D⁻¹ Bᵀ (L,
+    dinv, with the equilibration in `scale`) and leave its solve with ŵ in wsol; wx (nl) = ŵᵀ wsol,
+    or −1 where the complement is singular. Hp (21 rows of nl) and Bt (6 rows of (sets, nl)) are
+    the sums' scratch, bad (nl) the factor's."""
+    # one pass over the points: W⁻² r (3 × 6) of each point in registers, summed into the 21 entries of the λλ
+    # block (Hp), the λ-m columns (Bt) and the m diagonal (D), point by point
+    for t in range(21):
+        for ln in range(nl):
+            Hp[t][ln] = 0.0
+    for j in range(sets):
+        for ln in range(nl):
+            D[j, ln] = lin[2, j, ln]
+        for b in range(6):
+            for ln in range(nl):
+                Bt[b][j, ln] = 0.0
+        for k in range(j * ps, (j + 1) * ps):
+            for ln in range(nl):
+                q00 = T[Q_ROW + 0][k, ln]
+                q11 = T[Q_ROW + 1][k, ln]
+                q22 = T[Q_ROW + 2][k, ln]
+                q01 = T[Q_ROW + 3][k, ln]
+                q02 = T[Q_ROW + 4][k, ln]
+                q12 = T[Q_ROW + 5][k, ln]
+                r00 = rows[0, 0, k, ln]
+                r10 = rows[1, 0, k, ln]
+                r20 = rows[2, 0, k, ln]
+                p00 = q00 * r00 + q01 * r10 + q02 * r20
+                p10 = q01 * r00 + q11 * r10 + q12 * r20
+                p20 = q02 * r00 + q12 * r10 + q22 * r20
+                r01 = rows[0, 1, k, ln]
+                r11 = rows[1, 1, k, ln]
+                r21 = rows[2, 1, k, ln]
+                p01 = q00 * r01 + q01 * r11 + q02 * r21
+                p11 = q01 * r01 + q11 * r11 + q12 * r21
+                p21 = q02 * r01 + q12 * r11 + q22 * r21
+                r02 = rows[0, 2, k, ln]
+                r12 = rows[1, 2, k, ln]
+                r22 = rows[2, 2, k, ln]
+                p02 = q00 * r02 + q01 * r12 + q02 * r22
+                p12 = q01 * r02 + q11 * r12 + q12 * r22
+                p22 = q02 * r02 + q12 * r12 + q22 * r22
+                r03 = rows[0, 3, k, ln]
+                r13 = rows[1, 3, k, ln]
+                r23 = rows[2, 3, k, ln]
+                p03 = q00 * r03 + q01 * r13 + q02 * r23
+                p13 = q01 * r03 + q11 * r13 + q12 * r23
+                p23 = q02 * r03 + q12 * r13 + q22 * r23
+                r04 = rows[0, 4, k, ln]
+                r14 = rows[1, 4, k, ln]
+                r24 = rows[2, 4, k, ln]
+                p04 = q00 * r04 + q01 * r14 + q02 * r24
+                p14 = q01 * r04 + q11 * r14 + q12 * r24
+                p24 = q02 * r04 + q12 * r14 + q22 * r24
+                r05 = rows[0, 5, k, ln]
+                r15 = rows[1, 5, k, ln]
+                r25 = rows[2, 5, k, ln]
+                p05 = q00 * r05 + q01 * r15 + q02 * r25
+                p15 = q01 * r05 + q11 * r15 + q12 * r25
+                p25 = q02 * r05 + q12 * r15 + q22 * r25
+                Hp[0][ln] += r00 * p00 + r10 * p10 + r20 * p20
+                Hp[1][ln] += r01 * p00 + r11 * p10 + r21 * p20
+                Hp[2][ln] += r01 * p01 + r11 * p11 + r21 * p21
+                Hp[3][ln] += r02 * p00 + r12 * p10 + r22 * p20
+                Hp[4][ln] += r02 * p01 + r12 * p11 + r22 * p21
+                Hp[5][ln] += r02 * p02 + r12 * p12 + r22 * p22
+                Hp[6][ln] += r03 * p00 + r13 * p10 + r23 * p20
+                Hp[7][ln] += r03 * p01 + r13 * p11 + r23 * p21
+                Hp[8][ln] += r03 * p02 + r13 * p12 + r23 * p22
+                Hp[9][ln] += r03 * p03 + r13 * p13 + r23 * p23
+                Hp[10][ln] += r04 * p00 + r14 * p10 + r24 * p20
+                Hp[11][ln] += r04 * p01 + r14 * p11 + r24 * p21
+                Hp[12][ln] += r04 * p02 + r14 * p12 + r24 * p22
+                Hp[13][ln] += r04 * p03 + r14 * p13 + r24 * p23
+                Hp[14][ln] += r04 * p04 + r14 * p14 + r24 * p24
+                Hp[15][ln] += r05 * p00 + r15 * p10 + r25 * p20
+                Hp[16][ln] += r05 * p01 + r15 * p11 + r25 * p21
+                Hp[17][ln] += r05 * p02 + r15 * p12 + r25 * p22
+                Hp[18][ln] += r05 * p03 + r15 * p13 + r25 * p23
+                Hp[19][ln] += r05 * p04 + r15 * p14 + r25 * p24
+                Hp[20][ln] += r05 * p05 + r15 * p15 + r25 * p25
+                Bt[0][j, ln] += p00
+                Bt[1][j, ln] += p01
+                Bt[2][j, ln] += p02
+                Bt[3][j, ln] += p03
+                Bt[4][j, ln] += p04
+                Bt[5][j, ln] += p05
+                D[j, ln] += q00
+    for a in range(6):
+        for b in range(a + 1):
+            t = a * (a + 1) // 2 + b
+            for ln in range(nl):
+                H[a, b, ln] = Hp[t][ln]
+    for b in range(6):
+        for j in range(sets):
+            for ln in range(nl):
+                B[b, j, ln] = Bt[b][j, ln]
+    for a in range(6):
+        for b in range(a + 1):
+            for j in range(sets):
+                for ln in range(nl):
+                    H[a, b, ln] -= B[a, j, ln] * B[b, j, ln] / D[j, ln]
+    for a in range(6):
+        for ln in range(nl):
+            h = H[a, a, ln]
+            scale[a, ln] = 1.0 / _sqrt(h) if h > 0.0 else 1.0
+    for a in range(6):
+        for b in range(a + 1):
+            for ln in range(nl):
+                H[a, b, ln] *= scale[a, ln] * scale[b, ln]
+    _cholesky(H, L, dinv, bad, nl)
+    for ln in range(nl):
+        if bad[ln]:  # rank(G) < 6: λ has a direction no point sees, a tiny ridge fixes it
+            for a in range(6):
+                H[a, a, ln] += 1e-12
+            bad[ln] = 0 if _cholesky_one(H, L, dinv, ln) else 1
+    for a in range(6):
+        for ln in range(nl):
+            wsol[a, ln] = w_unit[a] * scale[a, ln]
+    _cholesky_solve(L, dinv, wsol, nl)
+    for ln in range(nl):
+        wx[ln] = 0.0
+    for a in range(6):
+        for ln in range(nl):
+            wsol[a, ln] *= scale[a, ln]
+            wx[ln] += w_unit[a] * wsol[a, ln]
+    for ln in range(nl):
+        if bad[ln]:
+            wx[ln] = -1.0
+
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm, dnu,  # type: ignore[no-untyped-def]
+               g_given, nl):
+    """The step for the scaled complementarity right-hand side, given as E = W⁻¹ d̃ (3 rows of
+    (4V, nl)) and Em (sets, nl): solves Mᵀ W⁻² M Δy + (ŵ, 0) Δν = g = rd + Mᵀ E, ŵᵀΔλ = 0 (g
+    (NY, nl) is formed here unless g_given), and fills Δy = (Δλ, Δm) (NY, nl), ΔS = M Δy and ΔZ =
+    E − W⁻² ΔS (3 rows of (4V, nl)), ΔZm (sets, nl) and Δν (nl)."""
+    npts = sets * ps
+    if not g_given:
+        for a in range(6 + sets):
+            for ln in range(nl):
+                g[a, ln] = rd[a, ln]
+        _add_transpose(rows, E, Em, sets, ps, g, nl)
+    for a in range(6):
+        for ln in range(nl):
+            dy[a, ln] = g[a, ln]
+        for j in range(sets):
+            for ln in range(nl):
+                dy[a, ln] -= B[a, j, ln] * g[6 + j, ln] / D[j, ln]
+        for ln in range(nl):
+            dy[a, ln] *= scale[a, ln]
+    _cholesky_solve(L, dinv, dy, nl)
+    for ln in range(nl):
+        dnu[ln] = 0.0
+    for a in range(6):
+        for ln in range(nl):
+            dy[a, ln] *= scale[a, ln]
+            dnu[ln] += w_unit[a] * dy[a, ln]
+    for ln in range(nl):
+        dnu[ln] /= wx[ln]
+    for a in range(6):
+        for ln in range(nl):
+            dy[a, ln] -= dnu[ln] * wsol[a, ln]
+    for j in range(sets):
+        for ln in range(nl):
+            dy[6 + j, ln] = g[6 + j, ln]
+        for b in range(6):
+            for ln in range(nl):
+                dy[6 + j, ln] -= B[b, j, ln] * dy[b, ln]
+        for ln in range(nl):
+            dy[6 + j, ln] /= D[j, ln]
+            dZm[j, ln] = Em[j, ln] - lin[2, j, ln] * dy[6 + j, ln]
+    _slacks(rows, dy, sets, ps, dS, True, nl)
+    for k in range(npts):
+        for ln in range(nl):
+            d0 = dS[0][k, ln]
+            d1 = dS[1][k, ln]
+            d2 = dS[2][k, ln]
+            dZ[0][k, ln] = E[0][k, ln] - (T[Q_ROW + 0][k, ln] * d0 + T[Q_ROW + 3][k, ln] * d1 + T[Q_ROW + 4][k, ln] * d2)
+            dZ[1][k, ln] = E[1][k, ln] - (T[Q_ROW + 3][k, ln] * d0 + T[Q_ROW + 1][k, ln] * d1 + T[Q_ROW + 5][k, ln] * d2)
+            dZ[2][k, ln] = E[2][k, ln] - (T[Q_ROW + 4][k, ln] * d0 + T[Q_ROW + 5][k, ln] * d1 + T[Q_ROW + 2][k, ln] * d2)
+
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _cone_inverse_step(X, rnorm, dX, npts, out, inv, nl):  # type: ignore[no-untyped-def]
+    """inv (nl) = max(inv, max_k 1/α_k) over the points' cones, inv starting at 0: α_k the step
+    from X[:, k] along dX[:, k] to its cone's boundary (`_max_step`), with rnorm (4V, nl) =
+    1/√(xᵀJx) (`_scaling`); out (4V, nl) is scratch."""
+    for k in range(npts):
+        for ln in range(nl):
+            x0 = X[0][k, ln]
+            x1 = X[1][k, ln]
+            x2 = X[2][k, ln]
+            d0 = dX[0][k, ln]
+            d1 = dX[1][k, ln]
+            d2 = dX[2][k, ln]
+            rn = rnorm[k, ln]
+            b0 = x0 * rn
+            b1 = x1 * rn
+            b2 = x2 * rn
+            xd = b0 * d0 - b1 * d1 - b2 * d2
+            fct = (xd + d0) / (b0 + 1.0)
+            r1 = (d1 - fct * b1) * rn
+            r2 = (d2 - fct * b2) * rn
+            out[k, ln] = _sqrt(r1 * r1 + r2 * r2) - xd * rn
+    for k in range(npts):
+        for ln in range(nl):
+            if out[k, ln] > inv[ln]:
+                inv[ln] = out[k, ln]
+
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step, nl):  # type: ignore[no-untyped-def]
+    """step (nl) = the largest α with s + αΔs and z + αΔz in their cones (both strictly inside;
+    about 1e300 when unbounded): for x ∈ int Q³ the boundary is at 1/max(0, ‖ρ₁‖ − ρ₀), ρ =
+    P(x^(−½)) d (P the quadratic representation) in the normalised frame of x (ECOS's formula);
+    V from `_scaling`; out, inv, inv2 are scratch."""
+    for ln in range(nl):
+        inv[ln] = 0.0
+        inv2[ln] = 0.0
+    _cone_inverse_step(S, V[4], dS, npts, out, inv, nl)
+    _cone_inverse_step(Z, V[5], dZ, npts, out, inv2, nl)
+    for ln in range(nl):
+        inv[ln] = max(inv[ln], inv2[ln])
+    for j in range(sets):
+        for ln in range(nl):
+            inv[ln] = max(inv[ln], -dy[6 + j, ln] / y[6 + j, ln])
+            inv[ln] = max(inv[ln], -dZm[j, ln] / zm[j, ln])
+    for ln in range(nl):
+        step[ln] = 1.0 / max(inv[ln], 1e-300)
+
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em, nl):  # type: ignore[no-untyped-def]
+    """Mehrotra's combined right-hand side from the affine step (ΔS, ΔZ) and σμ (smu (nl)): d̃ = −Λ +
+    Λ⧹(σμe − (W⁻¹ΔS)∘(WΔZ)) (∘ the Jordan product of Q³, ⧹ its inverse), returned as E = W⁻¹ d̃ =
+    −z + W⁻¹(Λ⧹…) (3 rows of (4V, nl)) and Em (sets, nl)."""
+    for k in range(npts):
+        for ln in range(nl):
+            d0 = dS[0][k, ln]
+            d1 = dS[1][k, ln]
+            d2 = dS[2][k, ln]
+            a0 = T[WI_ROW + 0][k, ln] * d0 + T[WI_ROW + 3][k, ln] * d1 + T[WI_ROW + 4][k, ln] * d2
+            a1 = T[WI_ROW + 3][k, ln] * d0 + T[WI_ROW + 1][k, ln] * d1 + T[WI_ROW + 5][k, ln] * d2
+            a2 = T[WI_ROW + 4][k, ln] * d0 + T[WI_ROW + 5][k, ln] * d1 + T[WI_ROW + 2][k, ln] * d2
+            e0 = dZ[0][k, ln]
+            e1 = dZ[1][k, ln]
+            e2 = dZ[2][k, ln]
+            b0 = T[W_ROW + 0][k, ln] * e0 + T[W_ROW + 3][k, ln] * e1 + T[W_ROW + 4][k, ln] * e2
+            b1 = T[W_ROW + 3][k, ln] * e0 + T[W_ROW + 1][k, ln] * e1 + T[W_ROW + 5][k, ln] * e2
+            b2 = T[W_ROW + 4][k, ln] * e0 + T[W_ROW + 5][k, ln] * e1 + T[W_ROW + 2][k, ln] * e2
+            t0 = smu[ln] - (a0 * b0 + a1 * b1 + a2 * b2)
+            t1 = -(a0 * b1 + b0 * a1)
+            t2 = -(a0 * b2 + b0 * a2)
+            l0 = T[LAM_ROW + 0][k, ln]
+            l1 = T[LAM_ROW + 1][k, ln]
+            l2 = T[LAM_ROW + 2][k, ln]
+            u0 = (l0 * t0 - l1 * t1 - l2 * t2) / (l0 * l0 - l1 * l1 - l2 * l2)
+            il0 = 1.0 / l0
+            u1 = (t1 - u0 * l1) * il0
+            u2 = (t2 - u0 * l2) * il0
+            E[0][k, ln] = -Z[0][k, ln] + T[WI_ROW + 0][k, ln] * u0 + T[WI_ROW + 3][k, ln] * u1 + T[WI_ROW + 4][k, ln] * u2
+            E[1][k, ln] = -Z[1][k, ln] + T[WI_ROW + 3][k, ln] * u0 + T[WI_ROW + 1][k, ln] * u1 + T[WI_ROW + 5][k, ln] * u2
+            E[2][k, ln] = -Z[2][k, ln] + T[WI_ROW + 4][k, ln] * u0 + T[WI_ROW + 5][k, ln] * u1 + T[WI_ROW + 2][k, ln] * u2
+    for j in range(sets):
+        for ln in range(nl):
+            ab = (dy[6 + j, ln] * lin[1, j, ln]) * (lin[0, j, ln] * dZm[j, ln])
+            Em[j, ln] = -zm[j, ln] + lin[1, j, ln] * (smu[ln] - ab) / lin[3, j, ln]
+
+
+# --- one lane's bookkeeping: scalar, strided along the lane axis ------------------------------------------------
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _bound(rows, y, wl, cap, sets, ps, lam, S, best, bound, nl):  # type: ignore[no-untyped-def]
+    """bound (nl) = σ_K(−Gᵀλ) (as `_upper`, in the same order) at λ = y[:6]/wl, into lam (6, nl), on
+    every lane; S (3, 4V, nl) and best (nl) are scratch."""
+    for a in range(6):
+        for ln in range(nl):
+            lam[a, ln] = y[a, ln] / wl[ln]
+    _slacks(rows, lam, sets, ps, S, False, nl)
+    for ln in range(nl):
+        bound[ln] = 0.0
+    for j in range(sets):
+        for ln in range(nl):
+            best[ln] = 0.0
+        for v in range(ps):
+            k = j * ps + v
+            for ln in range(nl):
+                x = _sqrt(S[1][k, ln] * S[1][k, ln] + S[2][k, ln] * S[2][k, ln]) - S[0][k, ln]
+                if not x <= best[ln]:  # a NaN propagates (and is then rejected), it is not skipped
+                    best[ln] = x
+        for ln in range(nl):
+            bound[ln] += cap * best[ln]
+
+
+@nb.njit(cache=True, inline="always")
+def _held_one(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln):  # type: ignore[no-untyped-def]
+    """The load lane ln's forces hold, or −1 when it is not certified: f_v = (−μ z_v1, −μ z_v2, z_v0)
     in f (12V,), projected into K (a point outside its cone put onto it, a set over its cap scaled
-    into it; the balance check below is what certifies),
-    s = −ŵᵀG f/‖ŵ‖², kept when ‖λ_best‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s; wr (6,) ends as G f."""
+    into it; the balance check below is what certifies), s = −ŵᵀG f/‖ŵ‖², kept when
+    ‖λ_best‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s; wr (6,) ends as G f."""
     for j in range(sets):
         zsum = 0.0
         for v in range(ps):
-            zsum += Z[0, j * ps + v]
+            zsum += Z[0][j * ps + v, ln]
         scale = (1.0 - 1e-15) * cap / zsum if zsum > cap else 1.0
         for v in range(ps):
             k = j * ps + v
-            z0 = Z[0, k]
-            z1 = Z[1, k]
-            z2 = Z[2, k]
+            z0 = Z[0][k, ln]
+            z1 = Z[1][k, ln]
+            z2 = Z[2][k, ln]
             if not z0 > 0.0:
                 return -1.0
             zt = np.sqrt(z1 * z1 + z2 * z2)
@@ -456,142 +691,286 @@ def _held(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr):  # type: ignore[no-
     return -1.0
 
 
-# No fast-math anywhere here: with it, a process that compiles these kernels and one that loads
-# them from numba's cache got k* apart by up to 6e-10, and a seed must give identical results.
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True)
+def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, Z, nu, ln, lam_best):  # type: ignore[no-untyped-def]
+    """Put a pair on lane ln: its rows and the start, computed on the one-pair scratch rows1 (3, 6,
+    4V), S1 (3, 4V), y1 (NY,), then copied onto the lane. The start is strictly feasible in (λ, m):
+    λ = ŵ/‖ŵ‖², each bound above its set's largest point value by half the largest of them; z is
+    pure normal forces that fill each cap with its bound's multiplier. Returns σ_K(−Gᵀλ) at that λ
+    (lam_best (6,) gets it); the caller retires the pair at once when that is ≤ atol."""
+    npts = sets * ps
+    _rows(G, mu, npts, rows1)
+    for a in range(6):
+        y1[a] = w_unit[a] / wn2
+        lam_best[a] = y1[a]
+    upper = _upper(rows1, y1, cap, sets, ps, S1)
+    if upper <= atol:
+        return upper
+    _slacks_one(rows1, y1, sets, ps, S1, False)
+    top = 0.0
+    for j in range(sets):
+        best = 0.0
+        for v in range(ps):
+            k = j * ps + v
+            best = max(best, np.sqrt(S1[1, k] * S1[1, k] + S1[2, k] * S1[2, k]) - S1[0, k])
+        y1[6 + j] = best
+        top = max(top, best)
+    for j in range(sets):
+        y1[6 + j] += 0.5 * top + 1e-9
+    fill = cap / (ps + 1)
+    acc_nu = 0.0
+    for a in range(6):
+        acc = 0.0
+        for k in range(npts):
+            acc += rows1[0, a, k] * fill
+        acc_nu += w_unit[a] * acc
+    nu[ln] = acc_nu / wn2
+    for c in range(3):
+        for a in range(6):
+            for k in range(npts):
+                rows[c, a, k, ln] = rows1[c, a, k]
+    for a in range(6 + sets):
+        y[a, ln] = y1[a]
+    for k in range(npts):
+        Z[0][k, ln] = fill
+        Z[1][k, ln] = 0.0
+        Z[2][k, ln] = 0.0
+    for j in range(sets):
+        zm[j, ln] = fill
+    return upper
+
+
+# No fast-math anywhere here: with it, a process that compiles these kernels and one that loads them from
+# numba's cache got k* apart by up to 6e-10, and a seed must give identical results.
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at, work, x_best, lam_best, lower_out,  # type: ignore[no-untyped-def]
+               upper_out, settled_out, iterations_out):
+    """The k* bracket of pairs q < count with grasp maps Gs (≥count, 6, 12V), force limit "normal"
+    or "gripper", their lane count at a time (`work` from `dual_work`): (lower, upper, settled,
+    iterations) into lower_out, upper_out, settled_out, iterations_out (≥count,), the certified
+    primal point (f, s) into x_best (≥count, 12V + 1) (lower = min(s, upper)) and the dual λ into
+    lam_best (≥count, 6), as `dual_one` describes. The arrays must not overlap (the kernel is
+    compiled with its arguments declared non-aliasing)."""
+    (y, zm, rows, S, Z, V, T, (Hp, Bt), H, L, dinv, B, D, lin, rd, E, Em, dS, dZ, dy, dZm, g, scale, wsol, out,
+     lane, it, bad, f, wr, lam, rows1, S1, y1, lamv) = work
+    nl = y.shape[1]
+    n = Gs.shape[2]
+    npts = n // 3
+    sets, ps = force_sets(mode, npts)
+    cap = set_cap(fmax, mode)
+    wn2 = 0.0
+    for a in range(6):
+        wn2 += w_unit[a] * w_unit[a]
+    # per-lane scalars (rows of `lane`): ν, the bracket, the duality measure, ŵᵀ(Schur⁻¹ ŵ), Δν, the step and the
+    # inverse steps of the two cone sets, σμ and the step's probe (sᵀz after the predictor, then a finiteness sum)
+    nu, upper, lower, gap, wx, dnu, step, inv, inv2, smu, probe = (lane[0], lane[1], lane[2], lane[3], lane[4],
+                                                                   lane[5], lane[6], lane[7], lane[8], lane[9],
+                                                                   lane[10])
+    wl, bound, near = lane[11], lane[12], lane[13]  # ŵᵀλ, σ_K(−Gᵀλ/ŵᵀλ), and whether that is wanted (1.0)
+    lane_pair = np.full(nl, -1, dtype=np.int64)
+    next_q = 0
+    active = 0
+    for ln in range(nl):
+        next_q = _refill(Gs, count, next_q, w_unit, wn2, mu, cap, sets, ps, rtol, atol, max_iter, rows1, S1, y1, rows,
+                         y, zm, Z, nu, upper, lower, it, lane_pair, x_best, lam_best, lower_out, upper_out, settled_out,
+                         iterations_out, ln)
+        if lane_pair[ln] >= 0:
+            active += 1
+        elif count > 0:  # a lane with no pair computes on a start, not on uninitialised memory
+            _start(Gs[0], w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, Z, nu, ln, lam)
+    while active > 0:
+        _slacks(rows, y, sets, ps, S, True, nl)
+        # the residual Mᵀz − c − ν(ŵ, 0) (the forces' balance G f − νŵ and each set's Σ f_n + z_j − cap) and the
+        # duality measure sᵀz / (points + sets)
+        for a in range(6):
+            for ln in range(nl):
+                rd[a, ln] = -w_unit[a] * nu[ln]
+        for ln in range(nl):
+            gap[ln] = 0.0
+        for j in range(sets):
+            for ln in range(nl):
+                rd[6 + j, ln] = -cap
+                gap[ln] += y[6 + j, ln] * zm[j, ln]
+        _add_transpose(rows, Z, zm, sets, ps, rd, nl)
+        for k in range(npts):
+            for ln in range(nl):
+                gap[ln] += S[0][k, ln] * Z[0][k, ln] + S[1][k, ln] * Z[1][k, ln] + S[2][k, ln] * Z[2][k, ln]
+        for ln in range(nl):
+            gap[ln] /= npts + sets
+        _scaling(S, Z, y, zm, sets, npts, V, T, lin, nl)
+        _factor(rows, T, lin, sets, ps, Hp, Bt, H, L, dinv, B, D, scale, wsol, w_unit, wx, bad, nl)
+        # predictor: E = −z, g = −c − (ŵ, 0) ν
+        for c in range(3):
+            for k in range(npts):
+                for ln in range(nl):
+                    E[c][k, ln] = -Z[c][k, ln]
+        for a in range(6):
+            for ln in range(nl):
+                g[a, ln] = -w_unit[a] * nu[ln]
+        for j in range(sets):
+            for ln in range(nl):
+                Em[j, ln] = -zm[j, ln]
+                g[6 + j, ln] = -cap
+        _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm, dnu,
+                   True, nl)
+        _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step, nl)
+        for ln in range(nl):
+            step[ln] = min(1.0, step[ln])
+        for ln in range(nl):
+            probe[ln] = 0.0  # here: sᵀz after that step
+        for c in range(3):
+            for k in range(npts):
+                for ln in range(nl):
+                    probe[ln] += (S[c][k, ln] + step[ln] * dS[c][k, ln]) * (Z[c][k, ln] + step[ln] * dZ[c][k, ln])
+        for j in range(sets):
+            for ln in range(nl):
+                probe[ln] += (y[6 + j, ln] + step[ln] * dy[6 + j, ln]) * (zm[j, ln] + step[ln] * dZm[j, ln])
+        for ln in range(nl):
+            rho = max(0.0, min(1.0, probe[ln] / (gap[ln] * (npts + sets))))
+            smu[ln] = rho * rho * rho * gap[ln]
+        _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em, nl)
+        _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm, dnu,
+                   False, nl)
+        _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step, nl)
+        for ln in range(nl):
+            step[ln] = min(1.0, STEP_FRACTION * step[ln])
+        for ln in range(nl):
+            probe[ln] = dnu[ln] + step[ln]
+        for a in range(6 + sets):
+            for ln in range(nl):
+                probe[ln] += dy[a, ln]
+        for c in range(3):
+            for k in range(npts):
+                for ln in range(nl):
+                    probe[ln] += dZ[c][k, ln]
+        # the step, on every lane (one that stalled is retired below, before its state is read again)
+        for a in range(6 + sets):
+            for ln in range(nl):
+                y[a, ln] += step[ln] * dy[a, ln]
+        for j in range(sets):
+            for ln in range(nl):
+                zm[j, ln] += step[ln] * dZm[j, ln]
+        for c in range(3):
+            for k in range(npts):
+                for ln in range(nl):
+                    Z[c][k, ln] += step[ln] * dZ[c][k, ln]
+        for ln in range(nl):
+            nu[ln] += step[ln] * dnu[ln]
+        # the certificates' upper end σ_K(−Gᵀλ) at λ = y/ŵᵀy on the lanes that want it: once the bounds' own objective
+        # Σ cap·m_j comes within CLOSE_FACTOR tolerances of the forces' estimate −ν, always when deciding a load
+        wanted = False
+        for ln in range(nl):
+            objective = 0.0
+            for j in range(sets):
+                objective += cap * y[6 + j, ln]
+            w_l = 0.0
+            for a in range(6):
+                w_l += w_unit[a] * y[a, ln]
+            wl[ln] = w_l
+            close = stop_at >= 0.0 or objective + nu[ln] <= CLOSE_FACTOR * (rtol * objective + atol)
+            near[ln] = 1.0 if lane_pair[ln] >= 0 and close and w_l > 0.0 and np.isfinite(w_l) else 0.0
+            wanted = wanted or near[ln] > 0.0
+        if wanted:
+            _bound(rows, y, wl, cap, sets, ps, lamv, S, inv, bound, nl)
+        # each lane's bookkeeping
+        for ln in range(nl):
+            q = lane_pair[ln]
+            if q < 0:
+                continue
+            it[ln] += 1
+            done = False
+            if not (wx[ln] > 0.0 and step[ln] > MIN_STEP and np.isfinite(probe[ln])):
+                done = True  # a singular complement or a stalled step (a NaN or inf anywhere in the direction)
+                # its bracket is the one before this iteration's step
+                lower_out[q] = min(lower[ln], upper[ln])
+                upper_out[q] = upper[ln]
+                settled_out[q] = upper[ln] - lower[ln] <= rtol * upper[ln] + atol
+            else:
+                if near[ln] > 0.0 and bound[ln] < upper[ln]:
+                    upper[ln] = bound[ln]
+                    for a in range(6):
+                        lam_best[q, a] = lamv[a, ln]
+                tol = rtol * upper[ln] + atol
+                if upper[ln] + nu[ln] <= tol or (stop_at >= 0.0 and -nu[ln] > stop_at):
+                    s = _held_one(Gs[q], Z, mu, cap, sets, ps, w_unit, lam_best[q], f, wr, ln)
+                    if s > lower[ln]:
+                        lower[ln] = s
+                        for jj in range(n):
+                            x_best[q, jj] = f[jj]
+                        x_best[q, n] = s
+                if upper[ln] - lower[ln] <= tol or upper[ln] <= 0.0:
+                    done = True
+                    settled_out[q] = True
+                elif stop_at >= 0.0 and (lower[ln] > stop_at or upper[ln] < stop_at):
+                    done = True
+                    settled_out[q] = False
+                elif it[ln] >= max_iter:
+                    done = True
+                    settled_out[q] = upper[ln] - lower[ln] <= rtol * upper[ln] + atol
+                if done:
+                    lower_out[q] = min(lower[ln], upper[ln])
+                    upper_out[q] = upper[ln]
+            if done:
+                iterations_out[q] = it[ln]
+                next_q = _refill(Gs, count, next_q, w_unit, wn2, mu, cap, sets, ps, rtol, atol, max_iter, rows1, S1,
+                                 y1, rows, y, zm, Z, nu, upper, lower, it, lane_pair, x_best, lam_best, lower_out, upper_out,
+                                 settled_out, iterations_out, ln)
+                if lane_pair[ln] < 0:
+                    active -= 1
+
+
+@nb.njit(cache=True)
+def _refill(Gs, count, next_q, w_unit, wn2, mu, cap, sets, ps, rtol, atol, max_iter, rows1, S1, y1, rows, y, zm, Z,  # type: ignore[no-untyped-def]
+            nu, upper, lower, it, lane_pair, x_best, lam_best, lower_out, upper_out, settled_out, iterations_out, ln):
+    """Put the next pair that needs iterations on lane ln (lane_pair[ln] = −1 when none is left);
+    pairs settled at their start are retired on the way. Returns the next pair's index."""
+    n = Gs.shape[2]
+    lane_pair[ln] = -1
+    while next_q < count:
+        q = next_q
+        next_q += 1
+        for jj in range(n + 1):
+            x_best[q, jj] = 0.0
+        hi = _start(Gs[q], w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, Z, nu, ln, lam_best[q])
+        if hi <= atol or max_iter <= 0:  # no set pushes against ŵ enough to matter: k* ≤ atol
+            lower_out[q] = 0.0
+            upper_out[q] = hi
+            settled_out[q] = hi <= atol or hi <= rtol * hi + atol
+            iterations_out[q] = 0
+            continue
+        upper[ln] = hi
+        lower[ln] = 0.0
+        it[ln] = 0
+        lane_pair[ln] = q
+        break
+    return next_q
+
+
+@nb.njit(cache=True)
 def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_best, stop_at=-1.0):  # type: ignore[no-untyped-def]
     """(lower, upper, settled, iterations) for one pair, G (6, 12V), force limit "normal" or
     "gripper"; `work` from `dual_work`. x_best (12V + 1,) ends as the certified primal point
     (f, s), the returned lower = min(s, upper), and lam_best (6,) as the dual λ (λᵀŵ = 1 up to
     rounding) with σ_K(−Gᵀλ) = upper, as in `capacity.capacity_one`; a pair that holds nothing may
     leave ‖λ‖ large (its dual's minimum at infinity). With stop_at ≥ 0 the method stops as soon as
-    the bracket excludes stop_at."""
-    (y, zm, rows, S, Z, V, T, QR, H, L, dinv, B, D, lin, rd, E, Em, dS, dZ, dy, dZm, g, scale, wsol, f, wr,
-     lam, out) = work
+    the bracket excludes stop_at. The same arithmetic as `dual_batch`, which it runs on one lane."""
     n = G.shape[1]
-    for j in range(n + 1):
-        x_best[j] = 0.0
     if mode == NORM:  # the per-point ball limit has another support function: not this method's
+        for j in range(n + 1):
+            x_best[j] = 0.0
         for a in range(6):
             lam_best[a] = 0.0
         return 0.0, np.inf, False, 0
-    npts = n // 3
-    sets, ps = force_sets(mode, npts)
-    cap = set_cap(fmax, mode)
-    _rows(G, mu, npts, rows)
-    wn2 = 0.0
-    for a in range(6):
-        wn2 += w_unit[a] * w_unit[a]
-    for a in range(6):
-        y[a] = w_unit[a] / wn2
-        lam_best[a] = y[a]
-    lower = 0.0
-    upper = _upper(rows, y, cap, sets, ps, S)
-    if upper <= atol:  # no set pushes against ŵ enough to matter: k* ≤ atol
-        return 0.0, upper, True, 0
-    # strictly feasible bounds: each set's largest point value, plus half the largest of them
-    _slacks(rows, y, sets, ps, S, False)
-    top = 0.0
-    for j in range(sets):
-        best = 0.0
-        for v in range(ps):
-            k = j * ps + v
-            best = max(best, np.sqrt(S[1, k] * S[1, k] + S[2, k] * S[2, k]) - S[0, k])  # μ‖c_t‖ + c_n
-        y[6 + j] = best
-        top = max(top, best)
-    for j in range(sets):
-        y[6 + j] += 0.5 * top + 1e-9
-    # forces: pure normal forces that fill each set's cap with its bound's multiplier
-    fill = cap / (ps + 1)
-    for k in range(npts):
-        Z[0, k] = fill
-        Z[1, k] = 0.0
-        Z[2, k] = 0.0
-    for j in range(sets):
-        zm[j] = fill
-    nu = 0.0
-    for a in range(6):
-        acc = 0.0
-        for k in range(npts):
-            acc += rows[0, a, k] * fill
-        nu += w_unit[a] * acc
-    nu /= wn2
-    it = 0
-    while it < max_iter:
-        it += 1
-        _slacks(rows, y, sets, ps, S, True)
-        gap = _residual(rows, S, Z, y, zm, nu, w_unit, cap, sets, ps, rd)
-        _scaling(S, Z, y, zm, sets, npts, V, T, lin)
-        wx = _factor(rows, T, lin, sets, ps, QR, H, L, dinv, B, D, scale, wsol, w_unit)
-        if not wx > 0.0:
-            break
-        # predictor: d̃ = −Λ, i.e. E = −z, for which rd + Mᵀ E = −c − (ŵ, 0) ν
-        for c in range(3):
-            for k in range(npts):
-                E[c, k] = -Z[c, k]
-        for a in range(6):
-            g[a] = -w_unit[a] * nu
-        for j in range(sets):
-            Em[j] = -zm[j]
-            g[6 + j] = -cap
-        _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm, True)
-        step = min(1.0, _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out))
-        after = 0.0  # sᵀz after that step
-        for c in range(3):
-            for k in range(npts):
-                after += (S[c, k] + step * dS[c, k]) * (Z[c, k] + step * dZ[c, k])
-        for j in range(sets):
-            after += (y[6 + j] + step * dy[6 + j]) * (zm[j] + step * dZm[j])
-        rho = max(0.0, min(1.0, after / (gap * (npts + sets))))
-        # corrector: centring σ = ρ³ and the second-order term
-        _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, rho * rho * rho * gap, sets, npts, E, Em)
-        dnu = _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ,
-                         dZm, False)
-        step = min(1.0, STEP_FRACTION * _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out))
-        probe = dnu + step  # a NaN or inf anywhere in the direction is a stall, not a step
-        for a in range(6 + sets):
-            probe += dy[a]
-        for c in range(3):
-            for k in range(npts):
-                probe += dZ[c, k]
-        if not (step > MIN_STEP and np.isfinite(probe)):
-            break
-        for a in range(6 + sets):
-            y[a] += step * dy[a]
-        for j in range(sets):
-            zm[j] += step * dZm[j]
-        for c in range(3):
-            for k in range(npts):
-                Z[c, k] += step * dZ[c, k]
-        nu += step * dnu
-        # certificates: upper from λ once the bounds' own objective Σ cap·m_j (≥ σ_K(−Gᵀλ)) comes
-        # within CLOSE_FACTOR tolerances of the forces' estimate −ν (always when deciding a load),
-        # lower from the forces once the estimated gap allows
-        objective = 0.0
-        for j in range(sets):
-            objective += cap * y[6 + j]
-        wl = 0.0
-        for a in range(6):
-            wl += w_unit[a] * y[a]
-        near = stop_at >= 0.0 or objective + nu <= CLOSE_FACTOR * (rtol * objective + atol)
-        if near and wl > 0.0 and np.isfinite(wl):
-            for a in range(6):
-                lam[a] = y[a] / wl
-            bound = _upper(rows, lam, cap, sets, ps, S)
-            if bound < upper:
-                upper = bound
-                for a in range(6):
-                    lam_best[a] = lam[a]
-        tol = rtol * upper + atol
-        if upper + nu <= tol or (stop_at >= 0.0 and -nu > stop_at):
-            s = _held(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr)
-            if s > lower:
-                lower = s
-                for jj in range(n):
-                    x_best[jj] = f[jj]
-                x_best[n] = s
-        if upper - lower <= tol or upper <= 0.0:
-            return min(lower, upper), upper, True, it
-        if stop_at >= 0.0 and (lower > stop_at or upper < stop_at):
-            return min(lower, upper), upper, False, it
-    return min(lower, upper), upper, upper - lower <= rtol * upper + atol, it
+    Gs = np.empty((1, 6, n))
+    Gs[0] = G
+    xb = np.empty((1, n + 1))
+    lb = np.empty((1, 6))
+    lower = np.empty(1)
+    upper = np.empty(1)
+    settled = np.zeros(1, dtype=np.bool_)
+    iterations = np.zeros(1, dtype=np.int64)
+    dual_batch(Gs, 1, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at, work, xb, lb, lower, upper, settled,
+               iterations)
+    x_best[:] = xb[0]
+    lam_best[:] = lb[0]
+    return lower[0], upper[0], settled[0], iterations[0]

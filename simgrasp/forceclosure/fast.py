@@ -2,7 +2,7 @@
 
 Each pair is decided in up to three stages.
 
-1. **The k* bracket** (`dual.dual_one`, a primal-dual interior-point method on the dual in 6 + sets variables; the
+1. **The k* bracket** (`dual.dual_batch`, a primal-dual interior-point method on the dual in 6 + sets variables; the
    primal barrier `capacity.capacity_one` where that does not settle, where its certificate does
    not carry at the load, for the "norm" limit and below DUAL_MIN_RTOL): k* ∈ [k_lo, k_hi], with a
    primal point of K holding k_lo·ŵ and a dual λ bounding k_hi. When the load multiple k lies
@@ -42,12 +42,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.forceclosure.capacity import CHUNK, _cholesky6, capacity, capacity_one, capacity_work
-from simgrasp.forceclosure.dual import dual_one, dual_work
+from simgrasp.forceclosure.dual import dual_batch, dual_work
 from simgrasp.forceclosure.kernels import LIMIT_CODES, NORM, force_sets, patch_grasp_map, project_jaw, set_cap, support
 from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
 
 UNDECIDED = 255
 DUAL_MIN_RTOL = 1e-5  # below this k* tolerance (the tight re-bracket) the primal barrier brackets, not `dual`
+BATCH = 1024  # pairs per parallel work item of the k* brackets: `dual.dual_batch` keeps its lanes busy on them
 
 
 @dataclass(frozen=True)
@@ -345,7 +346,7 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                    decision_only, forces, loss, lower, code, rank, k_lo, k_hi, settled):  # type: ignore[no-untyped-def]
     """k* brackets [k_lo, k_hi] and, from their certificates (`_bracket_decision`), the decision at
     the load w = load·ŵ, per pair with patch points (M, 4, V, 3). The bracket comes from the dual
-    interior-point method (`dual.dual_one`, the "normal" and "gripper" limits) and, where that leaves it open or
+    interior-point method (`dual.dual_batch`, the "normal" and "gripper" limits) and, where that leaves it open or
     its certificate does not carry at the load, from the primal one (`capacity.capacity_one`):
 
     - accept (code 1) when k_lo > load: the primal point of k_lo scaled by load/k_lo stays in K
@@ -360,14 +361,24 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
     m = points.shape[0]
     nv = points.shape[2]
     n = 12 * nv
-    chunks = (m + CHUNK - 1) // CHUNK
+    chunks = (m + BATCH - 1) // BATCH
+    use_dual = mode != NORM and rtol >= DUAL_MIN_RTOL
+    stop_at = load if decision_only else -1.0
     for c in nb.prange(chunks):
-        G = np.empty((6, n))
-        R = np.empty((4, 3, 3))
+        first = c * BATCH
+        count = min(m, first + BATCH) - first
+        Gs = np.empty((count, 6, n))
+        Rs = np.empty((count, 4, 3, 3))
+        Ls = np.zeros((count, 6, 6))
+        x_best = np.zeros((count, n + 1))
+        lam_best = np.zeros((count, 6))
+        lo = np.zeros(count)
+        hi = np.full(count, np.inf)
+        ok = np.zeros(count, dtype=np.bool_)
+        iterations = np.zeros(count, dtype=np.int64)
         P = np.empty((n, 6))
         Minv = np.empty((6, 6))
         GG = np.empty((6, 6))
-        L = np.zeros((6, 6))
         v = np.empty(6)
         z = np.empty(6)
         r = np.empty(6)
@@ -375,38 +386,37 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
         f = np.empty(n)
         lam_buf = np.empty(4 * nv)  # a force set's breakpoints: up to 2 per point, 2V points a gripper
         work = capacity_work(nv)
-        dwork = dual_work(nv)
-        x_best = np.empty(n + 1)
-        lam_best = np.empty(6)
-        for p in range(c * CHUNK, min(m, (c + 1) * CHUNK)):
-            patch_grasp_map(points[p], normals[p], com, G, R)
-            rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z, False)
-            stop_at = load if decision_only else -1.0
-            from_dual = False
-            if mode != NORM and rtol >= DUAL_MIN_RTOL:
-                lo, hi, ok, _ = dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, dwork, x_best, lam_best,
-                                         stop_at)
-                from_dual = ok or (stop_at >= 0.0 and (lo > stop_at or hi < stop_at))
+        for i in range(count):
+            patch_grasp_map(points[first + i], normals[first + i], com, Gs[i], Rs[i])
+            rank[first + i] = _metric(Gs[i], rank_tol, P, Minv, GG, Ls[i], v, z, False)
+        if use_dual:  # the batch's brackets, LANES pairs at a time
+            dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_newton, stop_at, dual_work(nv), x_best,
+                       lam_best, lo, hi, ok, iterations)
+        for i in range(count):
+            p = first + i
+            G = Gs[i]
+            from_dual = use_dual and (ok[i] or (stop_at >= 0.0 and (lo[i] > stop_at or hi[i] < stop_at)))
+            bracket_lo, bracket_hi, bracket_ok = lo[i], hi[i], ok[i]
             if not from_dual:
-                lo, hi, ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, lam_best,
-                                          stop_at)
+                bracket_lo, bracket_hi, bracket_ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton,
+                                                                  work, x_best[i], lam_best[i], stop_at)
             code[p] = 0
             if rank[p] == 6:
-                code[p] = _bracket_decision(G, L, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u,
-                                            lam_buf, forces[p], loss, lower, p)
-                if code[p] == 0 and from_dual and (lo > load or hi < load):
+                code[p] = _bracket_decision(G, Ls[i], w, load, bracket_lo, bracket_hi, x_best[i], lam_best[i], mu,
+                                            fmax, mode, eps, Rs[i], f, r, u, lam_buf, forces[p], loss, lower, p)
+                if code[p] == 0 and from_dual and (bracket_lo > load or bracket_hi < load):
                     # the dual's certificate did not carry at the load (its λ long on a flat dual, say):
                     # the primal barrier's bracket, whose multiplier stays bounded, decides; its k*
                     # bracket replaces the dual's only if it is settled too
-                    lo2, hi2, ok2 = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best,
-                                                 lam_best, stop_at)
-                    code[p] = _bracket_decision(G, L, w, load, lo2, hi2, x_best, lam_best, mu, fmax, mode, eps, R, f,
-                                                r, u, lam_buf, forces[p], loss, lower, p)
-                    if ok2 or not ok:
-                        lo, hi, ok = lo2, hi2, ok2
-            k_lo[p] = lo
-            k_hi[p] = hi
-            settled[p] = ok
+                    lo2, hi2, ok2 = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best[i],
+                                                 lam_best[i], stop_at)
+                    code[p] = _bracket_decision(G, Ls[i], w, load, lo2, hi2, x_best[i], lam_best[i], mu, fmax, mode,
+                                                eps, Rs[i], f, r, u, lam_buf, forces[p], loss, lower, p)
+                    if ok2 or not bracket_ok:
+                        bracket_lo, bracket_hi, bracket_ok = lo2, hi2, ok2
+            k_lo[p] = bracket_lo
+            k_hi[p] = bracket_hi
+            settled[p] = bracket_ok
 
 
 @nb.njit(cache=True)
