@@ -12,7 +12,8 @@ object:
 sdf:
   spacing: 0.002             # m, SDF grid node spacing (the resolution)
   padding: 0.02              # m, grid margin around the mesh bounds
-  cache_dir: ~/.cache/simgrasp/sdf   # on-disk SDF cache keyed by mesh content and resolution; "" disables it
+  cache_dir: ~/.cache/simgrasp/sdf   # on-disk SDF cache keyed by mesh content and resolution, and of the checked
+                                     # meshes that sample and pairs load, keyed by the file's bytes; "" disables it
 
 nms:
   translation: 0.03          # m; grasps closer than this ...

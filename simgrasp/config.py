@@ -33,7 +33,7 @@ class ObjectConfig:
 class SDFConfig:
     spacing: float = 0.002  # m, grid node spacing
     padding: float = 0.02  # m, margin around the mesh bounds
-    cache_dir: str = "~/.cache/simgrasp/sdf"  # "" disables the on-disk cache
+    cache_dir: str = "~/.cache/simgrasp/sdf"  # SDF grids and checked meshes (`objects.model.load_solid`); "" disables it
 
 
 @dataclass(frozen=True)

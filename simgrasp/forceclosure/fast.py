@@ -48,7 +48,8 @@ from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
 
 UNDECIDED = 255
 DUAL_MIN_RTOL = 1e-5  # below this k* tolerance (the tight re-bracket) the primal barrier brackets, not `dual`
-BATCH = 1024  # pairs per parallel work item of the k* brackets: `dual.dual_batch` keeps its lanes busy on them
+BATCH = 1024  # pairs per parallel work item of the k* brackets at most: `dual.dual_batch` keeps its lanes busy on them
+MIN_BATCH = 128  # and at least; between the two, an eighth of the pairs, so that small problems keep both threads busy
 
 
 @dataclass(frozen=True)
@@ -361,12 +362,13 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
     m = points.shape[0]
     nv = points.shape[2]
     n = 12 * nv
-    chunks = (m + BATCH - 1) // BATCH
+    batch = min(BATCH, max(MIN_BATCH, (m + 7) // 8))
+    chunks = (m + batch - 1) // batch
     use_dual = mode != NORM and rtol >= DUAL_MIN_RTOL
     stop_at = load if decision_only else -1.0
     for c in nb.prange(chunks):
-        first = c * BATCH
-        count = min(m, first + BATCH) - first
+        first = c * batch
+        count = min(m, first + batch) - first
         Gs = np.empty((count, 6, n))
         Rs = np.empty((count, 4, 3, 3))
         Ls = np.zeros((count, 6, 6))
