@@ -23,7 +23,7 @@ from simgrasp.forceclosure.dual import (
     dual_work,
 )
 from simgrasp.forceclosure.fast import solve_fast
-from simgrasp.forceclosure.kernels import GRIPPER, NORMAL, patch_grasp_map, support
+from simgrasp.forceclosure.kernels import GRIPPER, NORM, NORMAL, patch_grasp_map, support
 from simgrasp.forceclosure.problem import FCStatus, make_problem
 from simgrasp.forceclosure.reference import solve_reference
 
@@ -380,3 +380,19 @@ def test_a_pair_gets_the_same_bracket_in_any_lane_and_any_batch(random_case):
         assert np.array_equal(x_best, reference[0][i]) and np.array_equal(lam, reference[1][i])
     stopped = run(ident[::-1], 8, stop_at=20.0)
     assert all(np.array_equal(a, b) for a, b in zip(stopped, run(ident, 32, stop_at=20.0)))
+
+
+def test_the_norm_limit_a_broken_map_and_a_wrong_work_are_refused():
+    """The per-point ball limit is not this method's (an empty, unsettled bracket for the primal
+    method to close); an infinite entry in G leaves the bracket open rather than "settled" on
+    [0, inf]; scratch for another patch size is an error, not a silent overrun."""
+    points, normals = two_pinches()
+    G = grasp_map(pad(points, normals, 0.004), normals, np.zeros(3))
+    lo, hi, ok, steps, x_best, lam = bracket(G, WEIGHT_DOWN, NORM)
+    assert (lo, hi, ok, steps) == (0.0, np.inf, False, 0) and not x_best.any() and not lam.any()
+    assert bracket(G, WEIGHT_DOWN, GRIPPER)[2]
+    broken = G.copy()
+    broken[2, 5] = np.inf
+    assert not bracket(broken, WEIGHT_DOWN, GRIPPER)[2]
+    with pytest.raises(ValueError, match="another number of patch points"):
+        dual_one(G, WEIGHT_DOWN, MU, FMAX, GRIPPER, 1e-3, 1e-3, 400, dual_work(1), np.empty(49), np.empty(6))

@@ -140,26 +140,36 @@ def dual_work(nv, nl=LANES):  # type: ignore[no-untyped-def]
     """Scratch for `dual_batch` (and `dual_one`) with V = nv points per jaw and nl lanes: per-point
     arrays (rows, 4V + 1, nl) (one unused point, see below), the scalings V, T and the directions
     E, ΔZ as tuples of (4V + 1, nl) rows, per-pair vectors (size, nl), per-lane scalars, and the
-    one-pair scratch of a pair's start."""
+    one-pair scratch of a pair's start. Every array the non-aliasing kernels take is its own
+    allocation (rows of one array would share its reference count), zeroed: a lane that never gets
+    a pair computes on zeros, never on uninitialised memory."""
     npts = 4 * nv + 1  # one unused point: rows 4V × nl × 8 bytes apart (4 KB for V = 4, nl = 32) share cache sets
-    V = np.empty((6, npts, nl))
-    T = np.empty((21, npts, nl))
-    Hp = np.empty((21, nl))
-    Bt = np.empty((6, MAX_SETS, nl))
-    E = np.empty((3, npts, nl))
-    dZ = np.empty((3, npts, nl))
-    return (np.empty((NY, nl)), np.empty((MAX_SETS, nl)), np.empty((3, 6, npts, nl)), np.empty((3, npts, nl)),
-            np.empty((3, npts, nl)), (V[0], V[1], V[2], V[3], V[4], V[5]),
-            (T[0], T[1], T[2], T[3], T[4], T[5], T[6], T[7], T[8], T[9], T[10], T[11], T[12], T[13], T[14], T[15], T[16],
-             T[17], T[18], T[19], T[20]),
-            ((Hp[0], Hp[1], Hp[2], Hp[3], Hp[4], Hp[5], Hp[6], Hp[7], Hp[8], Hp[9], Hp[10], Hp[11], Hp[12], Hp[13], Hp[14],
-              Hp[15], Hp[16], Hp[17], Hp[18], Hp[19], Hp[20]), (Bt[0], Bt[1], Bt[2], Bt[3], Bt[4], Bt[5])),
-            np.empty((6, 6, nl)), np.empty((6, 6, nl)), np.empty((6, nl)), np.empty((6, MAX_SETS, nl)),
-            np.empty((MAX_SETS, nl)), np.empty((4, MAX_SETS, nl)), np.empty((NY, nl)), (E[0], E[1], E[2]),
-            np.empty((MAX_SETS, nl)), np.empty((3, npts, nl)), (dZ[0], dZ[1], dZ[2]), np.empty((NY, nl)),
-            np.empty((MAX_SETS, nl)), np.empty((NY, nl)), np.empty((6, nl)), np.empty((6, nl)), np.empty((npts, nl)),
-            np.empty((14, nl)), np.zeros(nl, dtype=np.int64), np.zeros(nl, dtype=np.int64), np.empty(12 * nv),
-            np.empty(6), np.empty(6), np.empty((3, 6, 4 * nv)), np.empty((3, 4 * nv)), np.empty(NY), np.empty((6, nl)))
+    return (np.zeros((NY, nl)), np.zeros((MAX_SETS, nl)), np.zeros((3, 6, npts, nl)), np.zeros((3, npts, nl)),
+            np.zeros((3, npts, nl)),
+            (np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)),
+             np.zeros((npts, nl)), np.zeros((npts, nl))),
+            (np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)),
+             np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)),
+             np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)),
+             np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)),
+             np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)),
+             np.zeros((npts, nl))),
+            ((np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+             np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+             np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl)),
+             (np.zeros((MAX_SETS, nl)), np.zeros((MAX_SETS, nl)), np.zeros((MAX_SETS, nl)), np.zeros((MAX_SETS, nl)),
+             np.zeros((MAX_SETS, nl)), np.zeros((MAX_SETS, nl)))),
+            np.zeros((6, 6, nl)), np.zeros((6, 6, nl)), np.zeros((6, nl)), np.zeros((6, MAX_SETS, nl)),
+            np.zeros((MAX_SETS, nl)), np.zeros((4, MAX_SETS, nl)), np.zeros((NY, nl)),
+            (np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl))),
+            np.zeros((MAX_SETS, nl)), np.zeros((3, npts, nl)),
+            (np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl))),
+            np.zeros((NY, nl)), np.zeros((MAX_SETS, nl)), np.zeros((NY, nl)), np.zeros((6, nl)), np.zeros((6, nl)),
+            np.zeros((npts, nl)),
+            (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+             np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl)),
+            np.zeros(nl, dtype=np.int64), np.zeros(nl, dtype=np.int64), np.zeros(12 * nv), np.zeros(6), np.zeros(6),
+            np.zeros((3, 6, 4 * nv)), np.zeros((3, 4 * nv)), np.zeros(NY), np.zeros((6, nl)))
 
 
 # --- the lockstep arithmetic: every function works on all lanes -------------------------------------------------
@@ -645,6 +655,13 @@ def _bound(rows, y, wl, cap, sets, ps, lam, S, best, bound, nl):  # type: ignore
 
 
 @nb.njit(cache=True, inline="always")
+def _closed(lower, upper, rtol, atol):  # type: ignore[no-untyped-def]
+    """Whether the bracket [lower, upper] is within rtol·upper + atol; never for an infinite upper end
+    (inf − lower ≤ rtol·inf would say so)."""
+    return np.isfinite(upper) and upper - lower <= rtol * upper + atol
+
+
+@nb.njit(cache=True, inline="always")
 def _held_one(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln):  # type: ignore[no-untyped-def]
     """The load lane ln's forces hold, or −1 when it is not certified: f_v = (−μ z_v1, −μ z_v2, z_v0)
     in f (12V,), projected into K (a point outside its cone put onto it, a set over its cap scaled
@@ -756,17 +773,28 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
     nl = y.shape[1]
     n = Gs.shape[2]
     npts = n // 3
+    if npts >= rows.shape[2] or f.shape[0] != n:
+        raise ValueError("dual_batch: the work arrays are for another number of patch points")
+    if mode == NORM:  # the per-point ball limit has another support function: not this method's
+        for q in range(count):
+            for jj in range(n + 1):
+                x_best[q, jj] = 0.0
+            for a in range(6):
+                lam_best[q, a] = 0.0
+            lower_out[q] = 0.0
+            upper_out[q] = np.inf
+            settled_out[q] = False
+            iterations_out[q] = 0
+        return
     sets, ps = force_sets(mode, npts)
     cap = set_cap(fmax, mode)
     wn2 = 0.0
     for a in range(6):
         wn2 += w_unit[a] * w_unit[a]
-    # per-lane scalars (rows of `lane`): ν, the bracket, the duality measure, ŵᵀ(Schur⁻¹ ŵ), Δν, the step and the
+    # per-lane scalars (the arrays of `lane`): ν, the bracket, the duality measure, ŵᵀ(Schur⁻¹ ŵ), Δν, the step and the
     # inverse steps of the two cone sets, σμ and the step's probe (sᵀz after the predictor, then a finiteness sum)
-    nu, upper, lower, gap, wx, dnu, step, inv, inv2, smu, probe = (lane[0], lane[1], lane[2], lane[3], lane[4],
-                                                                   lane[5], lane[6], lane[7], lane[8], lane[9],
-                                                                   lane[10])
-    wl, bound, near = lane[11], lane[12], lane[13]  # ŵᵀλ, σ_K(−Gᵀλ/ŵᵀλ), and whether that is wanted (1.0)
+    nu, upper, lower, gap, wx, dnu, step, inv, inv2, smu, probe, wl, bound, near = lane
+    # (wl, bound, near: ŵᵀλ, σ_K(−Gᵀλ/ŵᵀλ), and whether that is wanted, 1.0)
     lane_pair = np.full(nl, -1, dtype=np.int64)
     next_q = 0
     active = 0
@@ -776,8 +804,6 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
                          iterations_out, ln)
         if lane_pair[ln] >= 0:
             active += 1
-        elif count > 0:  # a lane with no pair computes on a start, not on uninitialised memory
-            _start(Gs[0], w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, Z, nu, ln, lam)
     while active > 0:
         _slacks(rows, y, sets, ps, S, True, nl)
         # the residual Mᵀz − c − ν(ŵ, 0) (the forces' balance G f − νŵ and each set's Σ f_n + z_j − cap) and the
@@ -884,7 +910,7 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
                 # its bracket is the one before this iteration's step
                 lower_out[q] = min(lower[ln], upper[ln])
                 upper_out[q] = upper[ln]
-                settled_out[q] = upper[ln] - lower[ln] <= rtol * upper[ln] + atol
+                settled_out[q] = _closed(lower[ln], upper[ln], rtol, atol)
             else:
                 if near[ln] > 0.0 and bound[ln] < upper[ln]:
                     upper[ln] = bound[ln]
@@ -898,7 +924,7 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
                         for jj in range(n):
                             x_best[q, jj] = f[jj]
                         x_best[q, n] = s
-                if upper[ln] - lower[ln] <= tol or upper[ln] <= 0.0:
+                if np.isfinite(upper[ln]) and (upper[ln] - lower[ln] <= tol or upper[ln] <= 0.0):
                     done = True
                     settled_out[q] = True
                 elif stop_at >= 0.0 and (lower[ln] > stop_at or upper[ln] < stop_at):
@@ -906,7 +932,7 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
                     settled_out[q] = False
                 elif it[ln] >= max_iter:
                     done = True
-                    settled_out[q] = upper[ln] - lower[ln] <= rtol * upper[ln] + atol
+                    settled_out[q] = _closed(lower[ln], upper[ln], rtol, atol)
                 if done:
                     lower_out[q] = min(lower[ln], upper[ln])
                     upper_out[q] = upper[ln]
@@ -935,7 +961,7 @@ def _refill(Gs, count, next_q, w_unit, wn2, mu, cap, sets, ps, rtol, atol, max_i
         if hi <= atol or max_iter <= 0:  # no set pushes against ŵ enough to matter: k* ≤ atol
             lower_out[q] = 0.0
             upper_out[q] = hi
-            settled_out[q] = hi <= atol or hi <= rtol * hi + atol
+            settled_out[q] = hi <= atol or _closed(0.0, hi, rtol, atol)
             iterations_out[q] = 0
             continue
         upper[ln] = hi
@@ -955,12 +981,6 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_
     leave ‖λ‖ large (its dual's minimum at infinity). With stop_at ≥ 0 the method stops as soon as
     the bracket excludes stop_at. The same arithmetic as `dual_batch`, which it runs on one lane."""
     n = G.shape[1]
-    if mode == NORM:  # the per-point ball limit has another support function: not this method's
-        for j in range(n + 1):
-            x_best[j] = 0.0
-        for a in range(6):
-            lam_best[a] = 0.0
-        return 0.0, np.inf, False, 0
     Gs = np.empty((1, 6, n))
     Gs[0] = G
     xb = np.empty((1, n + 1))
