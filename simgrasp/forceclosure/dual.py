@@ -172,6 +172,13 @@ def dual_work(nv, nl=LANES):  # type: ignore[no-untyped-def]
             np.zeros((3, 6, 4 * nv)), np.zeros((3, 4 * nv)), np.zeros(NY), np.zeros((6, nl)))
 
 
+@nb.njit(cache=True, inline="always")
+def _sym3(a00, a11, a22, a01, a02, a12, x0, x1, x2):  # type: ignore[no-untyped-def]
+    """A x for the symmetric 3 × 3 A given by its entries 00, 11, 22, 01, 02, 12 (the packed rows
+    of the scalings), summed in that order per row."""
+    return (a00 * x0 + a01 * x1 + a02 * x2, a01 * x0 + a11 * x1 + a12 * x2, a02 * x0 + a12 * x1 + a22 * x2)
+
+
 # --- the lockstep arithmetic: every function works on all lanes -------------------------------------------------
 
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
@@ -281,12 +288,10 @@ def _scaling(S, Z, y, zm, sets, npts, V, T, lin, nl):  # type: ignore[no-untyped
             T[Q_ROW + 3][k, ln] = i00 * i01 + i01 * i11 + i02 * i12
             T[Q_ROW + 4][k, ln] = i00 * i02 + i01 * i12 + i02 * i22
             T[Q_ROW + 5][k, ln] = i01 * i02 + i11 * i12 + i12 * i22
-            z0 = Z[0][k, ln]
-            z1 = Z[1][k, ln]
-            z2 = Z[2][k, ln]
-            T[LAM_ROW + 0][k, ln] = w00 * z0 + w01 * z1 + w02 * z2
-            T[LAM_ROW + 1][k, ln] = w01 * z0 + w11 * z1 + w12 * z2
-            T[LAM_ROW + 2][k, ln] = w02 * z0 + w12 * z1 + w22 * z2
+            lam0, lam1, lam2 = _sym3(w00, w11, w22, w01, w02, w12, Z[0][k, ln], Z[1][k, ln], Z[2][k, ln])
+            T[LAM_ROW + 0][k, ln] = lam0
+            T[LAM_ROW + 1][k, ln] = lam1
+            T[LAM_ROW + 2][k, ln] = lam2
     for j in range(sets):
         for ln in range(nl):
             m = y[6 + j, ln]
@@ -385,39 +390,27 @@ def _factor(rows, T, lin, sets, ps, Hp, Bt, H, L, dinv, B, D, scale, wsol, w_uni
                 r00 = rows[0, 0, k, ln]
                 r10 = rows[1, 0, k, ln]
                 r20 = rows[2, 0, k, ln]
-                p00 = q00 * r00 + q01 * r10 + q02 * r20
-                p10 = q01 * r00 + q11 * r10 + q12 * r20
-                p20 = q02 * r00 + q12 * r10 + q22 * r20
+                p00, p10, p20 = _sym3(q00, q11, q22, q01, q02, q12, r00, r10, r20)
                 r01 = rows[0, 1, k, ln]
                 r11 = rows[1, 1, k, ln]
                 r21 = rows[2, 1, k, ln]
-                p01 = q00 * r01 + q01 * r11 + q02 * r21
-                p11 = q01 * r01 + q11 * r11 + q12 * r21
-                p21 = q02 * r01 + q12 * r11 + q22 * r21
+                p01, p11, p21 = _sym3(q00, q11, q22, q01, q02, q12, r01, r11, r21)
                 r02 = rows[0, 2, k, ln]
                 r12 = rows[1, 2, k, ln]
                 r22 = rows[2, 2, k, ln]
-                p02 = q00 * r02 + q01 * r12 + q02 * r22
-                p12 = q01 * r02 + q11 * r12 + q12 * r22
-                p22 = q02 * r02 + q12 * r12 + q22 * r22
+                p02, p12, p22 = _sym3(q00, q11, q22, q01, q02, q12, r02, r12, r22)
                 r03 = rows[0, 3, k, ln]
                 r13 = rows[1, 3, k, ln]
                 r23 = rows[2, 3, k, ln]
-                p03 = q00 * r03 + q01 * r13 + q02 * r23
-                p13 = q01 * r03 + q11 * r13 + q12 * r23
-                p23 = q02 * r03 + q12 * r13 + q22 * r23
+                p03, p13, p23 = _sym3(q00, q11, q22, q01, q02, q12, r03, r13, r23)
                 r04 = rows[0, 4, k, ln]
                 r14 = rows[1, 4, k, ln]
                 r24 = rows[2, 4, k, ln]
-                p04 = q00 * r04 + q01 * r14 + q02 * r24
-                p14 = q01 * r04 + q11 * r14 + q12 * r24
-                p24 = q02 * r04 + q12 * r14 + q22 * r24
+                p04, p14, p24 = _sym3(q00, q11, q22, q01, q02, q12, r04, r14, r24)
                 r05 = rows[0, 5, k, ln]
                 r15 = rows[1, 5, k, ln]
                 r25 = rows[2, 5, k, ln]
-                p05 = q00 * r05 + q01 * r15 + q02 * r25
-                p15 = q01 * r05 + q11 * r15 + q12 * r25
-                p25 = q02 * r05 + q12 * r15 + q22 * r25
+                p05, p15, p25 = _sym3(q00, q11, q22, q01, q02, q12, r05, r15, r25)
                 Hp[0][ln] += r00 * p00 + r10 * p10 + r20 * p20
                 Hp[1][ln] += r01 * p00 + r11 * p10 + r21 * p20
                 Hp[2][ln] += r01 * p01 + r11 * p11 + r21 * p21
@@ -534,12 +527,11 @@ def _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx
     _slacks(rows, dy, sets, ps, dS, True, nl)
     for k in range(npts):
         for ln in range(nl):
-            d0 = dS[0][k, ln]
-            d1 = dS[1][k, ln]
-            d2 = dS[2][k, ln]
-            dZ[0][k, ln] = E[0][k, ln] - (T[Q_ROW + 0][k, ln] * d0 + T[Q_ROW + 3][k, ln] * d1 + T[Q_ROW + 4][k, ln] * d2)
-            dZ[1][k, ln] = E[1][k, ln] - (T[Q_ROW + 3][k, ln] * d0 + T[Q_ROW + 1][k, ln] * d1 + T[Q_ROW + 5][k, ln] * d2)
-            dZ[2][k, ln] = E[2][k, ln] - (T[Q_ROW + 4][k, ln] * d0 + T[Q_ROW + 5][k, ln] * d1 + T[Q_ROW + 2][k, ln] * d2)
+            q0, q1, q2 = _sym3(T[Q_ROW + 0][k, ln], T[Q_ROW + 1][k, ln], T[Q_ROW + 2][k, ln], T[Q_ROW + 3][k, ln],
+                               T[Q_ROW + 4][k, ln], T[Q_ROW + 5][k, ln], dS[0][k, ln], dS[1][k, ln], dS[2][k, ln])
+            dZ[0][k, ln] = E[0][k, ln] - q0
+            dZ[1][k, ln] = E[1][k, ln] - q1
+            dZ[2][k, ln] = E[2][k, ln] - q2
 
 
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
@@ -598,18 +590,10 @@ def _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em, nl):  # t
     −z + W⁻¹(Λ⧹…) (3 rows of (4V, nl)) and Em (sets, nl)."""
     for k in range(npts):
         for ln in range(nl):
-            d0 = dS[0][k, ln]
-            d1 = dS[1][k, ln]
-            d2 = dS[2][k, ln]
-            a0 = T[WI_ROW + 0][k, ln] * d0 + T[WI_ROW + 3][k, ln] * d1 + T[WI_ROW + 4][k, ln] * d2
-            a1 = T[WI_ROW + 3][k, ln] * d0 + T[WI_ROW + 1][k, ln] * d1 + T[WI_ROW + 5][k, ln] * d2
-            a2 = T[WI_ROW + 4][k, ln] * d0 + T[WI_ROW + 5][k, ln] * d1 + T[WI_ROW + 2][k, ln] * d2
-            e0 = dZ[0][k, ln]
-            e1 = dZ[1][k, ln]
-            e2 = dZ[2][k, ln]
-            b0 = T[W_ROW + 0][k, ln] * e0 + T[W_ROW + 3][k, ln] * e1 + T[W_ROW + 4][k, ln] * e2
-            b1 = T[W_ROW + 3][k, ln] * e0 + T[W_ROW + 1][k, ln] * e1 + T[W_ROW + 5][k, ln] * e2
-            b2 = T[W_ROW + 4][k, ln] * e0 + T[W_ROW + 5][k, ln] * e1 + T[W_ROW + 2][k, ln] * e2
+            a0, a1, a2 = _sym3(T[WI_ROW + 0][k, ln], T[WI_ROW + 1][k, ln], T[WI_ROW + 2][k, ln], T[WI_ROW + 3][k, ln],
+                               T[WI_ROW + 4][k, ln], T[WI_ROW + 5][k, ln], dS[0][k, ln], dS[1][k, ln], dS[2][k, ln])
+            b0, b1, b2 = _sym3(T[W_ROW + 0][k, ln], T[W_ROW + 1][k, ln], T[W_ROW + 2][k, ln], T[W_ROW + 3][k, ln],
+                               T[W_ROW + 4][k, ln], T[W_ROW + 5][k, ln], dZ[0][k, ln], dZ[1][k, ln], dZ[2][k, ln])
             t0 = smu[ln] - (a0 * b0 + a1 * b1 + a2 * b2)
             t1 = -(a0 * b1 + b0 * a1)
             t2 = -(a0 * b2 + b0 * a2)
