@@ -63,7 +63,7 @@ from llvmlite import ir as llvm_ir
 from numba.core import types
 from numba.extending import intrinsic
 
-from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL
+from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6
 from simgrasp.forceclosure.kernels import NORM, force_sets, set_cap
 from simgrasp.forceclosure.noalias import NoAliasCompiler
 
@@ -326,24 +326,6 @@ def _cholesky(H, L, dinv, bad, nl):  # type: ignore[no-untyped-def]
                     L[r, c, ln] *= dinv[c, ln]
 
 
-@nb.njit(cache=True, inline="always")
-def _cholesky_one(H, L, dinv, ln):  # type: ignore[no-untyped-def]
-    """`capacity._cholesky6` on lane ln alone; False if that lane's H is not positive definite."""
-    for r in range(6):
-        for c in range(r + 1):
-            acc = H[r, c, ln]
-            for k in range(c):
-                acc -= L[r, k, ln] * L[c, k, ln]
-            if r == c:
-                if acc <= 0.0:
-                    return False
-                L[r, r, ln] = np.sqrt(acc)
-                dinv[r, ln] = 1.0 / L[r, r, ln]
-            else:
-                L[r, c, ln] = acc * dinv[c, ln]
-    return True
-
-
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _cholesky_solve(L, dinv, x, nl):  # type: ignore[no-untyped-def]
     """x (≥6, nl) ← (L Lᵀ)⁻¹ x on every lane, as `capacity._cholesky_solve6` in place."""
@@ -466,7 +448,7 @@ def _factor(rows, T, lin, sets, ps, Hp, Bt, H, L, dinv, B, D, scale, wsol, w_uni
         if bad[ln]:  # rank(G) < 6: λ has a direction no point sees, a tiny ridge fixes it
             for a in range(6):
                 H[a, a, ln] += 1e-12
-            bad[ln] = 0 if _cholesky_one(H, L, dinv, ln) else 1
+            bad[ln] = 0 if _cholesky6(H[:, :, ln], L[:, :, ln], dinv[:, ln]) else 1
     for a in range(6):
         for ln in range(nl):
             wsol[a, ln] = w_unit[a] * scale[a, ln]
