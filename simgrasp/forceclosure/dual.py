@@ -82,12 +82,13 @@ LANES = 32  # pairs in lockstep: each lane loop is then eight 4-wide vector step
 def _rows(G, mu, npts, rows):  # type: ignore[no-untyped-def]
     """The λ-parts of each point's slack rows, rows (3, 6, 4V): rows[:, :, v] = (G_n, −μ G_t1, −μ G_t2)
     of point v, so that s_v = rows_vᵀλ + m_j e₀."""
-    for k in range(npts):
-        o = 3 * k
-        for a in range(6):
-            rows[0, a, k] = G[a, o + 2]
-            rows[1, a, k] = -mu * G[a, o]
-            rows[2, a, k] = -mu * G[a, o + 1]
+    for a in range(6):  # contiguous writes along the points
+        for k in range(npts):
+            rows[0, a, k] = G[a, 3 * k + 2]
+        for k in range(npts):
+            rows[1, a, k] = -mu * G[a, 3 * k]
+        for k in range(npts):
+            rows[2, a, k] = -mu * G[a, 3 * k + 1]
 
 
 @nb.njit(cache=True)
@@ -689,8 +690,7 @@ def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, 
     upper = _upper(rows1, y1, cap, sets, ps, S1)
     if upper <= atol:
         return upper
-    _slacks_one(rows1, y1, sets, ps, S1, False)
-    top = 0.0
+    top = 0.0  # S1 holds the slacks' λ part at y1 (from `_upper`)
     for j in range(sets):
         best = 0.0
         for v in range(ps):
