@@ -654,14 +654,31 @@ def _held_one(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln):  # type: ig
             f[o] = -mu * z1 * scale
             f[o + 1] = -mu * z2 * scale
             f[o + 2] = z0 * scale
+    # G f: six sums, each in column order, run side by side (one after another they are one long chain of additions)
+    acc0 = 0.0
+    acc1 = 0.0
+    acc2 = 0.0
+    acc3 = 0.0
+    acc4 = 0.0
+    acc5 = 0.0
+    for jj in range(G.shape[1]):
+        fj = f[jj]
+        acc0 += G[0, jj] * fj
+        acc1 += G[1, jj] * fj
+        acc2 += G[2, jj] * fj
+        acc3 += G[3, jj] * fj
+        acc4 += G[4, jj] * fj
+        acc5 += G[5, jj] * fj
+    wr[0] = acc0
+    wr[1] = acc1
+    wr[2] = acc2
+    wr[3] = acc3
+    wr[4] = acc4
+    wr[5] = acc5
     wn2 = 0.0
     s = 0.0
     for a in range(6):
-        acc = 0.0
-        for jj in range(G.shape[1]):
-            acc += G[a, jj] * f[jj]
-        wr[a] = acc
-        s -= w_unit[a] * acc
+        s -= w_unit[a] * wr[a]
         wn2 += w_unit[a] * w_unit[a]
     s /= wn2
     res2 = 0.0
@@ -701,12 +718,26 @@ def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, 
     for j in range(sets):
         y1[6 + j] += 0.5 * top + 1e-9
     fill = cap / (ps + 1)
+    n0 = 0.0  # the normal rows' sums Σ_k rows1[0, a, k]·fill, each in point order, side by side
+    n1 = 0.0
+    n2 = 0.0
+    n3 = 0.0
+    n4 = 0.0
+    n5 = 0.0
+    for k in range(npts):
+        n0 += rows1[0, 0, k] * fill
+        n1 += rows1[0, 1, k] * fill
+        n2 += rows1[0, 2, k] * fill
+        n3 += rows1[0, 3, k] * fill
+        n4 += rows1[0, 4, k] * fill
+        n5 += rows1[0, 5, k] * fill
     acc_nu = 0.0
-    for a in range(6):
-        acc = 0.0
-        for k in range(npts):
-            acc += rows1[0, a, k] * fill
-        acc_nu += w_unit[a] * acc
+    acc_nu += w_unit[0] * n0
+    acc_nu += w_unit[1] * n1
+    acc_nu += w_unit[2] * n2
+    acc_nu += w_unit[3] * n3
+    acc_nu += w_unit[4] * n4
+    acc_nu += w_unit[5] * n5
     nu[ln] = acc_nu / wn2
     for c in range(3):
         for a in range(6):
