@@ -187,15 +187,17 @@ def _slacks(rows, y, sets, ps, S, with_m, nl):  # type: ignore[no-untyped-def]
     """S (3, 4V, nl): every point's slack s_v = rows_vᵀλ + m_j e₀ at y = (λ, m) (NY, nl); without
     with_m, the λ part only (m = 0)."""
     npts = sets * ps
-    for c in range(3):
+    for c in range(3):  # one pass: each entry summed in registers over a = 0..5, in that order, from 0
         for k in range(npts):
             for ln in range(nl):
-                S[c][k, ln] = 0.0
-    for a in range(6):
-        for c in range(3):
-            for k in range(npts):
-                for ln in range(nl):
-                    S[c][k, ln] += rows[c, a, k, ln] * y[a, ln]
+                acc = 0.0
+                acc += rows[c, 0, k, ln] * y[0, ln]
+                acc += rows[c, 1, k, ln] * y[1, ln]
+                acc += rows[c, 2, k, ln] * y[2, ln]
+                acc += rows[c, 3, k, ln] * y[3, ln]
+                acc += rows[c, 4, k, ln] * y[4, ln]
+                acc += rows[c, 5, k, ln] * y[5, ln]
+                S[c][k, ln] = acc
     if with_m:
         for j in range(sets):
             for v in range(ps):
