@@ -794,16 +794,34 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
     # inverse steps of the two cone sets, σμ and the step's probe (sᵀz after the predictor, then a finiteness sum)
     nu, upper, lower, gap, wx, dnu, step, inv, inv2, smu, probe, wl, bound, near = lane
     # (wl, bound, near: ŵᵀλ, σ_K(−Gᵀλ/ŵᵀλ), and whether that is wanted, 1.0)
-    lane_pair = np.full(nl, -1, dtype=np.int64)
+    lane_pair = np.full(nl, -1, dtype=np.int64)  # −1: the lane is free
     next_q = 0
-    active = 0
-    for ln in range(nl):
-        next_q = _refill(Gs, count, next_q, w_unit, wn2, mu, cap, sets, ps, rtol, atol, max_iter, rows1, S1, y1, rows,
-                         y, zm, Z, nu, upper, lower, it, lane_pair, x_best, lam_best, lower_out, upper_out, settled_out,
-                         iterations_out, ln)
-        if lane_pair[ln] >= 0:
-            active += 1
-    while active > 0:
+    while True:
+        # the next pairs that need iterations onto the free lanes, in lane order (pairs settled at their start are
+        # retired on the way); here in the kernel's body, not a call: a call passes every array field by field
+        active = 0
+        for ln in range(nl):
+            while lane_pair[ln] < 0 and next_q < count:
+                q = next_q
+                next_q += 1
+                for jj in range(n + 1):
+                    x_best[q, jj] = 0.0
+                hi = _start(Gs[q], w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, Z, nu, ln,
+                            lam_best[q])
+                if hi <= atol or max_iter <= 0:  # no set pushes against ŵ enough to matter: k* ≤ atol
+                    lower_out[q] = 0.0
+                    upper_out[q] = hi
+                    settled_out[q] = hi <= atol or _closed(0.0, hi, rtol, atol)
+                    iterations_out[q] = 0
+                    continue
+                upper[ln] = hi
+                lower[ln] = 0.0
+                it[ln] = 0
+                lane_pair[ln] = q
+            if lane_pair[ln] >= 0:
+                active += 1
+        if active == 0:
+            break
         _slacks(rows, y, sets, ps, S, True, nl)
         # the residual Mᵀz − c − ν(ŵ, 0) (the forces' balance G f − νŵ and each set's Σ f_n + z_j − cap) and the
         # duality measure sᵀz / (points + sets)
@@ -937,38 +955,7 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
                     upper_out[q] = upper[ln]
             if done:
                 iterations_out[q] = it[ln]
-                next_q = _refill(Gs, count, next_q, w_unit, wn2, mu, cap, sets, ps, rtol, atol, max_iter, rows1, S1,
-                                 y1, rows, y, zm, Z, nu, upper, lower, it, lane_pair, x_best, lam_best, lower_out, upper_out,
-                                 settled_out, iterations_out, ln)
-                if lane_pair[ln] < 0:
-                    active -= 1
-
-
-@nb.njit(cache=True)
-def _refill(Gs, count, next_q, w_unit, wn2, mu, cap, sets, ps, rtol, atol, max_iter, rows1, S1, y1, rows, y, zm, Z,  # type: ignore[no-untyped-def]
-            nu, upper, lower, it, lane_pair, x_best, lam_best, lower_out, upper_out, settled_out, iterations_out, ln):
-    """Put the next pair that needs iterations on lane ln (lane_pair[ln] = −1 when none is left);
-    pairs settled at their start are retired on the way. Returns the next pair's index."""
-    n = Gs.shape[2]
-    lane_pair[ln] = -1
-    while next_q < count:
-        q = next_q
-        next_q += 1
-        for jj in range(n + 1):
-            x_best[q, jj] = 0.0
-        hi = _start(Gs[q], w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, Z, nu, ln, lam_best[q])
-        if hi <= atol or max_iter <= 0:  # no set pushes against ŵ enough to matter: k* ≤ atol
-            lower_out[q] = 0.0
-            upper_out[q] = hi
-            settled_out[q] = hi <= atol or _closed(0.0, hi, rtol, atol)
-            iterations_out[q] = 0
-            continue
-        upper[ln] = hi
-        lower[ln] = 0.0
-        it[ln] = 0
-        lane_pair[ln] = q
-        break
-    return next_q
+                lane_pair[ln] = -1  # the next pair comes at the top of the loop
 
 
 @nb.njit(cache=True)
