@@ -694,7 +694,7 @@ def _held_one(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln):  # type: ig
     return -1.0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")  # into dual_batch's loop: called once a pair
 def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, Z, nu, ln, lam_best):  # type: ignore[no-untyped-def]
     """Put a pair on lane ln: its rows and the start, computed on the one-pair scratch rows1 (3, 6,
     4V), S1 (3, 4V), y1 (NY,), then copied onto the lane. The start is strictly feasible in (λ, m):
