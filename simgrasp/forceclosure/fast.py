@@ -116,6 +116,92 @@ def _factor_solve(L, b, out):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True)
+def _gram(G, GG):  # type: ignore[no-untyped-def]
+    """GG (6, 6) = G Gᵀ. Each entry is summed over the columns in order, the 21 sums side by side in
+    three groups of rows (one after another they are 21 long chains of additions, each waiting on
+    the last)."""
+    ncols = G.shape[1]
+    g00 = 0.0
+    g10 = 0.0
+    g11 = 0.0
+    g20 = 0.0
+    g21 = 0.0
+    g22 = 0.0
+    for j in range(ncols):
+        x0 = G[0, j]
+        x1 = G[1, j]
+        x2 = G[2, j]
+        g00 += x0 * x0
+        g10 += x1 * x0
+        g11 += x1 * x1
+        g20 += x2 * x0
+        g21 += x2 * x1
+        g22 += x2 * x2
+    g30 = 0.0
+    g31 = 0.0
+    g32 = 0.0
+    g33 = 0.0
+    g40 = 0.0
+    g41 = 0.0
+    g42 = 0.0
+    g43 = 0.0
+    g44 = 0.0
+    for j in range(ncols):
+        x0 = G[0, j]
+        x1 = G[1, j]
+        x2 = G[2, j]
+        x3 = G[3, j]
+        x4 = G[4, j]
+        g30 += x3 * x0
+        g31 += x3 * x1
+        g32 += x3 * x2
+        g33 += x3 * x3
+        g40 += x4 * x0
+        g41 += x4 * x1
+        g42 += x4 * x2
+        g43 += x4 * x3
+        g44 += x4 * x4
+    g50 = 0.0
+    g51 = 0.0
+    g52 = 0.0
+    g53 = 0.0
+    g54 = 0.0
+    g55 = 0.0
+    for j in range(ncols):
+        x5 = G[5, j]
+        g50 += x5 * G[0, j]
+        g51 += x5 * G[1, j]
+        g52 += x5 * G[2, j]
+        g53 += x5 * G[3, j]
+        g54 += x5 * G[4, j]
+        g55 += x5 * x5
+    GG[0, 0] = g00
+    GG[1, 0] = g10
+    GG[1, 1] = g11
+    GG[2, 0] = g20
+    GG[2, 1] = g21
+    GG[2, 2] = g22
+    GG[3, 0] = g30
+    GG[3, 1] = g31
+    GG[3, 2] = g32
+    GG[3, 3] = g33
+    GG[4, 0] = g40
+    GG[4, 1] = g41
+    GG[4, 2] = g42
+    GG[4, 3] = g43
+    GG[4, 4] = g44
+    GG[5, 0] = g50
+    GG[5, 1] = g51
+    GG[5, 2] = g52
+    GG[5, 3] = g53
+    GG[5, 4] = g54
+    GG[5, 5] = g55
+    for a in range(6):
+        for b in range(a):
+            GG[b, a] = GG[a, b]
+
+
+@nb.njit(cache=True)
 def _metric(G, rank_tol, P, Minv, GG, L, v, z, with_p=True):  # type: ignore[no-untyped-def]
     """Fill L (6, 6, lower), the Cholesky factor of G Gᵀ + δI, and with_p P = Gᵀ (G Gᵀ + δI)⁻¹
     (12V, 6) and Minv = (G Gᵀ + δI)⁻¹ (6, 6); return rank(G).
@@ -129,13 +215,7 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z, with_p=True):  # type: ignore[no-
     so they run only where it fails. GG (6, 6), v, z (6,) are scratch.
     """
     ncols = G.shape[1]
-    for a in range(6):
-        for b in range(a + 1):
-            acc = 0.0
-            for j in range(ncols):
-                acc += G[a, j] * G[b, j]
-            GG[a, b] = acc
-            GG[b, a] = acc
+    _gram(G, GG)
     trace = 0.0
     for a in range(6):
         trace += GG[a, a]
@@ -195,13 +275,29 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z, with_p=True):  # type: ignore[no-
 
 @nb.njit(cache=True)
 def _residual(G: NDArray[np.float64], f: NDArray[np.float64], w: NDArray[np.float64], r: NDArray[np.float64]) -> float:
+    r0 = w[0]  # r = w + G f: each row summed over the columns in order, the six sums side by side
+    r1 = w[1]
+    r2 = w[2]
+    r3 = w[3]
+    r4 = w[4]
+    r5 = w[5]
+    for j in range(G.shape[1]):
+        fj = f[j]
+        r0 += G[0, j] * fj
+        r1 += G[1, j] * fj
+        r2 += G[2, j] * fj
+        r3 += G[3, j] * fj
+        r4 += G[4, j] * fj
+        r5 += G[5, j] * fj
+    r[0] = r0
+    r[1] = r1
+    r[2] = r2
+    r[3] = r3
+    r[4] = r4
+    r[5] = r5
     norm2 = 0.0
     for a in range(6):
-        acc = w[a]
-        for j in range(G.shape[1]):
-            acc += G[a, j] * f[j]
-        r[a] = acc
-        norm2 += acc * acc
+        norm2 += r[a] * r[a]
     return np.sqrt(norm2)
 
 
