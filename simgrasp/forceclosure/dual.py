@@ -700,7 +700,8 @@ def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, 
     4V), S1 (3, 4V), y1 (NY,), then copied onto the lane. The start is strictly feasible in (λ, m):
     λ = ŵ/‖ŵ‖², each bound above its set's largest point value by half the largest of them; z is
     pure normal forces that fill each cap with its bound's multiplier. Returns σ_K(−Gᵀλ) at that λ
-    (lam_best (6,) gets it); the caller retires the pair at once when that is ≤ atol."""
+    (lam_best (6,) gets it); the caller retires the pair at once when that is ≤ atol (or when
+    max_iter ≤ 0)."""
     npts = sets * ps
     _rows(G, mu, npts, rows1)
     for a in range(6):
@@ -797,8 +798,9 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
     lane_pair = np.full(nl, -1, dtype=np.int64)  # −1: the lane is free
     next_q = 0
     while True:
-        # the next pairs that need iterations onto the free lanes, in lane order (pairs settled at their start are
-        # retired on the way); here in the kernel's body, not a call: a call passes every array field by field
+        # the next pairs that need iterations onto the free lanes, in lane order (pairs settled at their start, and
+        # every pair when max_iter ≤ 0, are retired on the way); here in the kernel's body, not a call: a call passes
+        # every array field by field
         active = 0
         for ln in range(nl):
             while lane_pair[ln] < 0 and next_q < count:
