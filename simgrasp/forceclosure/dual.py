@@ -64,7 +64,7 @@ from numba.core import types
 from numba.extending import intrinsic
 
 from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6
-from simgrasp.forceclosure.kernels import NORM, force_sets, set_cap
+from simgrasp.forceclosure.kernels import NORM, add_wrench, force_sets, set_cap
 from simgrasp.forceclosure.noalias import NoAliasCompiler
 
 STEP_FRACTION = 0.99  # of the step to the cones' boundary
@@ -656,27 +656,9 @@ def _held_one(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln):  # type: ig
             f[o] = -mu * z1 * scale
             f[o + 1] = -mu * z2 * scale
             f[o + 2] = z0 * scale
-    # G f: six sums, each in column order, run side by side (one after another they are one long chain of additions)
-    acc0 = 0.0
-    acc1 = 0.0
-    acc2 = 0.0
-    acc3 = 0.0
-    acc4 = 0.0
-    acc5 = 0.0
-    for jj in range(G.shape[1]):
-        fj = f[jj]
-        acc0 += G[0, jj] * fj
-        acc1 += G[1, jj] * fj
-        acc2 += G[2, jj] * fj
-        acc3 += G[3, jj] * fj
-        acc4 += G[4, jj] * fj
-        acc5 += G[5, jj] * fj
-    wr[0] = acc0
-    wr[1] = acc1
-    wr[2] = acc2
-    wr[3] = acc3
-    wr[4] = acc4
-    wr[5] = acc5
+    for a in range(6):  # wr = G f
+        wr[a] = 0.0
+    add_wrench(G, f, wr)
     wn2 = 0.0
     s = 0.0
     for a in range(6):

@@ -43,7 +43,16 @@ from numpy.typing import NDArray
 
 from simgrasp.forceclosure.capacity import CHUNK, _cholesky6, capacity, capacity_one, capacity_work
 from simgrasp.forceclosure.dual import dual_batch, dual_work
-from simgrasp.forceclosure.kernels import LIMIT_CODES, NORM, force_sets, patch_grasp_map, project_jaw, set_cap, support
+from simgrasp.forceclosure.kernels import (
+    LIMIT_CODES,
+    NORM,
+    add_wrench,
+    force_sets,
+    patch_grasp_map,
+    project_jaw,
+    set_cap,
+    support,
+)
 from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
 
 UNDECIDED = 255
@@ -275,26 +284,9 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z, with_p=True):  # type: ignore[no-
 
 @nb.njit(cache=True)
 def _residual(G: NDArray[np.float64], f: NDArray[np.float64], w: NDArray[np.float64], r: NDArray[np.float64]) -> float:
-    r0 = w[0]  # r = w + G f: each row summed over the columns in order, the six sums side by side
-    r1 = w[1]
-    r2 = w[2]
-    r3 = w[3]
-    r4 = w[4]
-    r5 = w[5]
-    for j in range(G.shape[1]):
-        fj = f[j]
-        r0 += G[0, j] * fj
-        r1 += G[1, j] * fj
-        r2 += G[2, j] * fj
-        r3 += G[3, j] * fj
-        r4 += G[4, j] * fj
-        r5 += G[5, j] * fj
-    r[0] = r0
-    r[1] = r1
-    r[2] = r2
-    r[3] = r3
-    r[4] = r4
-    r[5] = r5
+    for a in range(6):  # r = w + G f
+        r[a] = w[a]
+    add_wrench(G, f, r)
     norm2 = 0.0
     for a in range(6):
         norm2 += r[a] * r[a]

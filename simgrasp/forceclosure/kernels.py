@@ -44,6 +44,33 @@ def set_cap(fmax: float, mode: int) -> float:
     return 2.0 * fmax if mode == GRIPPER else fmax
 
 
+@nb.njit(cache=True, inline="always")
+def add_wrench(G, f, out):  # type: ignore[no-untyped-def]
+    """out (6,) += G f for G (6, n), f (n,): each row summed over the columns in order, the six
+    sums side by side (one row after another they are six long chains of additions, each waiting
+    on the last)."""
+    r0 = out[0]
+    r1 = out[1]
+    r2 = out[2]
+    r3 = out[3]
+    r4 = out[4]
+    r5 = out[5]
+    for j in range(G.shape[1]):
+        fj = f[j]
+        r0 += G[0, j] * fj
+        r1 += G[1, j] * fj
+        r2 += G[2, j] * fj
+        r3 += G[3, j] * fj
+        r4 += G[4, j] * fj
+        r5 += G[5, j] * fj
+    out[0] = r0
+    out[1] = r1
+    out[2] = r2
+    out[3] = r3
+    out[4] = r4
+    out[5] = r5
+
+
 @nb.njit(cache=True)
 def patch_grasp_map(points, normals, com, G, R):  # type: ignore[no-untyped-def]
     """Fill G (6, 12V) and the jaws' contact frames R (4, 3, 3) for one pair's patch points (4, V, 3)
