@@ -83,6 +83,21 @@ def test_a_source_checkout_reads_the_repository_folders():
     assert models_dir() == ROOT / "models" and default_config_path() == ROOT / "configs" / "default.yaml"
 
 
+def test_the_console_entry_exits_with_mains_code_and_leaves_the_collector_frozen(tmp_path):
+    # run() is what `simgrasp` and `python -m simgrasp.cli` call: main's exit code (2 here, a missing
+    # input), the console's collector thresholds, and every object frozen by the time the process exits
+    script = ("import atexit, gc, sys\n"
+              "from simgrasp import cli\n"
+              "atexit.register(lambda: print('frozen', gc.get_freeze_count() > 0, 'thresholds', gc.get_threshold()))\n"
+              "sys.argv = ['simgrasp', 'pairs', '--mesh', 'missing.ply', '--grasps', 'missing.npy', '--out', 'x.h5']\n"
+              "cli.run()\n")
+    done = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith("simgrasp: error:") and "missing.npy" in done.stderr
+    assert done.stdout.strip() == "frozen True thresholds (2000, 10, 10)"
+    assert not (tmp_path / "x.h5").exists()
+
+
 def test_version_and_no_verb(capsys):
     with pytest.raises(SystemExit) as done:
         main(["--version"])
