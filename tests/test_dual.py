@@ -9,15 +9,16 @@ import pytest
 from simgrasp.config import ForceClosureConfig
 from simgrasp.forceclosure.dual import (
     LAM_ROW,
-    NY,
     Q_ROW,
     W_ROW,
     WI_ROW,
+    _add_transpose,
     _bound,
+    _factor,
     _max_step,
-    _rows,
     _scaling,
-    _upper,
+    _slacks,
+    _start,
     dual_batch,
     dual_one,
     dual_work,
@@ -333,22 +334,98 @@ def test_the_step_to_the_cone_boundary_lands_on_it():
     assert step(x, x, x, x, zero_y, dy, zero_z, np.zeros(4), 1) == pytest.approx(2.0)
 
 
+def slack_rows(G: np.ndarray) -> np.ndarray:
+    """(V', 3, 6): every point's rows of M's λ part, straight from G's columns: s_v = r_v λ + m_j e₀
+    with r_v = (G_n, −μ G_t1, −μ G_t2) (the general form the jaws' form must reproduce)."""
+    cols = G.T.reshape(-1, 3, 6)  # (points, t1 t2 n, 6)
+    return np.stack([cols[:, 2], -MU * cols[:, 0], -MU * cols[:, 1]], axis=1)
+
+
+def upper_reference(G: np.ndarray, lam: np.ndarray, sets: int) -> float:
+    """σ_K(−Gᵀλ) = Σ_j cap·max(0, max_{v ∈ j} ‖(s_v1, s_v2)‖ − s_v0) for the gripper limit (cap 2F)."""
+    s = slack_rows(G) @ lam  # (points, 3)
+    need = np.hypot(s[:, 1], s[:, 2]) - s[:, 0]
+    return float(sum(2 * FMAX * max(0.0, need[block].max()) for block in np.split(np.arange(len(s)), sets)))
+
+
+def on_lanes(Gs: list[np.ndarray], w_unit: np.ndarray):
+    """dual_work for the pairs Gs, one a lane, each put there by `_start` (the gripper limit)."""
+    nv = Gs[0].shape[1] // 12
+    work = dual_work(nv, len(Gs))
+    (y, zm, jaws, S, Z, V, T, hb, Lt, sc, ws, dl, dd, lin, rd, E, Em, dS, dZ, dy, dZm, g, out, lane, it, bad, f, wr,
+     lam, y1, lamv) = work
+    for ln, G in enumerate(Gs):
+        _start(G, w_unit, w_unit @ w_unit, MU, 2 * FMAX, 2, 8 * nv // 4, 0.0, y1, jaws[0], jaws[1], y, zm, Z, lane[0],
+               ln, np.empty(6))
+    return work
+
+
+def test_the_jaws_form_gives_the_grasp_maps_slacks_sums_and_schur_complement(random_case):
+    """The lanes hold each jaw's frame and its points' lever arms instead of M's rows: the slacks
+    M y, the sums Mᵀ(X, Xm), and the Schur complement of Mᵀ W⁻² M with its solve against ŵ must
+    equal the general form built from G's columns (to rounding), for random points in the cones."""
+    problem, _ = random_case
+    rng = np.random.default_rng(8)
+    Gs = [grasp_map(problem.patches[i], problem.normals[i], problem.com) for i in (0, 5, 17)]
+    w_unit = problem.unit_wrench
+    work = on_lanes(Gs, w_unit)
+    (y, zm, (frames, arms, cf, Kp), S, Z, V, T, (Hp, Bt), Lt, sc, ws, dl, (D, Di), lin, rd, E, Em, dS, dZ, dy, dZm, g,
+     out, lane, it, bad, f, wr, lam, y1, lamv) = work
+    nl, npts, sets = len(Gs), 16, 2
+    y[:] = rng.normal(size=y.shape)
+    X = rng.normal(size=(3, npts + 1, nl))
+    Xm = rng.normal(size=(4, nl))
+    packed = np.zeros((6, npts + 1, nl))  # W⁻² of every point: positive definite, packed 00, 11, 22, 01, 02, 12
+    for k in range(npts):
+        for ln in range(nl):
+            A = rng.normal(size=(3, 3))
+            Q = A @ A.T + 0.1 * np.eye(3)
+            packed[:, k, ln] = Q[0, 0], Q[1, 1], Q[2, 2], Q[0, 1], Q[0, 2], Q[1, 2]
+    for r in range(6):
+        T[Q_ROW + r][:] = packed[r]
+    lin[2, :sets] = rng.uniform(0.1, 2.0, size=(sets, nl))
+    _slacks(frames, arms, cf, y, MU, sets, 8, S, True, nl)
+    total = y[:6 + sets].copy()
+    _add_transpose(frames, arms, tuple(X[c].copy() for c in range(3)), Xm, MU, sets, 8, Kp, total, nl)
+    _factor(frames, arms, T, lin, MU, sets, 8, Hp, Kp, Bt, Lt, sc, ws, D, Di, w_unit, lane[4], bad, nl)
+    for ln, G in enumerate(Gs):
+        rows = slack_rows(G)  # (16, 3, 6)
+        block = np.repeat(np.arange(sets), 8)
+        s_ref = rows @ y[:6, ln]
+        s_ref[:, 0] += y[6 + block, ln]
+        np.testing.assert_allclose(S[:, :npts, ln].T, s_ref, rtol=1e-12, atol=1e-14)
+        t_ref = y[:6 + sets, ln].copy()
+        t_ref[:6] += np.einsum("kca,ck->a", rows, X[:, :npts, ln])
+        t_ref[6:] += Xm[:sets, ln] + np.array([X[0, :npts, ln][block == j].sum() for j in range(sets)])
+        np.testing.assert_allclose(total[:, ln], t_ref, rtol=1e-12, atol=1e-14)
+        Qs = np.array([symmetric(packed[:, :, ln], k) for k in range(npts)])
+        Hr = np.einsum("kca,kcd,kdb->ab", rows, Qs, rows)
+        Br = np.stack([np.einsum("kca,kc->a", rows[block == j], Qs[block == j, :, 0]) for j in range(sets)], axis=1)
+        Dr = lin[2, :sets, ln] + np.array([Qs[block == j, 0, 0].sum() for j in range(sets)])
+        schur = Hr - Br @ np.diag(1 / Dr) @ Br.T
+        np.testing.assert_allclose(np.array([Bt[b][:sets, ln] for b in range(6)]), Br, rtol=1e-11,
+                                   atol=1e-13 * np.abs(Br).max())
+        np.testing.assert_allclose(D[:sets, ln], Dr, rtol=1e-12)
+        assert not bad[ln]
+        np.testing.assert_allclose([ws[a][ln] for a in range(6)], np.linalg.solve(schur, w_unit), rtol=1e-8)
+        np.testing.assert_allclose(lane[4][ln], w_unit @ np.linalg.solve(schur, w_unit), rtol=1e-8)
+
+
 def test_a_nan_multiplier_gives_no_upper_bound():
     """σ_K(−Gᵀλ) at a λ with a NaN is NaN, not 0: a NaN slack must not be skipped as "no point
-    pushes", or a broken iterate would certify k* ≤ 0."""
+    pushes", or a broken iterate would certify k* ≤ 0. At ŵ/‖ŵ‖² the lanes' bound is the general
+    form's."""
     points, normals = two_pinches()
     G = grasp_map(pad(points, normals, 0.004), normals, np.zeros(3))
-    rows = np.empty((3, 6, 16))
-    _rows(G, MU, 16, rows)
+    work = on_lanes([G, G], WEIGHT_DOWN)
+    y, jaws, S = work[0], work[2], work[3]
     lam = np.array([0.0, 0.0, np.nan, 0.0, 0.0, 0.0])
-    assert np.isnan(_upper(rows, lam, 2 * FMAX, 2, 8, np.empty((3, 16))))
-    y = np.zeros((NY, 2))  # the lanes' bound: lane 0 at that λ, lane 1 at ŵ/‖ŵ‖²
+    y[:] = 0.0  # the lanes' bound: lane 0 at that λ, lane 1 at ŵ/‖ŵ‖²
     y[:6, 0], y[:6, 1] = lam, WEIGHT_DOWN / (WEIGHT_DOWN @ WEIGHT_DOWN)
     bound = np.empty(2)
-    _bound(np.repeat(rows[..., None], 2, axis=3), y, np.ones(2), 2 * FMAX, 2, 8, np.empty((6, 2)),
-           np.empty((3, 16, 2)), np.empty(2), bound, 2)
-    assert np.isnan(bound[0]) and bound[1] == _upper(rows, y[:6, 1], 2 * FMAX, 2, 8, np.empty((3, 16)))
-    assert _upper(rows, WEIGHT_DOWN / (WEIGHT_DOWN @ WEIGHT_DOWN), 2 * FMAX, 2, 8, np.empty((3, 16))) > 0
+    _bound(jaws[0], jaws[1], jaws[2], y, np.ones(2), MU, 2 * FMAX, 2, 8, np.empty((6, 2)), S, np.empty(2), bound, 2)
+    assert np.isnan(bound[0])
+    assert bound[1] == pytest.approx(upper_reference(G, y[:6, 1], 2), rel=1e-12) and bound[1] > 0
 
 
 def test_a_pair_gets_the_same_bracket_in_any_lane_and_any_batch(random_case):
@@ -385,7 +462,8 @@ def test_a_pair_gets_the_same_bracket_in_any_lane_and_any_batch(random_case):
 def test_the_norm_limit_a_broken_map_and_a_wrong_work_are_refused():
     """The per-point ball limit is not this method's (an empty, unsettled bracket for the primal
     method to close); an infinite entry in G leaves the bracket open rather than "settled" on
-    [0, inf]; scratch for another patch size is an error, not a silent overrun."""
+    [0, inf], and so does a G whose points do not share their jaw's frame; scratch for another
+    patch size is an error, not a silent overrun."""
     points, normals = two_pinches()
     G = grasp_map(pad(points, normals, 0.004), normals, np.zeros(3))
     lo, hi, ok, steps, x_best, lam = bracket(G, WEIGHT_DOWN, NORM)
@@ -394,5 +472,8 @@ def test_the_norm_limit_a_broken_map_and_a_wrong_work_are_refused():
     broken = G.copy()
     broken[2, 5] = np.inf
     assert not bracket(broken, WEIGHT_DOWN, GRIPPER)[2]
+    turned = G.copy()  # point 1's force rows no longer its jaw's frame: the jaws' form does not hold, refused
+    turned[0, 3] += 1e-3
+    assert bracket(turned, WEIGHT_DOWN, GRIPPER)[:4] == (0.0, np.inf, False, 0)
     with pytest.raises(ValueError, match="another number of patch points"):
         dual_one(G, WEIGHT_DOWN, MU, FMAX, GRIPPER, 1e-3, 1e-3, 400, dual_work(1), np.empty(49), np.empty(6))

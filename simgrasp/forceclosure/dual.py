@@ -26,6 +26,15 @@ and s = M y (up to rounding); z starts at pure normal forces that fill each cap,
 balance starts unequal, and each step reduces its residual by the factor 1 − α. About five
 iterations settle a pair to 1e-3.
 
+**The jaws' form.** Every point of a jaw has its jaw's contact frame R_i (`kernels.patch_grasp_map`),
+so G_v = [R_i; [a_v]× R_i] and G_vᵀλ = u + t × ã_v with u = R_iᵀλ_f and t = R_iᵀλ_τ once a jaw
+and ã_v = R_iᵀ a_v the point's lever arm in its jaw's frame. The lanes hold each jaw's frame (9
+numbers) and each point's arm (3) instead of the 18 entries of its rows of M: a point's slacks
+cost six products, Mᵀ's sums run in the jaw's frame and are turned once, and the Schur sums are
+summed per jaw in its frame ([A, Cᵀ; C, C [ã]×ᵀ] with A = Pᵀ W⁻² P, C = [ã]× A) and turned once
+(`_factor`). `_start` reads the frames and arms off G's columns; a G without that structure (a
+point whose force rows are not its jaw's frame, a NaN) is refused, for the primal method.
+
 Certified bounds, as in `capacity`:
 
 - upper: σ_K(−Gᵀλ) at λ/ŵᵀλ (exact, closed-form) — weak duality; evaluated once the method's
@@ -49,7 +58,8 @@ fast-math (no reordering: a pair's result does not depend on its lane or its nei
 test checks bit for bit). A lane whose pair settles, stalls or runs out of iterations takes the
 batch's next pair. The bookkeeping that branches (the certificates, the stopping tests, a pair's
 start) is scalar, lane by lane. Arrays written at several rows in one loop are tuples of 2-D
-arrays, and the kernel's array arguments are declared non-aliasing (`noalias.NoAliasCompiler`), so
+arrays, indexed with constants only (a loop over a tuple's rows indexes it at run time, element by
+element, through a jump table, and does not vectorise: such loops are written out row by row), and the kernel's array arguments are declared non-aliasing (`noalias.NoAliasCompiler`), so
 LLVM needs no run-time overlap checks; square roots use the `llvm.sqrt` intrinsic (`_sqrt`,
 correctly rounded like the C library's but without errno), so loops holding one vectorise.
 `dual_one` is the same method for one pair.
@@ -63,7 +73,7 @@ from llvmlite import ir as llvm_ir
 from numba.core import types
 from numba.extending import intrinsic
 
-from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6
+from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6, _cholesky_solve6
 from simgrasp.forceclosure.kernels import NORM, add_wrench, force_sets, set_cap
 from simgrasp.forceclosure.noalias import NoAliasCompiler
 
@@ -74,56 +84,6 @@ MAX_SETS = 4  # the force sets a pair has at most (four jaws)
 NY = 6 + MAX_SETS  # unknowns at most: λ and one bound per set
 W_ROW, WI_ROW, Q_ROW, LAM_ROW = 0, 6, 12, 18  # the rows of W, W⁻¹, W⁻² and Λ in the scaling tuple T (21 rows)
 LANES = 32  # pairs in lockstep: each lane loop is then eight 4-wide vector steps
-
-
-# --- one pair, contiguous: a pair's start and the tests' checks -------------------------------------------------
-
-@nb.njit(cache=True)
-def _rows(G, mu, npts, rows):  # type: ignore[no-untyped-def]
-    """The λ-parts of each point's slack rows, rows (3, 6, 4V): rows[:, :, v] = (G_n, −μ G_t1, −μ G_t2)
-    of point v, so that s_v = rows_vᵀλ + m_j e₀."""
-    for a in range(6):  # contiguous writes along the points
-        for k in range(npts):
-            rows[0, a, k] = G[a, 3 * k + 2]
-        for k in range(npts):
-            rows[1, a, k] = -mu * G[a, 3 * k]
-        for k in range(npts):
-            rows[2, a, k] = -mu * G[a, 3 * k + 1]
-
-
-@nb.njit(cache=True)
-def _slacks_one(rows, y, sets, ps, S, with_m):  # type: ignore[no-untyped-def]
-    """S (3, 4V): every point's slack s_v at y = (λ, m); without with_m, the λ part only (m = 0)."""
-    npts = sets * ps
-    for c in range(3):
-        for k in range(npts):
-            S[c, k] = 0.0
-    for a in range(6):
-        ya = y[a]
-        for c in range(3):
-            for k in range(npts):
-                S[c, k] += rows[c, a, k] * ya
-    if with_m:
-        for j in range(sets):
-            for v in range(ps):
-                S[0, j * ps + v] += y[6 + j]
-
-
-@nb.njit(cache=True)
-def _upper(rows, lam, cap, sets, ps, S):  # type: ignore[no-untyped-def]
-    """σ_K(−Gᵀλ) = Σ_j cap·max(0, max_v μ‖c_t,v‖ + c_n,v), with c_n = −r0·λ and μ c_t = (r1·λ, r2·λ);
-    S (3, 4V) is scratch."""
-    _slacks_one(rows, lam, sets, ps, S, False)
-    total = 0.0
-    for j in range(sets):
-        best = 0.0
-        for v in range(ps):
-            k = j * ps + v
-            x = np.sqrt(S[1, k] * S[1, k] + S[2, k] * S[2, k]) - S[0, k]
-            if not x <= best:  # a NaN propagates (and is then rejected), it is not skipped
-                best = x
-        total += cap * best
-    return total
 
 
 @intrinsic
@@ -138,14 +98,23 @@ def _sqrt(typingctx, x):  # type: ignore[no-untyped-def]
 
 @nb.njit(cache=True)
 def dual_work(nv, nl=LANES):  # type: ignore[no-untyped-def]
-    """Scratch for `dual_batch` (and `dual_one`) with V = nv points per jaw and nl lanes: per-point
-    arrays (rows, 4V + 1, nl) (one unused point, see below), the scalings V, T and the directions
-    E, ΔZ as tuples of (4V + 1, nl) rows, per-pair vectors (size, nl), per-lane scalars, and the
-    one-pair scratch of a pair's start. Every array the non-aliasing kernels take is its own
+    """Scratch for `dual_batch` (and `dual_one`) with V = nv points per jaw and nl lanes: the jaws'
+    frames (9, 4, nl) (R_i row-major), the points' arms (3 rows of (4V + 1, nl)), their scratch (8
+    rows of (4, nl) and 21 of (nl,)), per-point arrays (rows, 4V + 1, nl) (one unused point, see
+    below), the scalings V, T and the directions E, ΔZ as tuples of (4V + 1, nl) rows, the factor
+    and Δy as tuples of (nl,) rows (`_factor`, `_direction`), per-pair vectors (size, nl), per-lane
+    scalars, and the one-pair scratch of a pair's start. Every array the non-aliasing kernels take is its own
     allocation (rows of one array would share its reference count), zeroed: a lane that never gets
     a pair computes on zeros, never on uninitialised memory."""
     npts = 4 * nv + 1  # one unused point: rows 4V × nl × 8 bytes apart (4 KB for V = 4, nl = 32) share cache sets
-    return (np.zeros((NY, nl)), np.zeros((MAX_SETS, nl)), np.zeros((3, 6, npts, nl)), np.zeros((3, npts, nl)),
+    return (np.zeros((NY, nl)), np.zeros((MAX_SETS, nl)),
+            (np.zeros((9, 4, nl)), (np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl))),
+             (np.zeros((4, nl)), np.zeros((4, nl)), np.zeros((4, nl)), np.zeros((4, nl)), np.zeros((4, nl)),
+              np.zeros((4, nl)), np.zeros((4, nl)), np.zeros((4, nl))),
+             (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+              np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+              np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl))),
+            np.zeros((3, npts, nl)),
             np.zeros((3, npts, nl)),
             (np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl)),
              np.zeros((npts, nl)), np.zeros((npts, nl))),
@@ -160,17 +129,23 @@ def dual_work(nv, nl=LANES):  # type: ignore[no-untyped-def]
              np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl)),
              (np.zeros((MAX_SETS, nl)), np.zeros((MAX_SETS, nl)), np.zeros((MAX_SETS, nl)), np.zeros((MAX_SETS, nl)),
              np.zeros((MAX_SETS, nl)), np.zeros((MAX_SETS, nl)))),
-            np.zeros((6, 6, nl)), np.zeros((6, 6, nl)), np.zeros((6, nl)), np.zeros((6, MAX_SETS, nl)),
-            np.zeros((MAX_SETS, nl)), np.zeros((4, MAX_SETS, nl)), np.zeros((NY, nl)),
+            (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+             np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+             np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl)),
+            (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl)),
+            (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl)),
+            (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+             np.zeros(nl), np.zeros(nl), np.zeros(nl)),
+            (np.zeros((MAX_SETS, nl)), np.zeros((MAX_SETS, nl))), np.zeros((4, MAX_SETS, nl)), np.zeros((NY, nl)),
             (np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl))),
             np.zeros((MAX_SETS, nl)), np.zeros((3, npts, nl)),
             (np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl))),
-            np.zeros((NY, nl)), np.zeros((MAX_SETS, nl)), np.zeros((NY, nl)), np.zeros((6, nl)), np.zeros((6, nl)),
+            np.zeros((NY, nl)), np.zeros((MAX_SETS, nl)), np.zeros((NY, nl)),
             np.zeros((npts, nl)),
             (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
              np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl)),
             np.zeros(nl, dtype=np.int64), np.zeros(nl, dtype=np.int64), np.zeros(12 * nv), np.zeros(6), np.zeros(6),
-            np.zeros((3, 6, 4 * nv)), np.zeros((3, 4 * nv)), np.zeros(NY), np.zeros((6, nl)))
+            np.zeros(NY), np.zeros((6, nl)))
 
 
 @nb.njit(cache=True, inline="always")
@@ -183,21 +158,63 @@ def _sym3(a00, a11, a22, a01, a02, a12, x0, x1, x2):  # type: ignore[no-untyped-
 # --- the lockstep arithmetic: every function works on all lanes -------------------------------------------------
 
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
-def _slacks(rows, y, sets, ps, S, with_m, nl):  # type: ignore[no-untyped-def]
-    """S (3, 4V, nl): every point's slack s_v = rows_vᵀλ + m_j e₀ at y = (λ, m) (NY, nl); without
-    with_m, the λ part only (m = 0)."""
+def _jaw_terms(frames, y, mu, cf, nl):  # type: ignore[no-untyped-def]
+    """cf (8 rows of (4, nl)): each jaw's share of its points' slacks at λ = y[:6] (`_slacks`): with
+    u = R_iᵀλ_f and t = R_iᵀλ_τ, the rows u_n, −μ u_t1, −μ u_t2, t_0, t_1, μ t_0, μ t_1, μ t_2."""
+    for i in range(4):
+        for ln in range(nl):
+            l0 = y[0, ln]
+            l1 = y[1, ln]
+            l2 = y[2, ln]
+            l3 = y[3, ln]
+            l4 = y[4, ln]
+            l5 = y[5, ln]
+            r00 = frames[0, i, ln]
+            r01 = frames[1, i, ln]
+            r02 = frames[2, i, ln]
+            r10 = frames[3, i, ln]
+            r11 = frames[4, i, ln]
+            r12 = frames[5, i, ln]
+            r20 = frames[6, i, ln]
+            r21 = frames[7, i, ln]
+            r22 = frames[8, i, ln]
+            u0 = r00 * l0 + r10 * l1 + r20 * l2
+            u1 = r01 * l0 + r11 * l1 + r21 * l2
+            u2 = r02 * l0 + r12 * l1 + r22 * l2
+            t0 = r00 * l3 + r10 * l4 + r20 * l5
+            t1 = r01 * l3 + r11 * l4 + r21 * l5
+            t2 = r02 * l3 + r12 * l4 + r22 * l5
+            cf[0][i, ln] = u2
+            cf[1][i, ln] = -mu * u0
+            cf[2][i, ln] = -mu * u1
+            cf[3][i, ln] = t0
+            cf[4][i, ln] = t1
+            cf[5][i, ln] = mu * t0
+            cf[6][i, ln] = mu * t1
+            cf[7][i, ln] = mu * t2
+
+
+@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+def _slacks(frames, arms, cf, y, mu, sets, ps, S, with_m, nl):  # type: ignore[no-untyped-def]
+    """S (3, 4V, nl): every point's slack s_v = P G_vᵀλ + m_j e₀ at y = (λ, m) (NY, nl) (P c = (c_n,
+    −μ c_t1, −μ c_t2)); without with_m, the λ part only (m = 0). In jaw i's frame R_i, G_vᵀλ =
+    u + t × ã_v with u = R_iᵀλ_f, t = R_iᵀλ_τ and the lever arm ã_v (arms, in the jaw's frame):
+    the jaw's terms once (`_jaw_terms`, into cf), then six products a point."""
     npts = sets * ps
-    for c in range(3):  # one pass: each entry summed in registers over a = 0..5, in that order, from 0
-        for k in range(npts):
+    nv = npts // 4
+    _jaw_terms(frames, y, mu, cf, nl)
+    for i in range(4):
+        for k in range(i * nv, (i + 1) * nv):
             for ln in range(nl):
-                acc = 0.0
-                acc += rows[c, 0, k, ln] * y[0, ln]
-                acc += rows[c, 1, k, ln] * y[1, ln]
-                acc += rows[c, 2, k, ln] * y[2, ln]
-                acc += rows[c, 3, k, ln] * y[3, ln]
-                acc += rows[c, 4, k, ln] * y[4, ln]
-                acc += rows[c, 5, k, ln] * y[5, ln]
-                S[c][k, ln] = acc
+                S[0][k, ln] = cf[0][i, ln] + (cf[3][i, ln] * arms[1][k, ln] - cf[4][i, ln] * arms[0][k, ln])
+    for i in range(4):
+        for k in range(i * nv, (i + 1) * nv):
+            for ln in range(nl):
+                S[1][k, ln] = cf[1][i, ln] + (cf[7][i, ln] * arms[1][k, ln] - cf[6][i, ln] * arms[2][k, ln])
+    for i in range(4):
+        for k in range(i * nv, (i + 1) * nv):
+            for ln in range(nl):
+                S[2][k, ln] = cf[2][i, ln] + (cf[5][i, ln] * arms[2][k, ln] - cf[7][i, ln] * arms[0][k, ln])
     if with_m:
         for j in range(sets):
             for v in range(ps):
@@ -206,14 +223,43 @@ def _slacks(rows, y, sets, ps, S, with_m, nl):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
-def _add_transpose(rows, X, Xm, sets, ps, out, nl):  # type: ignore[no-untyped-def]
+def _add_transpose(frames, arms, X, Xm, mu, sets, ps, acc, out, nl):  # type: ignore[no-untyped-def]
     """out (NY, nl) += Mᵀ(X, Xm) for per-point 3-vectors X (3, 4V, nl) and per-set scalars Xm (sets,
-    nl): the λ rows Σ_v rows_vᵀ X_v, the m rows Σ_{v ∈ j} X_v0 + Xm_j."""
+    nl): the λ rows Σ_v G_v f̂_v with f̂_v = (−μ X_v1, −μ X_v2, X_v0), summed per jaw in its frame
+    (the force Σ f̂ and the torque Σ ã × f̂, acc's first six rows), then turned by R_i; the m rows
+    Σ_{v ∈ j} X_v0 + Xm_j."""
     npts = sets * ps
-    for a in range(6):
-        for k in range(npts):
+    nv = npts // 4
+    for i in range(4):
+        for ln in range(nl):
+            acc[0][ln] = 0.0
+            acc[1][ln] = 0.0
+            acc[2][ln] = 0.0
+            acc[3][ln] = 0.0
+            acc[4][ln] = 0.0
+            acc[5][ln] = 0.0
+        for k in range(i * nv, (i + 1) * nv):
             for ln in range(nl):
-                out[a, ln] += rows[0, a, k, ln] * X[0][k, ln] + rows[1, a, k, ln] * X[1][k, ln] + rows[2, a, k, ln] * X[2][k, ln]
+                f0 = -mu * X[1][k, ln]
+                f1 = -mu * X[2][k, ln]
+                f2 = X[0][k, ln]
+                a0 = arms[0][k, ln]
+                a1 = arms[1][k, ln]
+                a2 = arms[2][k, ln]
+                acc[0][ln] += f0
+                acc[1][ln] += f1
+                acc[2][ln] += f2
+                acc[3][ln] += a1 * f2 - a2 * f1
+                acc[4][ln] += a2 * f0 - a0 * f2
+                acc[5][ln] += a0 * f1 - a1 * f0
+        for r in range(3):
+            for ln in range(nl):
+                out[r, ln] += (frames[3 * r, i, ln] * acc[0][ln] + frames[3 * r + 1, i, ln] * acc[1][ln]
+                               + frames[3 * r + 2, i, ln] * acc[2][ln])
+        for r in range(3):
+            for ln in range(nl):
+                out[3 + r, ln] += (frames[3 * r, i, ln] * acc[3][ln] + frames[3 * r + 1, i, ln] * acc[4][ln]
+                                   + frames[3 * r + 2, i, ln] * acc[5][ln])
     for j in range(sets):
         for ln in range(nl):
             out[6 + j, ln] += Xm[j, ln]
@@ -304,212 +350,570 @@ def _scaling(S, Z, y, zm, sets, npts, V, T, lin, nl):  # type: ignore[no-untyped
             lin[3, j, ln] = _sqrt(m * zm[j, ln])
 
 
+@nb.njit(cache=True)
+def _ridge_factor(Hp, sc, w_unit, Lt, ws, wx, bad, ln):  # type: ignore[no-untyped-def]
+    """Lane ln's factor once more, with a ridge of 1e-12 on the equilibrated complement's diagonal
+    (rank(G) < 6: λ has a direction no point sees): Lt, ws, wx and bad[ln] as `_factor` leaves
+    them, wx[ln] = −1 if even that is not positive definite."""
+    E6 = np.zeros((6, 6))
+    L6 = np.zeros((6, 6))
+    d6 = np.zeros(6)
+    x = np.zeros(6)
+    for a in range(6):
+        for b in range(a + 1):
+            E6[a, b] = Hp[a * (a + 1) // 2 + b][ln] * (sc[a][ln] * sc[b][ln])
+        E6[a, a] += 1e-12
+    if not _cholesky6(E6, L6, d6):
+        wx[ln] = -1.0
+        return
+    bad[ln] = 0
+    for a in range(6):
+        for b in range(a):
+            Lt[a * (a + 1) // 2 + b][ln] = L6[a, b]
+        Lt[a * (a + 1) // 2 + a][ln] = d6[a]
+        x[a] = w_unit[a] * sc[a][ln]
+    _cholesky_solve6(L6, d6, x, x)
+    acc = 0.0
+    for a in range(6):
+        x[a] *= sc[a][ln]
+        ws[a][ln] = x[a]
+        acc += w_unit[a] * x[a]
+    wx[ln] = acc
+
+
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
-def _cholesky(H, L, dinv, bad, nl):  # type: ignore[no-untyped-def]
-    """`capacity._cholesky6` on every lane; bad[ln] = 1 where a pivot is not positive (that lane's
-    L is then not a factor)."""
+def _factor(frames, arms, T, lin, mu, sets, ps, Hp, Kp, Bt, Lt, sc, ws, D, Di, w_unit, wx, bad, nl):  # type: ignore[no-untyped-def]
+    """Sum Mᵀ W⁻² M: its λλ block H into Hp (21 rows of (nl,), the lower triangle row by row), the
+    λ-m columns B into Bt (6 rows of (MAX_SETS, nl), the unused sets' zero) and the diagonal m block
+    into D (sets, nl), with Di = D⁻¹ (MAX_SETS, nl); factor the Schur complement H − B D⁻¹ Bᵀ
+    (left in Hp), equilibrated by sc (6 rows): Lt (21 rows, packed as Hp) holds the factor's
+    off-diagonal entries and the inverse of its diagonal; leave its solve with ŵ in ws (6 rows) and
+    wx (nl) = ŵᵀ ws, or −1 where the complement is singular. Kp (21 rows) is the sums' scratch,
+    bad (nl) the factor's. The equilibration, factor and solve run in registers, lane by lane
+    (`capacity._cholesky6`'s arithmetic, written out; every store goes to a tuple's row, so the
+    loop vectorises); a lane whose pivot is not positive takes `_ridge_factor`.
+
+    Point v's rows are P G_vᵀ = P [I, −[ã_v]×] R̂ᵀ (R̂ = diag(R_i, R_i), P as in `_slacks`), so its
+    term is R̂ K_v R̂ᵀ with A = Pᵀ W⁻² P, C = [ã]× A and K_v = [[A, Cᵀ], [C, C [ã]×ᵀ]]: each jaw sums
+    its points' A, C and C [ã]×ᵀ (21 entries, Kp) in its own frame and turns the sum once; the
+    λ-m column of a point is the third column of [A; C]."""
+    mu2 = mu * mu
     for ln in range(nl):
-        bad[ln] = 0
-    for r in range(6):
-        for c in range(r + 1):
-            for ln in range(nl):
-                L[r, c, ln] = H[r, c, ln]
-            for k in range(c):
-                for ln in range(nl):
-                    L[r, c, ln] -= L[r, k, ln] * L[c, k, ln]
-            if r == c:
-                for ln in range(nl):
-                    acc = L[r, r, ln]
-                    if acc <= 0.0:
-                        bad[ln] = 1
-                    L[r, r, ln] = _sqrt(acc)
-                    dinv[r, ln] = 1.0 / L[r, r, ln]
-            else:
-                for ln in range(nl):
-                    L[r, c, ln] *= dinv[c, ln]
-
-
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
-def _cholesky_solve(L, dinv, x, nl):  # type: ignore[no-untyped-def]
-    """x (≥6, nl) ← (L Lᵀ)⁻¹ x on every lane, as `capacity._cholesky_solve6` in place."""
-    for r in range(6):
-        for k in range(r):
-            for ln in range(nl):
-                x[r, ln] -= L[r, k, ln] * x[k, ln]
+        Hp[0][ln] = 0.0
+        Hp[1][ln] = 0.0
+        Hp[2][ln] = 0.0
+        Hp[3][ln] = 0.0
+        Hp[4][ln] = 0.0
+        Hp[5][ln] = 0.0
+        Hp[6][ln] = 0.0
+        Hp[7][ln] = 0.0
+        Hp[8][ln] = 0.0
+        Hp[9][ln] = 0.0
+        Hp[10][ln] = 0.0
+        Hp[11][ln] = 0.0
+        Hp[12][ln] = 0.0
+        Hp[13][ln] = 0.0
+        Hp[14][ln] = 0.0
+        Hp[15][ln] = 0.0
+        Hp[16][ln] = 0.0
+        Hp[17][ln] = 0.0
+        Hp[18][ln] = 0.0
+        Hp[19][ln] = 0.0
+        Hp[20][ln] = 0.0
+    for j in range(sets, MAX_SETS):  # the unused sets' rows stay zero (`_direction` runs over MAX_SETS sets)
         for ln in range(nl):
-            x[r, ln] *= dinv[r, ln]
-    for r in range(5, -1, -1):
-        for k in range(r + 1, 6):
-            for ln in range(nl):
-                x[r, ln] -= L[k, r, ln] * x[k, ln]
-        for ln in range(nl):
-            x[r, ln] *= dinv[r, ln]
-
-
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
-def _factor(rows, T, lin, sets, ps, Hp, Bt, H, L, dinv, B, D, scale, wsol, w_unit, wx, bad, nl):  # type: ignore[no-untyped-def]
-    """Sum Mᵀ W⁻² M: its λλ block into H (6, 6, nl), the λ-m columns into B (6, sets, nl) and the
-    diagonal m block into D (sets, nl); factor the equilibrated Schur complement H − B D⁻¹ Bᵀ (L,
-    dinv, with the equilibration in `scale`) and leave its solve with ŵ in wsol; wx (nl) = ŵᵀ wsol,
-    or −1 where the complement is singular. Hp (21 rows of nl) and Bt (6 rows of (sets, nl)) are
-    the sums' scratch, bad (nl) the factor's."""
-    # one pass over the points: W⁻² r (3 × 6) of each point in registers, summed into the 21 entries of the λλ
-    # block (Hp), the λ-m columns (Bt) and the m diagonal (D), point by point
-    for t in range(21):
-        for ln in range(nl):
-            Hp[t][ln] = 0.0
+            Di[j, ln] = 0.0
+            Bt[0][j, ln] = 0.0
+            Bt[1][j, ln] = 0.0
+            Bt[2][j, ln] = 0.0
+            Bt[3][j, ln] = 0.0
+            Bt[4][j, ln] = 0.0
+            Bt[5][j, ln] = 0.0
     for j in range(sets):
         for ln in range(nl):
             D[j, ln] = lin[2, j, ln]
-        for b in range(6):
-            for ln in range(nl):
-                Bt[b][j, ln] = 0.0
-        for k in range(j * ps, (j + 1) * ps):
+        for ln in range(nl):
+            Bt[0][j, ln] = 0.0
+            Bt[1][j, ln] = 0.0
+            Bt[2][j, ln] = 0.0
+            Bt[3][j, ln] = 0.0
+            Bt[4][j, ln] = 0.0
+            Bt[5][j, ln] = 0.0
+    nv = sets * ps // 4
+    for i in range(4):
+        j = (i * nv) // ps  # the jaw's force set
+        for ln in range(nl):  # constant indices: a loop over t would index the tuple at run time, element by element
+            Kp[0][ln] = 0.0
+            Kp[1][ln] = 0.0
+            Kp[2][ln] = 0.0
+            Kp[3][ln] = 0.0
+            Kp[4][ln] = 0.0
+            Kp[5][ln] = 0.0
+            Kp[6][ln] = 0.0
+            Kp[7][ln] = 0.0
+            Kp[8][ln] = 0.0
+            Kp[9][ln] = 0.0
+            Kp[10][ln] = 0.0
+            Kp[11][ln] = 0.0
+            Kp[12][ln] = 0.0
+            Kp[13][ln] = 0.0
+            Kp[14][ln] = 0.0
+            Kp[15][ln] = 0.0
+            Kp[16][ln] = 0.0
+            Kp[17][ln] = 0.0
+            Kp[18][ln] = 0.0
+            Kp[19][ln] = 0.0
+            Kp[20][ln] = 0.0
+        for k in range(i * nv, (i + 1) * nv):
             for ln in range(nl):
                 q00 = T[Q_ROW + 0][k, ln]
-                q11 = T[Q_ROW + 1][k, ln]
-                q22 = T[Q_ROW + 2][k, ln]
-                q01 = T[Q_ROW + 3][k, ln]
-                q02 = T[Q_ROW + 4][k, ln]
-                q12 = T[Q_ROW + 5][k, ln]
-                r00 = rows[0, 0, k, ln]
-                r10 = rows[1, 0, k, ln]
-                r20 = rows[2, 0, k, ln]
-                p00, p10, p20 = _sym3(q00, q11, q22, q01, q02, q12, r00, r10, r20)
-                r01 = rows[0, 1, k, ln]
-                r11 = rows[1, 1, k, ln]
-                r21 = rows[2, 1, k, ln]
-                p01, p11, p21 = _sym3(q00, q11, q22, q01, q02, q12, r01, r11, r21)
-                r02 = rows[0, 2, k, ln]
-                r12 = rows[1, 2, k, ln]
-                r22 = rows[2, 2, k, ln]
-                p02, p12, p22 = _sym3(q00, q11, q22, q01, q02, q12, r02, r12, r22)
-                r03 = rows[0, 3, k, ln]
-                r13 = rows[1, 3, k, ln]
-                r23 = rows[2, 3, k, ln]
-                p03, p13, p23 = _sym3(q00, q11, q22, q01, q02, q12, r03, r13, r23)
-                r04 = rows[0, 4, k, ln]
-                r14 = rows[1, 4, k, ln]
-                r24 = rows[2, 4, k, ln]
-                p04, p14, p24 = _sym3(q00, q11, q22, q01, q02, q12, r04, r14, r24)
-                r05 = rows[0, 5, k, ln]
-                r15 = rows[1, 5, k, ln]
-                r25 = rows[2, 5, k, ln]
-                p05, p15, p25 = _sym3(q00, q11, q22, q01, q02, q12, r05, r15, r25)
-                Hp[0][ln] += r00 * p00 + r10 * p10 + r20 * p20
-                Hp[1][ln] += r01 * p00 + r11 * p10 + r21 * p20
-                Hp[2][ln] += r01 * p01 + r11 * p11 + r21 * p21
-                Hp[3][ln] += r02 * p00 + r12 * p10 + r22 * p20
-                Hp[4][ln] += r02 * p01 + r12 * p11 + r22 * p21
-                Hp[5][ln] += r02 * p02 + r12 * p12 + r22 * p22
-                Hp[6][ln] += r03 * p00 + r13 * p10 + r23 * p20
-                Hp[7][ln] += r03 * p01 + r13 * p11 + r23 * p21
-                Hp[8][ln] += r03 * p02 + r13 * p12 + r23 * p22
-                Hp[9][ln] += r03 * p03 + r13 * p13 + r23 * p23
-                Hp[10][ln] += r04 * p00 + r14 * p10 + r24 * p20
-                Hp[11][ln] += r04 * p01 + r14 * p11 + r24 * p21
-                Hp[12][ln] += r04 * p02 + r14 * p12 + r24 * p22
-                Hp[13][ln] += r04 * p03 + r14 * p13 + r24 * p23
-                Hp[14][ln] += r04 * p04 + r14 * p14 + r24 * p24
-                Hp[15][ln] += r05 * p00 + r15 * p10 + r25 * p20
-                Hp[16][ln] += r05 * p01 + r15 * p11 + r25 * p21
-                Hp[17][ln] += r05 * p02 + r15 * p12 + r25 * p22
-                Hp[18][ln] += r05 * p03 + r15 * p13 + r25 * p23
-                Hp[19][ln] += r05 * p04 + r15 * p14 + r25 * p24
-                Hp[20][ln] += r05 * p05 + r15 * p15 + r25 * p25
-                Bt[0][j, ln] += p00
-                Bt[1][j, ln] += p01
-                Bt[2][j, ln] += p02
-                Bt[3][j, ln] += p03
-                Bt[4][j, ln] += p04
-                Bt[5][j, ln] += p05
+                a00 = mu2 * T[Q_ROW + 1][k, ln]
+                a11 = mu2 * T[Q_ROW + 2][k, ln]
+                a01 = mu2 * T[Q_ROW + 5][k, ln]
+                a02 = -mu * T[Q_ROW + 3][k, ln]
+                a12 = -mu * T[Q_ROW + 4][k, ln]
+                x0 = arms[0][k, ln]
+                x1 = arms[1][k, ln]
+                x2 = arms[2][k, ln]
+                c00 = x1 * a02 - x2 * a01
+                c10 = x2 * a00 - x0 * a02
+                c20 = x0 * a01 - x1 * a00
+                c01 = x1 * a12 - x2 * a11
+                c11 = x2 * a01 - x0 * a12
+                c21 = x0 * a11 - x1 * a01
+                c02 = x1 * q00 - x2 * a12
+                c12 = x2 * a02 - x0 * q00
+                c22 = x0 * a12 - x1 * a02
+                Kp[0][ln] += a00
+                Kp[1][ln] += a11
+                Kp[2][ln] += q00
+                Kp[3][ln] += a01
+                Kp[4][ln] += a02
+                Kp[5][ln] += a12
+                Kp[6][ln] += c00
+                Kp[7][ln] += c10
+                Kp[8][ln] += c20
+                Kp[9][ln] += c01
+                Kp[10][ln] += c11
+                Kp[11][ln] += c21
+                Kp[12][ln] += c02
+                Kp[13][ln] += c12
+                Kp[14][ln] += c22
+                Kp[15][ln] += c02 * x1 - c01 * x2
+                Kp[16][ln] += c10 * x2 - c12 * x0
+                Kp[17][ln] += c21 * x0 - c20 * x1
+                Kp[18][ln] += c00 * x2 - c02 * x0
+                Kp[19][ln] += c01 * x0 - c00 * x1
+                Kp[20][ln] += c11 * x0 - c10 * x1
                 D[j, ln] += q00
-    for a in range(6):
-        for b in range(a + 1):
-            t = a * (a + 1) // 2 + b
-            for ln in range(nl):
-                H[a, b, ln] = Hp[t][ln]
-    for b in range(6):
-        for j in range(sets):
-            for ln in range(nl):
-                B[b, j, ln] = Bt[b][j, ln]
-    for a in range(6):
-        for b in range(a + 1):
-            for j in range(sets):
-                for ln in range(nl):
-                    H[a, b, ln] -= B[a, j, ln] * B[b, j, ln] / D[j, ln]
-    for a in range(6):
         for ln in range(nl):
-            h = H[a, a, ln]
-            scale[a, ln] = 1.0 / _sqrt(h) if h > 0.0 else 1.0
-    for a in range(6):
-        for b in range(a + 1):
-            for ln in range(nl):
-                H[a, b, ln] *= scale[a, ln] * scale[b, ln]
-    _cholesky(H, L, dinv, bad, nl)
+            r00 = frames[0, i, ln]
+            r01 = frames[1, i, ln]
+            r02 = frames[2, i, ln]
+            r10 = frames[3, i, ln]
+            r11 = frames[4, i, ln]
+            r12 = frames[5, i, ln]
+            r20 = frames[6, i, ln]
+            r21 = frames[7, i, ln]
+            r22 = frames[8, i, ln]
+            # the force block R A Rᵀ: M = R A, then (M Rᵀ)_rs
+            s00 = Kp[0][ln]
+            s11 = Kp[1][ln]
+            s22 = Kp[2][ln]
+            s01 = Kp[3][ln]
+            s02 = Kp[4][ln]
+            s12 = Kp[5][ln]
+            m00 = r00 * s00 + r01 * s01 + r02 * s02
+            m01 = r00 * s01 + r01 * s11 + r02 * s12
+            m02 = r00 * s02 + r01 * s12 + r02 * s22
+            m10 = r10 * s00 + r11 * s01 + r12 * s02
+            m11 = r10 * s01 + r11 * s11 + r12 * s12
+            m12 = r10 * s02 + r11 * s12 + r12 * s22
+            m20 = r20 * s00 + r21 * s01 + r22 * s02
+            m21 = r20 * s01 + r21 * s11 + r22 * s12
+            m22 = r20 * s02 + r21 * s12 + r22 * s22
+            Hp[0][ln] += m00 * r00 + m01 * r01 + m02 * r02
+            Hp[1][ln] += m10 * r00 + m11 * r01 + m12 * r02
+            Hp[2][ln] += m10 * r10 + m11 * r11 + m12 * r12
+            Hp[3][ln] += m20 * r00 + m21 * r01 + m22 * r02
+            Hp[4][ln] += m20 * r10 + m21 * r11 + m22 * r12
+            Hp[5][ln] += m20 * r20 + m21 * r21 + m22 * r22
+            Bt[0][j, ln] += m02
+            Bt[1][j, ln] += m12
+            Bt[2][j, ln] += m22
+            # the torque-force block R C Rᵀ (rows torque, columns force)
+            c00 = Kp[6][ln]
+            c10 = Kp[7][ln]
+            c20 = Kp[8][ln]
+            c01 = Kp[9][ln]
+            c11 = Kp[10][ln]
+            c21 = Kp[11][ln]
+            c02 = Kp[12][ln]
+            c12 = Kp[13][ln]
+            c22 = Kp[14][ln]
+            n00 = r00 * c00 + r01 * c10 + r02 * c20
+            n01 = r00 * c01 + r01 * c11 + r02 * c21
+            n02 = r00 * c02 + r01 * c12 + r02 * c22
+            n10 = r10 * c00 + r11 * c10 + r12 * c20
+            n11 = r10 * c01 + r11 * c11 + r12 * c21
+            n12 = r10 * c02 + r11 * c12 + r12 * c22
+            n20 = r20 * c00 + r21 * c10 + r22 * c20
+            n21 = r20 * c01 + r21 * c11 + r22 * c21
+            n22 = r20 * c02 + r21 * c12 + r22 * c22
+            Hp[6][ln] += n00 * r00 + n01 * r01 + n02 * r02
+            Hp[7][ln] += n00 * r10 + n01 * r11 + n02 * r12
+            Hp[8][ln] += n00 * r20 + n01 * r21 + n02 * r22
+            Hp[10][ln] += n10 * r00 + n11 * r01 + n12 * r02
+            Hp[11][ln] += n10 * r10 + n11 * r11 + n12 * r12
+            Hp[12][ln] += n10 * r20 + n11 * r21 + n12 * r22
+            Hp[15][ln] += n20 * r00 + n21 * r01 + n22 * r02
+            Hp[16][ln] += n20 * r10 + n21 * r11 + n22 * r12
+            Hp[17][ln] += n20 * r20 + n21 * r21 + n22 * r22
+            Bt[3][j, ln] += n02
+            Bt[4][j, ln] += n12
+            Bt[5][j, ln] += n22
+            # the torque block R E Rᵀ
+            e00 = Kp[15][ln]
+            e11 = Kp[16][ln]
+            e22 = Kp[17][ln]
+            e01 = Kp[18][ln]
+            e02 = Kp[19][ln]
+            e12 = Kp[20][ln]
+            p00 = r00 * e00 + r01 * e01 + r02 * e02
+            p01 = r00 * e01 + r01 * e11 + r02 * e12
+            p02 = r00 * e02 + r01 * e12 + r02 * e22
+            p10 = r10 * e00 + r11 * e01 + r12 * e02
+            p11 = r10 * e01 + r11 * e11 + r12 * e12
+            p12 = r10 * e02 + r11 * e12 + r12 * e22
+            p20 = r20 * e00 + r21 * e01 + r22 * e02
+            p21 = r20 * e01 + r21 * e11 + r22 * e12
+            p22 = r20 * e02 + r21 * e12 + r22 * e22
+            Hp[9][ln] += p00 * r00 + p01 * r01 + p02 * r02
+            Hp[13][ln] += p10 * r00 + p11 * r01 + p12 * r02
+            Hp[14][ln] += p10 * r10 + p11 * r11 + p12 * r12
+            Hp[18][ln] += p20 * r00 + p21 * r01 + p22 * r02
+            Hp[19][ln] += p20 * r10 + p21 * r11 + p22 * r12
+            Hp[20][ln] += p20 * r20 + p21 * r21 + p22 * r22
+    w0 = w_unit[0]
+    w1 = w_unit[1]
+    w2 = w_unit[2]
+    w3 = w_unit[3]
+    w4 = w_unit[4]
+    w5 = w_unit[5]
+    for j in range(sets):  # the Schur complement H − B D⁻¹ Bᵀ, set by set, in the packed sums
+        for ln in range(nl):
+            dj = 1.0 / D[j, ln]
+            Di[j, ln] = dj
+            b0 = Bt[0][j, ln]
+            b1 = Bt[1][j, ln]
+            b2 = Bt[2][j, ln]
+            b3 = Bt[3][j, ln]
+            b4 = Bt[4][j, ln]
+            b5 = Bt[5][j, ln]
+            Hp[0][ln] -= b0 * b0 * dj
+            Hp[1][ln] -= b1 * b0 * dj
+            Hp[2][ln] -= b1 * b1 * dj
+            Hp[3][ln] -= b2 * b0 * dj
+            Hp[4][ln] -= b2 * b1 * dj
+            Hp[5][ln] -= b2 * b2 * dj
+            Hp[6][ln] -= b3 * b0 * dj
+            Hp[7][ln] -= b3 * b1 * dj
+            Hp[8][ln] -= b3 * b2 * dj
+            Hp[9][ln] -= b3 * b3 * dj
+            Hp[10][ln] -= b4 * b0 * dj
+            Hp[11][ln] -= b4 * b1 * dj
+            Hp[12][ln] -= b4 * b2 * dj
+            Hp[13][ln] -= b4 * b3 * dj
+            Hp[14][ln] -= b4 * b4 * dj
+            Hp[15][ln] -= b5 * b0 * dj
+            Hp[16][ln] -= b5 * b1 * dj
+            Hp[17][ln] -= b5 * b2 * dj
+            Hp[18][ln] -= b5 * b3 * dj
+            Hp[19][ln] -= b5 * b4 * dj
+            Hp[20][ln] -= b5 * b5 * dj
+    # lane by lane, in registers: the equilibration, the factor (L's off-diagonal entries and 1/L_rr, packed
+    # into Lt) and its solve with ŵ
     for ln in range(nl):
-        if bad[ln]:  # rank(G) < 6: λ has a direction no point sees, a tiny ridge fixes it
-            for a in range(6):
-                H[a, a, ln] += 1e-12
-            bad[ln] = 0 if _cholesky6(H[:, :, ln], L[:, :, ln], dinv[:, ln]) else 1
-    for a in range(6):
-        for ln in range(nl):
-            wsol[a, ln] = w_unit[a] * scale[a, ln]
-    _cholesky_solve(L, dinv, wsol, nl)
-    for ln in range(nl):
-        wx[ln] = 0.0
-    for a in range(6):
-        for ln in range(nl):
-            wsol[a, ln] *= scale[a, ln]
-            wx[ln] += w_unit[a] * wsol[a, ln]
+        h00 = Hp[0][ln]
+        h10 = Hp[1][ln]
+        h11 = Hp[2][ln]
+        h20 = Hp[3][ln]
+        h21 = Hp[4][ln]
+        h22 = Hp[5][ln]
+        h30 = Hp[6][ln]
+        h31 = Hp[7][ln]
+        h32 = Hp[8][ln]
+        h33 = Hp[9][ln]
+        h40 = Hp[10][ln]
+        h41 = Hp[11][ln]
+        h42 = Hp[12][ln]
+        h43 = Hp[13][ln]
+        h44 = Hp[14][ln]
+        h50 = Hp[15][ln]
+        h51 = Hp[16][ln]
+        h52 = Hp[17][ln]
+        h53 = Hp[18][ln]
+        h54 = Hp[19][ln]
+        h55 = Hp[20][ln]
+        s0 = 1.0 / _sqrt(h00) if h00 > 0.0 else 1.0
+        sc[0][ln] = s0
+        s1 = 1.0 / _sqrt(h11) if h11 > 0.0 else 1.0
+        sc[1][ln] = s1
+        s2 = 1.0 / _sqrt(h22) if h22 > 0.0 else 1.0
+        sc[2][ln] = s2
+        s3 = 1.0 / _sqrt(h33) if h33 > 0.0 else 1.0
+        sc[3][ln] = s3
+        s4 = 1.0 / _sqrt(h44) if h44 > 0.0 else 1.0
+        sc[4][ln] = s4
+        s5 = 1.0 / _sqrt(h55) if h55 > 0.0 else 1.0
+        sc[5][ln] = s5
+        e00 = h00 * (s0 * s0)
+        e10 = h10 * (s1 * s0)
+        e11 = h11 * (s1 * s1)
+        e20 = h20 * (s2 * s0)
+        e21 = h21 * (s2 * s1)
+        e22 = h22 * (s2 * s2)
+        e30 = h30 * (s3 * s0)
+        e31 = h31 * (s3 * s1)
+        e32 = h32 * (s3 * s2)
+        e33 = h33 * (s3 * s3)
+        e40 = h40 * (s4 * s0)
+        e41 = h41 * (s4 * s1)
+        e42 = h42 * (s4 * s2)
+        e43 = h43 * (s4 * s3)
+        e44 = h44 * (s4 * s4)
+        e50 = h50 * (s5 * s0)
+        e51 = h51 * (s5 * s1)
+        e52 = h52 * (s5 * s2)
+        e53 = h53 * (s5 * s3)
+        e54 = h54 * (s5 * s4)
+        e55 = h55 * (s5 * s5)
+        p0 = e00
+        d0 = 1.0 / _sqrt(p0)
+        Lt[0][ln] = d0
+        l10 = e10 * d0
+        Lt[1][ln] = l10
+        p1 = e11 - l10 * l10
+        d1 = 1.0 / _sqrt(p1)
+        Lt[2][ln] = d1
+        l20 = e20 * d0
+        Lt[3][ln] = l20
+        l21 = (e21 - l20 * l10) * d1
+        Lt[4][ln] = l21
+        p2 = (e22 - l20 * l20) - l21 * l21
+        d2 = 1.0 / _sqrt(p2)
+        Lt[5][ln] = d2
+        l30 = e30 * d0
+        Lt[6][ln] = l30
+        l31 = (e31 - l30 * l10) * d1
+        Lt[7][ln] = l31
+        l32 = ((e32 - l30 * l20) - l31 * l21) * d2
+        Lt[8][ln] = l32
+        p3 = ((e33 - l30 * l30) - l31 * l31) - l32 * l32
+        d3 = 1.0 / _sqrt(p3)
+        Lt[9][ln] = d3
+        l40 = e40 * d0
+        Lt[10][ln] = l40
+        l41 = (e41 - l40 * l10) * d1
+        Lt[11][ln] = l41
+        l42 = ((e42 - l40 * l20) - l41 * l21) * d2
+        Lt[12][ln] = l42
+        l43 = (((e43 - l40 * l30) - l41 * l31) - l42 * l32) * d3
+        Lt[13][ln] = l43
+        p4 = (((e44 - l40 * l40) - l41 * l41) - l42 * l42) - l43 * l43
+        d4 = 1.0 / _sqrt(p4)
+        Lt[14][ln] = d4
+        l50 = e50 * d0
+        Lt[15][ln] = l50
+        l51 = (e51 - l50 * l10) * d1
+        Lt[16][ln] = l51
+        l52 = ((e52 - l50 * l20) - l51 * l21) * d2
+        Lt[17][ln] = l52
+        l53 = (((e53 - l50 * l30) - l51 * l31) - l52 * l32) * d3
+        Lt[18][ln] = l53
+        l54 = ((((e54 - l50 * l40) - l51 * l41) - l52 * l42) - l53 * l43) * d4
+        Lt[19][ln] = l54
+        p5 = ((((e55 - l50 * l50) - l51 * l51) - l52 * l52) - l53 * l53) - l54 * l54
+        d5 = 1.0 / _sqrt(p5)
+        Lt[20][ln] = d5
+        bad[ln] = 1 if (p0 <= 0.0) | (p1 <= 0.0) | (p2 <= 0.0) | (p3 <= 0.0) | (p4 <= 0.0) | (p5 <= 0.0) else 0
+        x0 = w0 * s0
+        x1 = w1 * s1
+        x2 = w2 * s2
+        x3 = w3 * s3
+        x4 = w4 * s4
+        x5 = w5 * s5
+        x0 = x0 * d0
+        x1 = (x1 - l10 * x0) * d1
+        x2 = ((x2 - l20 * x0) - l21 * x1) * d2
+        x3 = (((x3 - l30 * x0) - l31 * x1) - l32 * x2) * d3
+        x4 = ((((x4 - l40 * x0) - l41 * x1) - l42 * x2) - l43 * x3) * d4
+        x5 = (((((x5 - l50 * x0) - l51 * x1) - l52 * x2) - l53 * x3) - l54 * x4) * d5
+        x5 = x5 * d5
+        x4 = (x4 - l54 * x5) * d4
+        x3 = ((x3 - l43 * x4) - l53 * x5) * d3
+        x2 = (((x2 - l32 * x3) - l42 * x4) - l52 * x5) * d2
+        x1 = ((((x1 - l21 * x2) - l31 * x3) - l41 * x4) - l51 * x5) * d1
+        x0 = (((((x0 - l10 * x1) - l20 * x2) - l30 * x3) - l40 * x4) - l50 * x5) * d0
+        acc = 0.0
+        v0 = x0 * s0
+        ws[0][ln] = v0
+        acc += w0 * v0
+        v1 = x1 * s1
+        ws[1][ln] = v1
+        acc += w1 * v1
+        v2 = x2 * s2
+        ws[2][ln] = v2
+        acc += w2 * v2
+        v3 = x3 * s3
+        ws[3][ln] = v3
+        acc += w3 * v3
+        v4 = x4 * s4
+        ws[4][ln] = v4
+        acc += w4 * v4
+        v5 = x5 * s5
+        ws[5][ln] = v5
+        acc += w5 * v5
+        wx[ln] = acc
     for ln in range(nl):
         if bad[ln]:
-            wx[ln] = -1.0
+            _ridge_factor(Hp, sc, w_unit, Lt, ws, wx, bad, ln)
 
 
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
-def _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm, dnu,  # type: ignore[no-untyped-def]
-               g_given, nl):
+def _direction(frames, arms, cf, acc, mu, rd, E, Em, T, lin, sets, ps, Lt, sc, ws, Bt, Di, wx, w_unit, g, dl, dy,  # type: ignore[no-untyped-def]
+               dS, dZ, dZm, dnu, g_given, nl):
     """The step for the scaled complementarity right-hand side, given as E = W⁻¹ d̃ (3 rows of
     (4V, nl)) and Em (sets, nl): solves Mᵀ W⁻² M Δy + (ŵ, 0) Δν = g = rd + Mᵀ E, ŵᵀΔλ = 0 (g
     (NY, nl) is formed here unless g_given), and fills Δy = (Δλ, Δm) (NY, nl), ΔS = M Δy and ΔZ =
-    E − W⁻² ΔS (3 rows of (4V, nl)), ΔZm (sets, nl) and Δν (nl)."""
+    E − W⁻² ΔS (3 rows of (4V, nl)), ΔZm (sets, nl) and Δν (nl). The factor is `_factor`'s (Lt,
+    sc, ws, wx, Bt, Di); Δy is solved lane by lane in registers over MAX_SETS sets (the unused ones'
+    rows are zero), into dl (NY rows of (nl,)), then copied into dy."""
     npts = sets * ps
     if not g_given:
         for a in range(6 + sets):
             for ln in range(nl):
                 g[a, ln] = rd[a, ln]
-        _add_transpose(rows, E, Em, sets, ps, g, nl)
-    for a in range(6):
+        _add_transpose(frames, arms, E, Em, mu, sets, ps, acc, g, nl)
+    for j in range(sets, MAX_SETS):  # the unused sets' rows are zero: the solve runs over MAX_SETS sets
         for ln in range(nl):
-            dy[a, ln] = g[a, ln]
-        for j in range(sets):
-            for ln in range(nl):
-                dy[a, ln] -= B[a, j, ln] * g[6 + j, ln] / D[j, ln]
-        for ln in range(nl):
-            dy[a, ln] *= scale[a, ln]
-    _cholesky_solve(L, dinv, dy, nl)
+            g[6 + j, ln] = 0.0
+    w0 = w_unit[0]
+    w1 = w_unit[1]
+    w2 = w_unit[2]
+    w3 = w_unit[3]
+    w4 = w_unit[4]
+    w5 = w_unit[5]
     for ln in range(nl):
-        dnu[ln] = 0.0
-    for a in range(6):
-        for ln in range(nl):
-            dy[a, ln] *= scale[a, ln]
-            dnu[ln] += w_unit[a] * dy[a, ln]
+        d0 = Lt[0][ln]
+        l10 = Lt[1][ln]
+        d1 = Lt[2][ln]
+        l20 = Lt[3][ln]
+        l21 = Lt[4][ln]
+        d2 = Lt[5][ln]
+        l30 = Lt[6][ln]
+        l31 = Lt[7][ln]
+        l32 = Lt[8][ln]
+        d3 = Lt[9][ln]
+        l40 = Lt[10][ln]
+        l41 = Lt[11][ln]
+        l42 = Lt[12][ln]
+        l43 = Lt[13][ln]
+        d4 = Lt[14][ln]
+        l50 = Lt[15][ln]
+        l51 = Lt[16][ln]
+        l52 = Lt[17][ln]
+        l53 = Lt[18][ln]
+        l54 = Lt[19][ln]
+        d5 = Lt[20][ln]
+        gm0 = g[6, ln]
+        t0 = gm0 * Di[0, ln]
+        gm1 = g[7, ln]
+        t1 = gm1 * Di[1, ln]
+        gm2 = g[8, ln]
+        t2 = gm2 * Di[2, ln]
+        gm3 = g[9, ln]
+        t3 = gm3 * Di[3, ln]
+        s0 = sc[0][ln]
+        x0 = ((((g[0, ln] - Bt[0][0, ln] * t0) - Bt[0][1, ln] * t1) - Bt[0][2, ln] * t2) - Bt[0][3, ln] * t3) * s0
+        s1 = sc[1][ln]
+        x1 = ((((g[1, ln] - Bt[1][0, ln] * t0) - Bt[1][1, ln] * t1) - Bt[1][2, ln] * t2) - Bt[1][3, ln] * t3) * s1
+        s2 = sc[2][ln]
+        x2 = ((((g[2, ln] - Bt[2][0, ln] * t0) - Bt[2][1, ln] * t1) - Bt[2][2, ln] * t2) - Bt[2][3, ln] * t3) * s2
+        s3 = sc[3][ln]
+        x3 = ((((g[3, ln] - Bt[3][0, ln] * t0) - Bt[3][1, ln] * t1) - Bt[3][2, ln] * t2) - Bt[3][3, ln] * t3) * s3
+        s4 = sc[4][ln]
+        x4 = ((((g[4, ln] - Bt[4][0, ln] * t0) - Bt[4][1, ln] * t1) - Bt[4][2, ln] * t2) - Bt[4][3, ln] * t3) * s4
+        s5 = sc[5][ln]
+        x5 = ((((g[5, ln] - Bt[5][0, ln] * t0) - Bt[5][1, ln] * t1) - Bt[5][2, ln] * t2) - Bt[5][3, ln] * t3) * s5
+        x0 = x0 * d0
+        x1 = (x1 - l10 * x0) * d1
+        x2 = ((x2 - l20 * x0) - l21 * x1) * d2
+        x3 = (((x3 - l30 * x0) - l31 * x1) - l32 * x2) * d3
+        x4 = ((((x4 - l40 * x0) - l41 * x1) - l42 * x2) - l43 * x3) * d4
+        x5 = (((((x5 - l50 * x0) - l51 * x1) - l52 * x2) - l53 * x3) - l54 * x4) * d5
+        x5 = x5 * d5
+        x4 = (x4 - l54 * x5) * d4
+        x3 = ((x3 - l43 * x4) - l53 * x5) * d3
+        x2 = (((x2 - l32 * x3) - l42 * x4) - l52 * x5) * d2
+        x1 = ((((x1 - l21 * x2) - l31 * x3) - l41 * x4) - l51 * x5) * d1
+        x0 = (((((x0 - l10 * x1) - l20 * x2) - l30 * x3) - l40 * x4) - l50 * x5) * d0
+        acc = 0.0
+        x0 = x0 * s0
+        acc += w0 * x0
+        x1 = x1 * s1
+        acc += w1 * x1
+        x2 = x2 * s2
+        acc += w2 * x2
+        x3 = x3 * s3
+        acc += w3 * x3
+        x4 = x4 * s4
+        acc += w4 * x4
+        x5 = x5 * s5
+        acc += w5 * x5
+        nu = acc / wx[ln]
+        dnu[ln] = nu
+        x0 = x0 - nu * ws[0][ln]
+        dl[0][ln] = x0
+        x1 = x1 - nu * ws[1][ln]
+        dl[1][ln] = x1
+        x2 = x2 - nu * ws[2][ln]
+        dl[2][ln] = x2
+        x3 = x3 - nu * ws[3][ln]
+        dl[3][ln] = x3
+        x4 = x4 - nu * ws[4][ln]
+        dl[4][ln] = x4
+        x5 = x5 - nu * ws[5][ln]
+        dl[5][ln] = x5
+        dl[6][ln] = ((((((gm0 - Bt[0][0, ln] * x0) - Bt[1][0, ln] * x1) - Bt[2][0, ln] * x2) - Bt[3][0, ln] * x3) - Bt[4][0, ln] * x4) - Bt[5][0, ln] * x5) * Di[0, ln]
+        dl[7][ln] = ((((((gm1 - Bt[0][1, ln] * x0) - Bt[1][1, ln] * x1) - Bt[2][1, ln] * x2) - Bt[3][1, ln] * x3) - Bt[4][1, ln] * x4) - Bt[5][1, ln] * x5) * Di[1, ln]
+        dl[8][ln] = ((((((gm2 - Bt[0][2, ln] * x0) - Bt[1][2, ln] * x1) - Bt[2][2, ln] * x2) - Bt[3][2, ln] * x3) - Bt[4][2, ln] * x4) - Bt[5][2, ln] * x5) * Di[2, ln]
+        dl[9][ln] = ((((((gm3 - Bt[0][3, ln] * x0) - Bt[1][3, ln] * x1) - Bt[2][3, ln] * x2) - Bt[3][3, ln] * x3) - Bt[4][3, ln] * x4) - Bt[5][3, ln] * x5) * Di[3, ln]
     for ln in range(nl):
-        dnu[ln] /= wx[ln]
-    for a in range(6):
+        dy[0, ln] = dl[0][ln]
+    for ln in range(nl):
+        dy[1, ln] = dl[1][ln]
+    for ln in range(nl):
+        dy[2, ln] = dl[2][ln]
+    for ln in range(nl):
+        dy[3, ln] = dl[3][ln]
+    for ln in range(nl):
+        dy[4, ln] = dl[4][ln]
+    for ln in range(nl):
+        dy[5, ln] = dl[5][ln]
+    for ln in range(nl):  # sets is 2 or 4 (`kernels.force_sets`)
+        dy[6, ln] = dl[6][ln]
+    for ln in range(nl):
+        dy[7, ln] = dl[7][ln]
+    if sets > 2:
         for ln in range(nl):
-            dy[a, ln] -= dnu[ln] * wsol[a, ln]
+            dy[8, ln] = dl[8][ln]
+        for ln in range(nl):
+            dy[9, ln] = dl[9][ln]
     for j in range(sets):
         for ln in range(nl):
-            dy[6 + j, ln] = g[6 + j, ln]
-        for b in range(6):
-            for ln in range(nl):
-                dy[6 + j, ln] -= B[b, j, ln] * dy[b, ln]
-        for ln in range(nl):
-            dy[6 + j, ln] /= D[j, ln]
             dZm[j, ln] = Em[j, ln] - lin[2, j, ln] * dy[6 + j, ln]
-    _slacks(rows, dy, sets, ps, dS, True, nl)
+    _slacks(frames, arms, cf, dy, mu, sets, ps, dS, True, nl)
     for k in range(npts):
         for ln in range(nl):
             q0, q1, q2 = _sym3(T[Q_ROW + 0][k, ln], T[Q_ROW + 1][k, ln], T[Q_ROW + 2][k, ln], T[Q_ROW + 3][k, ln],
@@ -601,13 +1005,14 @@ def _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em, nl):  # t
 # --- one lane's bookkeeping: scalar, strided along the lane axis ------------------------------------------------
 
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
-def _bound(rows, y, wl, cap, sets, ps, lam, S, best, bound, nl):  # type: ignore[no-untyped-def]
-    """bound (nl) = σ_K(−Gᵀλ) (as `_upper`, in the same order) at λ = y[:6]/wl, into lam (6, nl), on
-    every lane; S (3, 4V, nl) and best (nl) are scratch."""
+def _bound(frames, arms, cf, y, wl, mu, cap, sets, ps, lam, S, best, bound, nl):  # type: ignore[no-untyped-def]
+    """bound (nl) = σ_K(−Gᵀλ) = Σ_j cap·max(0, max_{v ∈ j} ‖(s_v1, s_v2)‖ − s_v0) (s the slacks' λ
+    part, `_slacks`) at λ = y[:6]/wl, into lam (6, nl), on every lane; S (3, 4V, nl) and best (nl)
+    are scratch."""
     for a in range(6):
         for ln in range(nl):
             lam[a, ln] = y[a, ln] / wl[ln]
-    _slacks(rows, lam, sets, ps, S, False, nl)
+    _slacks(frames, arms, cf, lam, mu, sets, ps, S, False, nl)
     for ln in range(nl):
         bound[ln] = 0.0
     for j in range(sets):
@@ -677,45 +1082,82 @@ def _held_one(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln):  # type: ig
 
 
 @nb.njit(cache=True, inline="always")  # into dual_batch's loop: called once a pair
-def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, Z, nu, ln, lam_best):  # type: ignore[no-untyped-def]
-    """Put a pair on lane ln: its rows and the start, computed on the one-pair scratch rows1 (3, 6,
-    4V), S1 (3, 4V), y1 (NY,), then copied onto the lane. The start is strictly feasible in (λ, m):
-    λ = ŵ/‖ŵ‖², each bound above its set's largest point value by half the largest of them; z is
-    pure normal forces that fill each cap with its bound's multiplier. Returns σ_K(−Gᵀλ) at that λ
-    (lam_best (6,) gets it); the caller retires the pair at once when that is ≤ atol (or when
-    max_iter ≤ 0)."""
+def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arms, y, zm, Z, nu, ln, lam_best):  # type: ignore[no-untyped-def]
+    """Put a pair on lane ln: its jaws' frames R_i and lever arms ã_v (`_slacks`), read from G's
+    columns, and the start. The start is strictly feasible in (λ, m): λ = ŵ/‖ŵ‖², each bound above
+    its set's largest point value by half the largest of them; z is pure normal forces that fill
+    each cap with its bound's multiplier. Returns σ_K(−Gᵀλ) at that λ (lam_best (6,) gets it); the
+    caller retires the pair at once when that is ≤ atol (or when max_iter ≤ 0). Returns NaN when G
+    does not have the jaws' structure (a point whose force rows are not its jaw's frame, a NaN):
+    such a pair is not this method's. y1 (NY,) is scratch."""
     npts = sets * ps
-    _rows(G, mu, npts, rows1)
+    nv = npts // 4
     for a in range(6):
         y1[a] = w_unit[a] / wn2
         lam_best[a] = y1[a]
-    upper = _upper(rows1, y1, cap, sets, ps, S1)
-    if upper <= atol:
-        return upper
-    top = 0.0  # S1 holds the slacks' λ part at y1 (from `_upper`)
     for j in range(sets):
-        best = 0.0
-        for v in range(ps):
-            k = j * ps + v
-            best = max(best, np.sqrt(S1[1, k] * S1[1, k] + S1[2, k] * S1[2, k]) - S1[0, k])
-        y1[6 + j] = best
-        top = max(top, best)
-    for j in range(sets):
-        y1[6 + j] += 0.5 * top + 1e-9
+        y1[6 + j] = 0.0
     fill = cap / (ps + 1)
-    n0 = 0.0  # the normal rows' sums Σ_k rows1[0, a, k]·fill, each in point order, side by side
+    n0 = 0.0  # the normal columns' sums Σ_k G[a, 3k + 2]·fill, each in point order, side by side
     n1 = 0.0
     n2 = 0.0
     n3 = 0.0
     n4 = 0.0
     n5 = 0.0
-    for k in range(npts):
-        n0 += rows1[0, 0, k] * fill
-        n1 += rows1[0, 1, k] * fill
-        n2 += rows1[0, 2, k] * fill
-        n3 += rows1[0, 3, k] * fill
-        n4 += rows1[0, 4, k] * fill
-        n5 += rows1[0, 5, k] * fill
+    for i in range(4):
+        c0 = 3 * i * nv
+        for r in range(3):
+            for c in range(3):
+                frames[3 * r + c, i, ln] = G[r, c0 + c]
+        u0 = G[0, c0] * y1[0] + G[1, c0] * y1[1] + G[2, c0] * y1[2]  # as `_jaw_terms`
+        u1 = G[0, c0 + 1] * y1[0] + G[1, c0 + 1] * y1[1] + G[2, c0 + 1] * y1[2]
+        u2 = G[0, c0 + 2] * y1[0] + G[1, c0 + 2] * y1[1] + G[2, c0 + 2] * y1[2]
+        t0 = G[0, c0] * y1[3] + G[1, c0] * y1[4] + G[2, c0] * y1[5]
+        t1 = G[0, c0 + 1] * y1[3] + G[1, c0 + 1] * y1[4] + G[2, c0 + 1] * y1[5]
+        t2 = G[0, c0 + 2] * y1[3] + G[1, c0 + 2] * y1[4] + G[2, c0 + 2] * y1[5]
+        b1 = -mu * u0
+        b2 = -mu * u1
+        mt0 = mu * t0
+        mt1 = mu * t1
+        mt2 = mu * t2
+        j = (i * nv) // ps
+        for v in range(nv):
+            col = c0 + 3 * v
+            for r in range(3):
+                for c in range(3):
+                    if not G[r, col + c] == G[r, c0 + c]:
+                        return np.nan
+            # G_v's torque rows are [a_v]× R_i, so R_iᵀ [a_v]× R_i = [ã_v]×: ã = (r₂·T₁, r₀·T₂, r₁·T₀)
+            a0 = G[0, c0 + 2] * G[3, col + 1] + G[1, c0 + 2] * G[4, col + 1] + G[2, c0 + 2] * G[5, col + 1]
+            a1 = G[0, c0] * G[3, col + 2] + G[1, c0] * G[4, col + 2] + G[2, c0] * G[5, col + 2]
+            a2 = G[0, c0 + 1] * G[3, col] + G[1, c0 + 1] * G[4, col] + G[2, c0 + 1] * G[5, col]
+            k = i * nv + v
+            arms[0][k, ln] = a0
+            arms[1][k, ln] = a1
+            arms[2][k, ln] = a2
+            s0 = u2 + (t0 * a1 - t1 * a0)  # the slack's λ part, as `_slacks`
+            s1 = b1 + (mt2 * a1 - mt1 * a2)
+            s2 = b2 + (mt0 * a2 - mt2 * a0)
+            x = np.sqrt(s1 * s1 + s2 * s2) - s0
+            if not x <= y1[6 + j]:  # a NaN propagates (and the pair is refused), it is not skipped
+                y1[6 + j] = x
+            n0 += G[0, col + 2] * fill
+            n1 += G[1, col + 2] * fill
+            n2 += G[2, col + 2] * fill
+            n3 += G[3, col + 2] * fill
+            n4 += G[4, col + 2] * fill
+            n5 += G[5, col + 2] * fill
+    upper = 0.0
+    top = 0.0
+    for j in range(sets):
+        upper += cap * y1[6 + j]
+        top = max(top, y1[6 + j])
+    if not upper == upper:
+        return np.nan
+    if upper <= atol:
+        return upper
+    for j in range(sets):
+        y1[6 + j] += 0.5 * top + 1e-9
     acc_nu = 0.0
     acc_nu += w_unit[0] * n0
     acc_nu += w_unit[1] * n1
@@ -724,10 +1166,6 @@ def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, 
     acc_nu += w_unit[4] * n4
     acc_nu += w_unit[5] * n5
     nu[ln] = acc_nu / wn2
-    for c in range(3):
-        for a in range(6):
-            for k in range(npts):
-                rows[c, a, k, ln] = rows1[c, a, k]
     for a in range(6 + sets):
         y[a, ln] = y1[a]
     for k in range(npts):
@@ -750,12 +1188,12 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
     primal point (f, s) into x_best (≥count, 12V + 1) (lower = min(s, upper)) and the dual λ into
     lam_best (≥count, 6), as `dual_one` describes. The arrays must not overlap (the kernel is
     compiled with its arguments declared non-aliasing)."""
-    (y, zm, rows, S, Z, V, T, (Hp, Bt), H, L, dinv, B, D, lin, rd, E, Em, dS, dZ, dy, dZm, g, scale, wsol, out,
-     lane, it, bad, f, wr, lam, rows1, S1, y1, lamv) = work
+    (y, zm, (frames, arms, cf, Kp), S, Z, V, T, (Hp, Bt), Lt, sc, ws, dl, (D, Di), lin, rd, E, Em, dS, dZ, dy, dZm, g, out,
+     lane, it, bad, f, wr, lam, y1, lamv) = work
     nl = y.shape[1]
     n = Gs.shape[2]
     npts = n // 3
-    if npts >= rows.shape[2] or f.shape[0] != n:
+    if npts >= arms[0].shape[0] or f.shape[0] != n:
         raise ValueError("dual_batch: the work arrays are for another number of patch points")
     if mode == NORM:  # the per-point ball limit has another support function: not this method's
         for q in range(count):
@@ -790,8 +1228,14 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
                 next_q += 1
                 for jj in range(n + 1):
                     x_best[q, jj] = 0.0
-                hi = _start(Gs[q], w_unit, wn2, mu, cap, sets, ps, atol, rows1, S1, y1, rows, y, zm, Z, nu, ln,
+                hi = _start(Gs[q], w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arms, y, zm, Z, nu, ln,
                             lam_best[q])
+                if not hi == hi:  # G without the jaws' structure (a NaN, an entry that differs): not this method's
+                    lower_out[q] = 0.0
+                    upper_out[q] = np.inf
+                    settled_out[q] = False
+                    iterations_out[q] = 0
+                    continue
                 if hi <= atol or max_iter <= 0:  # no set pushes against ŵ enough to matter: k* ≤ atol
                     lower_out[q] = 0.0
                     upper_out[q] = hi
@@ -806,7 +1250,7 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
                 active += 1
         if active == 0:
             break
-        _slacks(rows, y, sets, ps, S, True, nl)
+        _slacks(frames, arms, cf, y, mu, sets, ps, S, True, nl)
         # the residual Mᵀz − c − ν(ŵ, 0) (the forces' balance G f − νŵ and each set's Σ f_n + z_j − cap) and the
         # duality measure sᵀz / (points + sets)
         for a in range(6):
@@ -818,19 +1262,20 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
             for ln in range(nl):
                 rd[6 + j, ln] = -cap
                 gap[ln] += y[6 + j, ln] * zm[j, ln]
-        _add_transpose(rows, Z, zm, sets, ps, rd, nl)
+        _add_transpose(frames, arms, Z, zm, mu, sets, ps, Kp, rd, nl)
         for k in range(npts):
             for ln in range(nl):
                 gap[ln] += S[0][k, ln] * Z[0][k, ln] + S[1][k, ln] * Z[1][k, ln] + S[2][k, ln] * Z[2][k, ln]
         for ln in range(nl):
             gap[ln] /= npts + sets
         _scaling(S, Z, y, zm, sets, npts, V, T, lin, nl)
-        _factor(rows, T, lin, sets, ps, Hp, Bt, H, L, dinv, B, D, scale, wsol, w_unit, wx, bad, nl)
+        _factor(frames, arms, T, lin, mu, sets, ps, Hp, Kp, Bt, Lt, sc, ws, D, Di, w_unit, wx, bad, nl)
         # predictor: E = −z, g = −c − (ŵ, 0) ν
-        for c in range(3):
-            for k in range(npts):
-                for ln in range(nl):
-                    E[c][k, ln] = -Z[c][k, ln]
+        for k in range(npts):
+            for ln in range(nl):
+                E[0][k, ln] = -Z[0][k, ln]
+                E[1][k, ln] = -Z[1][k, ln]
+                E[2][k, ln] = -Z[2][k, ln]
         for a in range(6):
             for ln in range(nl):
                 g[a, ln] = -w_unit[a] * nu[ln]
@@ -838,17 +1283,22 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
             for ln in range(nl):
                 Em[j, ln] = -zm[j, ln]
                 g[6 + j, ln] = -cap
-        _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm, dnu,
+        _direction(frames, arms, cf, Kp, mu, rd, E, Em, T, lin, sets, ps, Lt, sc, ws, Bt, Di, wx, w_unit, g, dl, dy, dS, dZ, dZm, dnu,
                    True, nl)
         _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step, nl)
         for ln in range(nl):
             step[ln] = min(1.0, step[ln])
         for ln in range(nl):
             probe[ln] = 0.0  # here: sᵀz after that step
-        for c in range(3):
-            for k in range(npts):
-                for ln in range(nl):
-                    probe[ln] += (S[c][k, ln] + step[ln] * dS[c][k, ln]) * (Z[c][k, ln] + step[ln] * dZ[c][k, ln])
+        for k in range(npts):  # the rows one after another, each with constant tuple indices (a loop over the rows
+            for ln in range(nl):  # would index the tuple at run time, element by element)
+                probe[ln] += (S[0][k, ln] + step[ln] * dS[0][k, ln]) * (Z[0][k, ln] + step[ln] * dZ[0][k, ln])
+        for k in range(npts):
+            for ln in range(nl):
+                probe[ln] += (S[1][k, ln] + step[ln] * dS[1][k, ln]) * (Z[1][k, ln] + step[ln] * dZ[1][k, ln])
+        for k in range(npts):
+            for ln in range(nl):
+                probe[ln] += (S[2][k, ln] + step[ln] * dS[2][k, ln]) * (Z[2][k, ln] + step[ln] * dZ[2][k, ln])
         for j in range(sets):
             for ln in range(nl):
                 probe[ln] += (y[6 + j, ln] + step[ln] * dy[6 + j, ln]) * (zm[j, ln] + step[ln] * dZm[j, ln])
@@ -856,7 +1306,7 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
             rho = max(0.0, min(1.0, probe[ln] / (gap[ln] * (npts + sets))))
             smu[ln] = rho * rho * rho * gap[ln]
         _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em, nl)
-        _direction(rows, rd, E, Em, T, lin, sets, ps, L, dinv, B, D, scale, wsol, wx, w_unit, g, dy, dS, dZ, dZm, dnu,
+        _direction(frames, arms, cf, Kp, mu, rd, E, Em, T, lin, sets, ps, Lt, sc, ws, Bt, Di, wx, w_unit, g, dl, dy, dS, dZ, dZm, dnu,
                    False, nl)
         _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step, nl)
         for ln in range(nl):
@@ -866,10 +1316,15 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
         for a in range(6 + sets):
             for ln in range(nl):
                 probe[ln] += dy[a, ln]
-        for c in range(3):
-            for k in range(npts):
-                for ln in range(nl):
-                    probe[ln] += dZ[c][k, ln]
+        for k in range(npts):
+            for ln in range(nl):
+                probe[ln] += dZ[0][k, ln]
+        for k in range(npts):
+            for ln in range(nl):
+                probe[ln] += dZ[1][k, ln]
+        for k in range(npts):
+            for ln in range(nl):
+                probe[ln] += dZ[2][k, ln]
         # the step, on every lane (one that stalled is retired below, before its state is read again)
         for a in range(6 + sets):
             for ln in range(nl):
@@ -877,10 +1332,11 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
         for j in range(sets):
             for ln in range(nl):
                 zm[j, ln] += step[ln] * dZm[j, ln]
-        for c in range(3):
-            for k in range(npts):
-                for ln in range(nl):
-                    Z[c][k, ln] += step[ln] * dZ[c][k, ln]
+        for k in range(npts):
+            for ln in range(nl):
+                Z[0][k, ln] += step[ln] * dZ[0][k, ln]
+                Z[1][k, ln] += step[ln] * dZ[1][k, ln]
+                Z[2][k, ln] += step[ln] * dZ[2][k, ln]
         for ln in range(nl):
             nu[ln] += step[ln] * dnu[ln]
         # the certificates' upper end σ_K(−Gᵀλ) at λ = y/ŵᵀy on the lanes that want it: once the bounds' own objective
@@ -898,7 +1354,7 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
             near[ln] = 1.0 if lane_pair[ln] >= 0 and close and w_l > 0.0 and np.isfinite(w_l) else 0.0
             wanted = wanted or near[ln] > 0.0
         if wanted:
-            _bound(rows, y, wl, cap, sets, ps, lamv, S, inv, bound, nl)
+            _bound(frames, arms, cf, y, wl, mu, cap, sets, ps, lamv, S, inv, bound, nl)
         # each lane's bookkeeping
         for ln in range(nl):
             q = lane_pair[ln]
