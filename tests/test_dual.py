@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from simgrasp.config import ForceClosureConfig
 from simgrasp.forceclosure.dual import (
@@ -99,6 +100,15 @@ def test_collinear_jaws_hold_the_weight_but_no_torque_about_their_common_axis():
     twist = np.array([0.0, 0.0, 0.0, -MASS * G0 * 0.01, 0.0, 0.0])
     lo, hi, ok, _, _, _ = bracket(G, twist, GRIPPER)
     assert ok and lo == 0.0 and hi <= 1e-3
+    # turned off the coordinate axes, the unseen torque is no longer exactly zero in the jaws' form (rounding):
+    # the same k*, and still none against the twist
+    for seed in range(3):
+        turn = Rotation.random(random_state=seed).as_matrix()
+        G = grasp_map((points @ turn.T)[:, None, :], normals @ turn.T, np.zeros(3))
+        lo, hi, ok, _, _, _ = bracket(G, np.concatenate([turn @ WEIGHT_DOWN[:3], np.zeros(3)]), GRIPPER)
+        assert ok and lo <= k_star * (1 + 1e-9) <= hi * (1 + 2e-9) and hi - lo <= 1e-3 * hi + 1e-3
+        lo, hi, ok, _, _, _ = bracket(G, np.concatenate([np.zeros(3), turn @ twist[3:]]), GRIPPER)
+        assert ok and lo == 0.0 and hi <= 1e-3
 
 
 def test_the_load_above_the_bracket_stops_early():
