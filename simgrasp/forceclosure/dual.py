@@ -155,6 +155,19 @@ def _sym3(a00, a11, a22, a01, a02, a12, x0, x1, x2):  # type: ignore[no-untyped-
     return (a00 * x0 + a01 * x1 + a02 * x2, a01 * x0 + a11 * x1 + a12 * x2, a02 * x0 + a12 * x1 + a22 * x2)
 
 
+@nb.njit(cache=True, inline="always")
+def _turn_sym(r00, r01, r02, r10, r11, r12, r20, r21, r22, s00, s11, s22, s01, s02, s12):  # type: ignore[no-untyped-def]
+    """R S Rᵀ for the rotation R (entries r_rc) and the symmetric S (packed 00, 11, 22, 01, 02, 12):
+    its lower triangle 00, 10, 11, 20, 21, 22, then the third column of M = R S (rows of M by
+    `_sym3`, each entry of R S Rᵀ summed over c = 0, 1, 2 in that order)."""
+    m00, m01, m02 = _sym3(s00, s11, s22, s01, s02, s12, r00, r01, r02)
+    m10, m11, m12 = _sym3(s00, s11, s22, s01, s02, s12, r10, r11, r12)
+    m20, m21, m22 = _sym3(s00, s11, s22, s01, s02, s12, r20, r21, r22)
+    return (m00 * r00 + m01 * r01 + m02 * r02, m10 * r00 + m11 * r01 + m12 * r02, m10 * r10 + m11 * r11 + m12 * r12,
+            m20 * r00 + m21 * r01 + m22 * r02, m20 * r10 + m21 * r11 + m22 * r12, m20 * r20 + m21 * r21 + m22 * r22,
+            m02, m12, m22)
+
+
 # --- the lockstep arithmetic: every function works on all lanes -------------------------------------------------
 
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
@@ -516,28 +529,16 @@ def _factor(frames, arms, T, lin, mu, sets, ps, Hp, Kp, Bt, Lt, sc, ws, D, Di, w
             r20 = frames[6, i, ln]
             r21 = frames[7, i, ln]
             r22 = frames[8, i, ln]
-            # the force block R A Rᵀ: M = R A, then (M Rᵀ)_rs
-            s00 = Kp[0][ln]
-            s11 = Kp[1][ln]
-            s22 = Kp[2][ln]
-            s01 = Kp[3][ln]
-            s02 = Kp[4][ln]
-            s12 = Kp[5][ln]
-            m00 = r00 * s00 + r01 * s01 + r02 * s02
-            m01 = r00 * s01 + r01 * s11 + r02 * s12
-            m02 = r00 * s02 + r01 * s12 + r02 * s22
-            m10 = r10 * s00 + r11 * s01 + r12 * s02
-            m11 = r10 * s01 + r11 * s11 + r12 * s12
-            m12 = r10 * s02 + r11 * s12 + r12 * s22
-            m20 = r20 * s00 + r21 * s01 + r22 * s02
-            m21 = r20 * s01 + r21 * s11 + r22 * s12
-            m22 = r20 * s02 + r21 * s12 + r22 * s22
-            Hp[0][ln] += m00 * r00 + m01 * r01 + m02 * r02
-            Hp[1][ln] += m10 * r00 + m11 * r01 + m12 * r02
-            Hp[2][ln] += m10 * r10 + m11 * r11 + m12 * r12
-            Hp[3][ln] += m20 * r00 + m21 * r01 + m22 * r02
-            Hp[4][ln] += m20 * r10 + m21 * r11 + m22 * r12
-            Hp[5][ln] += m20 * r20 + m21 * r21 + m22 * r22
+            # the force block R A Rᵀ, and the λ-m column R A e₂
+            h00, h10, h11, h20, h21, h22, m02, m12, m22 = _turn_sym(r00, r01, r02, r10, r11, r12, r20, r21, r22,
+                                                                    Kp[0][ln], Kp[1][ln], Kp[2][ln], Kp[3][ln],
+                                                                    Kp[4][ln], Kp[5][ln])
+            Hp[0][ln] += h00
+            Hp[1][ln] += h10
+            Hp[2][ln] += h11
+            Hp[3][ln] += h20
+            Hp[4][ln] += h21
+            Hp[5][ln] += h22
             Bt[0][j, ln] += m02
             Bt[1][j, ln] += m12
             Bt[2][j, ln] += m22
@@ -573,27 +574,15 @@ def _factor(frames, arms, T, lin, mu, sets, ps, Hp, Kp, Bt, Lt, sc, ws, D, Di, w
             Bt[4][j, ln] += n12
             Bt[5][j, ln] += n22
             # the torque block R E Rᵀ
-            e00 = Kp[15][ln]
-            e11 = Kp[16][ln]
-            e22 = Kp[17][ln]
-            e01 = Kp[18][ln]
-            e02 = Kp[19][ln]
-            e12 = Kp[20][ln]
-            p00 = r00 * e00 + r01 * e01 + r02 * e02
-            p01 = r00 * e01 + r01 * e11 + r02 * e12
-            p02 = r00 * e02 + r01 * e12 + r02 * e22
-            p10 = r10 * e00 + r11 * e01 + r12 * e02
-            p11 = r10 * e01 + r11 * e11 + r12 * e12
-            p12 = r10 * e02 + r11 * e12 + r12 * e22
-            p20 = r20 * e00 + r21 * e01 + r22 * e02
-            p21 = r20 * e01 + r21 * e11 + r22 * e12
-            p22 = r20 * e02 + r21 * e12 + r22 * e22
-            Hp[9][ln] += p00 * r00 + p01 * r01 + p02 * r02
-            Hp[13][ln] += p10 * r00 + p11 * r01 + p12 * r02
-            Hp[14][ln] += p10 * r10 + p11 * r11 + p12 * r12
-            Hp[18][ln] += p20 * r00 + p21 * r01 + p22 * r02
-            Hp[19][ln] += p20 * r10 + p21 * r11 + p22 * r12
-            Hp[20][ln] += p20 * r20 + p21 * r21 + p22 * r22
+            t00, t10, t11, t20, t21, t22, _, _, _ = _turn_sym(r00, r01, r02, r10, r11, r12, r20, r21, r22, Kp[15][ln],
+                                                              Kp[16][ln], Kp[17][ln], Kp[18][ln], Kp[19][ln],
+                                                              Kp[20][ln])
+            Hp[9][ln] += t00
+            Hp[13][ln] += t10
+            Hp[14][ln] += t11
+            Hp[18][ln] += t20
+            Hp[19][ln] += t21
+            Hp[20][ln] += t22
     w0 = w_unit[0]
     w1 = w_unit[1]
     w2 = w_unit[2]
