@@ -440,18 +440,18 @@ def test_a_nan_multiplier_gives_no_upper_bound():
 
 def test_a_pair_gets_the_same_bracket_in_any_lane_and_any_batch(random_case):
     """dual_batch runs pairs in lockstep lanes: a pair's bracket, iterations and certificates must not
-    depend on its lane, on its neighbours or on the lane count, bit for bit (a seed gives identical
-    results), and dual_one (one pair on one lane) gives the same."""
+    depend on its lane, on its neighbours, on the lane count or on what its scratch held, bit for bit
+    (a seed gives identical results), and dual_one (one pair on one lane) gives the same."""
     problem, _ = random_case
     m = len(problem)
     Gs = np.stack([grasp_map(problem.patches[i], problem.normals[i], problem.com) for i in range(m)])
 
-    def run(order: np.ndarray, nl: int, stop_at: float = -1.0):
+    def run(order: np.ndarray, nl: int, stop_at: float = -1.0, work=None, mode: int = GRIPPER):
         n = Gs.shape[2]
         out = (np.zeros((m, n + 1)), np.zeros((m, 6)), np.zeros(m), np.zeros(m), np.zeros(m, dtype=bool),
                np.zeros(m, dtype=np.int64))
-        dual_batch(np.ascontiguousarray(Gs[order]), m, problem.unit_wrench, MU, FMAX, GRIPPER, 1e-3, 1e-3, 400,
-                   stop_at, dual_work(n // 12, nl), *out)
+        dual_batch(np.ascontiguousarray(Gs[order]), m, problem.unit_wrench, MU, FMAX, mode, 1e-3, 1e-3, 400,
+                   stop_at, dual_work(n // 12, nl) if work is None else work, *out)
         back = np.argsort(order)
         return [a[back] for a in out]
 
@@ -467,6 +467,9 @@ def test_a_pair_gets_the_same_bracket_in_any_lane_and_any_batch(random_case):
         assert np.array_equal(x_best, reference[0][i]) and np.array_equal(lam, reference[1][i])
     stopped = run(ident[::-1], 8, stop_at=20.0)
     assert all(np.array_equal(a, b) for a, b in zip(stopped, run(ident, 32, stop_at=20.0)))
+    used = dual_work(Gs.shape[2] // 12, 32)  # scratch left by a run with four force sets (a cap per jaw)
+    run(ident, 32, work=used, mode=NORMAL)
+    assert all(np.array_equal(a, b) for a, b in zip(run(ident, 32, work=used), reference))
 
 
 def test_the_norm_limit_a_broken_map_and_a_wrong_work_are_refused():

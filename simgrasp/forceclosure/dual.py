@@ -397,9 +397,9 @@ def _ridge_factor(Hp, sc, w_unit, Lt, ws, wx, bad, ln):  # type: ignore[no-untyp
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _factor(frames, arms, T, lin, mu, sets, ps, Hp, Kp, Bt, Lt, sc, ws, D, Di, w_unit, wx, bad, nl):  # type: ignore[no-untyped-def]
     """Sum Mᵀ W⁻² M: its λλ block H into Hp (21 rows of (nl,), the lower triangle row by row), the
-    λ-m columns B into Bt (6 rows of (MAX_SETS, nl), the unused sets' zero) and the diagonal m block
-    into D (sets, nl), with Di = D⁻¹ (MAX_SETS, nl); factor the Schur complement H − B D⁻¹ Bᵀ
-    (left in Hp), equilibrated by sc (6 rows): Lt (21 rows, packed as Hp) holds the factor's
+    λ-m columns B into Bt (6 rows of (MAX_SETS, nl)) and the diagonal m block into D (sets, nl),
+    with Di = D⁻¹ (MAX_SETS, nl); the unused sets' rows of Bt and Di, zero, are not touched. Factor
+    the Schur complement H − B D⁻¹ Bᵀ (left in Hp), equilibrated by sc (6 rows): Lt (21 rows, packed as Hp) holds the factor's
     off-diagonal entries and the inverse of its diagonal; leave its solve with ŵ in ws (6 rows) and
     wx (nl) = ŵᵀ ws, or −1 where the complement is singular. Kp (21 rows) is the sums' scratch,
     bad (nl) the factor's. The equilibration, factor and solve run in registers, lane by lane
@@ -433,15 +433,6 @@ def _factor(frames, arms, T, lin, mu, sets, ps, Hp, Kp, Bt, Lt, sc, ws, D, Di, w
         Hp[18][ln] = 0.0
         Hp[19][ln] = 0.0
         Hp[20][ln] = 0.0
-    for j in range(sets, MAX_SETS):  # the unused sets' rows stay zero (`_direction` runs over MAX_SETS sets)
-        for ln in range(nl):
-            Di[j, ln] = 0.0
-            Bt[0][j, ln] = 0.0
-            Bt[1][j, ln] = 0.0
-            Bt[2][j, ln] = 0.0
-            Bt[3][j, ln] = 0.0
-            Bt[4][j, ln] = 0.0
-            Bt[5][j, ln] = 0.0
     for j in range(sets):
         for ln in range(nl):
             D[j, ln] = lin[2, j, ln]
@@ -777,16 +768,13 @@ def _direction(frames, arms, cf, acc, mu, rd, E, Em, T, lin, sets, ps, Lt, sc, w
     (NY, nl) is formed here unless g_given), and fills Δy = (Δλ, Δm) (NY, nl), ΔS = M Δy and ΔZ =
     E − W⁻² ΔS (3 rows of (4V, nl)), ΔZm (sets, nl) and Δν (nl). The factor is `_factor`'s (Lt,
     sc, ws, wx, Bt, Di); Δy is solved lane by lane in registers over MAX_SETS sets (the unused ones'
-    rows are zero), into dl (NY rows of (nl,)), then copied into dy."""
+    rows of g, Bt and Di are zero: `dual_batch` clears them), into dl (NY rows of (nl,)), then copied into dy."""
     npts = sets * ps
     if not g_given:
         for a in range(6 + sets):
             for ln in range(nl):
                 g[a, ln] = rd[a, ln]
         _add_transpose(frames, arms, E, Em, mu, sets, ps, acc, g, nl)
-    for j in range(sets, MAX_SETS):  # the unused sets' rows are zero: the solve runs over MAX_SETS sets
-        for ln in range(nl):
-            g[6 + j, ln] = 0.0
     w0 = w_unit[0]
     w1 = w_unit[1]
     w2 = w_unit[2]
@@ -1197,6 +1185,16 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
         return
     sets, ps = force_sets(mode, npts)
     cap = set_cap(fmax, mode)
+    for j in range(sets, MAX_SETS):  # the unused sets' rows of g, Bt and Di are zero (`_direction` solves over MAX_SETS
+        for ln in range(nl):  # sets); nothing writes them, but `work` may come from a call with more sets
+            g[6 + j, ln] = 0.0
+            Di[j, ln] = 0.0
+            Bt[0][j, ln] = 0.0
+            Bt[1][j, ln] = 0.0
+            Bt[2][j, ln] = 0.0
+            Bt[3][j, ln] = 0.0
+            Bt[4][j, ln] = 0.0
+            Bt[5][j, ln] = 0.0
     wn2 = 0.0
     for a in range(6):
         wn2 += w_unit[a] * w_unit[a]
