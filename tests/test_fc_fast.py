@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from simgrasp.config import ForceClosureConfig
-from simgrasp.forceclosure.fast import FastSettings, _metric, solve_fast
+from simgrasp.forceclosure.fast import FastSettings, _gram_rank, _metric, solve_fast
+from simgrasp.forceclosure.kernels import patch_gram, patch_grasp_map
 from simgrasp.forceclosure.problem import FCProblem, FCStatus, make_problem
 from simgrasp.forceclosure.reference import solve_reference
 from simgrasp.forceclosure.solve import solve_force_closure
@@ -318,10 +319,11 @@ def test_a_load_within_the_k_star_bracket_of_k_star_is_decided_without_the_refer
 
 
 def test_the_certified_rank_agrees_with_the_power_iterations_and_the_singular_values():
-    """`_metric` without P certifies rank 6 by a Cholesky factor of G Gᵀ − τ²·tr·I and skips the
-    power iterations; on grasp maps from well-conditioned to rank-deficient (a column space shrunk
-    towards 5 dimensions) it gives the same rank as with them (with_p) and as the singular values
-    of G (σ_min > τ·σ_max), away from the threshold, and its factor L solves G Gᵀ + δI."""
+    """`_gram_rank` certifies rank 6 by a Cholesky factor of G Gᵀ − τ²·tr·I and skips the power
+    iterations; on grasp maps from well-conditioned to rank-deficient (a column space shrunk
+    towards 5 dimensions) it gives the same rank as `_metric` (which always runs them) and as the
+    singular values of G (σ_min > τ·σ_max), away from the threshold, and leaves G Gᵀ + δI, δ ≥ 0
+    below 1e-11·tr, a factor of which solves G Gᵀ + δI for the accept path's correction."""
     rng = np.random.default_rng(5)
     tol = 1e-6
     ranks = []
@@ -334,12 +336,38 @@ def test_the_certified_rank_agrees_with_the_power_iterations_and_the_singular_va
         if abs(np.log10(max(sv[-1], 1e-300) / sv[0] / tol)) < 0.5:
             continue  # within a factor 3 of the threshold: the estimates may round either way
         expected = 6 if sv[-1] > tol * sv[0] else 5
-        out = [np.empty((48, 6)), np.empty((6, 6)), np.empty((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6)]
-        fast_rank = _metric(G, tol, *out, False)
-        L = out[3].copy()
-        full = [np.empty((48, 6)), np.empty((6, 6)), np.empty((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6)]
-        assert fast_rank == _metric(G, tol, *full, True) == expected
         A = G @ G.T
-        np.testing.assert_allclose(np.tril(L) @ np.tril(L).T, A, rtol=0, atol=1e-9 * np.trace(A))
+        M = A.copy()
+        fast_rank = _gram_rank(M, tol, np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty(6))
+        full = [np.empty((48, 6)), np.empty((6, 6)), np.empty((6, 6)), np.zeros((6, 6)), np.empty(6), np.empty(6)]
+        assert fast_rank == _metric(G, tol, *full) == expected
+        delta = np.diag(M - A)
+        np.testing.assert_allclose(delta, delta[0], rtol=1e-3)  # δ, less the rounding of ∓ the certifying shift
+        assert 0 < delta[0] < 1e-11 * np.trace(A)
+        np.testing.assert_array_equal(M - np.diag(np.diag(M)), A - np.diag(np.diag(A)))
+        if fast_rank == 6:
+            L = np.linalg.cholesky(M)
+            np.testing.assert_allclose(L @ L.T, A, rtol=0, atol=1e-9 * np.trace(A))
         ranks.append(fast_rank)
     assert 5 in ranks and 6 in ranks
+
+
+def test_the_gram_from_the_points_is_g_gt_of_the_patch_grasp_map():
+    """`patch_gram` builds G Gᵀ from the patch points alone (the frames are orthonormal, so they
+    drop out); it equals G Gᵀ of `patch_grasp_map`'s G, whatever the normals, to rounding, also for
+    a patch that lies on one line (rank 5)."""
+    rng = np.random.default_rng(9)
+    for trial in range(20):
+        points = rng.normal(scale=0.05, size=(4, 4, 3)) + rng.normal(size=3)
+        if trial == 0:
+            points = np.linspace(-1.0, 1.0, 16)[:, None] * np.array([0.3, -0.2, 0.5]) + 0.1
+            points = points.reshape(4, 4, 3)
+        normals = rng.normal(size=(4, 3))
+        com = rng.normal(scale=0.1, size=3)
+        G, R, gram = np.empty((6, 48)), np.empty((4, 3, 3)), np.empty((6, 6))
+        patch_grasp_map(points, normals, com, G, R)
+        patch_gram(points, com, gram)
+        np.testing.assert_allclose(gram, G @ G.T, rtol=0, atol=1e-14 * np.abs(G @ G.T).max())
+        assert np.array_equal(gram, gram.T)
+        scratch = (np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty(6))
+        assert _gram_rank(gram.copy(), 1e-6, *scratch) == (5 if trial == 0 else 6)

@@ -41,13 +41,14 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.forceclosure.capacity import CHUNK, _cholesky6, capacity, capacity_one, capacity_work
+from simgrasp.forceclosure.capacity import CHUNK, _cholesky6, _cholesky_solve6, capacity, capacity_one, capacity_work
 from simgrasp.forceclosure.dual import dual_batch, dual_work
 from simgrasp.forceclosure.kernels import (
     LIMIT_CODES,
     NORM,
     add_wrench,
     force_sets,
+    patch_gram,
     patch_grasp_map,
     project_jaw,
     set_cap,
@@ -210,39 +211,26 @@ def _gram(G, GG):  # type: ignore[no-untyped-def]
             GG[b, a] = GG[a, b]
 
 
-@nb.njit(cache=True)
-def _metric(G, rank_tol, P, Minv, GG, L, v, z, with_p=True):  # type: ignore[no-untyped-def]
-    """Fill L (6, 6, lower), the Cholesky factor of G Gᵀ + δI, and with_p P = Gᵀ (G Gᵀ + δI)⁻¹
-    (12V, 6) and Minv = (G Gᵀ + δI)⁻¹ (6, 6); return rank(G).
-
-    rank(G) = 6 iff λmin(G Gᵀ) > rank_tol²·λmax(G Gᵀ), the same rule as singular values of G
-    above rank_tol × the largest. λmax comes from power iteration on G Gᵀ, λmin from inverse
-    iteration with the Cholesky factor; δ = 1e-12·λmax keeps the factor defined when G is
-    rank-deficient. Without with_p, a Cholesky factor of G Gᵀ − rank_tol²·tr(G Gᵀ)·I certifies
-    λmin > rank_tol²·tr ≥ rank_tol²·λmax first, which the estimates would confirm (the power
-    iteration's λmax is at most the true one, the inverse iteration's λmin at least the true one),
-    so they run only where it fails. GG (6, 6), v, z (6,) are scratch.
-    """
-    ncols = G.shape[1]
-    _gram(G, GG)
+@nb.njit(cache=True, inline="always")
+def _trace6(A):  # type: ignore[no-untyped-def]
     trace = 0.0
     for a in range(6):
-        trace += GG[a, a]
-    if not with_p:
-        shift = rank_tol * rank_tol * trace
-        for a in range(6):
-            GG[a, a] -= shift
-        certified = _cholesky6(GG, L, z)
-        for a in range(6):
-            GG[a, a] += shift
-        if certified:  # rank 6; L becomes the factor of G Gᵀ + δI with δ = 1e-12·tr/6 ≤ 1e-12·λmax
-            delta = 1e-12 * trace / 6.0
-            for a in range(6):
-                GG[a, a] += delta
-            _cholesky6(GG, L, z)
-            for a in range(6):
-                GG[a, a] -= delta
-            return 6
+        trace += A[a, a]
+    return trace
+
+
+@nb.njit(cache=True, inline="always")
+def _add_diagonal(A, delta):  # type: ignore[no-untyped-def]
+    for a in range(6):
+        A[a, a] += delta
+
+
+@nb.njit(cache=True)
+def _estimated_rank(GG, trace, rank_tol, Minv, L, v, z):  # type: ignore[no-untyped-def]
+    """(rank(G), δ) from GG (6, 6) = G Gᵀ of trace `trace`, by the rule of `_metric`; fills L (6, 6,
+    lower), the Cholesky factor of G Gᵀ + δI, and Minv = (G Gᵀ + δI)⁻¹ (6, 6). λmax comes from power
+    iteration, λmin from inverse iteration with the factor; δ = 1e-12·λmax keeps the factor
+    defined when G is rank-deficient. v, z (6,) are scratch."""
     # λmax by power iteration from a generic start
     for a in range(6):
         v[a] = 1.0 + 0.37 * a
@@ -270,15 +258,47 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z, with_p=True):  # type: ignore[no-
         v[a] = 1.0 - 0.29 * a
     rho = _power_rayleigh(Minv, v, z, 12)
     lmin = 1.0 / rho - delta if rho > 0 else 0.0
-    rank = 6 if lmin > rank_tol * rank_tol * lmax else 5
-    if not with_p:
-        return rank
+    return (6 if lmin > rank_tol * rank_tol * lmax else 5), delta
+
+
+@nb.njit(cache=True)
+def _metric(G, rank_tol, P, Minv, GG, L, v, z):  # type: ignore[no-untyped-def]
+    """Fill L (6, 6, lower), the Cholesky factor of G Gᵀ + δI, P = Gᵀ (G Gᵀ + δI)⁻¹ (12V, 6) and
+    Minv = (G Gᵀ + δI)⁻¹ (6, 6); return rank(G).
+
+    rank(G) = 6 iff λmin(G Gᵀ) > rank_tol²·λmax(G Gᵀ), the same rule as singular values of G
+    above rank_tol × the largest (`_estimated_rank`). GG (6, 6), v, z (6,) are scratch.
+    """
+    ncols = G.shape[1]
+    _gram(G, GG)
+    rank, _ = _estimated_rank(GG, _trace6(GG), rank_tol, Minv, L, v, z)
     for j in range(ncols):
         for b in range(6):
             acc = 0.0
             for a in range(6):
                 acc += G[a, j] * Minv[a, b]
             P[j, b] = acc
+    return rank
+
+
+@nb.njit(cache=True)
+def _gram_rank(GG, rank_tol, Minv, L, v, z):  # type: ignore[no-untyped-def]
+    """rank(G) by `_metric`'s rule from GG (6, 6) = G Gᵀ, which it leaves as G Gᵀ + δI for the
+    least-norm correction of `_bracket_decision`. A Cholesky factor of G Gᵀ − rank_tol²·tr(G Gᵀ)·I
+    certifies λmin > rank_tol²·tr ≥ rank_tol²·λmax first (rank 6, δ = 1e-12·tr/6 ≤ 1e-12·λmax),
+    which the estimates would confirm (the power iteration's λmax is at most the true one, the
+    inverse iteration's λmin at least the true one), so they run only where it fails. Minv, L (6,
+    6), v, z (6,) are scratch."""
+    trace = _trace6(GG)
+    shift = rank_tol * rank_tol * trace
+    _add_diagonal(GG, -shift)
+    certified = _cholesky6(GG, L, z)
+    _add_diagonal(GG, shift)
+    if certified:
+        _add_diagonal(GG, 1e-12 * trace / 6.0)
+        return 6
+    rank, delta = _estimated_rank(GG, trace, rank_tol, Minv, L, v, z)
+    _add_diagonal(GG, delta)
     return rank
 
 
@@ -432,7 +452,8 @@ def _decide_batch(points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_it
 
 @nb.njit(cache=True, parallel=True)
 def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol, rtol, atol, max_newton,
-                   decision_only, forces, loss, lower, code, rank, k_lo, k_hi, settled):  # type: ignore[no-untyped-def]
+                   decision_only, threads, forces, loss, lower, code, rank, k_lo, k_hi,
+                   settled):  # type: ignore[no-untyped-def]
     """k* brackets [k_lo, k_hi] and, from their certificates (`_bracket_decision`), the decision at
     the load w = load·ŵ, per pair with patch points (M, 4, V, 3). The bracket comes from the dual
     interior-point method (`dual.dual_batch`, the "normal" and "gripper" limits) and, where that leaves it open or
@@ -446,11 +467,18 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
     - otherwise, and when rank(G) < 6, code 0: the first-order decision (`_decide_batch`) decides.
 
     decision_only: the bracket stops as soon as it excludes the load (k* itself is not wanted).
+    threads: numba's thread count; the pairs go in chunks of equal size, as many to each thread (prange
+    hands each thread an equal run of chunks).
     """
     m = points.shape[0]
     nv = points.shape[2]
     n = 12 * nv
+    if m == 0:
+        return
     batch = min(BATCH, max(MIN_BATCH, (m + 7) // 8))
+    chunks = (m + batch - 1) // batch
+    chunks = min(m, (chunks + threads - 1) // threads * threads)
+    batch = (m + chunks - 1) // chunks
     chunks = (m + batch - 1) // batch
     use_dual = mode != NORM and rtol >= DUAL_MIN_RTOL
     stop_at = load if decision_only else -1.0
@@ -459,16 +487,15 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
         count = min(m, first + batch) - first
         Gs = np.empty((count, 6, n))
         Rs = np.empty((count, 4, 3, 3))
-        Ls = np.zeros((count, 6, 6))
+        Ms = np.empty((count, 6, 6))  # G Gᵀ + δI (`_gram_rank`)
         x_best = np.zeros((count, n + 1))
         lam_best = np.zeros((count, 6))
         lo = np.zeros(count)
         hi = np.full(count, np.inf)
         ok = np.zeros(count, dtype=np.bool_)
         iterations = np.zeros(count, dtype=np.int64)
-        P = np.empty((n, 6))
         Minv = np.empty((6, 6))
-        GG = np.empty((6, 6))
+        L = np.empty((6, 6))
         v = np.empty(6)
         z = np.empty(6)
         r = np.empty(6)
@@ -478,7 +505,8 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
         work = capacity_work(nv)
         for i in range(count):
             patch_grasp_map(points[first + i], normals[first + i], com, Gs[i], Rs[i])
-            rank[first + i] = _metric(Gs[i], rank_tol, P, Minv, GG, Ls[i], v, z, False)
+            patch_gram(points[first + i], com, Ms[i])
+            rank[first + i] = _gram_rank(Ms[i], rank_tol, Minv, L, v, z)
         if use_dual:  # the batch's brackets, LANES pairs at a time
             dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_newton, stop_at, dual_work(nv), x_best,
                        lam_best, lo, hi, ok, iterations)
@@ -492,16 +520,16 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                                                                   work, x_best[i], lam_best[i], stop_at)
             code[p] = 0
             if rank[p] == 6:
-                code[p] = _bracket_decision(G, Ls[i], w, load, bracket_lo, bracket_hi, x_best[i], lam_best[i], mu,
-                                            fmax, mode, eps, Rs[i], f, r, u, lam_buf, forces[p], loss, lower, p)
+                code[p] = _bracket_decision(G, Ms[i], w, load, bracket_lo, bracket_hi, x_best[i], lam_best[i], mu,
+                                            fmax, mode, eps, Rs[i], f, r, u, L, z, lam_buf, forces[p], loss, lower, p)
                 if code[p] == 0 and from_dual and (bracket_lo > load or bracket_hi < load):
                     # the dual's certificate did not carry at the load (its λ long on a flat dual, say):
                     # the primal barrier's bracket, whose multiplier stays bounded, decides; its k*
                     # bracket replaces the dual's only if it is settled too
                     lo2, hi2, ok2 = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best[i],
                                                  lam_best[i], stop_at)
-                    code[p] = _bracket_decision(G, Ls[i], w, load, lo2, hi2, x_best[i], lam_best[i], mu, fmax, mode,
-                                                eps, Rs[i], f, r, u, lam_buf, forces[p], loss, lower, p)
+                    code[p] = _bracket_decision(G, Ms[i], w, load, lo2, hi2, x_best[i], lam_best[i], mu, fmax, mode,
+                                                eps, Rs[i], f, r, u, L, z, lam_buf, forces[p], loss, lower, p)
                     if ok2 or not bracket_ok:
                         bracket_lo, bracket_hi, bracket_ok = lo2, hi2, ok2
             k_lo[p] = bracket_lo
@@ -510,11 +538,12 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
 
 
 @nb.njit(cache=True)
-def _bracket_decision(G, L, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u, lam_buf, forces_p,
-                      loss, lower, p):  # type: ignore[no-untyped-def]
+def _bracket_decision(G, M, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u, L, dinv, lam_buf,
+                      forces_p, loss, lower, p):  # type: ignore[no-untyped-def]
     """The decision at the load from a k* bracket [lo, hi] and its certificates (`_quality_batch`):
     1 accept, 2 reject (loss[p], lower[p] and forces_p (4, 3) filled), 0 neither carried.
-    L (6, 6) is the Cholesky factor of G Gᵀ + δI (`_metric`); u (6,) is scratch."""
+    M (6, 6) is G Gᵀ + δI (`_gram_rank`), factored into L (6, 6), dinv (6,) only where the balance
+    needs restoring; u (6,) is scratch."""
     n = G.shape[1]
     nv = n // 12
     sets, ps = force_sets(mode, 4 * nv)
@@ -524,10 +553,10 @@ def _bracket_decision(G, L, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, e
         for j in range(n):
             f[j] = scale * x_best[j]
         res = _residual(G, f, w, r)
-        for _ in range(3):  # restore the balance, stay in K
-            if res < eps:
+        for step in range(3):  # restore the balance, stay in K
+            if res < eps or (step == 0 and not _cholesky6(M, L, dinv)):
                 break
-            _factor_solve(L, r, u)  # the least-norm correction −Gᵀ(G Gᵀ)⁻¹ r: u = (L Lᵀ)⁻¹ r
+            _cholesky_solve6(L, dinv, r, u)  # the least-norm correction −Gᵀ(G Gᵀ)⁻¹ r: u = (L Lᵀ)⁻¹ r
             for j in range(n):
                 acc = 0.0
                 for a in range(6):
@@ -587,7 +616,7 @@ def _rebracket(problem: FCProblem, contacts: NDArray[np.float64], normals: NDArr
     load = load_multiple(problem)
     _quality_batch(np.ascontiguousarray(contacts[open_]), np.ascontiguousarray(normals[open_]), com, problem.wrench,
                    problem.unit_wrench, load, problem.mu, problem.fmax, mode, problem.eps, problem.rank_tol,
-                   REBRACKET_TOL, REBRACKET_TOL, 4 * settings.quality_newton, True, f_forces, f_loss, f_lower,
+                   REBRACKET_TOL, REBRACKET_TOL, 4 * settings.quality_newton, True, nb.get_num_threads(), f_forces, f_loss, f_lower,
                    f_code, f_rank, k_lo, k_hi, settled)
     done = f_code != 0
     forces[open_[done]], loss[open_[done]], lower[open_[done]] = f_forces[done], f_loss[done], f_lower[done]
@@ -622,7 +651,8 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
         load = load_multiple(problem)
         _quality_batch(contacts, normals, com, problem.wrench, problem.unit_wrench, load, problem.mu, problem.fmax,
                        mode, problem.eps, problem.rank_tol, settings.quality_rtol, settings.quality_atol,
-                       settings.quality_newton, not quality, forces, loss, lower, code, rank, k_lo, k_hi, settled)
+                       settings.quality_newton, not quality, nb.get_num_threads(), forces, loss, lower, code, rank,
+                       k_lo, k_hi, settled)
         if quality:
             full_rank = rank == 6
             quality_value = np.where(full_rank, 0.5 * (k_lo + k_hi), 0.0)  # k* = 0 when rank(G) < 6

@@ -132,6 +132,68 @@ def patch_grasp_map(points, normals, com, G, R):  # type: ignore[no-untyped-def]
                 G[5, col + c] = r0 * y - r1 * x
 
 
+@nb.njit(cache=True)
+def patch_gram(points, com, GG):  # type: ignore[no-untyped-def]
+    """GG (6, 6) = G Gᵀ of `patch_grasp_map`'s G for one pair's patch points (4, V, 3), from the
+    points alone: a point's columns are [R; [r]× R] with R its jaw's orthonormal frame, so they add
+    [I, [r]×ᵀ; [r]×, |r|² I − r rᵀ] whatever the frame, r the point less the centre of mass. With
+    N = 4V points, s = Σ r and Q = Σ r rᵀ: G Gᵀ = [N I, [s]×ᵀ; [s]×, tr(Q) I − Q]."""
+    nv = points.shape[1]
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    q00 = 0.0
+    q10 = 0.0
+    q11 = 0.0
+    q20 = 0.0
+    q21 = 0.0
+    q22 = 0.0
+    for i in range(4):
+        for v in range(nv):
+            r0 = points[i, v, 0] - com[0]
+            r1 = points[i, v, 1] - com[1]
+            r2 = points[i, v, 2] - com[2]
+            s0 += r0
+            s1 += r1
+            s2 += r2
+            q00 += r0 * r0
+            q10 += r1 * r0
+            q11 += r1 * r1
+            q20 += r2 * r0
+            q21 += r2 * r1
+            q22 += r2 * r2
+    count = 4.0 * nv
+    for a in range(6):
+        for b in range(6):
+            GG[a, b] = 0.0
+    GG[0, 0] = count
+    GG[1, 1] = count
+    GG[2, 2] = count
+    # [s]× in rows 3-5, columns 0-2, and its transpose
+    GG[4, 0] = s2
+    GG[5, 0] = -s1
+    GG[3, 1] = -s2
+    GG[5, 1] = s0
+    GG[3, 2] = s1
+    GG[4, 2] = -s0
+    GG[0, 4] = s2
+    GG[0, 5] = -s1
+    GG[1, 3] = -s2
+    GG[1, 5] = s0
+    GG[2, 3] = s1
+    GG[2, 4] = -s0
+    trace = q00 + q11 + q22
+    GG[3, 3] = trace - q00
+    GG[4, 4] = trace - q11
+    GG[5, 5] = trace - q22
+    GG[4, 3] = -q10
+    GG[3, 4] = -q10
+    GG[5, 3] = -q20
+    GG[3, 5] = -q20
+    GG[5, 4] = -q21
+    GG[4, 5] = -q21
+
+
 @nb.njit(cache=True, inline="always")
 def cone_projection_norm(x: float, y: float, z: float, mu: float) -> float:
     """‖Π_C(c)‖ for the friction cone C = {‖(x, y)‖ ≤ μ z} and c = (x, y, z)."""
