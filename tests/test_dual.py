@@ -23,6 +23,7 @@ from simgrasp.forceclosure.dual import (
     dual_batch,
     dual_one,
     dual_work,
+    jaws_of,
 )
 from simgrasp.forceclosure.fast import solve_fast
 from simgrasp.forceclosure.kernels import GRIPPER, NORM, NORMAL, patch_grasp_map, support
@@ -41,6 +42,14 @@ def grasp_map(points: np.ndarray, normals: np.ndarray, com: np.ndarray) -> np.nd
     G = np.empty((6, 12 * points.shape[1]))
     patch_grasp_map(np.ascontiguousarray(points), np.ascontiguousarray(normals), com, G, np.empty((4, 3, 3)))
     return G
+
+
+def read_jaws(G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """G's patch points (4, V, 3) (about a centre of mass at the origin) and jaw frames (4, 3, 3), as
+    dual_one reads them (`jaws_of`)."""
+    points, frames = np.zeros((4, G.shape[1] // 12, 3)), np.empty((4, 3, 3))
+    assert jaws_of(G, points, frames)
+    return points, frames
 
 
 def bracket(G: np.ndarray, w_unit: np.ndarray, mode: int, rtol: float = 1e-3, atol: float = 1e-3,
@@ -362,11 +371,12 @@ def on_lanes(Gs: list[np.ndarray], w_unit: np.ndarray):
     """dual_work for the pairs Gs, one a lane, each put there by `_start` (the gripper limit)."""
     nv = Gs[0].shape[1] // 12
     work = dual_work(nv, len(Gs))
-    (y, zm, jaws, S, Z, V, T, hb, Lt, sc, ws, dl, dd, lin, rd, E, Em, dS, dZ, dy, dZm, g, out, lane, it, bad, f, wr,
+    (y, zm, arrays, S, Z, V, T, hb, Lt, sc, ws, dl, dd, lin, rd, E, Em, dS, dZ, dy, dZm, g, out, lane, it, bad, f, wr,
      lam, y1, lamv) = work
     for ln, G in enumerate(Gs):
-        _start(G, w_unit, w_unit @ w_unit, MU, 2 * FMAX, 2, 8 * nv // 4, 0.0, y1, jaws[0], jaws[1], y, zm, Z, lane[0],
-               ln, np.empty(6))
+        points, frames = read_jaws(G)
+        _start(points, np.zeros(3), frames, w_unit, w_unit @ w_unit, MU, 2 * FMAX, 2, 8 * nv // 4, 0.0, y1, arrays[0],
+               arrays[1], y, zm, Z, lane[0], ln, np.empty(6))
     return work
 
 
@@ -445,12 +455,14 @@ def test_a_pair_gets_the_same_bracket_in_any_lane_and_any_batch(random_case):
     problem, _ = random_case
     m = len(problem)
     Gs = np.stack([grasp_map(problem.patches[i], problem.normals[i], problem.com) for i in range(m)])
+    points, frames = (np.stack(a) for a in zip(*map(read_jaws, Gs)))  # as dual_one reads them
 
     def run(order: np.ndarray, nl: int, stop_at: float = -1.0, work=None, mode: int = GRIPPER):
         n = Gs.shape[2]
         out = (np.zeros((m, n + 1)), np.zeros((m, 6)), np.zeros(m), np.zeros(m), np.zeros(m, dtype=bool),
                np.zeros(m, dtype=np.int64))
-        dual_batch(np.ascontiguousarray(Gs[order]), m, problem.unit_wrench, MU, FMAX, mode, 1e-3, 1e-3, 400,
+        dual_batch(np.ascontiguousarray(points[order]), np.zeros(3), np.ascontiguousarray(frames[order]), m,
+                   problem.unit_wrench, MU, FMAX, mode, 1e-3, 1e-3, 400,
                    stop_at, dual_work(n // 12, nl) if work is None else work, *out)
         back = np.argsort(order)
         return [a[back] for a in out]

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from simgrasp.config import ForceClosureConfig
+from simgrasp.forceclosure.dual import jaws_of
 from simgrasp.forceclosure.fast import FastSettings, _gram_rank, _metric, solve_fast
-from simgrasp.forceclosure.kernels import patch_gram, patch_grasp_map
+from simgrasp.forceclosure.kernels import add_wrench, patch_add_wrench, patch_gram, patch_grasp_map, patch_sub_transpose
 from simgrasp.forceclosure.problem import FCProblem, FCStatus, make_problem
 from simgrasp.forceclosure.reference import solve_reference
 from simgrasp.forceclosure.solve import solve_force_closure
@@ -371,3 +372,35 @@ def test_the_gram_from_the_points_is_g_gt_of_the_patch_grasp_map():
         assert np.array_equal(gram, gram.T)
         scratch = (np.empty((6, 6)), np.empty((6, 6)), np.empty(6), np.empty(6))
         assert _gram_rank(gram.copy(), 1e-6, *scratch) == (5 if trial == 0 else 6)
+
+
+def test_the_jaws_products_without_g_are_gs_to_the_bit():
+    """The k* path never forms G: G f and f − Gᵀu from the points and frames (`patch_add_wrench`,
+    `patch_sub_transpose`) are G's own products, bit for bit; `jaws_of` reads the frames back off G
+    exactly and the lever arms to rounding, and refuses a G whose point leaves its jaw's frame."""
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        points = rng.normal(scale=0.05, size=(4, 4, 3))
+        normals = rng.normal(size=(4, 3))
+        com = rng.normal(scale=0.02, size=3)
+        G, R = np.empty((6, 48)), np.empty((4, 3, 3))
+        patch_grasp_map(points, normals, com, G, R)
+        f, u, start = rng.normal(size=48), rng.normal(size=6), rng.normal(size=6)
+        from_g, without_g = start.copy(), start.copy()
+        add_wrench(G, f, from_g)
+        patch_add_wrench(points, com, R, f, without_g)
+        assert np.array_equal(from_g, without_g)
+        expected = f.copy()
+        for j in range(48):
+            acc = 0.0
+            for a in range(6):
+                acc += G[a, j] * u[a]
+            expected[j] -= acc
+        patch_sub_transpose(points, com, R, u, f)
+        assert np.array_equal(f, expected)
+        arms, frames = np.empty((4, 4, 3)), np.empty((4, 3, 3))
+        assert jaws_of(G, arms, frames)
+        assert np.array_equal(frames, R)
+        np.testing.assert_allclose(arms, points - com, rtol=0, atol=1e-15)
+    G[0, 3] += 1e-9
+    assert not jaws_of(G, arms, frames)

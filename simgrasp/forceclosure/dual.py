@@ -74,7 +74,7 @@ from numba.core import types
 from numba.extending import intrinsic
 
 from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6, _cholesky_solve6
-from simgrasp.forceclosure.kernels import NORM, add_wrench, force_sets, set_cap
+from simgrasp.forceclosure.kernels import NORM, force_sets, patch_add_wrench, set_cap, torque_column
 from simgrasp.forceclosure.noalias import NoAliasCompiler
 
 STEP_FRACTION = 0.99  # of the step to the cones' boundary
@@ -1013,11 +1013,12 @@ def _closed(lower, upper, rtol, atol):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, inline="always")
-def _held_one(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln):  # type: ignore[no-untyped-def]
+def _held_one(points, com, R, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln):  # type: ignore[no-untyped-def]
     """The load lane ln's forces hold, or −1 when it is not certified: f_v = (−μ z_v1, −μ z_v2, z_v0)
     in f (12V,), projected into K (a point outside its cone put onto it, a set over its cap scaled
     into it; the balance check below is what certifies), s = −ŵᵀG f/‖ŵ‖², kept when
-    ‖λ_best‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s; wr (6,) ends as G f."""
+    ‖λ_best‖·‖G f + s ŵ‖ ≤ FEASIBILITY_RTOL·s; wr (6,) ends as G f (G of the patch points (4, V, 3),
+    com (3,) and the jaws' frames R (4, 3, 3), `kernels.patch_add_wrench`)."""
     for j in range(sets):
         zsum = 0.0
         for v in range(ps):
@@ -1040,7 +1041,7 @@ def _held_one(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln):  # type: ig
             f[o + 2] = z0 * scale
     for a in range(6):  # wr = G f
         wr[a] = 0.0
-    add_wrench(G, f, wr)
+    patch_add_wrench(points, com, R, f, wr)
     wn2 = 0.0
     s = 0.0
     for a in range(6):
@@ -1059,14 +1060,15 @@ def _held_one(G, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln):  # type: ig
 
 
 @nb.njit(cache=True, inline="always")  # into dual_batch's loop: called once a pair
-def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arms, y, zm, Z, nu, ln, lam_best):  # type: ignore[no-untyped-def]
-    """Put a pair on lane ln: its jaws' frames R_i and lever arms ã_v (`_slacks`), read from G's
-    columns, and the start. The start is strictly feasible in (λ, m): λ = ŵ/‖ŵ‖², each bound above
-    its set's largest point value by half the largest of them; z is pure normal forces that fill
-    each cap with its bound's multiplier. Returns σ_K(−Gᵀλ) at that λ (lam_best (6,) gets it); the
-    caller retires the pair at once when that is ≤ atol (or when max_iter ≤ 0). Returns NaN when G
-    does not have the jaws' structure (a point whose force rows are not its jaw's frame, a NaN):
-    such a pair is not this method's. y1 (NY,) is scratch."""
+def _start(points, com, R, w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arms, y, zm, Z, nu, ln, lam_best):  # type: ignore[no-untyped-def]
+    """Put a pair on lane ln: its jaws' frames R_i (R (4, 3, 3), columns t, b, n) and lever arms ã_v
+    (`_slacks`) of its patch points (4, V, 3) about com (3,), and the start. The start is strictly
+    feasible in (λ, m): λ = ŵ/‖ŵ‖², each bound above its set's largest point value by half the
+    largest of them; z is pure normal forces that fill each cap with its bound's multiplier.
+    Returns σ_K(−Gᵀλ) at that λ (lam_best (6,) gets it); the caller retires the pair at once when
+    that is ≤ atol (or when max_iter ≤ 0). Returns NaN for a NaN in the points or frames: such a
+    pair is not this method's. G's entries are the products `kernels.patch_grasp_map` makes, so a
+    pair's arithmetic is the same as from G. y1 (NY,) is scratch."""
     npts = sets * ps
     nv = npts // 4
     for a in range(6):
@@ -1082,16 +1084,15 @@ def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arms, y, zm, Z, 
     n4 = 0.0
     n5 = 0.0
     for i in range(4):
-        c0 = 3 * i * nv
         for r in range(3):
             for c in range(3):
-                frames[3 * r + c, i, ln] = G[r, c0 + c]
-        u0 = G[0, c0] * y1[0] + G[1, c0] * y1[1] + G[2, c0] * y1[2]  # as `_jaw_terms`
-        u1 = G[0, c0 + 1] * y1[0] + G[1, c0 + 1] * y1[1] + G[2, c0 + 1] * y1[2]
-        u2 = G[0, c0 + 2] * y1[0] + G[1, c0 + 2] * y1[1] + G[2, c0 + 2] * y1[2]
-        t0 = G[0, c0] * y1[3] + G[1, c0] * y1[4] + G[2, c0] * y1[5]
-        t1 = G[0, c0 + 1] * y1[3] + G[1, c0 + 1] * y1[4] + G[2, c0 + 1] * y1[5]
-        t2 = G[0, c0 + 2] * y1[3] + G[1, c0 + 2] * y1[4] + G[2, c0 + 2] * y1[5]
+                frames[3 * r + c, i, ln] = R[i, r, c]
+        u0 = R[i, 0, 0] * y1[0] + R[i, 1, 0] * y1[1] + R[i, 2, 0] * y1[2]  # as `_jaw_terms`
+        u1 = R[i, 0, 1] * y1[0] + R[i, 1, 1] * y1[1] + R[i, 2, 1] * y1[2]
+        u2 = R[i, 0, 2] * y1[0] + R[i, 1, 2] * y1[1] + R[i, 2, 2] * y1[2]
+        t0 = R[i, 0, 0] * y1[3] + R[i, 1, 0] * y1[4] + R[i, 2, 0] * y1[5]
+        t1 = R[i, 0, 1] * y1[3] + R[i, 1, 1] * y1[4] + R[i, 2, 1] * y1[5]
+        t2 = R[i, 0, 2] * y1[3] + R[i, 1, 2] * y1[4] + R[i, 2, 2] * y1[5]
         b1 = -mu * u0
         b2 = -mu * u1
         mt0 = mu * t0
@@ -1099,15 +1100,16 @@ def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arms, y, zm, Z, 
         mt2 = mu * t2
         j = (i * nv) // ps
         for v in range(nv):
-            col = c0 + 3 * v
-            for r in range(3):
-                for c in range(3):
-                    if not G[r, col + c] == G[r, c0 + c]:
-                        return np.nan
-            # G_v's torque rows are [a_v]× R_i, so R_iᵀ [a_v]× R_i = [ã_v]×: ã = (r₂·T₁, r₀·T₂, r₁·T₀)
-            a0 = G[0, c0 + 2] * G[3, col + 1] + G[1, c0 + 2] * G[4, col + 1] + G[2, c0 + 2] * G[5, col + 1]
-            a1 = G[0, c0] * G[3, col + 2] + G[1, c0] * G[4, col + 2] + G[2, c0] * G[5, col + 2]
-            a2 = G[0, c0 + 1] * G[3, col] + G[1, c0 + 1] * G[4, col] + G[2, c0 + 1] * G[5, col]
+            r0 = points[i, v, 0] - com[0]
+            r1 = points[i, v, 1] - com[1]
+            r2 = points[i, v, 2] - com[2]
+            g30, g40, g50 = torque_column(r0, r1, r2, R, i, 0)  # G_v's torque rows [a_v]× R_i
+            g31, g41, g51 = torque_column(r0, r1, r2, R, i, 1)
+            g32, g42, g52 = torque_column(r0, r1, r2, R, i, 2)
+            # R_iᵀ [a_v]× R_i = [ã_v]×: ã = (r₂·T₁, r₀·T₂, r₁·T₀)
+            a0 = R[i, 0, 2] * g31 + R[i, 1, 2] * g41 + R[i, 2, 2] * g51
+            a1 = R[i, 0, 0] * g32 + R[i, 1, 0] * g42 + R[i, 2, 0] * g52
+            a2 = R[i, 0, 1] * g30 + R[i, 1, 1] * g40 + R[i, 2, 1] * g50
             k = i * nv + v
             arms[0][k, ln] = a0
             arms[1][k, ln] = a1
@@ -1118,12 +1120,12 @@ def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arms, y, zm, Z, 
             x = np.sqrt(s1 * s1 + s2 * s2) - s0
             if not x <= y1[6 + j]:  # a NaN propagates (and the pair is refused), it is not skipped
                 y1[6 + j] = x
-            n0 += G[0, col + 2] * fill
-            n1 += G[1, col + 2] * fill
-            n2 += G[2, col + 2] * fill
-            n3 += G[3, col + 2] * fill
-            n4 += G[4, col + 2] * fill
-            n5 += G[5, col + 2] * fill
+            n0 += R[i, 0, 2] * fill
+            n1 += R[i, 1, 2] * fill
+            n2 += R[i, 2, 2] * fill
+            n3 += g32 * fill
+            n4 += g42 * fill
+            n5 += g52 * fill
     upper = 0.0
     top = 0.0
     for j in range(sets):
@@ -1157,10 +1159,11 @@ def _start(G, w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arms, y, zm, Z, 
 # No fast-math anywhere here: with it, a process that compiles these kernels and one that loads them from
 # numba's cache got k* apart by up to 6e-10, and a seed must give identical results.
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
-def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at, work, x_best, lam_best, lower_out,  # type: ignore[no-untyped-def]
-               upper_out, settled_out, iterations_out):
-    """The k* bracket of pairs q < count with grasp maps Gs (≥count, 6, 12V), force limit "normal"
-    or "gripper", their lane count at a time (`work` from `dual_work`): (lower, upper, settled,
+def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at, work, x_best, lam_best,  # type: ignore[no-untyped-def]
+               lower_out, upper_out, settled_out, iterations_out):
+    """The k* bracket of pairs q < count with patch points (≥count, 4, V, 3), centre of mass com
+    (3,) and jaw frames Rs (≥count, 4, 3, 3) (their grasp maps are `kernels.patch_grasp_map`'s, which
+    the kernel never forms), force limit "normal" or "gripper", their lane count at a time (`work` from `dual_work`): (lower, upper, settled,
     iterations) into lower_out, upper_out, settled_out, iterations_out (≥count,), the certified
     primal point (f, s) into x_best (≥count, 12V + 1) (lower = min(s, upper)) and the dual λ into
     lam_best (≥count, 6), as `dual_one` describes. The arrays must not overlap (the kernel is
@@ -1168,7 +1171,7 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
     (y, zm, (frames, arms, cf, Kp), S, Z, V, T, (Hp, Bt), Lt, sc, ws, dl, (D, Di), lin, rd, E, Em, dS, dZ, dy, dZm, g, out,
      lane, it, bad, f, wr, lam, y1, lamv) = work
     nl = y.shape[1]
-    n = Gs.shape[2]
+    n = 12 * points.shape[2]
     npts = n // 3
     if npts >= arms[0].shape[0] or f.shape[0] != n:
         raise ValueError("dual_batch: the work arrays are for another number of patch points")
@@ -1215,9 +1218,9 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
                 next_q += 1
                 for jj in range(n + 1):
                     x_best[q, jj] = 0.0
-                hi = _start(Gs[q], w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arms, y, zm, Z, nu, ln,
-                            lam_best[q])
-                if not hi == hi:  # G without the jaws' structure (a NaN, an entry that differs): not this method's
+                hi = _start(points[q], com, Rs[q], w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arms, y, zm, Z,
+                            nu, ln, lam_best[q])
+                if not hi == hi:  # a NaN in the points or frames: not this method's
                     lower_out[q] = 0.0
                     upper_out[q] = np.inf
                     settled_out[q] = False
@@ -1362,7 +1365,7 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
                         lam_best[q, a] = lamv[a, ln]
                 tol = rtol * upper[ln] + atol
                 if upper[ln] + nu[ln] <= tol or (stop_at >= 0.0 and -nu[ln] > stop_at):
-                    s = _held_one(Gs[q], Z, mu, cap, sets, ps, w_unit, lam_best[q], f, wr, ln)
+                    s = _held_one(points[q], com, Rs[q], Z, mu, cap, sets, ps, w_unit, lam_best[q], f, wr, ln)
                     if s > lower[ln]:
                         lower[ln] = s
                         for jj in range(n):
@@ -1386,24 +1389,53 @@ def dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at,
 
 
 @nb.njit(cache=True)
+def jaws_of(G, points, R):  # type: ignore[no-untyped-def]
+    """Read a grasp map G (6, 12V) in the jaws' form: each jaw's frame R (4, 3, 3) off its first
+    point's force rows, and each point's lever arm into points (4, V, 3) (about a centre of mass at
+    the origin) from its torque rows [a]× R_i: ã = (n·T_b, t·T_n, b·T_t) in the jaw's frame, a =
+    R_i ã. False when G is not of that form: a point whose force rows are not its jaw's frame, or a
+    NaN there (a NaN in the torque rows reaches the arms, and `_start` refuses the pair)."""
+    nv = G.shape[1] // 12
+    for i in range(4):
+        c0 = 3 * i * nv
+        for r in range(3):
+            for c in range(3):
+                R[i, r, c] = G[r, c0 + c]
+        for v in range(nv):
+            col = c0 + 3 * v
+            for r in range(3):
+                for c in range(3):
+                    if not G[r, col + c] == R[i, r, c]:
+                        return False
+            a0 = R[i, 0, 2] * G[3, col + 1] + R[i, 1, 2] * G[4, col + 1] + R[i, 2, 2] * G[5, col + 1]
+            a1 = R[i, 0, 0] * G[3, col + 2] + R[i, 1, 0] * G[4, col + 2] + R[i, 2, 0] * G[5, col + 2]
+            a2 = R[i, 0, 1] * G[3, col] + R[i, 1, 1] * G[4, col] + R[i, 2, 1] * G[5, col]
+            for r in range(3):
+                points[i, v, r] = R[i, r, 0] * a0 + R[i, r, 1] * a1 + R[i, r, 2] * a2
+    return True
+
+
+@nb.njit(cache=True)
 def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_best, stop_at=-1.0):  # type: ignore[no-untyped-def]
     """(lower, upper, settled, iterations) for one pair, G (6, 12V), force limit "normal" or
     "gripper"; `work` from `dual_work`. x_best (12V + 1,) ends as the certified primal point
     (f, s), the returned lower = min(s, upper), and lam_best (6,) as the dual λ (λᵀŵ = 1 up to
     rounding) with σ_K(−Gᵀλ) = upper, as in `capacity.capacity_one`; a pair that holds nothing may
     leave ‖λ‖ large (its dual's minimum at infinity). With stop_at ≥ 0 the method stops as soon as
-    the bracket excludes stop_at. The same arithmetic as `dual_batch`, which it runs on one lane."""
+    the bracket excludes stop_at. G is read in the jaws' form (`jaws_of`; one not of that form is
+    refused: (0, inf, unsettled, 0 iterations)), then `dual_batch` runs it on one lane."""
     n = G.shape[1]
-    Gs = np.empty((1, 6, n))
-    Gs[0] = G
-    xb = np.empty((1, n + 1))
-    lb = np.empty((1, 6))
-    lower = np.empty(1)
-    upper = np.empty(1)
+    points = np.zeros((1, 4, n // 12, 3))
+    Rs = np.empty((1, 4, 3, 3))
+    xb = np.zeros((1, n + 1))
+    lb = np.zeros((1, 6))
+    lower = np.zeros(1)
+    upper = np.full(1, np.inf)
     settled = np.zeros(1, dtype=np.bool_)
     iterations = np.zeros(1, dtype=np.int64)
-    dual_batch(Gs, 1, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at, work, xb, lb, lower, upper, settled,
-               iterations)
+    if jaws_of(G, points[0], Rs[0]):
+        dual_batch(points, np.zeros(3), Rs, 1, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at, work, xb, lb,
+                   lower, upper, settled, iterations)
     x_best[:] = xb[0]
     lam_best[:] = lb[0]
     return lower[0], upper[0], settled[0], iterations[0]

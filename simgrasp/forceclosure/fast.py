@@ -48,8 +48,11 @@ from simgrasp.forceclosure.kernels import (
     NORM,
     add_wrench,
     force_sets,
+    patch_add_wrench,
+    patch_frames,
     patch_gram,
     patch_grasp_map,
+    patch_sub_transpose,
     project_jaw,
     set_cap,
     support,
@@ -313,6 +316,18 @@ def _residual(G: NDArray[np.float64], f: NDArray[np.float64], w: NDArray[np.floa
     return np.sqrt(norm2)
 
 
+@nb.njit(cache=True, inline="always")
+def _patch_residual(points, com, R, f, w, r):  # type: ignore[no-untyped-def]
+    """`_residual` for `patch_grasp_map`'s G without G (`kernels.patch_add_wrench`): r = w + G f, ‖r‖."""
+    for a in range(6):
+        r[a] = w[a]
+    patch_add_wrench(points, com, R, f, r)
+    norm2 = 0.0
+    for a in range(6):
+        norm2 += r[a] * r[a]
+    return np.sqrt(norm2)
+
+
 @nb.njit(cache=True)
 def _certify(G, Minv, w, f, r, u, v, mu, fmax, mode, eps):  # type: ignore[no-untyped-def]
     """0 undecided, 1 accept, 2 reject; returns (code, residual, best dual bound); dual u in `u`, v scratch."""
@@ -485,9 +500,9 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
     for c in nb.prange(chunks):
         first = c * batch
         count = min(m, first + batch) - first
-        Gs = np.empty((count, 6, n))
         Rs = np.empty((count, 4, 3, 3))
         Ms = np.empty((count, 6, 6))  # G Gᵀ + δI (`_gram_rank`)
+        G = np.empty((6, n))  # a pair's grasp map, made only where the primal barrier or a rejection needs it
         x_best = np.zeros((count, n + 1))
         lam_best = np.zeros((count, 6))
         lo = np.zeros(count)
@@ -504,32 +519,35 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
         lam_buf = np.empty(4 * nv)  # a force set's breakpoints: up to 2 per point, 2V points a gripper
         work = capacity_work(nv)
         for i in range(count):
-            patch_grasp_map(points[first + i], normals[first + i], com, Gs[i], Rs[i])
+            patch_frames(normals[first + i], Rs[i])
             patch_gram(points[first + i], com, Ms[i])
             rank[first + i] = _gram_rank(Ms[i], rank_tol, Minv, L, v, z)
         if use_dual:  # the batch's brackets, LANES pairs at a time
-            dual_batch(Gs, count, w_unit, mu, fmax, mode, rtol, atol, max_newton, stop_at, dual_work(nv), x_best,
-                       lam_best, lo, hi, ok, iterations)
+            dual_batch(points[first:first + count], com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_newton,
+                       stop_at, dual_work(nv), x_best, lam_best, lo, hi, ok, iterations)
         for i in range(count):
             p = first + i
-            G = Gs[i]
             from_dual = use_dual and (ok[i] or (stop_at >= 0.0 and (lo[i] > stop_at or hi[i] < stop_at)))
             bracket_lo, bracket_hi, bracket_ok = lo[i], hi[i], ok[i]
             if not from_dual:
+                patch_grasp_map(points[p], normals[p], com, G, Rs[i])
                 bracket_lo, bracket_hi, bracket_ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton,
                                                                   work, x_best[i], lam_best[i], stop_at)
             code[p] = 0
             if rank[p] == 6:
-                code[p] = _bracket_decision(G, Ms[i], w, load, bracket_lo, bracket_hi, x_best[i], lam_best[i], mu,
-                                            fmax, mode, eps, Rs[i], f, r, u, L, z, lam_buf, forces[p], loss, lower, p)
+                code[p] = _bracket_decision(points[p], normals[p], com, G, Ms[i], w, load, bracket_lo, bracket_hi,
+                                            x_best[i], lam_best[i], mu, fmax, mode, eps, Rs[i], f, r, u, L, z, lam_buf,
+                                            forces[p], loss, lower, p)
                 if code[p] == 0 and from_dual and (bracket_lo > load or bracket_hi < load):
                     # the dual's certificate did not carry at the load (its λ long on a flat dual, say):
                     # the primal barrier's bracket, whose multiplier stays bounded, decides; its k*
                     # bracket replaces the dual's only if it is settled too
+                    patch_grasp_map(points[p], normals[p], com, G, Rs[i])
                     lo2, hi2, ok2 = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best[i],
                                                  lam_best[i], stop_at)
-                    code[p] = _bracket_decision(G, Ms[i], w, load, lo2, hi2, x_best[i], lam_best[i], mu, fmax, mode,
-                                                eps, Rs[i], f, r, u, L, z, lam_buf, forces[p], loss, lower, p)
+                    code[p] = _bracket_decision(points[p], normals[p], com, G, Ms[i], w, load, lo2, hi2, x_best[i],
+                                                lam_best[i], mu, fmax, mode, eps, Rs[i], f, r, u, L, z, lam_buf,
+                                                forces[p], loss, lower, p)
                     if ok2 or not bracket_ok:
                         bracket_lo, bracket_hi, bracket_ok = lo2, hi2, ok2
             k_lo[p] = bracket_lo
@@ -538,10 +556,13 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
 
 
 @nb.njit(cache=True)
-def _bracket_decision(G, M, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u, L, dinv, lam_buf,
-                      forces_p, loss, lower, p):  # type: ignore[no-untyped-def]
+def _bracket_decision(points, normals, com, G, M, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u,
+                      L, dinv, lam_buf, forces_p, loss, lower, p):  # type: ignore[no-untyped-def]
     """The decision at the load from a k* bracket [lo, hi] and its certificates (`_quality_batch`):
-    1 accept, 2 reject (loss[p], lower[p] and forces_p (4, 3) filled), 0 neither carried.
+    1 accept, 2 reject (loss[p], lower[p] and forces_p (4, 3) filled), 0 neither carried, for the
+    pair's patch points (4, V, 3), jaw normals (4, 3), com (3,) and jaw frames R (4, 3, 3). An
+    acceptance works on G's products without G (`kernels.patch_add_wrench`, `patch_sub_transpose`,
+    the same arithmetic); a rejection makes G (6, 12V) first, in the scratch G.
     M (6, 6) is G Gᵀ + δI (`_gram_rank`), factored into L (6, 6), dinv (6,) only where the balance
     needs restoring; u (6,) is scratch."""
     n = G.shape[1]
@@ -552,19 +573,15 @@ def _bracket_decision(G, M, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, e
         scale = load / lo
         for j in range(n):
             f[j] = scale * x_best[j]
-        res = _residual(G, f, w, r)
+        res = _patch_residual(points, com, R, f, w, r)
         for step in range(3):  # restore the balance, stay in K
             if res < eps or (step == 0 and not _cholesky6(M, L, dinv)):
                 break
             _cholesky_solve6(L, dinv, r, u)  # the least-norm correction −Gᵀ(G Gᵀ)⁻¹ r: u = (L Lᵀ)⁻¹ r
-            for j in range(n):
-                acc = 0.0
-                for a in range(6):
-                    acc += G[a, j] * u[a]
-                f[j] -= acc
+            patch_sub_transpose(points, com, R, u, f)
             for i in range(sets):
                 project_jaw(f, 3 * ps * i, ps, mu, cap, mode, lam_buf)
-            res = _residual(G, f, w, r)
+            res = _patch_residual(points, com, R, f, w, r)
         if res < eps:
             loss[p] = res
             lower[p] = 0.0
@@ -578,6 +595,7 @@ def _bracket_decision(G, M, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, e
         if nrm > 0.0:
             for a in range(6):
                 u[a] = lam_best[a] / nrm
+            patch_grasp_map(points, normals, com, G, R)
             bound = _dual_bound(G, w, u, mu, fmax, mode)
             if bound >= eps:
                 for j in range(n):

@@ -71,11 +71,11 @@ def add_wrench(G, f, out):  # type: ignore[no-untyped-def]
     out[5] = r5
 
 
-@nb.njit(cache=True)
-def patch_grasp_map(points, normals, com, G, R):  # type: ignore[no-untyped-def]
-    """Fill G (6, 12V) and the jaws' contact frames R (4, 3, 3) for one pair's patch points (4, V, 3)
-    and jaw normals (4, 3); the frames are exactly grasp_map.contact_frames'."""
-    nv = points.shape[1]
+@nb.njit(cache=True, inline="always")
+def patch_frames(normals, R):  # type: ignore[no-untyped-def]
+    """The jaws' contact frames R (4, 3, 3) for one pair's jaw normals (4, 3): columns t, b, n with
+    n the unit normal and t ⟂ n from the coordinate axis least aligned with n; exactly
+    grasp_map.contact_frames'."""
     for i in range(4):
         n0 = normals[i, 0]
         n1 = normals[i, 1]
@@ -115,21 +115,93 @@ def patch_grasp_map(points, normals, com, G, R):  # type: ignore[no-untyped-def]
         R[i, 0, 2] = n0
         R[i, 1, 2] = n1
         R[i, 2, 2] = n2
+
+
+@nb.njit(cache=True, inline="always")
+def torque_column(r0, r1, r2, R, i, c):  # type: ignore[no-untyped-def]
+    """Rows 3-5 of G's column for lever arm r (the point less the centre of mass) and jaw i's frame
+    axis c: r × R[i, :, c], the same products as `patch_grasp_map`'s."""
+    x = R[i, 0, c]
+    y = R[i, 1, c]
+    z = R[i, 2, c]
+    return r1 * z - r2 * y, r2 * x - r0 * z, r0 * y - r1 * x
+
+
+@nb.njit(cache=True)
+def patch_grasp_map(points, normals, com, G, R):  # type: ignore[no-untyped-def]
+    """Fill G (6, 12V) and the jaws' contact frames R (4, 3, 3) for one pair's patch points (4, V, 3)
+    and jaw normals (4, 3); the frames are exactly grasp_map.contact_frames'."""
+    nv = points.shape[1]
+    patch_frames(normals, R)
+    for i in range(4):
         for v in range(nv):
             r0 = points[i, v, 0] - com[0]
             r1 = points[i, v, 1] - com[1]
             r2 = points[i, v, 2] - com[2]
             col = 3 * (i * nv + v)
             for c in range(3):
-                x = R[i, 0, c]
-                y = R[i, 1, c]
-                z = R[i, 2, c]
-                G[0, col + c] = x
-                G[1, col + c] = y
-                G[2, col + c] = z
-                G[3, col + c] = r1 * z - r2 * y
-                G[4, col + c] = r2 * x - r0 * z
-                G[5, col + c] = r0 * y - r1 * x
+                G[0, col + c] = R[i, 0, c]
+                G[1, col + c] = R[i, 1, c]
+                G[2, col + c] = R[i, 2, c]
+                G[3, col + c], G[4, col + c], G[5, col + c] = torque_column(r0, r1, r2, R, i, c)
+
+
+@nb.njit(cache=True, inline="always")
+def patch_add_wrench(points, com, R, f, out):  # type: ignore[no-untyped-def]
+    """out (6,) += G f for `patch_grasp_map`'s G of patch points (4, V, 3), com (3,) and frames R
+    (4, 3, 3), without G: its columns made on the way, the sums in `add_wrench`'s order, so the
+    result is the same to the bit."""
+    nv = points.shape[1]
+    w0 = out[0]
+    w1 = out[1]
+    w2 = out[2]
+    w3 = out[3]
+    w4 = out[4]
+    w5 = out[5]
+    for i in range(4):
+        for v in range(nv):
+            r0 = points[i, v, 0] - com[0]
+            r1 = points[i, v, 1] - com[1]
+            r2 = points[i, v, 2] - com[2]
+            col = 3 * (i * nv + v)
+            for c in range(3):
+                fj = f[col + c]
+                g3, g4, g5 = torque_column(r0, r1, r2, R, i, c)
+                w0 += R[i, 0, c] * fj
+                w1 += R[i, 1, c] * fj
+                w2 += R[i, 2, c] * fj
+                w3 += g3 * fj
+                w4 += g4 * fj
+                w5 += g5 * fj
+    out[0] = w0
+    out[1] = w1
+    out[2] = w2
+    out[3] = w3
+    out[4] = w4
+    out[5] = w5
+
+
+@nb.njit(cache=True, inline="always")
+def patch_sub_transpose(points, com, R, u, f):  # type: ignore[no-untyped-def]
+    """f (12V,) −= Gᵀu for `patch_grasp_map`'s G (as `patch_add_wrench`), u (6,); each entry's sum
+    over G's rows in order, as from G."""
+    nv = points.shape[1]
+    for i in range(4):
+        for v in range(nv):
+            r0 = points[i, v, 0] - com[0]
+            r1 = points[i, v, 1] - com[1]
+            r2 = points[i, v, 2] - com[2]
+            col = 3 * (i * nv + v)
+            for c in range(3):
+                g3, g4, g5 = torque_column(r0, r1, r2, R, i, c)
+                acc = 0.0
+                acc += R[i, 0, c] * u[0]
+                acc += R[i, 1, c] * u[1]
+                acc += R[i, 2, c] * u[2]
+                acc += g3 * u[3]
+                acc += g4 * u[4]
+                acc += g5 * u[5]
+                f[col + c] -= acc
 
 
 @nb.njit(cache=True)
