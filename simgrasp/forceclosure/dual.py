@@ -32,8 +32,11 @@ and ã_v = R_iᵀ a_v the point's lever arm in its jaw's frame. The lanes hold e
 numbers) and each point's arm (3) instead of the 18 entries of its rows of M: a point's slacks
 cost six products, Mᵀ's sums run in the jaw's frame and are turned once, and the Schur sums are
 summed per jaw in its frame ([A, Cᵀ; C, C [ã]×ᵀ] with A = Pᵀ W⁻² P, C = [ã]× A) and turned once
-(`_factor`). `_start` reads the frames and arms off G's columns; a G without that structure (a
-point whose force rows are not its jaw's frame, a NaN) is refused, for the primal method.
+(`_factor`). G itself is never formed: `dual_batch` takes each pair's patch points, centre of mass
+and jaw frames, and `_start` and `_held_one` make G's entries on the way with the products
+`kernels.patch_grasp_map` would, so a pair's arithmetic is what it would be from G. `dual_one`
+takes a G and reads it in this form (`jaws_of`); a G without that structure (a point whose force
+rows are not its jaw's frame, a NaN there) is refused, for the primal method.
 
 Certified bounds, as in `capacity`:
 

@@ -31,6 +31,12 @@ Each pair is decided in up to three stages.
 
 Pairs undecided after that go to the Clarabel reference path; their count is returned, and so is
 the count of k* brackets left open (also solved there).
+
+The k* path (`_quality_batch`) forms no grasp map where it need not: the dual and the accept
+certificate work from the patch points and the jaws' frames (`kernels.patch_frames`,
+`patch_add_wrench`, `patch_sub_transpose`; G's own products in G's order, so bit for bit the same
+as with G), rank(G) comes from G Gᵀ summed from the points (`kernels.patch_gram`), and G (6, 12V)
+is made, in one scratch array, only for the primal barrier and a rejection's support function.
 """
 
 from __future__ import annotations
