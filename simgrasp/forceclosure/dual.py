@@ -1165,9 +1165,10 @@ def _start(points, com, R, w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arm
 def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at, work, x_best, lam_best,  # type: ignore[no-untyped-def]
                lower_out, upper_out, settled_out, iterations_out):
     """The k* bracket of pairs q < count with patch points (≥count, 4, V, 3), centre of mass com
-    (3,) and jaw frames Rs (≥count, 4, 3, 3) (their grasp maps are `kernels.patch_grasp_map`'s, which
-    the kernel never forms), force limit "normal" or "gripper", their lane count at a time (`work` from `dual_work`): (lower, upper, settled,
-    iterations) into lower_out, upper_out, settled_out, iterations_out (≥count,), the certified
+    (3,) and jaw frames Rs (≥count, 4, 3, 3) (their grasp maps are `kernels.patch_grasp_map`'s,
+    which the kernel never forms), force limit "normal" or "gripper", their lane count at a time
+    (`work` from `dual_work`): (lower, upper, settled, iterations) into lower_out, upper_out,
+    settled_out, iterations_out (≥count,), the certified
     primal point (f, s) into x_best (≥count, 12V + 1) (lower = min(s, upper)) and the dual λ into
     lam_best (≥count, 6), as `dual_one` describes. The arrays must not overlap (the kernel is
     compiled with its arguments declared non-aliasing)."""

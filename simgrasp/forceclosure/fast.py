@@ -640,8 +640,8 @@ def _rebracket(problem: FCProblem, contacts: NDArray[np.float64], normals: NDArr
     load = load_multiple(problem)
     _quality_batch(np.ascontiguousarray(contacts[open_]), np.ascontiguousarray(normals[open_]), com, problem.wrench,
                    problem.unit_wrench, load, problem.mu, problem.fmax, mode, problem.eps, problem.rank_tol,
-                   REBRACKET_TOL, REBRACKET_TOL, 4 * settings.quality_newton, True, nb.get_num_threads(), f_forces, f_loss, f_lower,
-                   f_code, f_rank, k_lo, k_hi, settled)
+                   REBRACKET_TOL, REBRACKET_TOL, 4 * settings.quality_newton, True, nb.get_num_threads(), f_forces,
+                   f_loss, f_lower, f_code, f_rank, k_lo, k_hi, settled)
     done = f_code != 0
     forces[open_[done]], loss[open_[done]], lower[open_[done]] = f_forces[done], f_loss[done], f_lower[done]
     code[open_[done]] = f_code[done]
