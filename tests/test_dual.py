@@ -477,6 +477,19 @@ def test_a_pair_gets_the_same_bracket_in_any_lane_and_any_batch(random_case):
         lo, hi, ok, steps, x_best, lam = bracket(Gs[i], problem.unit_wrench, GRIPPER)
         assert (lo, hi, ok, steps) == (reference[2][i], reference[3][i], reference[4][i], reference[5][i])
         assert np.array_equal(x_best, reference[0][i]) and np.array_equal(lam, reference[1][i])
+    # the stage's own input: the patch points about the real centre of mass and the frames as made, not read off G
+    direct_frames = np.empty((m, 4, 3, 3))
+    for i in range(m):
+        patch_grasp_map(np.ascontiguousarray(problem.patches[i]), np.ascontiguousarray(problem.normals[i]),
+                        problem.com, np.empty_like(Gs[i]), direct_frames[i])
+    direct = (np.zeros((m, Gs.shape[2] + 1)), np.zeros((m, 6)), np.zeros(m), np.zeros(m), np.zeros(m, dtype=bool),
+              np.zeros(m, dtype=np.int64))
+    dual_batch(np.ascontiguousarray(problem.patches), problem.com, direct_frames, m, problem.unit_wrench, MU, FMAX,
+               GRIPPER, 1e-3, 1e-3, 400, -1.0, dual_work(Gs.shape[2] // 12, 32), *direct)
+    assert np.array_equal(direct_frames, frames) and direct[4].all() and reference[4].all()
+    tol = 1e-3 * reference[3] + 1e-3
+    assert np.all(np.abs(0.5 * (direct[2] + direct[3]) - 0.5 * (reference[2] + reference[3])) <= tol)
+    assert np.mean(direct[5] == reference[5]) > 0.9  # the arms differ from G's reading by rounding only
     stopped = run(ident[::-1], 8, stop_at=20.0)
     assert all(np.array_equal(a, b) for a, b in zip(stopped, run(ident, 32, stop_at=20.0)))
     used = dual_work(Gs.shape[2] // 12, 32)  # scratch left by a run with four force sets (a cap per jaw)
