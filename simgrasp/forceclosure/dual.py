@@ -77,7 +77,7 @@ from numba.core import types
 from numba.extending import intrinsic
 
 from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6, _cholesky_solve6
-from simgrasp.forceclosure.kernels import NORM, force_sets, patch_add_wrench, set_cap, torque_column
+from simgrasp.forceclosure.kernels import NORM, force_sets, lever_arm, patch_add_wrench, set_cap, torque_column
 from simgrasp.forceclosure.noalias import NoAliasCompiler
 
 STEP_FRACTION = 0.99  # of the step to the cones' boundary
@@ -1103,9 +1103,7 @@ def _start(points, com, R, w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arm
         mt2 = mu * t2
         j = (i * nv) // ps
         for v in range(nv):
-            r0 = points[i, v, 0] - com[0]
-            r1 = points[i, v, 1] - com[1]
-            r2 = points[i, v, 2] - com[2]
+            r0, r1, r2 = lever_arm(points, com, i, v)
             g30, g40, g50 = torque_column(r0, r1, r2, R, i, 0)  # G_v's torque rows [a_v]× R_i
             g31, g41, g51 = torque_column(r0, r1, r2, R, i, 1)
             g32, g42, g52 = torque_column(r0, r1, r2, R, i, 2)

@@ -118,6 +118,12 @@ def patch_frames(normals, R):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(cache=True, inline="always")
+def lever_arm(points, com, i, v):  # type: ignore[no-untyped-def]
+    """Patch point v of jaw i (points (4, V, 3)) less the centre of mass com (3,): its lever arm r."""
+    return points[i, v, 0] - com[0], points[i, v, 1] - com[1], points[i, v, 2] - com[2]
+
+
+@nb.njit(cache=True, inline="always")
 def torque_column(r0, r1, r2, R, i, c):  # type: ignore[no-untyped-def]
     """Rows 3-5 of G's column for lever arm r (the point less the centre of mass) and jaw i's frame
     axis c: r × R[i, :, c], the same products as `patch_grasp_map`'s."""
@@ -135,9 +141,7 @@ def patch_grasp_map(points, normals, com, G, R):  # type: ignore[no-untyped-def]
     patch_frames(normals, R)
     for i in range(4):
         for v in range(nv):
-            r0 = points[i, v, 0] - com[0]
-            r1 = points[i, v, 1] - com[1]
-            r2 = points[i, v, 2] - com[2]
+            r0, r1, r2 = lever_arm(points, com, i, v)
             col = 3 * (i * nv + v)
             for c in range(3):
                 G[0, col + c] = R[i, 0, c]
@@ -160,9 +164,7 @@ def patch_add_wrench(points, com, R, f, out):  # type: ignore[no-untyped-def]
     w5 = out[5]
     for i in range(4):
         for v in range(nv):
-            r0 = points[i, v, 0] - com[0]
-            r1 = points[i, v, 1] - com[1]
-            r2 = points[i, v, 2] - com[2]
+            r0, r1, r2 = lever_arm(points, com, i, v)
             col = 3 * (i * nv + v)
             for c in range(3):
                 fj = f[col + c]
@@ -188,9 +190,7 @@ def patch_sub_transpose(points, com, R, u, f):  # type: ignore[no-untyped-def]
     nv = points.shape[1]
     for i in range(4):
         for v in range(nv):
-            r0 = points[i, v, 0] - com[0]
-            r1 = points[i, v, 1] - com[1]
-            r2 = points[i, v, 2] - com[2]
+            r0, r1, r2 = lever_arm(points, com, i, v)
             col = 3 * (i * nv + v)
             for c in range(3):
                 g3, g4, g5 = torque_column(r0, r1, r2, R, i, c)
@@ -222,9 +222,7 @@ def patch_gram(points, com, GG):  # type: ignore[no-untyped-def]
     q22 = 0.0
     for i in range(4):
         for v in range(nv):
-            r0 = points[i, v, 0] - com[0]
-            r1 = points[i, v, 1] - com[1]
-            r2 = points[i, v, 2] - com[2]
+            r0, r1, r2 = lever_arm(points, com, i, v)
             s0 += r0
             s1 += r1
             s2 += r2
