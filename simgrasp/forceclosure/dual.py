@@ -20,11 +20,15 @@ the 6 × 6 λ block, eliminates the bounds m (their block is diagonal: the sets 
 factors the equilibrated 6 × 6 Schur complement once, and solves it twice: the affine (predictor)
 direction, then the combined one with Mehrotra's centring σ = ρ³ and second-order correction
 (CVXOPT's `coneqp` equations, here with 6 + sets unknowns instead of the primal's 12V + 1). The
-step goes STEP_FRACTION of the way to the cones' boundary, at most 1. The start is strictly
-feasible in (λ, m) (λ = ŵ/‖ŵ‖², each bound above its set's largest point value) and keeps ŵᵀλ = 1
-and s = M y (up to rounding); z starts at pure normal forces that fill each cap, so only the force
-balance starts unequal, and each step reduces its residual by the factor 1 − α. About five
-iterations settle a pair to 1e-3.
+two sides step apart, as LP interior-point codes do: y = (λ, m) goes STEP_FRACTION of the way to
+the boundary of the slacks' cones (s, m ≥ 0), and (z, ν) that share of the way to the boundary of
+z's, each at most 1. Mehrotra's σ and the stall test use the shorter of the two. The start is
+strictly feasible in (λ, m) (λ = ŵ/‖ŵ‖², each bound above its set's largest point value) and keeps
+ŵᵀλ = 1 and s = M y (up to rounding) whatever y's step; z starts at pure normal forces that fill
+each cap, so only the force balance starts unequal, and each step reduces its residual by the
+factor 1 − α_z (z's step). On the drill's pairs the separate steps take 5.10 iterations a pair
+where one common step took 5.48 (the forces' side, which the lower certificate waits for, is
+seldom the one that blocks); about five iterations settle a pair to 1e-3.
 
 **The jaws' form.** Every point of a jaw has its jaw's contact frame R_i (`kernels.patch_grasp_map`),
 so G_v = [R_i; [a_v]× R_i] and G_vᵀλ = u + t × ã_v with u = R_iᵀλ_f and t = R_iᵀλ_τ once a jaw
@@ -80,7 +84,7 @@ from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6, _choles
 from simgrasp.forceclosure.kernels import NORM, force_sets, lever_arm, patch_add_wrench, set_cap, torque_column
 from simgrasp.forceclosure.noalias import NoAliasCompiler
 
-STEP_FRACTION = 0.99  # of the step to the cones' boundary
+STEP_FRACTION = 0.98  # of each side's step to its cones' boundary (0.99: 5.12 iterations on the drill, 0.97: 5.14)
 MIN_STEP = 1e-10  # a shorter step is a stall: the pair goes to the primal method
 CLOSE_FACTOR = 10.0  # σ_K(−Gᵀλ) is evaluated once the method's own gap is within this many tolerances
 MAX_SETS = 4  # the force sets a pair has at most (four jaws)
@@ -146,7 +150,8 @@ def dual_work(nv, nl=LANES):  # type: ignore[no-untyped-def]
             np.zeros((NY, nl)), np.zeros((MAX_SETS, nl)), np.zeros((NY, nl)),
             np.zeros((npts, nl)),
             (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
-             np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl)),
+             np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
+             np.zeros(nl), np.zeros(nl)),
             np.zeros(nl, dtype=np.int64), np.zeros(nl, dtype=np.int64), np.zeros(12 * nv), np.zeros(6), np.zeros(6),
             np.zeros(NY), np.zeros((6, nl)))
 
@@ -936,20 +941,19 @@ def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step,
     """step (nl) = the largest α with s + αΔs and z + αΔz in their cones (both strictly inside;
     about 1e300 when unbounded): for x ∈ int Q³ the boundary is at 1/max(0, ‖ρ₁‖ − ρ₀), ρ =
     P(x^(−½)) d (P the quadratic representation) in the normalised frame of x (ECOS's formula);
-    V from `_scaling`; out, inv, inv2 are scratch."""
+    V from `_scaling`. inv and inv2 (nl) are left as the two sides' 1/α apart: the slacks' (s and
+    the bounds m) and z's (z and z_m); out is scratch."""
     for ln in range(nl):
         inv[ln] = 0.0
         inv2[ln] = 0.0
     _cone_inverse_step(S, V[4], dS, npts, out, inv, nl)
     _cone_inverse_step(Z, V[5], dZ, npts, out, inv2, nl)
-    for ln in range(nl):
-        inv[ln] = max(inv[ln], inv2[ln])
     for j in range(sets):
         for ln in range(nl):
             inv[ln] = max(inv[ln], -dy[6 + j, ln] / y[6 + j, ln])
-            inv[ln] = max(inv[ln], -dZm[j, ln] / zm[j, ln])
+            inv2[ln] = max(inv2[ln], -dZm[j, ln] / zm[j, ln])
     for ln in range(nl):
-        step[ln] = 1.0 / max(inv[ln], 1e-300)
+        step[ln] = 1.0 / max(max(inv[ln], inv2[ln]), 1e-300)
 
 
 @nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
@@ -1205,8 +1209,8 @@ def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_i
         wn2 += w_unit[a] * w_unit[a]
     # per-lane scalars (the arrays of `lane`): ν, the bracket, the duality measure, ŵᵀ(Schur⁻¹ ŵ), Δν, the step and the
     # inverse steps of the two cone sets, σμ and the step's probe (sᵀz after the predictor, then a finiteness sum)
-    nu, upper, lower, gap, wx, dnu, step, inv, inv2, smu, probe, wl, bound, near = lane
-    # (wl, bound, near: ŵᵀλ, σ_K(−Gᵀλ/ŵᵀλ), and whether that is wanted, 1.0)
+    nu, upper, lower, gap, wx, dnu, step, inv, inv2, smu, probe, wl, bound, near, step_y, step_z = lane
+    # (wl, bound, near: ŵᵀλ, σ_K(−Gᵀλ/ŵᵀλ), and whether that is wanted, 1.0; step_y, step_z: the two sides' steps)
     lane_pair = np.full(nl, -1, dtype=np.int64)  # −1: the lane is free
     next_q = 0
     while True:
@@ -1303,8 +1307,10 @@ def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_i
         _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step, nl)
         for ln in range(nl):
             step[ln] = min(1.0, STEP_FRACTION * step[ln])
+            step_y[ln] = min(1.0, STEP_FRACTION / max(inv[ln], 1e-300))
+            step_z[ln] = min(1.0, STEP_FRACTION / max(inv2[ln], 1e-300))
         for ln in range(nl):
-            probe[ln] = dnu[ln] + step[ln]
+            probe[ln] = (dnu[ln] + step_y[ln]) + step_z[ln]
         for a in range(6 + sets):
             for ln in range(nl):
                 probe[ln] += dy[a, ln]
@@ -1317,20 +1323,20 @@ def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_i
         for k in range(npts):
             for ln in range(nl):
                 probe[ln] += dZ[2][k, ln]
-        # the step, on every lane (one that stalled is retired below, before its state is read again)
+        # the steps, y's and z's apart, on every lane (one that stalled is retired below, before its state is read again)
         for a in range(6 + sets):
             for ln in range(nl):
-                y[a, ln] += step[ln] * dy[a, ln]
+                y[a, ln] += step_y[ln] * dy[a, ln]
         for j in range(sets):
             for ln in range(nl):
-                zm[j, ln] += step[ln] * dZm[j, ln]
+                zm[j, ln] += step_z[ln] * dZm[j, ln]
         for k in range(npts):
             for ln in range(nl):
-                Z[0][k, ln] += step[ln] * dZ[0][k, ln]
-                Z[1][k, ln] += step[ln] * dZ[1][k, ln]
-                Z[2][k, ln] += step[ln] * dZ[2][k, ln]
+                Z[0][k, ln] += step_z[ln] * dZ[0][k, ln]
+                Z[1][k, ln] += step_z[ln] * dZ[1][k, ln]
+                Z[2][k, ln] += step_z[ln] * dZ[2][k, ln]
         for ln in range(nl):
-            nu[ln] += step[ln] * dnu[ln]
+            nu[ln] += step_z[ln] * dnu[ln]
         # the certificates' upper end σ_K(−Gᵀλ) at λ = y/ŵᵀy on the lanes that want it: once the bounds' own objective
         # Σ cap·m_j comes within CLOSE_FACTOR tolerances of the forces' estimate −ν, always when deciding a load
         wanted = False
