@@ -497,6 +497,27 @@ def test_a_pair_gets_the_same_bracket_in_any_lane_and_any_batch(random_case):
     assert all(np.array_equal(a, b) for a, b in zip(run(ident, 32, work=used), reference))
 
 
+def test_the_two_sides_step_apart_and_settle_in_fewer_iterations(random_case):
+    """y = (λ, m) and the forces' side (z, ν) each step to their own cones' boundary: the forces,
+    which the lower certificate waits for, are seldom the side that blocks. These 40 pairs take
+    247 iterations (6.2 a pair) so; with one common step, the shorter of the two (the method
+    before), they took 273 (6.8 a pair). Every bracket still closes and holds the reference k*."""
+    problem, k_ref = random_case
+    m = len(problem)
+    n = 12 * problem.patches.shape[2]
+    frames = np.empty((m, 4, 3, 3))
+    for i in range(m):
+        patch_grasp_map(np.ascontiguousarray(problem.patches[i]), np.ascontiguousarray(problem.normals[i]),
+                        problem.com, np.empty((6, n)), frames[i])
+    x_best, lam, lo, hi = np.zeros((m, n + 1)), np.zeros((m, 6)), np.zeros(m), np.zeros(m)
+    ok, iterations = np.zeros(m, dtype=bool), np.zeros(m, dtype=np.int64)
+    dual_batch(np.ascontiguousarray(problem.patches), problem.com, frames, m, problem.unit_wrench, MU, FMAX, GRIPPER,
+               1e-3, 1e-3, 400, -1.0, dual_work(n // 12, 32), x_best, lam, lo, hi, ok, iterations)
+    assert ok.all()
+    assert np.all(lo - 1e-6 * np.maximum(lo, 1) <= k_ref) and np.all(k_ref <= hi + 1e-6 * np.maximum(hi, 1))
+    assert iterations.mean() <= 6.5, np.bincount(iterations)
+
+
 def test_the_norm_limit_a_broken_map_and_a_wrong_work_are_refused():
     """The per-point ball limit is not this method's (an empty, unsettled bracket for the primal
     method to close); an infinite entry in G leaves the bracket open rather than "settled" on
