@@ -1306,9 +1306,9 @@ def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_i
                    False, nl)
         _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step, nl)
         for ln in range(nl):
-            step[ln] = min(1.0, STEP_FRACTION * step[ln])
             step_y[ln] = min(1.0, STEP_FRACTION / max(inv[ln], 1e-300))
             step_z[ln] = min(1.0, STEP_FRACTION / max(inv2[ln], 1e-300))
+            step[ln] = min(step_y[ln], step_z[ln])  # the shorter, for the stall test
         for ln in range(nl):
             probe[ln] = (dnu[ln] + step_y[ln]) + step_z[ln]
         for a in range(6 + sets):
