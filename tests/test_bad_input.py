@@ -203,6 +203,26 @@ def test_kernels_cache_in_numba_cache_dir(tmp_path):
     assert list((tmp_path / "numba").rglob("*.nbi"))
 
 
+def test_numba_imported_first_still_caches_in_the_source_keyed_folder(tmp_path):
+    """A user's `import numba` before simgrasp: numba has read its environment already, and a kernel
+    would cache beside its own file (stale after an edit of a file it calls) unless numba reads the
+    folder ensure_numba_cache picks."""
+    from simgrasp.fileio.numba_cache import source_key
+
+    code = ("import os, numba\n"
+            "import simgrasp.forceclosure.dual as dual\n"
+            "print(os.environ['NUMBA_CACHE_DIR'])\n"
+            "print(dual.dual_one._cache._cache_path)\n")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["PYTHONPATH"] = str(REPO)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120,
+                          cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    folder, kernel_folder = proc.stdout.split()
+    assert Path(folder).name == source_key()
+    assert Path(kernel_folder).is_relative_to(folder), (folder, kernel_folder)
+
+
 def test_a_config_error_names_the_config_file(inputs, tmp_path, capsys):
     mesh, grasps, _ = inputs
     config = tmp_path / "wide.yaml"

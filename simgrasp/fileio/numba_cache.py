@@ -8,7 +8,9 @@ whose functions it calls: after an edit (or a `git pull`) of `forceclosure/dual.
 other keys beside it. The base is the package's `__pycache__/numba`; where that cannot be
 written (a read-only install), the user's cache folder, else a temporary one (without any, numba
 raises "cannot cache function ... no locator available"). A NUMBA_CACHE_DIR the user set is
-left alone.
+left alone. Where numba was imported first (a user's `import numba` before `import simgrasp`),
+it has read its environment already: `numba.core.config.reload_config()` has it read the new
+folder before any kernel of the package is defined (numba picks a kernel's cache folder then).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import hashlib
 import os
 import re
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -66,6 +69,8 @@ def ensure_numba_cache() -> str | None:
         if _writable(folder):
             _prune(base, key)
             os.environ["NUMBA_CACHE_DIR"] = str(folder)
+            if "numba.core.config" in sys.modules:  # imported before simgrasp: it read its environment then
+                sys.modules["numba.core.config"].reload_config()
             if base.parent.parent == PACKAGE_DIR:
                 return None
             return f"numba: the package folder is read-only; caching compiled kernels in {folder}"
