@@ -115,19 +115,25 @@ sim:                         # the dynamic double check in MuJoCo (simgrasp.sim.
   squeeze_time: 0.1          # s, then the squeeze force rises smoothly to F (the actuator's limit) in this time
   squeeze_settle: 0.05       # s, closing ends once all four pads press at F and the fingers are still this long
   close_time: 0.6            # s, at most, for the whole closing
-  settle_time: 0.1           # s, after gravity becomes gravity_scale x g
-  gravity_scale: 10.0        # the load, in g, during settle, lift, shake and hold
+  settle_time: 0.1           # s, after gravity becomes 1 g, before the lift (and from the ramp back to k before the shake)
+  gravity_scale: 10.0        # the label's load, in g, where the trial is given none (sim takes force_closure.k)
   lift_height: 0.10          # m
   lift_time: 0.3             # s
   shake_translation: 0.02    # m, one minimum-jerk period (0, +A, -A, 0) along each of x, y, z ...
   shake_rotation_deg: 15.0   # degrees, ... then about each of x, y, z through the grasp midpoint
   shake_frequency: 3.25      # Hz, so the shake lasts 6 / shake_frequency s; peaks 2 g and 256 rad/s^2 commanded
   hold_time: 0.3             # s
+  ramp_time: 2.0             # s, after the lift the load rises geometrically from 1 to ramp_max weights in this time
+  ramp_max: 60.0             # weights; k_sim, the load at which the grasp let go, is ramp_max where it never did
+  patch_tolerance: 0.015     # m, "displaced": once squeezed, a pad presses this far from its analytic contact patch
+                             # (in the jaw plane; three quarters of the pad height: on another feature)
   push_translation: 0.01     # m, "pushed": closing moved the object more than this ...
   push_rotation_deg: 10.0    # degrees, ... or turned it more than this
-  slip_translation: 0.02     # m, "dropped": a gripper's analytic contact point moved this far in its frame ...
-  slip_rotation_deg: 20.0    # degrees, ... or the object turned this far relative to a gripper (or a gripper lost grip)
-  support_fraction: 0.1      # "supported": palm, wrist or fingertips carried more than this share of k m g under load
+  slip_translation: 0.005    # m, the grasp let go (ends the ramp: k_sim): a gripper's analytic contact point moved
+                             # this far in its frame ...
+  slip_rotation_deg: 5.0     # degrees, ... or the object turned this far relative to a gripper (or a gripper lost
+                             # all pad contact); "dropped": it let go before the label's load k (k_sim < k)
+  support_fraction: 0.1      # "supported": palm, wrist or fingertips carried more than this share of the load (up to k)
   scene_context: target      # a composed scene's object: target (its pairs run with the target alone) or neighbours
                              # (in its scene: the table and the other objects at their settled poses, 1 g from the start);
                              # files without a stored /scene (lone objects, GraspNet-1B frames) always run the target alone

@@ -11,9 +11,12 @@ has failing pairs. One seed decides
 about 20 trials of an object, too few to tell 80 % from 60 %, so the tables pool four seeds by
 default, and a table per seed shows the spread. It prints
 
-- per object, the 2 x 2 table of analytic pass/fail against held/dropped, the agreement over the
-  trials that end held or dropped, and the trials counted apart (sim error, supported, pushed, knocked);
-- the hold rate per k* bin (held / (held + dropped)), with up to `--zero` more pairs per object
+- per object, the analytic label (pass/fail) against held and not held, the agreement over every
+  trial that ran less sim errors (passed and held, or failed and not held: dropped, supported, pushed,
+  knocked, ... all count as not held; simgrasp.sim.agreement), the agreement over the held or dropped
+  trials only (labelled so, for comparison with older figures), and each outcome's trials as
+  analytic pass / fail, the sim errors apart;
+- the hold rate per k* bin (held / (trials less sim errors)), with up to `--zero` more pairs per object
   whose k* is 0 (they enter only this table), and the constructed k* = 0 pairs below;
 - the median, 90th percentile and maximum of every per-trial figure of /pairs/sim (closing motion,
   the pads' distance to the analytic contacts and patches, penetration, peak acceleration, ...).
@@ -61,7 +64,8 @@ from simgrasp.objects.model import make_object
 from simgrasp.objects.shipped import load_shipped, shipped_config, shipped_objects
 from simgrasp.pipeline import run_pairs
 from simgrasp.sampler import sample_grasps
-from simgrasp.sim import run as sim_run
+from simgrasp.sim.agreement import Agreement
+from simgrasp.sim.outcomes import OUTCOME_CODES, SIM_ERROR
 from simgrasp.sim.run import read_sim_input, run_sim, select_pairs
 from simgrasp.store.dataset import write_dataset
 
@@ -73,10 +77,7 @@ HELD, DROPPED = 1, 0
 
 def outcome_names() -> dict[int, str]:
     """Code -> name, from the simulator's own table (the /pairs/sim/outcome code table)."""
-    table = getattr(sim_run, "OUTCOME_CODES", None)
-    if table is None:
-        return {-1: "not run", 0: "dropped", 1: "held", 2: "sim error"}
-    return dict(table)
+    return dict(OUTCOME_CODES)
 
 
 ZERO_CASES = ((0.08, 0.035), (0.10, 0.06))  # the constructed k* = 0 objects: half spacing D (m), weight offset (m)
@@ -215,40 +216,45 @@ def main() -> None:
     passed = np.asarray(rows["passed"], dtype=bool)[main]
     outcome = outcome_all[main]
     figs = {key: np.concatenate(v)[main] for key, v in figures.items()}
-    apart = [c for c in sorted(codes) if c not in (-1, HELD, DROPPED)]
+    # the not-held outcomes: every code of the table, and any the trials stored, but held, sim error, not run
+    not_held = [c for c in sorted(set(codes) | set(np.unique(outcome_all).tolist())) if c not in (-1, HELD, SIM_ERROR)]
+    label_of = {c: codes.get(c, f"code {c}") for c in not_held}
 
-    head = "| object | pass & held | pass & dropped | fail & held | fail & dropped | agree | " + \
-        " | ".join(codes[c] for c in apart) + " |"
+    head = ("| object | pass & held | pass & not held | fail & held | fail & not held | agree | held or dropped only | "
+            + " | ".join(label_of[c] for c in not_held) + " | sim error |")
+    rule = "|" + "---|" * (8 + len(not_held))
+    print("Agreement over every trial less sim errors (analytic pass and held, or fail and not held); each outcome "
+          "as analytic pass / fail:\n")
     print(head)
-    print("|" + "---|" * (6 + len(apart)))
+    print(rule)
+
+    def pct(k: int, n: int) -> str:
+        return f"{k / n:.0%}" if n else "-"
 
     def line(label: str, sel: np.ndarray, passed: np.ndarray = passed) -> str:
-        held, dropped = sel & (outcome == HELD), sel & (outcome == DROPPED)
-        cells = [int((passed & held).sum()), int((passed & dropped).sum()),
-                 int((~passed & held).sum()), int((~passed & dropped).sum())]
-        decided = cells[0] + cells[3]
-        total = sum(cells)
-        agree = f"{decided / total:.0%}" if total else "-"
-        extra = [str(int((sel & (outcome == c)).sum())) for c in apart]
-        return f"| {label} | " + " | ".join(map(str, cells)) + f" | {agree} | " + " | ".join(extra) + " |"
+        a = Agreement.of(passed[sel], outcome[sel], codes)
+        cells = [a.tp, a.fp, a.fn, a.tn]
+        by_code = {code: a.column(code) for code in not_held}
+        se = a.sim_error
+        return (f"| {label} | " + " | ".join(map(str, cells)) + f" | {pct(a.agree, a.n)} | "
+                f"{pct(*a.held_or_dropped)} | " + " | ".join(f"{p} / {f}" for p, f in by_code.values())
+                + f" | {se[0]} / {se[1]} |")
 
-    for name in names:
-        print(line(name, obj_col == name))
+    for obj_name in names:
+        print(line(obj_name, obj_col == obj_name))
     print(line("**all**", np.ones(len(outcome), dtype=bool)))
     if len(seeds) > 1:
         seed_col = np.asarray(rows["seed"])[main]
-        agree_all = (passed & (outcome == HELD)) | (~passed & (outcome == DROPPED))
-        decided_main = (outcome == HELD) | (outcome == DROPPED)
 
         def cell(sel: np.ndarray) -> str:
-            n = int((sel & decided_main).sum())
-            return f"{(sel & agree_all).sum() / n:.0%} [{n}]" if n else "-"
+            a = Agreement.of(passed[sel], outcome[sel], codes)
+            return f"{a.agree / a.n:.0%} [{a.n}]" if a.n else "-"
 
-        print("\nAgreement per seed [held or dropped trials]:\n\n| object | " + " | ".join(f"seed {v}" for v in seeds)
+        print("\nAgreement per seed [trials less sim errors]:\n\n| object | " + " | ".join(f"seed {v}" for v in seeds)
               + " |\n|---|" + "---|" * len(seeds))
-        for name in [*names, "**all**"]:
-            sel = obj_col == name if name != "**all**" else np.ones(len(outcome), dtype=bool)
-            print(f"| {name} | " + " | ".join(cell(sel & (seed_col == v)) for v in seeds) + " |")
+        for obj_name in [*names, "**all**"]:
+            sel = obj_col == obj_name if obj_name != "**all**" else np.ones(len(outcome), dtype=bool)
+            print(f"| {obj_name} | " + " | ".join(cell(sel & (seed_col == v)) for v in seeds) + " |")
     if args.relabel:
         passed_alt = np.asarray(rows["passed_alt"], dtype=bool)[main]
         k_alt = np.asarray(rows["quality_alt"], dtype=float)[main]
@@ -256,24 +262,28 @@ def main() -> None:
         print(f"\nThe same trials, labelled with force_limit {args.relabel} ({changed} labels change, k* rises a median "
               f"{np.median(k_alt / np.maximum(np.asarray(rows['quality'], dtype=float)[main], 1e-9)):.2f}x):\n")
         print(head)
-        print("|" + "---|" * (6 + len(apart)))
-        for name in names:
-            print(line(name, obj_col == name, passed_alt))
+        print(rule)
+        for obj_name in names:
+            print(line(obj_name, obj_col == obj_name, passed_alt))
         print(line("**all**", np.ones(len(outcome), dtype=bool), passed_alt))
-    decided = (outcome == HELD) | (outcome == DROPPED)
-    print(f"\n{len(outcome)} trials: {int(decided.sum())} held or dropped (the agreement counts these), "
-          + ", ".join(f"{int((outcome == c).sum())} {codes[c]}" for c in apart))
+    total = Agreement.of(passed, outcome, codes)
+    print(f"\n{len(outcome)} trials: {total.n} count in the agreement (every trial but sim errors), "
+          f"{int((outcome == HELD).sum())} held, "
+          + ", ".join(f"{int((outcome == c).sum())} {label_of[c]}" for c in not_held)
+          + f"; {int((outcome == SIM_ERROR).sum())} sim error (apart)")
 
-    print(f"\n| k* | pairs | held | dropped | hold rate | counted apart |   (with up to {args.zero} more k* = 0 pairs "
-          "per object)")
-    print("|---|---|---|---|---|---|")
-    decided_all = (outcome_all == HELD) | (outcome_all == DROPPED)
+    print(f"\n| k* | pairs | held | not held | of which dropped | hold rate | sim error |   (with up to {args.zero} "
+          "more k* = 0 pairs per object; hold rate: held / (pairs less sim errors))")
+    print("|---|---|---|---|---|---|---|")
     constructed = np.asarray(rows["constructed"], dtype=bool)
 
     def k_row(label: str, sel: np.ndarray) -> None:
-        h, d = int((sel & (outcome_all == HELD)).sum()), int((sel & (outcome_all == DROPPED)).sum())
-        rate = f"{h / (h + d):.0%}" if h + d else "-"
-        print(f"| {label} | {int(sel.sum())} | {h} | {d} | {rate} | {int((sel & ~decided_all).sum())} |")
+        h = int((sel & (outcome_all == HELD)).sum())
+        errors = int((sel & (outcome_all == SIM_ERROR)).sum())
+        counted = int((sel & (outcome_all != -1)).sum()) - errors
+        d = int((sel & (outcome_all == DROPPED)).sum())
+        rate = f"{h / counted:.0%}" if counted else "-"
+        print(f"| {label} | {int(sel.sum())} | {h} | {counted - h} | {d} | {rate} | {errors} |")
 
     for lo, hi, label in BINS:
         k_row(label, in_bin(k_all, lo, hi) & ~constructed)

@@ -150,10 +150,13 @@ class SimConfig:
     shake_rotation_deg: float = 15.0  # degrees, amplitude about each of x, y, z
     shake_frequency: float = 3.25  # Hz; one period per axis, six axes in turn (peaks 2 g and 256 rad/s²)
     hold_time: float = 0.3  # s
+    ramp_time: float = 2.0  # s, the load ramp from 1 to ramp_max weights (geometric) after the lift
+    ramp_max: float = 60.0  # weights, where the ramp ends; k_sim = ramp_max for a grasp that never let go
+    patch_tolerance: float = 0.015  # m, "displaced": a pad presses this far from its analytic contact patch
     push_translation: float = 0.01  # m, "pushed": closing moved the object more than this ...
     push_rotation_deg: float = 10.0  # degrees ... or turned it more than this
-    slip_translation: float = 0.02  # m, "dropped": a contact point slipped this far in its gripper's frame ...
-    slip_rotation_deg: float = 20.0  # degrees ... or the object turned this far relative to a gripper
+    slip_translation: float = 0.005  # m, the grasp let go: a contact point slipped this far in its gripper's frame ...
+    slip_rotation_deg: float = 5.0  # degrees ... or the object turned this far relative to a gripper
     support_fraction: float = 0.1  # "supported": palm, wrist or fingertips carried more than this share of the load
     # a composed scene's object: its pairs run with the target alone (target) or in its scene, the table and the
     # other objects at their settled poses (neighbours); files without a stored scene always run the target alone
@@ -350,12 +353,14 @@ def validate_config(cfg: Config, source: str) -> None:
     if not cfg.gripper.model:
         raise InputError(source, "'gripper.model' must name a gripper")
     sim_positive = ("timestep", "iterations", "impratio", "approach_time", "close_speed", "squeeze_time", "close_time",
-                    "gravity_scale", "lift_time", "shake_frequency", "hold_time", "push_translation",
+                    "gravity_scale", "lift_time", "shake_frequency", "hold_time", "ramp_time", "push_translation",
                     "push_rotation_deg", "slip_translation", "slip_rotation_deg", "support_fraction", "record_rate",
-                    "knock_translation", "knock_rotation_deg")
+                    "knock_translation", "knock_rotation_deg", "patch_tolerance")
     for name in sim_positive:
         if not getattr(cfg.sim, name) > 0:
             raise InputError(source, f"'sim.{name}' must be > 0, got {getattr(cfg.sim, name)}")
+    if not cfg.sim.ramp_max > 1.0:
+        raise InputError(source, f"'sim.ramp_max' must be > 1 (weights), got {cfg.sim.ramp_max}")
     if cfg.sim.workers < 0:
         raise InputError(source, f"'sim.workers' must be >= 0, got {cfg.sim.workers}")
     if not cfg.coacd.threshold > 0:

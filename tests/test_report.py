@@ -56,6 +56,11 @@ def report_json(out: Path) -> dict:
     return json.loads((out / "report.json").read_text())
 
 
+def not_held(outcome: np.ndarray) -> np.ndarray:
+    """Trials that ran and did not hold: every code but held (1), sim error (2) and not run (-1)."""
+    return (outcome != 1) & (outcome != 2) & (outcome != -1)
+
+
 def direct_counts(path: Path) -> dict[str, int]:
     """The funnel and the confusion straight from a dataset file."""
     with h5py.File(path) as h5:
@@ -68,8 +73,8 @@ def direct_counts(path: Path) -> dict[str, int]:
             "after collision pruning": int(s["pairs_after_collision"]),
             "contacts found": int(len(h5["pairs/index"])), "FC passed": int(passed.sum()),
             "simulated": int((outcome != -1).sum()), "held": int((outcome == 1).sum()),
-            "tp": int((passed & (outcome == 1)).sum()), "fp": int((passed & (outcome == 0)).sum()),
-            "fn": int((~passed & (outcome == 1)).sum()), "tn": int((~passed & (outcome == 0)).sum()),
+            "tp": int((passed & (outcome == 1)).sum()), "fp": int((passed & not_held(outcome)).sum()),
+            "fn": int((~passed & (outcome == 1)).sum()), "tn": int((~passed & not_held(outcome)).sum()),
         }
         rules = {k[len("pruned_collision_"):]: int(v) for k, v in s.items() if k.startswith("pruned_collision_")}
         assert counts["simulated"] == s["sim_run"] and counts["held"] == s["sim_held"]
@@ -94,6 +99,17 @@ def test_the_demo_writes_its_report_and_the_counts_equal_the_files(demo_run):
         direct = direct_counts(demo_run / "shards" / f"shipped__{name}.h5")
         assert reported_counts(entry) == direct, name
         assert direct["simulated"] == 4
+        assert entry["confusion"]["n"] == direct["tp"] + direct["fp"] + direct["fn"] + direct["tn"]
+        with h5py.File(demo_run / "shards" / f"shipped__{name}.h5") as h5:  # k_sim against k*, where stored
+            q = h5["pairs/fc/quality"][()]
+            ks = h5["pairs/sim/k_sim"][()] if "pairs/sim/k_sim" in h5 else np.full(len(q), np.nan)
+        both = np.isfinite(q) & np.isfinite(ks)
+        assert entry["k_sim"]["n"] == int(both.sum())
+        assert (entry["k_sim_plot"] is None) == (not both.any())
+        if entry["k_sim"]["spearman"] is not None:
+            from scipy.stats import spearmanr
+
+            assert entry["k_sim"]["spearman"] == pytest.approx(spearmanr(q[both], ks[both]).statistic)
         for k, v in direct.items():
             total[k] = total.get(k, 0) + v
     assert reported_counts(data["run"]) == total
@@ -141,17 +157,20 @@ def test_confusion_and_rates_equal_a_direct_computation():
     passed = rng.random(400) < 0.6
     c = metrics.confusion(passed, outcome, codes)
     tp = int(np.sum(passed & (outcome == 1)))
-    fp = int(np.sum(passed & (outcome == 0)))
+    fp = int(np.sum(passed & not_held(outcome)))  # dropped, supported and pushed all count as not held
     fn = int(np.sum(~passed & (outcome == 1)))
-    tn = int(np.sum(~passed & (outcome == 0)))
+    tn = int(np.sum(~passed & not_held(outcome)))
     assert (c.tp, c.fp, c.fn, c.tn) == (tp, fp, fn, tn)
-    # every other outcome is counted apart by its name, never folded into held or dropped
-    for code in (2, 3, 4):
+    # the table: every outcome a column by its name; sim errors apart, in no rate
+    for code in (0, 1, 3, 4):
         sel = outcome == code
-        assert c.other[codes[code]] == (int(np.sum(sel & passed)), int(np.sum(sel & ~passed)))
+        assert c.table_dict[codes[code]] == (int(np.sum(sel & passed)), int(np.sum(sel & ~passed)))
+    assert list(c.table_dict) == ["held", "dropped", "supported", "pushed"]
+    assert c.sim_error == (int(np.sum((outcome == 2) & passed)), int(np.sum((outcome == 2) & ~passed)))
     assert c.not_run == int(np.sum(outcome == -1)) and c.simulated == int(np.sum(outcome != -1))
+    assert c.n == int(np.sum((outcome != -1) & (outcome != 2))) == tp + fp + fn + tn
     r = c.rates()
-    for name, k, n in (("precision", tp, tp + fp), ("recall", tp, tp + fn), ("agreement", tp + tn, tp + fp + fn + tn)):
+    for name, k, n in (("precision", tp, tp + fp), ("recall", tp, tp + fn), ("agreement", tp + tn, c.n)):
         assert (r[name].k, r[name].n) == (k, n)
         assert r[name].value == pytest.approx(k / n)
         assert (r[name].low, r[name].high) == pytest.approx(wilson_direct(k, n), abs=1e-12)
@@ -179,6 +198,23 @@ def test_hold_rate_per_k_bin_equals_a_direct_count():
     bins = metrics.hold_by_k(quality, outcome, 10.0)
     assert [(b.low, b.high) for b in bins] == [(0.0, 2.5), (7.5, 10.0), (10.0, 15.0), (15.0, 20.0), (50.0, math.inf)]
     assert [(b.hold.k, b.hold.n) for b in bins] == [(1, 2), (1, 1), (1, 2), (1, 1), (1, 1)]
+    # every trial of a bin counts but sim errors: supported and pushed are not held
+    bins = metrics.hold_by_k(np.array([12.0, 12.5, 13.0, 14.0, 14.5]), np.array([1, 3, 2, 0, 4]), 10.0)
+    assert [(b.low, b.high, b.hold.k, b.hold.n) for b in bins] == [(10.0, 15.0, 1, 4)]  # was 1 of 2
+
+
+def test_k_sim_against_k_star_equals_a_hand_computation():
+    quality = np.array([1.0, 2.0, 3.0, 4.0, 0.0, np.nan, 5.0])
+    k_sim = np.array([2.0, 1.0, 6.0, 8.0, 5.0, 3.0, np.nan])
+    # both finite: the first five; ranks 2 3 4 5 1 against 2 1 4 5 3, sum d² = 8: rho = 1 - 6·8/(5·24) = 0.6;
+    # k_sim/k* over k* > 0: 2, 0.5, 2, 2, median 2
+    got = metrics.k_sim_agreement(quality, k_sim)
+    assert got["n"] == 5 and got["spearman"] == pytest.approx(0.6) and got["median_ratio"] == pytest.approx(2.0)
+    assert metrics.k_sim_agreement(quality, None) == {"spearman": None, "median_ratio": None, "n": 0}
+    nothing = metrics.k_sim_agreement(quality, np.full(7, np.nan))
+    assert nothing == {"spearman": None, "median_ratio": None, "n": 0}
+    flat = metrics.k_sim_agreement(np.array([1.0, 2.0]), np.array([60.0, 60.0]))  # constant: no rank correlation
+    assert flat == {"spearman": None, "median_ratio": pytest.approx(45.0), "n": 2}
 
 
 @pytest.mark.parametrize("text, expected", [
@@ -317,9 +353,13 @@ def test_a_picture_links_to_its_recording_and_new_outcomes_are_counted_apart(dem
         return {"analytic_pass": int(np.count_nonzero((outcome == code) & passed)),
                 "analytic_fail": int(np.count_nonzero((outcome == code) & ~passed))}
 
-    assert c["other"] == {"supported": apart(3), "pushed": apart(4)}
-    assert c["other"]["supported"]["analytic_pass"] + c["other"]["supported"]["analytic_fail"] >= 2
-    assert c["simulated"] == int((outcome != -1).sum()) and c["n"] == int(((outcome == 0) | (outcome == 1)).sum())
+    assert c["table"]["supported"] == apart(3) and c["table"]["pushed"] == apart(4)
+    assert list(c["table"])[:2] == ["held", "dropped"] and c["sim_error"] == apart(2)
+    assert c["table"]["supported"]["analytic_pass"] + c["table"]["supported"]["analytic_fail"] >= 2
+    # the new outcomes count: n is every trial that ran less sim errors
+    assert c["simulated"] == int((outcome != -1).sum()) and c["n"] == int(((outcome != -1) & (outcome != 2)).sum())
+    assert c["rates"]["agreement"]["n"] == c["n"]
+    assert c["rates"]["agreement"]["k"] == int((passed & (outcome == 1)).sum() + (~passed & not_held(outcome)).sum())
     links = {e["pair"]: e["recordings"] for e in data["objects"][0]["examples"] if e["pair"] is not None}
     assert [r["format"] for r in links.pop(held)] == ["rrd", "mcap"]
     assert links and all(r == [] for r in links.values())  # listed, but the file does not exist: no link
@@ -342,6 +382,8 @@ def test_a_file_without_simulated_pairs_gives_a_report_that_says_so(tmp_path, ta
     data = report_json(out)
     assert data["run"]["simulated"] == 0
     assert all(r["value"] is None for r in data["run"]["confusion"]["rates"].values())
+    assert data["run"]["k_sim"] == {"spearman": None, "median_ratio": None, "n": 0}  # no k_sim: nulls, no plot
+    assert data["objects"][0]["k_sim_plot"] is None
     html = (out / "index.html").read_text()
     assert "No pair in these files has been simulated" in html
     assert_local_files(out, parse_page(out / "index.html"))
@@ -385,3 +427,68 @@ def test_report_verb_refuses_bad_input(demo_run, tmp_path, capsys):
     assert main(["report", str(demo_run / "box.h5"), "--out", str(tmp_path / "r"), "--format", "pdf"]) == 2
     assert "unknown format 'pdf'" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def minimal_run_file(path: Path, passed, outcome, quality, k_sim=None,
+                     codes: str = "-1 not run, 0 dropped, 1 held, 2 sim error, 3 supported, 4 pushed") -> Path:
+    """A dataset file with only what the report reads: pairs, labels, k*, outcomes (and k_sim)."""
+    m = len(passed)
+    with h5py.File(path, "w") as h5:
+        h5.create_group("object").attrs["name"] = path.stem
+        pairs = h5.create_group("pairs")
+        pairs["index"] = np.stack([np.arange(m), np.arange(m) + 1], axis=1)
+        pairs["d_c2c"] = np.full(m, 0.1)
+        pairs["contacts"] = np.zeros((m, 4, 3))
+        pairs["fc/passed"] = np.asarray(passed, dtype=bool)
+        pairs["fc/quality"] = np.asarray(quality, dtype=np.float64)
+        pairs.create_dataset("sim/outcome", data=np.asarray(outcome, dtype=np.int8)).attrs["outcome_codes"] = codes
+        if k_sim is not None:
+            pairs["sim/k_sim"] = np.asarray(k_sim, dtype=np.float64)
+    return path
+
+
+def test_every_trial_counts_in_the_reported_agreement_and_k_sim_follows_k_star(tmp_path):
+    # pass & held, pass & supported, fail & pushed, fail & dropped, pass & sim error
+    path = minimal_run_file(tmp_path / "five.h5", [True, True, False, False, True], [1, 3, 4, 0, 2],
+                            [20.0, 15.0, 3.0, 1.0, 30.0], k_sim=[25.0, 60.0, 2.0, 0.5, np.nan])
+    older = minimal_run_file(tmp_path / "older.h5", [True, False], [1, 0], [12.0, 4.0])  # no k_sim at all
+    out = tmp_path / "report"
+    write_report([path, older], out, ("md", "json"), render=False)
+    data = report_json(out)
+    c = data["objects"][0]["confusion"]
+    # passed & held (1) + failed & not held (2) of the 4 trials less the sim error; held or dropped alone: 2 of 2
+    assert c["n"] == 4 and c["simulated"] == 5 and (c["tp"], c["fp"], c["fn"], c["tn"]) == (1, 1, 0, 2)
+    assert (c["rates"]["agreement"]["k"], c["rates"]["agreement"]["n"]) == (3, 4)
+    assert c["rates"]["agreement"]["value"] == pytest.approx(0.75)
+    assert (c["rates"]["precision"]["k"], c["rates"]["precision"]["n"]) == (1, 2)  # held among passing
+    assert (c["rates"]["recall"]["k"], c["rates"]["recall"]["n"]) == (1, 1)  # passing among held
+    assert c["held_or_dropped_only"]["agreement"]["k"] == 2 == c["held_or_dropped_only"]["agreement"]["n"]
+    assert c["sim_error"] == {"analytic_pass": 1, "analytic_fail": 0}
+    assert c["table"] == {"held": {"analytic_pass": 1, "analytic_fail": 0},
+                          "dropped": {"analytic_pass": 0, "analytic_fail": 1},
+                          "supported": {"analytic_pass": 1, "analytic_fail": 0},
+                          "pushed": {"analytic_pass": 0, "analytic_fail": 1}}
+    run = data["run"]["confusion"]
+    assert (run["n"], run["rates"]["agreement"]["k"], run["rates"]["agreement"]["n"]) == (6, 5, 6)
+    # hold rate per k* bin: every trial of the bin less sim errors
+    bins = {(b["low"], b["high"]): (b["hold_rate"]["k"], b["hold_rate"]["n"]) for b in data["objects"][0]["calibration"]}
+    assert bins == {(0.0, 2.5): (0, 1), (2.5, 5.0): (0, 1), (15.0, 20.0): (0, 1), (20.0, 30.0): (1, 1)}
+    # k_sim against k*: the four trials with both finite; ranks 4 3 2 1 against 3 4 2 1
+    # k_sim/k*: 1.25, 4, 2/3, 0.5, median (2/3 + 1.25) / 2
+    expected = {"spearman": pytest.approx(0.8), "median_ratio": pytest.approx((2 / 3 + 1.25) / 2), "n": 4}
+    assert data["objects"][0]["k_sim"] == expected and data["run"]["k_sim"] == expected
+    assert data["objects"][1]["k_sim"] == {"spearman": None, "median_ratio": None, "n": 0}
+    plot = data["objects"][0]["k_sim_plot"]
+    assert plot and (out / plot).is_file() and data["objects"][1]["k_sim_plot"] is None
+    # the pages say the same
+    md = (out / "report.md").read_text()
+    assert "**Agreement 83.3 % [" in md and "(5/6)** over 6 trials (every trial that ran, less 1 sim error" in md
+    assert "| object | analytic | held | dropped | supported | pushed | sim error (apart) |" in md
+    assert "| five | pass | 1 | 0 | 1 | 0 | 1 |" in md and "|  | fail | 0 | 1 | 0 | 1 | 0 |" in md
+    assert "| five | 4 | 0.8 | 0.958 |" in md
+    html = (out / "index.html").read_text()
+    assert "Analytic and dynamic labels agree on <b>83.3 % [" in html and "(5/6)</b>" in html
+    assert "<th>supported</th><th>pushed</th><th>sim error (apart)</th>" in html
+    refs = parse_page(out / "index.html")
+    assert plot in refs
+    assert_local_files(out, refs)

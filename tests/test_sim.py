@@ -43,8 +43,15 @@ def trial(mesh, grasps, mass, cfg, sim=None, record=False):
 def test_box_held_by_two_antipodal_pairs(tall_box, perpendicular_pair, sim_cfg):
     r = trial(tall_box, perpendicular_pair, 0.5 * critical_mass(), sim_cfg, record=True)
     assert r.outcome == HELD, r
-    assert r.final_slip_translation < 0.01 and np.isnan(r.time_contact_lost)
+    # half the critical mass: the four jaws carry 4·μ·F = 2 × 10 weights, so the ramp lets go near k* = 20
+    assert r.k_sim == pytest.approx(20.0, rel=0.15)
+    # back at 10 g the shake and hold do not move it past the slip limits
+    assert r.shake_held == 1.0 and r.slip_shake_translation < sim_cfg.sim.slip_translation
+    assert np.isnan(r.time_contact_lost)
     tr = r.trajectory
+    assert tr is not None and tr.load is not None
+    ramp = tr.phase == 3
+    assert tr.load[ramp].max() == pytest.approx(r.k_sim, rel=0.05) and np.all(np.diff(tr.load[ramp]) > 0)
     assert tr is not None and tr.contact_count[-1] >= 4
     # under 10 g the contact forces on the object carry its weight: their vertical sum ≈ 10·m·g
     hold = tr.phase == 5
@@ -56,7 +63,9 @@ def test_box_far_too_heavy_for_the_finger_force_is_dropped(tall_box, perpendicul
     # the pads can carry 4·μ·F ≈ 84 N at most; three times the critical mass needs ~250 N
     r = trial(tall_box, perpendicular_pair, 3.0 * critical_mass(), sim_cfg)
     assert r.outcome == DROPPED
-    assert r.time_contact_lost < 1.0 and r.final_slip_translation > 0.02
+    # k* = 10 / 3: the ramp lets go there, below the label's 10 weights, and the trial ends unshaken
+    assert r.k_sim == pytest.approx(10.0 / 3.0, rel=0.2)
+    assert np.isnan(r.shake_held) and r.final_slip_translation > sim_cfg.sim.slip_translation
 
 
 def test_a_pair_whose_second_gripper_misses_is_dropped(tall_box, sim_cfg):
@@ -325,21 +334,57 @@ def test_the_summary_prints_the_table_and_the_agreement(six_pair_file, capsys):
         passed = h5["pairs/fc/passed"][()]
         assert parse_outcome_codes(h5["pairs/sim/outcome"].attrs["outcome_codes"])[HELD] == "held"
     held = outcome == HELD
-    agree = int(np.count_nonzero(held == passed))
-    assert f"agreement {agree} of 6 ({100 * agree / 6:.0f} %)" in out
+    counted = outcome != SIM_ERROR  # every trial counts, sim errors apart
+    agree = int(np.count_nonzero((held == passed) & counted))
+    n = int(np.count_nonzero(counted))
+    assert f"agreement {agree} of {n} ({100 * agree / n:.0f} %) over every trial less sim errors" in out
+    # the table: one column per outcome that occurred (held and dropped always), sim errors apart
+    codes = [HELD, DROPPED] + sorted(set(outcome.tolist()) - {HELD, DROPPED, SIM_ERROR, NOT_RUN})
     row = next(line for line in lines if "analytic passed" in line).split()
-    assert [int(v) for v in row[2:]] == [int(np.count_nonzero(passed & held)), int(np.count_nonzero(passed & ~held))]
-    # an outcome the table does not count is listed apart, by the name the file gives it
+    assert [int(v) for v in row[2:]] == [int(np.count_nonzero(passed & (outcome == c))) for c in codes]
+    assert f"sim error (apart, in no count): {int(np.count_nonzero(outcome == SIM_ERROR))}" in out
+    # an outcome the old table left apart is a column and counts as not held, by the name the file gives it
     with h5py.File(path, "r+") as h5:
-        h5["pairs/sim/outcome"][0] = 3
+        h5["pairs/sim/outcome"][0] = 3  # pair 0 passes analytically: a disagreement now
         h5["pairs/sim/outcome"].attrs["outcome_codes"] = "-1 not run, 0 dropped, 1 held, 2 sim error, 3 supported"
+        outcome = h5["pairs/sim/outcome"][()]
     agreement = file_agreement(path)
-    assert agreement.other == {"supported": 1} and agreement.table.sum() == 5
-    assert "apart from the table: supported 1" in agreement.lines()[-1]
+    assert agreement.column(3) == (1, 0) and (3, "supported") in agreement.columns
+    assert agreement.n == int(np.count_nonzero(outcome != SIM_ERROR))
+    assert agreement.agree == int(np.count_nonzero((passed == (outcome == HELD)) & (outcome != SIM_ERROR)))
+    assert "sim supported" in agreement.lines()[0]
+    assert agreement.lines()[-1].startswith(f"agreement {agreement.agree} of {agreement.n} ")
     total = agreement + agreement
-    assert total.trials == 12 and total.other == {"supported": 2}
+    assert total.trials == 12 and total.column(3) == (2, 0) and total.agree == 2 * agreement.agree
     empty = Agreement.of(np.zeros(0, bool), np.zeros(0, np.int8), {})
-    assert empty.lines()[-1] == "agreement: no trial was held or dropped"
+    assert empty.lines()[-1] == "agreement: no trial ran" and empty.n == 0
+
+
+def test_every_trial_counts_in_the_agreement_and_sim_errors_stand_apart():
+    from simgrasp.sim.run import Agreement, parse_outcome_codes
+
+    names = parse_outcome_codes("-1 not run, 0 dropped, 1 held, 2 sim error, 3 supported, 4 pushed")
+    passed = np.array([True, True, False, False, True])
+    outcome = np.array([HELD, SUPPORTED, PUSHED, DROPPED, SIM_ERROR])
+    a = Agreement.of(passed, outcome, names)
+    # passed & held (pair 0) + failed & not held (pairs 2, 3) of the 4 trials less the sim error;
+    # the old held-or-dropped agreement counted 2 of 2 here
+    assert (a.tp, a.fp, a.fn, a.tn) == (1, 1, 0, 2) and (a.agree, a.n) == (3, 4)
+    assert a.sim_error == (1, 0) and a.trials == 5 and a.held_or_dropped == (2, 2)
+    assert [name for _, name in a.columns] == ["held", "dropped", "supported", "pushed"]
+    assert a.table.tolist() == [[1, 0, 1, 0], [0, 1, 0, 1]]
+    lines = a.lines()
+    assert lines[-1].startswith("agreement 3 of 4 (75 %) over every trial less sim errors")
+    assert "sim error (apart, in no count): 1 (1 passed, 0 failed)" in lines
+    assert "held or dropped only: 2 of 2 (100 %)" in lines
+    # a code no table names yet (a newer simulator's) is a not-held column too, never held
+    newer = Agreement.of(np.array([True, False]), np.array([7, 7]), names)
+    assert newer.columns[-1] == (7, "code 7") and (newer.fp, newer.tn, newer.agree, newer.n) == (1, 1, 1, 2)
+    both = a + newer
+    assert (both.agree, both.n, both.sim_error) == (4, 6, (1, 0))
+    # only sim errors: no agreement at all
+    errors = Agreement.of(np.array([True, False]), np.array([SIM_ERROR, SIM_ERROR]), names)
+    assert errors.n == 0 and errors.lines()[-1] == "agreement: no trial but sim errors (2)"
 # ---------------------------------------------------------------------------------------------
 # label fidelity: the simulated gripper is the analytic one
 
@@ -612,7 +657,7 @@ def test_a_bad_scene_context_is_a_config_error(tmp_path, capsys):
     assert "sim.knock_translation" in capsys.readouterr().err
 
 
-def test_knocked_trials_are_counted_apart_never_as_held():
+def test_knocked_trials_count_as_not_held():
     from simgrasp.report.metrics import confusion
     from simgrasp.sim.run import OUTCOME_TABLE, Agreement, parse_outcome_codes
     from simgrasp.sim.trial import KNOCKED
@@ -622,7 +667,9 @@ def test_knocked_trials_are_counted_apart_never_as_held():
     passed = np.array([True, True, False, True])
     outcome = np.array([HELD, KNOCKED, KNOCKED, DROPPED])
     agreement = Agreement.of(passed, outcome, names)
-    assert agreement.table.tolist() == [[1, 1], [0, 0]] and agreement.other == {"knocked": 2}
-    assert "knocked 2" in agreement.lines()[-1]
+    # columns held, dropped, knocked; the passing knocked pair disagrees, the failing one agrees
+    assert agreement.table.tolist() == [[1, 1, 1], [0, 0, 1]] and agreement.column(KNOCKED) == (1, 1)
+    assert "sim knocked" in agreement.lines()[0] and agreement.lines()[-1].startswith("agreement 2 of 4 (50 %)")
     conf = confusion(passed, outcome, names)
-    assert (conf.tp, conf.fp, conf.fn, conf.tn) == (1, 1, 0, 0) and conf.other == {"knocked": (1, 1)}
+    assert (conf.tp, conf.fp, conf.fn, conf.tn) == (1, 2, 0, 1) and conf.table_dict["knocked"] == (1, 1)
+    assert (conf.agreement().k, conf.agreement().n) == (2, 4)

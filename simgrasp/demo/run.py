@@ -3,7 +3,8 @@
 The run config is `configs/demo.yaml`: every shipped object (or `--objects`) as a shard with
 sampled grasps, the analytic pipeline and a seeded sample of MuJoCo trials, plus composed
 cluttered scenes, rendered. The demo then prints each object's funnel and its table of analytic
-labels against simulated outcomes, the table over every object, and writes the report of the run
+labels against simulated outcomes with its agreement (simgrasp.sim.agreement: every trial counts,
+sim errors apart), the same summed over every object, and writes the report of the run
 to `report/` in the run directory. Running it again into the same directory keeps the shards that
 are done (the run is resumed), and recomputes them all if the settings changed.
 """
@@ -13,7 +14,7 @@ from __future__ import annotations
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import h5py
 import numpy as np
@@ -21,6 +22,9 @@ import numpy as np
 from simgrasp.config import Config
 from simgrasp.errors import InputError
 from simgrasp.objects.shipped import objects_dir, shipped_objects
+
+if TYPE_CHECKING:
+    from simgrasp.sim.agreement import Agreement
 
 REPORT_DIR = "report"  # in the run directory
 
@@ -76,7 +80,7 @@ def demo_run_config(names: Sequence[str], cfg: Config, grasps: int | None, sim_t
     return data
 
 
-def _object_lines(shard: DemoObject, agreement: Any) -> list[str]:
+def _object_lines(shard: DemoObject, agreement: Agreement | None) -> list[str]:
     from simgrasp.summary import funnel_lines
 
     s = shard.stats
@@ -110,7 +114,7 @@ def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int | None = 
     for line in summary_lines(summary):
         report(line)
     done: list[DemoObject] = []
-    total = None
+    total: Agreement | None = None  # the objects' Agreements summed: one table, one agreement
     for sid, state in summary.manifest.shards.items():
         if state.status != "done" or not state.file.endswith(".h5"):
             continue
@@ -128,7 +132,8 @@ def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int | None = 
     report(f"demo: {len(done)} objects, {sum(d.stats['fc_input'] for d in done)} pairs checked for force closure, "
            f"{sum(d.stats['fc_passed'] for d in done)} passed; wrote {run}")
     if total is not None:
-        report(f"demo: {total.trials} pairs simulated, analytic label against simulation over all objects:")
+        report(f"demo: {total.trials} pairs simulated, analytic label against simulation over all objects "
+               "(every trial counts, sim errors apart):")
         for line in total.lines():
             report(f"  {line}")
     if done:

@@ -30,11 +30,12 @@ from simgrasp.gripper.placement import (
     object_T_base,
 )
 from simgrasp.sim.decomposition import ConvexParts
+from simgrasp.sim.outcomes import PHASE_NAMES as TRIAL_PHASES
 from simgrasp.sim.scene import SIDES
 from simgrasp.sim.trial import TrialResult
 
-# Trajectory.phase ids, as simgrasp.sim.trial numbers its schedule; an id not listed is shown as "phase N"
-PHASE_NAMES = {0: "approach", 1: "close", 2: "settle", 3: "lift", 4: "shake", 5: "hold"}
+# Trajectory.phase ids, as simgrasp.sim.trial numbers its phases; an id not listed is shown as "phase N"
+PHASE_NAMES = dict(enumerate(TRIAL_PHASES))
 FINGERS = ("finger_1", "finger_2")
 OBJECT_COLOR = (0.85, 0.62, 0.32, 1.0)
 HULL_COLOR = (0.3, 0.6, 0.9, 0.35)
@@ -267,6 +268,8 @@ def trial_samples(pair: int, result: TrialResult, outcome: str, analytic: Analyt
         "lift_force": force[:, :, 2].sum(axis=1),
         "contact_count": count.astype(float),
     }
+    if tr.load is not None:
+        figures["load"] = np.asarray(tr.load, float)  # weights: 1 in the load phase, then the ramp
     info = {"pair": str(pair), "outcome": outcome, "outcome_code": str(int(result.outcome))}
     if analytic is not None:
         info.update(analytic.meta())

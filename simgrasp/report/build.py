@@ -24,7 +24,8 @@ import numpy as np
 from simgrasp import __version__
 from simgrasp.errors import InputError
 from simgrasp.report import metrics, plots
-from simgrasp.report.collect import DROPPED, HELD, RunFile, collect
+from simgrasp.report.collect import HELD, NOT_RUN, RunFile, collect
+from simgrasp.sim.outcomes import SIM_ERROR
 from simgrasp.report.page import write_pages
 
 FORMATS = ("html", "md", "json")
@@ -34,7 +35,8 @@ PACKAGES = ("numpy", "scipy", "h5py", "trimesh", "mujoco", "coacd", "numba", "cv
             "jinja2")
 EXAMPLES = (
     ("best_held", "Best held", "the held pair with the highest k* (analytically passing where one is)"),
-    ("pass_dropped", "Analytic pass, dropped", "the analytically passing pair with the highest k* that dropped"),
+    ("pass_not_held", "Analytic pass, not held",
+     "the analytically passing pair with the highest k* that was not held (dropped, supported, pushed, ...)"),
     ("fail_held", "Analytic fail, held", "the analytically failing pair with the lowest k* that held"),
 )
 
@@ -151,7 +153,7 @@ def build_context(files: Sequence[RunFile], out: Path, render: bool = True) -> d
     funnels = [metrics.funnel(f) for f in files]
     run_funnel = metrics.sum_funnels(funnels)
     confusions = [metrics.file_confusion(f) for f in files]
-    run_confusion = sum(confusions[1:], confusions[0]) if confusions else metrics.Confusion(0, 0, 0, 0)
+    run_confusion = sum(confusions[1:], confusions[0]) if confusions else metrics.Confusion()
     for label, f in zip(labels, files):
         notes += [f"{label}: {n}" for n in f.notes]
     simulated = run_confusion.simulated
@@ -184,10 +186,11 @@ def build_context(files: Sequence[RunFile], out: Path, render: bool = True) -> d
            "no stage counts in these files")
     figure("calibration", "Calibration: hold rate per k* bin",
            plots.calibration_chart(run_bins, k if k is not None else 1.0, img / "calibration.png"),
-           "Of the simulated pairs that were held or dropped, the share held per k* bin, with its 95 % Wilson "
-           "interval and k/n above it. k* is the largest multiple of the object's weight the four analytic "
+           "Of the simulated pairs (every trial that ran, less sim errors), the share held per k* bin, with "
+           "its 95 % Wilson interval and k/n above it; every other outcome (dropped, supported, pushed, ...) "
+           "counts as not held. k* is the largest multiple of the object's weight the four analytic "
            "contacts hold; the analytic check passes at k* ≥ k.",
-           "no simulated pair was held or dropped")
+           "no simulated pair with k* (sim errors left out)")
     first = files[0] if files else None
     slip_limits = {}
     if first is not None:
@@ -204,7 +207,8 @@ def build_context(files: Sequence[RunFile], out: Path, render: bool = True) -> d
            "The pair distance d_c2c = ‖t1 − t2‖ + α·(2/π)·arccos|y1·y2| of held and dropped pairs "
            "(dashed: the pruning threshold d_c2c_min).", "no held or dropped pair")
     figure("kstar", "k* per object", plots.kstar_chart(list(zip(labels, files)), k, img / "kstar.png"),
-           "k* of every stored pair per object, and of the simulated pairs (green held, red dropped); "
+           "k* of every stored pair per object, and of the simulated pairs (green held, red not held: "
+           "dropped, supported, pushed, ...; sim errors left out); "
            "dashed: the analytic threshold k.", "no k* in these files")
 
     render_problem = None
@@ -227,6 +231,8 @@ def build_context(files: Sequence[RunFile], out: Path, render: bool = True) -> d
                 contact_png = _contact_map(f, img / f"contacts_{slug}.png")
             except InputError as exc:
                 obj_notes.append(f"no contact map: {exc.one_line()}")
+        k_sim_png = plots.k_sim_chart(label, f.quality, f.k_sim, f.outcome, _k(f), img / f"k_sim_{slug}.png",
+                                      _ramp_max(f))
         examples = pick_examples(f)
         if any(e["pair"] is not None for e in examples):
             if render_problem is None:
@@ -244,7 +250,8 @@ def build_context(files: Sequence[RunFile], out: Path, render: bool = True) -> d
             "label": label, "slug": slug, "file": f.given, "simulated": conf.simulated,
             "funnel": stages_dict(stages), "confusion": conf.as_dict(), "outcomes": metrics.outcome_counts(f),
             "calibration": [b.as_dict() for b in metrics.hold_by_k(f.quality, f.outcome, _k(f))],
-            "k": _k(f), "contact_map": rel(contact_png), "examples": examples, "notes": obj_notes})
+            "k": _k(f), "contact_map": rel(contact_png), "examples": examples, "notes": obj_notes,
+            "k_sim": metrics.k_sim_agreement(f.quality, f.k_sim), "k_sim_plot": rel(k_sim_png)})
     return {
         "generator": GENERATOR,
         "simgrasp_version": __version__,
@@ -252,12 +259,31 @@ def build_context(files: Sequence[RunFile], out: Path, render: bool = True) -> d
         "k": k,
         "run": {"funnel": stages_dict(run_funnel), "confusion": run_confusion.as_dict(),
                 "outcomes": _sum_counts(metrics.outcome_counts(f) for f in files),
-                "calibration": [b.as_dict() for b in run_bins], "simulated": simulated, "objects": len(files)},
+                "calibration": [b.as_dict() for b in run_bins], "simulated": simulated, "objects": len(files),
+                "k_sim": _run_k_sim(files)},
         "objects": objects,
         "figures": figures,
         "provenance": provenance(files),
         "notes": notes,
     }
+
+
+def _ramp_max(f: RunFile) -> float | None:
+    """The end of the trial's load ramp (weights): k_sim there means the grasp never let go."""
+    value = f.setting("sim", "ramp_max")
+    try:
+        return None if value is None else float(value)
+    except (TypeError, ValueError):
+        return None
+
+
+def _run_k_sim(files: Sequence[RunFile]) -> dict[str, Any]:
+    """k_sim against k* over every file that stores k_sim (metrics.k_sim_agreement)."""
+    with_k = [f for f in files if f.k_sim is not None]
+    if not with_k:
+        return metrics.k_sim_agreement(np.empty(0), None)
+    return metrics.k_sim_agreement(np.concatenate([f.quality for f in with_k]),
+                                   np.concatenate([np.asarray(f.k_sim, dtype=np.float64) for f in with_k]))
 
 
 def _sum_counts(counts: Iterable[dict[str, int]]) -> dict[str, int]:
@@ -269,13 +295,15 @@ def _sum_counts(counts: Iterable[dict[str, int]]) -> dict[str, int]:
 
 
 def pick_examples(f: RunFile) -> list[dict[str, Any]]:
-    """The three example pairs of a file (EXAMPLES); pair None where the file has no such pair."""
-    held, dropped = f.outcome == HELD, f.outcome == DROPPED
+    """The three example pairs of a file (EXAMPLES); pair None where the file has no such pair. Not
+    held: every outcome of a trial that ran but held and sim error, as in the agreement."""
+    held = f.outcome == HELD
+    not_held = (f.outcome != HELD) & (f.outcome != NOT_RUN) & (f.outcome != SIM_ERROR)
     q = np.where(np.isfinite(f.quality), f.quality, -np.inf)
     best_pool = held & f.passed if np.any(held & f.passed) else held
     choices = {
         "best_held": (best_pool, np.argmax),
-        "pass_dropped": (f.passed & dropped, np.argmax),
+        "pass_not_held": (f.passed & not_held, np.argmax),
         "fail_held": (~f.passed & held, np.argmin),
     }
     out = []

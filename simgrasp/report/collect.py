@@ -4,8 +4,13 @@ Everything is read once, here, into `RunFile`s; the other modules of the report 
 themselves, except the mesh (plots, render), which they load from `RunFile.mesh_path`.
 
 Outcome codes come from the file: the `outcome_codes` attribute of `/pairs/sim/outcome` (or of
-`/pairs/sim`), a table such as "-1 not run, 0 dropped, 1 held, 2 sim error". Code 1 is held and
-0 dropped whatever else the table holds; every other code is counted apart under its own name.
+`/pairs/sim`), a table such as "-1 not run, 0 dropped, 1 held, 2 sim error". Codes 0-2 keep their
+meaning whatever else the table holds (0 dropped, 1 held, 2 sim error); every other code is an
+outcome of its own name, and like dropped one that did not hold (simgrasp.sim.agreement).
+
+`/pairs/sim/k_sim` (M,), where a file has it, is the dynamic load: the largest multiple of the weight
+the simulated grasp held in the trial's slow ramp (`sim.ramp_max` where it never let go, NaN where
+not run or not reached), the counterpart of the analytic k* (`/pairs/fc/quality`). Older files lack it.
 """
 
 from __future__ import annotations
@@ -59,6 +64,11 @@ class RunFile:
     @property
     def simulated(self) -> NDArray[np.bool_]:
         return self.outcome != NOT_RUN
+
+    @property
+    def k_sim(self) -> NDArray[np.float64] | None:
+        """`/pairs/sim/k_sim` (M,), weights; None where the file has none (older files)."""
+        return self.figures.get("k_sim")
 
     def code_name(self, code: int) -> str:
         return self.codes.get(int(code), f"code {int(code)}")

@@ -1,23 +1,28 @@
-"""The report's numbers: the funnel, analytic against dynamic, rates with Wilson intervals, calibration.
+"""The report's numbers: the funnel, analytic against dynamic, rates with Wilson intervals, calibration,
+and the dynamic load k_sim against the analytic k*.
 
 The analytic label is `/pairs/fc/passed`; the dynamic label is the simulated outcome, positive for
-held (code 1) and negative for dropped (code 0). Every other simulated outcome (sim error, and any
-outcome a newer simulator stores) is counted apart under its name, split by the analytic label, and
-enters no rate.
+held (code 1) and negative for every other outcome of a trial that ran: dropped (code 0), supported,
+pushed, knocked, and any outcome a newer simulator stores. Only sim errors (code 2) are counted
+apart, split by the analytic label, and enter no rate; pairs not simulated (code -1) are no trial.
+The counting is simgrasp.sim.agreement's, the one `simgrasp sim` prints. With n = trials that ran
+less sim errors:
 
-Rates, each with a 95 % Wilson score interval (k successes of n):
-- precision = TP / (TP + FP): of the analytically passing pairs, the share held;
-- recall = TP / (TP + FN): of the held pairs, the share that pass analytically;
-- agreement = (TP + TN) / n;
+- precision = TP / (TP + FP): of the analytically passing trials, the share held;
+- recall = TP / (TP + FN): of the held trials, the share that pass analytically;
+- agreement = (TP + TN) / n: passed and held, or failed and not held;
 - F1 = 2TP / (2TP + FP + FN). F1 is not a proportion of trials, but F1 = 2J / (1 + J) with
   J = TP / (TP + FP + FN) (the Jaccard index), which is one; its interval is J's Wilson interval
   mapped through that increasing function.
-A rate with n = 0 has no value and no interval.
+Each rate has a 95 % Wilson score interval (k successes of n); a rate with n = 0 has no value and no
+interval. The agreement over the held or dropped trials alone is kept, under that name, for
+comparison with older figures.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Iterable, Mapping, Sequence
 
@@ -25,6 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.report.collect import DROPPED, HELD, NOT_RUN, RunFile
+from simgrasp.sim.agreement import Agreement
+from simgrasp.sim.outcomes import SIM_ERROR
 
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile
 
@@ -67,33 +74,29 @@ def rate(k: int, n: int) -> Rate:
     return Rate(int(k), int(n), k / n, low, high)
 
 
+AGREEMENT_DEFINITION = ("(analytic pass & held + analytic fail & not held) / n, n = trials that ran less sim "
+                        "errors; not held: every outcome but held and sim error")
+
+
 @dataclass(frozen=True)
-class Confusion:
-    """Analytic (pass/fail) against dynamic (held/dropped) for the simulated pairs."""
-
-    tp: int  # pass, held
-    fp: int  # pass, dropped
-    fn: int  # fail, held
-    tn: int  # fail, dropped
-    other: dict[str, tuple[int, int]] = field(default_factory=dict)  # outcome name -> (pass, fail) counts
-    not_run: int = 0  # pairs not simulated
-
-    @property
-    def n(self) -> int:
-        """Pairs with a held or dropped outcome: the rates' population."""
-        return self.tp + self.fp + self.fn + self.tn
+class Confusion(Agreement):
+    """Analytic (pass/fail) against dynamic (held/not held) for the simulated pairs: simgrasp.sim's
+    Agreement with its rates. tp: pass, held; fp: pass, not held; fn: fail, held; tn: fail, not held."""
 
     @property
     def simulated(self) -> int:
-        return self.n + sum(a + b for a, b in self.other.values())
+        """Every trial that ran, sim errors included."""
+        return self.trials
 
-    def __add__(self, o: "Confusion") -> "Confusion":
-        other = dict(self.other)
-        for name, (a, b) in o.other.items():
-            x, y = other.get(name, (0, 0))
-            other[name] = (x + a, y + b)
-        return Confusion(self.tp + o.tp, self.fp + o.fp, self.fn + o.fn, self.tn + o.tn, other,
-                         self.not_run + o.not_run)
+    @property
+    def table_dict(self) -> dict[str, tuple[int, int]]:
+        """Outcome name -> (analytic pass, analytic fail), one entry per column of the table."""
+        out: dict[str, tuple[int, int]] = {}
+        for code, name in self.columns:
+            a, b = self.counts.get((code, name), (0, 0))
+            x, y = out.get(name, (0, 0))
+            out[name] = (x + a, y + b)
+        return out
 
     def precision(self) -> Rate:
         return rate(self.tp, self.tp + self.fp)
@@ -103,6 +106,10 @@ class Confusion:
 
     def agreement(self) -> Rate:
         return rate(self.tp + self.tn, self.n)
+
+    def held_or_dropped_agreement(self) -> Rate:
+        """The agreement over the held or dropped trials only (older figures); never the headline."""
+        return rate(*self.held_or_dropped)
 
     def f1(self) -> Rate:
         d = 2 * self.tp + self.fp + self.fn
@@ -117,26 +124,21 @@ class Confusion:
                 "agreement": self.agreement()}
 
     def as_dict(self) -> dict[str, object]:
+        def split(a: int, b: int) -> dict[str, int]:
+            return {"analytic_pass": a, "analytic_fail": b}
+
         return {"tp": self.tp, "fp": self.fp, "fn": self.fn, "tn": self.tn, "n": self.n,
                 "simulated": self.simulated, "not_run": self.not_run,
-                "other": {k: {"analytic_pass": a, "analytic_fail": b} for k, (a, b) in self.other.items()},
-                "rates": {k: r.as_dict() for k, r in self.rates().items()}}
+                "table": {name: split(a, b) for name, (a, b) in self.table_dict.items()},
+                "sim_error": split(*self.sim_error),
+                "rates": {k: r.as_dict() for k, r in self.rates().items()},
+                "held_or_dropped_only": {"agreement": self.held_or_dropped_agreement().as_dict()},
+                "definition": AGREEMENT_DEFINITION}
 
 
 def confusion(passed: NDArray[np.bool_], outcome: NDArray[np.integer], codes: Mapping[int, str]) -> Confusion:
     """The confusion of the analytic label against the simulated outcome (codes: the file's table)."""
-    passed = np.asarray(passed, dtype=bool)
-    outcome = np.asarray(outcome)
-    held, dropped = outcome == HELD, outcome == DROPPED
-    other: dict[str, tuple[int, int]] = {}
-    for code in sorted(set(np.unique(outcome).tolist()) - {NOT_RUN, HELD, DROPPED}):
-        sel = outcome == code
-        name = codes.get(int(code), f"code {int(code)}")
-        a, b = other.get(name, (0, 0))
-        other[name] = (a + int(np.sum(sel & passed)), b + int(np.sum(sel & ~passed)))
-    return Confusion(tp=int(np.sum(passed & held)), fp=int(np.sum(passed & dropped)),
-                     fn=int(np.sum(~passed & held)), tn=int(np.sum(~passed & dropped)), other=other,
-                     not_run=int(np.sum(outcome == NOT_RUN)))
+    return Confusion.of(passed, outcome, codes)
 
 
 def file_confusion(f: RunFile) -> Confusion:
@@ -212,7 +214,7 @@ K_BIN_EDGES = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 5.0, math.inf)  # in mu
 class KBin:
     low: float  # k*, weights
     high: float
-    hold: Rate  # held of held + dropped
+    hold: Rate  # held of the bin's trials less sim errors
     median_k: float | None  # median k* of the bin's pairs
 
     @property
@@ -227,16 +229,45 @@ class KBin:
 
 def hold_by_k(quality: NDArray[np.float64], outcome: NDArray[np.integer], k: float,
               edges: Iterable[float] = K_BIN_EDGES) -> list[KBin]:
-    """The hold rate of the held-or-dropped pairs per k* bin (bin edges in multiples of k; a bin
-    holds low <= k* < high). Bins with no such pair are left out."""
+    """The hold rate per k* bin: held of every trial in the bin less sim errors (every other outcome
+    counts as not held); bin edges in multiples of k, a bin holds low <= k* < high. Bins with no such
+    trial are left out."""
     quality = np.asarray(quality, dtype=np.float64)
     outcome = np.asarray(outcome)
-    decided = ((outcome == HELD) | (outcome == DROPPED)) & np.isfinite(quality)
+    counted = (outcome != NOT_RUN) & (outcome != SIM_ERROR) & np.isfinite(quality)
     e = [x * k for x in edges]
     out = []
     for lo, hi in zip(e[:-1], e[1:]):
-        sel = decided & (quality >= lo) & (quality < hi)
+        sel = counted & (quality >= lo) & (quality < hi)
         n = int(sel.sum())
         if n:
             out.append(KBin(lo, hi, rate(int(np.sum(sel & (outcome == HELD))), n), float(np.median(quality[sel]))))
     return out
+
+
+# --- the dynamic load k_sim against the analytic k* ---------------------------------------------
+
+
+def k_sim_agreement(quality: NDArray[np.float64], k_sim: NDArray[np.float64] | None) -> dict[str, float | int | None]:
+    """How the simulated grasp's largest held load k_sim follows the analytic k* (both in weights):
+    {"spearman": Spearman's rank correlation over the trials where both are finite, "median_ratio":
+    the median of k_sim / k* over those with k* > 0, "n": how many trials have both}. None where
+    there is no such trial (or no `k_sim` at all), or where a rank correlation is undefined (fewer
+    than two trials, or one of them constant)."""
+    from scipy.stats import spearmanr
+
+    if k_sim is None:
+        return {"spearman": None, "median_ratio": None, "n": 0}
+    q = np.asarray(quality, dtype=np.float64).reshape(-1)
+    ks = np.asarray(k_sim, dtype=np.float64).reshape(-1)
+    both = np.isfinite(q) & np.isfinite(ks)
+    n = int(both.sum())
+    rho = None
+    if n >= 2 and np.ptp(q[both]) > 0 and np.ptp(ks[both]) > 0:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            value = float(spearmanr(q[both], ks[both]).statistic)
+        rho = value if math.isfinite(value) else None
+    positive = both & (q > 0)
+    ratio = float(np.median(ks[positive] / q[positive])) if positive.any() else None
+    return {"spearman": rho, "median_ratio": ratio if ratio is None or math.isfinite(ratio) else None, "n": n}

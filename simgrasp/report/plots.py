@@ -16,11 +16,18 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import LogLocator, NullLocator
 from numpy.typing import NDArray
 
-from simgrasp.report.collect import DROPPED, HELD, RunFile
+from simgrasp.report.collect import DROPPED, HELD, NOT_RUN, RunFile
 from simgrasp.report.metrics import KBin, Stage
+from simgrasp.sim.outcomes import SIM_ERROR
 
 HELD_COLOUR, DROPPED_COLOUR, PASS_COLOUR = "#2a9d4b", "#d1495b", "#3465a4"
 DPI = 100
+
+
+def not_held(outcome: NDArray[np.integer]) -> NDArray[np.bool_]:
+    """Trials that ran and did not hold: every outcome but held, sim error and not run (the agreement's)."""
+    outcome = np.asarray(outcome)
+    return (outcome != HELD) & (outcome != SIM_ERROR) & (outcome != NOT_RUN)
 
 
 def _save(fig: Figure, path: Path) -> Path:
@@ -187,7 +194,8 @@ def d_c2c_chart(files: Sequence[RunFile], path: Path, threshold: float | None = 
 
 
 def kstar_chart(files: Sequence[tuple[str, RunFile]], k: float | None, path: Path) -> Path | None:
-    """k* of every stored pair per object (box plot), the simulated pairs on top, coloured by outcome."""
+    """k* of every stored pair per object (box plot), the simulated pairs on top, coloured held or not
+    held (sim errors left out)."""
     rows = [(label, f) for label, f in files if np.isfinite(f.quality).any()]
     if not rows:
         return None
@@ -199,8 +207,9 @@ def kstar_chart(files: Sequence[tuple[str, RunFile]], k: float | None, path: Pat
                capprops={"color": "#777"})
     rng = np.random.default_rng(0)
     for i, (_, f) in enumerate(rows, start=1):
-        for code, colour, label in ((HELD, HELD_COLOUR, "held"), (DROPPED, DROPPED_COLOUR, "dropped")):
-            q = f.quality[(f.outcome == code) & np.isfinite(f.quality)]
+        for sel, colour, label in ((f.outcome == HELD, HELD_COLOUR, "held"),
+                                   (not_held(f.outcome), DROPPED_COLOUR, "not held")):
+            q = f.quality[sel & np.isfinite(f.quality)]
             ax.scatter(i + rng.uniform(-0.18, 0.18, q.size), q, s=14, color=colour, alpha=0.8, zorder=3,
                        label=label if i == 1 else None)
     if k is not None:
@@ -218,14 +227,58 @@ def kstar_chart(files: Sequence[tuple[str, RunFile]], k: float | None, path: Pat
     return _save(fig, path)
 
 
+def k_sim_chart(label: str, quality: NDArray[np.float64], k_sim: NDArray[np.float64] | None,
+                outcome: NDArray[np.integer], k: float | None, path: Path,
+                ramp_max: float | None = None) -> Path | None:
+    """One object's analytic k* (x) against its dynamic load k_sim (y), both in weights, on symmetric
+    log axes (linear below 1, so k = 0 shows): the trials where both are finite, held green, not held
+    red; y = x, the threshold k on both axes, and the ramp's end (k_sim there: never let go) dotted.
+    None where the file has no k_sim or no trial with both."""
+    if k_sim is None:
+        return None
+    q = np.asarray(quality, dtype=np.float64).reshape(-1)
+    ks = np.asarray(k_sim, dtype=np.float64).reshape(-1)
+    if ks.shape != q.shape:
+        return None
+    both = np.isfinite(q) & np.isfinite(ks)
+    if not both.any():
+        return None
+    outcome = np.asarray(outcome).reshape(-1)
+    fig = Figure(figsize=(5.2, 4.6), layout="constrained")
+    ax = fig.subplots()
+    top = max(float(np.max(q[both])), float(np.max(ks[both])), k or 0.0, ramp_max or 0.0, 1.0) * 1.6
+    ax.plot([0.0, top], [0.0, top], color="#999", lw=1, label="k_sim = k*", zorder=1)
+    if k is not None:
+        ax.axvline(k, color="#555", ls="--", lw=1, label=f"k = {k:g}")
+        ax.axhline(k, color="#555", ls="--", lw=1)
+    if ramp_max is not None:
+        ax.axhline(ramp_max, color="#777", ls=":", lw=1, label=f"ramp end {ramp_max:g}: never let go")
+    groups = ((both & (outcome == HELD), HELD_COLOUR, "held"), (both & not_held(outcome), DROPPED_COLOUR, "not held"),
+              (both & ~(outcome == HELD) & ~not_held(outcome), "#8a8f98", "other"))
+    for sel, colour, name in groups:
+        if sel.any():
+            ax.scatter(q[sel], ks[sel], s=16, color=colour, alpha=0.8, zorder=3, label=f"{name} ({int(sel.sum())})")
+    ax.set_xscale("symlog", linthresh=1.0)
+    ax.set_yscale("symlog", linthresh=1.0)
+    ax.set_xlim(0.0, top)
+    ax.set_ylim(0.0, top)
+    ax.set_xlabel("k* (analytic, weights)")
+    ax.set_ylabel("k_sim (simulated load ramp, weights)")
+    ax.set_title(f"{label}: k* against k_sim ({int(both.sum())} trials)", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    return _save(fig, path)
+
+
 VIEWS = (("top (x, y)", 0, 1, 2), ("front (x, z)", 0, 2, 1), ("side (y, z)", 1, 2, 0))
 
 
 def contact_map(f: RunFile, vertices: NDArray[np.float64], faces: NDArray[np.int64],
                 world_R_object: NDArray[np.float64], path: Path) -> Path | None:
     """The object's mesh in three projections (gravity down) with the contacts of the simulated
-    pairs: held green, dropped red; dots where the analytic label agrees, crosses where it does not."""
-    held, dropped = f.outcome == HELD, f.outcome == DROPPED
+    pairs: held green, not held (dropped, supported, pushed, ...) red; dots where the analytic label
+    agrees, crosses where it does not. Sim errors are left out."""
+    held, dropped = f.outcome == HELD, not_held(f.outcome)
     if not (held.any() or dropped.any()):
         return None
     v = vertices @ world_R_object.T
@@ -236,9 +289,9 @@ def contact_map(f: RunFile, vertices: NDArray[np.float64], faces: NDArray[np.int
     fig = Figure(figsize=(12.0, 4.2), layout="constrained")
     axes = fig.subplots(1, 3)
     groups = ((held & f.passed, HELD_COLOUR, "o", "held, analytic pass"),
-              (dropped & ~f.passed, DROPPED_COLOUR, "o", "dropped, analytic fail"),
+              (dropped & ~f.passed, DROPPED_COLOUR, "o", "not held, analytic fail"),
               (held & ~f.passed, HELD_COLOUR, "X", "held, analytic FAIL"),
-              (dropped & f.passed, DROPPED_COLOUR, "X", "dropped, analytic PASS"))
+              (dropped & f.passed, DROPPED_COLOUR, "X", "not held, analytic PASS"))
     for ax, (title, a, b, depth) in zip(axes, VIEWS):
         # painter's algorithm: far faces first; shade by the normal's angle to the viewer
         towards = np.zeros(3)

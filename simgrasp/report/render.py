@@ -34,12 +34,14 @@ from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import gripper_for
 from simgrasp.gripper.placement import object_T_base
 from simgrasp.report.collect import RunFile
+from simgrasp.sim.outcomes import HOLD, LOAD, RAMP, SHAKE
+from simgrasp.sim.outcomes import PHASE_NAMES as TRIAL_PHASES
 from simgrasp.sim.run import pair_trial, read_sim_input, stored_config, trial_scene
 from simgrasp.sim.trial import Trajectory, TrialResult
 
 WIDTH, HEIGHT = 480, 360
-LOAD_PHASES = (2, 3, 4, 5)  # settle, lift, shake, hold (simgrasp.sim.trial.Trajectory.phase)
-PHASE_NAMES = {0: "approach", 1: "close", 2: "settle", 3: "lift", 4: "shake", 5: "hold"}
+LOAD_PHASES = (LOAD, RAMP, SHAKE, HOLD)  # simgrasp.sim.trial.Trajectory.phase ids under load
+PHASE_NAMES = dict(enumerate(TRIAL_PHASES))
 GRIPPER_RGBA = ((0.22, 0.38, 0.70, 1.0), (0.20, 0.55, 0.42, 1.0))  # left, right
 CONTACT_RGBA = (0.90, 0.10, 0.55, 1.0)
 CONTACT_RADIUS = 0.003  # m

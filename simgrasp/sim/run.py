@@ -50,7 +50,7 @@ FIGURES = ("slip_close_translation", "slip_close_rotation", "slip_shake_translat
            "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time",
            "close_penetration", "squeeze_penetration", "pad_contact_distance", "peak_acceleration",
            "support_fraction", "close_time", "approach_motion", "pad_contact_centroid", "centre_shift",
-           "pad_patch_distance", "knock_translation", "knock_rotation", "neighbour_motion")
+           "pad_patch_distance", "knock_translation", "knock_rotation", "neighbour_motion", "k_sim", "shake_held")
 FIGURE_SHAPES = {"pad_contact_distance": (4,), "pad_contact_centroid": (4, 3), "centre_shift": (2,),
                  "pad_patch_distance": (4,)}  # per pair; every other figure is one number per pair
 # units and frame of each /pairs/sim dataset (their `units` and `meaning` attributes)
@@ -58,10 +58,12 @@ FIGURE_UNITS = {
     "slip_close_translation": ("m", "the object's motion while the grippers close, the largest of its four analytic "
                                     "contact points' (world frame; the grippers stand still)"),
     "slip_close_rotation": ("rad", "the object's rotation while the grippers close"),
-    "slip_shake_translation": ("m", "the largest slip under load: a gripper's analytic contact point moving in its frame"),
-    "slip_shake_rotation": ("rad", "the largest rotation of the object relative to a gripper under load"),
-    "final_slip_translation": ("m", "that slip at the end, which decides dropped"),
-    "final_slip_rotation": ("rad", "that rotation at the end, which decides dropped"),
+    "slip_shake_translation": ("m", "the largest slip in the shake and hold: a gripper's analytic contact point "
+                                    "moving in its frame, from the start of the shake; NaN: not shaken"),
+    "slip_shake_rotation": ("rad", "the largest rotation of the object relative to a gripper in the shake and hold"),
+    "final_slip_translation": ("m", "at the end of the trial, the slip since closing (the largest contact-point "
+                                    "motion in its gripper's frame)"),
+    "final_slip_rotation": ("rad", "at the end of the trial, the object's rotation relative to a gripper since closing"),
     "time_contact_lost": ("s", "from the start of the load until a gripper stopped gripping (both pads); NaN if never"),
     "peak_penetration": ("m", "the deepest object-gripper contact once the squeeze has settled (under load)"),
     "sim_time": ("s", "time simulated"),
@@ -70,9 +72,11 @@ FIGURE_UNITS = {
     "pad_contact_distance": ("m", "(M, 4) each pad's force-weighted contact centroid to its analytic contact "
                                   "(/pairs/contacts order), object frame, in the jaw's plane, when the squeeze has "
                                   "settled; NaN: no contact"),
-    "peak_acceleration": ("m/s^2", "the object's largest centre-of-mass acceleration under load, world frame, "
-                                   "10 ms means, gravity excluded"),
-    "support_fraction": ("1", "mean share of the load k m g carried by palm, wrist or fingertip contacts under load"),
+    "peak_acceleration": ("m/s^2", "the object's largest centre-of-mass acceleration in the shake and hold, world "
+                                   "frame, 10 ms means, gravity excluded"),
+    "support_fraction": ("1", "mean share of the load carried by palm, wrist, fingertip or finger-side contacts "
+                              "(their net force against gravity over the load), from the load phase up to the "
+                              "label's load k in the ramp"),
     "close_time": ("s", "how long closing took: approach of the jaws, squeeze ramp, settling"),
     "approach_motion": ("m", "the object's motion while the grippers approach, before closing (a collision), "
                              "at its analytic contact points"),
@@ -87,6 +91,11 @@ FIGURE_UNITS = {
                                "NaN: simulated without neighbours"),
     "knock_rotation": ("rad", "in its scene: the largest rotation of a neighbour that a gripper touched from its "
                               "settled pose; NaN: simulated without neighbours"),
+    "k_sim": ("1", "the load, in weights, at which the grasp let go in the slow ramp (slipped past the slip "
+                   "limits or a gripper lost all pad contact): the dynamic counterpart of k*; sim.ramp_max where it "
+                   "never let go, 0 where it let go under its bare weight before the ramp, NaN where not run"),
+    "shake_held": ("1", "1 where the grasp, back at k weights after the ramp, came through the shake and hold "
+                        "within the slip limits, 0 where it did not, NaN where not shaken (k_sim < k, not run)"),
     "neighbour_motion": ("m", "in its scene: the largest distance of any neighbour from its settled pose, whatever "
                               "moved it (the carried target too); NaN: simulated without neighbours"),
 }
@@ -658,50 +667,13 @@ def outcome_names(h5: h5py.File) -> dict[int, str]:
     return parse_outcome_codes(OUTCOME_TABLE)
 
 
-@dataclass(frozen=True)
-class Agreement:
-    """Analytic labels against simulated outcomes, over simulated pairs: the 2 x 2 table counts only
-    held and dropped; every other outcome (sim error, and any the simulator adds) is counted apart."""
-
-    table: NDArray[np.int64]  # (2, 2): rows analytic passed, failed; columns held, dropped
-    other: dict[str, int]  # outcome name -> trials
-
-    @staticmethod
-    def of(passed: NDArray[np.bool_], outcome: NDArray[np.integer], names: dict[int, str]) -> Agreement:
-        held, dropped = outcome == HELD, outcome == DROPPED
-        table = np.array([[np.count_nonzero(passed & held), np.count_nonzero(passed & dropped)],
-                          [np.count_nonzero(~passed & held), np.count_nonzero(~passed & dropped)]], dtype=np.int64)
-        other = {}
-        for code in sorted(set(np.unique(outcome).tolist()) - {NOT_RUN, HELD, DROPPED}):
-            other[names.get(int(code), f"outcome {code}")] = int(np.count_nonzero(outcome == code))
-        return Agreement(table, other)
-
-    def __add__(self, more: Agreement) -> Agreement:
-        other = dict(self.other)
-        for name, count in more.other.items():
-            other[name] = other.get(name, 0) + count
-        return Agreement(self.table + more.table, other)
-
-    @property
-    def trials(self) -> int:
-        return int(self.table.sum()) + sum(self.other.values())
-
-    def lines(self) -> list[str]:
-        t = self.table
-        counted = int(t.sum())
-        agree = int(t[0, 0] + t[1, 1])
-        lines = [f"{'':18}{'sim held':>10}{'sim dropped':>13}",
-                 f"{'analytic passed':18}{t[0, 0]:>10}{t[0, 1]:>13}",
-                 f"{'analytic failed':18}{t[1, 0]:>10}{t[1, 1]:>13}"]
-        verdict = (f"agreement {agree} of {counted} ({100 * agree / counted:.0f} %)" if counted
-                   else "agreement: no trial was held or dropped")
-        if self.other:
-            verdict += "; apart from the table: " + ", ".join(f"{n} {c}" for n, c in self.other.items())
-        return lines + [verdict]
+# the agreement (every trial counts; sim errors apart) lives in its own module, free of MuJoCo, so
+# that the report and the benchmarks count with it too; it stays importable from here
+from simgrasp.sim.agreement import Agreement  # noqa: E402
 
 
 def file_agreement(path: Path) -> Agreement:
-    """The Agreement over every simulated pair stored in a dataset file."""
+    """The Agreement over every simulated pair stored in a dataset file (pairs not simulated left out)."""
     stored = read_stored_trials(path)
     run = stored.outcome != NOT_RUN
     return Agreement.of(stored.passed[run], stored.outcome[run], stored.names)
@@ -709,7 +681,8 @@ def file_agreement(path: Path) -> Agreement:
 
 def sim_summary_lines(path: Path, summary: SimSummary) -> list[str]:
     """A short human summary: what this run simulated, and for every trial the file holds, the
-    outcomes against the analytic label (the 2 x 2 table and the agreement)."""
+    analytic label against every outcome that occurred (sim errors apart) and the agreement, in
+    which every trial but the sim errors counts (Agreement)."""
     now = summary.simulated_now
     skipped = len(summary.selected) - len(now)
     lines = [f"simulated {len(now)} pairs of {path}"

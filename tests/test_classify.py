@@ -1,0 +1,70 @@
+"""The trial's outcome rules, on measures alone: no MuJoCo."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from simgrasp.config import SimConfig
+from simgrasp.sim.classify import TrialMeasures, classify
+from simgrasp.sim.motion import ramp_multiple
+from simgrasp.sim.outcomes import DISPLACED, DROPPED, HELD, KNOCKED, PUSHED, SIM_ERROR, SUPPORTED
+
+S = SimConfig()
+HELD_AT_TEN = TrialMeasures(load_multiple=10.0, k_sim=25.0, pad_patch_distance=np.zeros(4), support_fraction=0.0)
+
+
+def with_(**changes: object) -> TrialMeasures:
+    return dataclasses.replace(HELD_AT_TEN, **changes)
+
+
+def test_held_is_k_sim_at_least_the_labels_load():
+    assert classify(HELD_AT_TEN, S) == HELD
+    assert classify(with_(k_sim=10.0), S) == HELD  # reached exactly k
+    assert classify(with_(k_sim=9.99), S) == DROPPED
+    assert classify(with_(k_sim=0.0), S) == DROPPED  # let go under its bare weight
+    assert classify(with_(k_sim=S.ramp_max), S) == HELD
+
+
+def test_a_failed_simulation_is_an_error_never_a_hold():
+    assert classify(with_(error="NaN in the state"), S) == SIM_ERROR
+    assert classify(with_(k_sim=np.nan), S) == SIM_ERROR
+
+
+@pytest.mark.parametrize("changes, expected", [
+    ({"slip_close_translation": 0.011}, PUSHED),
+    ({"slip_close_rotation": np.deg2rad(11.0)}, PUSHED),
+    ({"pad_patch_distance": np.array([0.0, 0.0, S.patch_tolerance + 1e-3, np.nan])}, DISPLACED),
+    ({"support_fraction": 0.2}, SUPPORTED),
+    ({"knock_translation": 0.02, "knock_rotation": 0.0}, KNOCKED),
+])
+def test_each_rule_makes_a_held_trial_not_held(changes, expected):
+    assert classify(with_(**changes), S) == expected
+
+
+def test_the_rules_apply_in_order():
+    # knocked before pushed before displaced before dropped before supported
+    everything = with_(knock_translation=0.02, knock_rotation=0.0, slip_close_translation=0.02,
+                       pad_patch_distance=np.full(4, 0.02), k_sim=2.0, support_fraction=0.5)
+    assert classify(everything, S) == KNOCKED
+    assert classify(dataclasses.replace(everything, knock_translation=0.0), S) == PUSHED
+    assert classify(dataclasses.replace(everything, knock_translation=0.0, slip_close_translation=0.0), S) == DISPLACED
+    assert classify(dataclasses.replace(everything, knock_translation=0.0, slip_close_translation=0.0,
+                                        pad_patch_distance=np.zeros(4)), S) == DROPPED
+    # a pad without contact (NaN distance) is no displacement; the patch tolerance is the setting's
+    assert classify(with_(pad_patch_distance=np.full(4, np.nan)), S) == HELD
+    assert classify(with_(pad_patch_distance=np.full(4, 0.009)), dataclasses.replace(S, patch_tolerance=0.01)) == HELD
+    assert classify(with_(pad_patch_distance=np.full(4, 0.009)), dataclasses.replace(S, patch_tolerance=0.008)) == DISPLACED
+
+
+def test_the_ramp_is_geometric_from_one_to_its_top():
+    assert ramp_multiple(0.0, 2.0, 60.0) == 1.0
+    assert ramp_multiple(2.0, 2.0, 60.0) == pytest.approx(60.0)
+    assert ramp_multiple(5.0, 2.0, 60.0) == pytest.approx(60.0)  # stays at the top
+    assert ramp_multiple(1.0, 2.0, 60.0) == pytest.approx(np.sqrt(60.0))  # halfway in time: the geometric mean
+    # the same relative rise per instant, whatever the load
+    a = ramp_multiple(0.51, 2.0, 60.0) / ramp_multiple(0.5, 2.0, 60.0)
+    b = ramp_multiple(1.51, 2.0, 60.0) / ramp_multiple(1.5, 2.0, 60.0)
+    assert a == pytest.approx(b)
