@@ -37,10 +37,11 @@ contacts:                    # where each jaw touches the object (simgrasp.force
   pad_tolerance: 0.0005      # m, crossings this close to the first touch of both jaws form the contact patch
   max_lag: 0.003             # m, a grasp whose jaws meet the common patch this far after one of them first touches
                              # elsewhere would push or turn the object while closing: unbalanced, no contacts
-  normals: pad               # pad: the jaw face's normal (a flat jaw presses along it once the object seats);
-                             # seat: that where the object can seat on the jaw, else the mesh normal (an edge
-                             # contact); mesh: the closest triangle facing the jaw, smoothed over its
-                             # neighbours; sdf: -grad(phi) (bent on thin walls)
+  normals: mesh              # mesh: the closest triangle facing the jaw, smoothed over its neighbours: the normal
+                             # the surface presents where two rigidly held grippers cannot seat it flush (a tapered
+                             # face pushes back along it); pad: the jaw face's normal (a flat jaw presses along it
+                             # once the object seats); seat: that where the object can seat on the jaw, else the
+                             # mesh normal (an edge contact); sdf: -grad(phi) (bent on thin walls)
   feature_angle_deg: 30.0    # degrees, mesh normals: neighbouring faces that turn less than this are smoothed together
   seat_angle_deg: 5.0        # degrees, seat normals: the object seats flat on the jaw where its surface under the jaw
   seat_depth: 0.01           # m, within seat_depth of the first touch, turns this parallel to it; else the contact
@@ -129,9 +130,9 @@ sim:                         # the dynamic double check in MuJoCo (simgrasp.sim.
                              # (in the jaw plane; three quarters of the pad height: on another feature)
   push_translation: 0.01     # m, "pushed": closing moved the object more than this ...
   push_rotation_deg: 10.0    # degrees, ... or turned it more than this
-  slip_translation: 0.005    # m, the grasp let go (ends the ramp: k_sim): a gripper's analytic contact point moved
-                             # this far in its frame ...
-  slip_rotation_deg: 5.0     # degrees, ... or the object turned this far relative to a gripper (or a gripper lost
+  slip_translation: 0.005    # m, the grasp let go (ends the ramp: k_sim): a gripper's analytic contact point or
+                             # the object's centre of mass moved this far in its frame ...
+  slip_rotation_deg: 15.0    # degrees, ... or the object turned this far relative to a gripper (or a gripper lost
                              # all pad contact); "dropped": it let go before the label's load k (k_sim < k)
   support_fraction: 0.1      # "supported": palm, wrist or fingertips carried more than this share of the load (up to k)
   scene_context: target      # a composed scene's object: target (its pairs run with the target alone) or neighbours

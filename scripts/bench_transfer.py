@@ -68,6 +68,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from simgrasp.sim.agreement import Agreement
+from simgrasp.sim.outcomes import OUTCOME_NAMES
+
 K_ZERO = 1e-3  # k* at most this is 0: the fast path brackets k* to within quality_atol = 1e-3 weights
 THRESHOLD_TARGET = 12.0  # the threshold regime puts each object's median k* here
 REGIMES = ("realistic", "threshold")
@@ -96,21 +99,13 @@ def k_bin(quality: np.ndarray) -> np.ndarray:
     return out
 
 
-def agreement_counts(passed: np.ndarray, outcome: np.ndarray, held: int, sim_error: int, not_run: int = -1) -> dict:
-    """Counts of the analytic label against the outcome: held is `held`, every other code but
-    `sim_error` and `not_run` is not held; sim errors apart, not-run pairs are no trials.
+def agreement_counts(passed: np.ndarray, outcome: np.ndarray) -> dict:
+    """The agreement's counts, by simgrasp's one rule (simgrasp.sim.agreement.Agreement): held against
+    not held, sim errors apart, not-run pairs no trials.
     {"trials", "n" (trials less sim errors), "agree", "tp", "fp", "fn", "tn", "sim_errors"}."""
-    p = np.asarray(passed, dtype=bool).reshape(-1)
-    o = np.asarray(outcome).reshape(-1)
-    trial = o != not_run
-    err = trial & (o == sim_error)
-    counted = trial & ~err
-    h = counted & (o == held)
-    nh = counted & (o != held)
-    tp, fp = int((p & h).sum()), int((p & nh).sum())
-    fn, tn = int((~p & h).sum()), int((~p & nh).sum())
-    return {"trials": int(trial.sum()), "n": int(counted.sum()), "agree": tp + tn, "tp": tp, "fp": fp, "fn": fn,
-            "tn": tn, "sim_errors": int(err.sum())}
+    a = Agreement.of(passed, outcome, OUTCOME_NAMES)
+    return {"trials": a.trials, "n": a.n, "agree": a.agree, "tp": a.tp, "fp": a.fp, "fn": a.fn, "tn": a.tn,
+            "sim_errors": sum(a.sim_error)}
 
 
 def hold_by_bin(quality: np.ndarray, outcome: np.ndarray, held: int, sim_error: int, not_run: int = -1
@@ -347,7 +342,7 @@ def main() -> None:
     total = len(outcome)
 
     def agree_row(label: str, sel: np.ndarray) -> str:
-        c = agreement_counts(passed[sel], outcome[sel], HELD, SIM_ERROR, NOT_RUN)
+        c = agreement_counts(passed[sel], outcome[sel])
         rho, ratio, nk = k_sim_stats(quality[sel], k_sim[sel])
         return (f"| {label} | {c['trials']} | {c['n']} | {rate_text(c['agree'], c['n'])} | {num(rho)} | {num(ratio)} "
                 f"| {nk} | {c['sim_errors']} |")

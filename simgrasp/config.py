@@ -61,9 +61,9 @@ class ContactConfig:
     pad_spacing: float = 0.002  # m, spacing of the lines that cover the jaw face
     pad_tolerance: float = 0.0005  # m, crossings this close to the first touch form the contact
     max_lag: float = 0.003  # m, jaws whose common contact lags a first touch by more than this are unbalanced
-    normals: Literal["pad", "seat", "mesh", "sdf"] = "pad"  # pad: the jaw face's normal (jaw: pad only); seat: the
-    # face's where the object seats on it, else the mesh's; mesh: the
-    # closest facing triangle's smoothed normal; sdf: -grad(phi)
+    normals: Literal["pad", "seat", "mesh", "sdf"] = "mesh"  # mesh: the closest facing triangle's smoothed normal,
+    # the normal the surface really presents under a rigidly held jaw; pad: the jaw face's normal (jaw: pad only);
+    # seat: the face's where the object seats on it, else the mesh's; sdf: -grad(phi)
     feature_angle_deg: float = 30.0  # degrees, faces that turn less than this are smoothed together
     seat_angle_deg: float = 5.0  # degrees, pad normals: the object seats on the jaw face where its surface is this parallel
     seat_depth: float = 0.01  # m, ... within this of the jaw's first touch
@@ -156,7 +156,7 @@ class SimConfig:
     push_translation: float = 0.01  # m, "pushed": closing moved the object more than this ...
     push_rotation_deg: float = 10.0  # degrees ... or turned it more than this
     slip_translation: float = 0.005  # m, the grasp let go: a contact point slipped this far in its gripper's frame ...
-    slip_rotation_deg: float = 5.0  # degrees ... or the object turned this far relative to a gripper
+    slip_rotation_deg: float = 15.0  # degrees ... or the object turned this far relative to a gripper
     support_fraction: float = 0.1  # "supported": palm, wrist or fingertips carried more than this share of the load
     # a composed scene's object: its pairs run with the target alone (target) or in its scene, the table and the
     # other objects at their settled poses (neighbours); files without a stored scene always run the target alone

@@ -33,7 +33,7 @@ def test_agreement_sim_error_apart(bench) -> None:  # type: ignore[no-untyped-de
     displaced = 6  # any code but held and sim error is not held, known to the table or not
     passed = np.array([True, True, True, False, False, False, True, False, True])
     outcome = np.array([HELD, DROPPED, SIM_ERROR, DROPPED, displaced, HELD, 42, SIM_ERROR, NOT_RUN])
-    c = bench.agreement_counts(passed, outcome, HELD, SIM_ERROR, NOT_RUN)
+    c = bench.agreement_counts(passed, outcome)
     assert c == {"trials": 8, "n": 6, "agree": 3, "tp": 1, "fp": 2, "fn": 1, "tn": 2, "sim_errors": 2}
 
 

@@ -3,9 +3,13 @@
 - outcomes: the outcome codes of /pairs/sim/outcome (OUTCOME_TABLE; no MuJoCo import)
 - decomposition: convex_parts (CoACD, cached)
 - scene: build_scene (mujoco.MjSpec)
-- trial: run_trial, TrialResult, Trajectory
-- run: simulate_file, run_sim, select_pairs (bounded by default), merge_trials (re-runs), Agreement,
-  sim_summary_lines
+- trial: run_trial, TrialResult, Trajectory: the named phases approach, close, load, ramp, shake, hold
+- motion: the commanded motion (minimum jerk, the lift and shake, the load ramp)
+- contact_table: ContactTable, one per check step (pads, support, forces)
+- classify: TrialMeasures, classify (the outcome rules, no MuJoCo)
+- poses: pose and slip arithmetic
+- agreement: Agreement, the analytic label against the outcome with every trial counted (no MuJoCo)
+- run: simulate_file, run_sim, select_pairs (bounded by default), merge_trials (re-runs), sim_summary_lines
 
 May import: simgrasp.errors, simgrasp.config, simgrasp.fileio, simgrasp.objects, simgrasp.grasps, simgrasp.gripper.
 """

@@ -12,8 +12,9 @@ The trial runs as named phases (all durations, speeds and amplitudes in `SimConf
    `settle_time` both grippers lift `lift_height` along +z in `lift_time` (minimum jerk);
 4. **ramp**: the load (gravity, in weights) rises geometrically from 1 to `ramp_max` in `ramp_time`,
    slowly enough to be quasi-static. The first instant the object has slipped past the slip limits
-   relative to a gripper (`slip_translation` at one of its analytic contact points, in its frame, or
-   `slip_rotation_deg`), or a gripper has lost all pad contact, ends the ramp: the load then is
+   relative to a gripper (`slip_translation` at one of its analytic contact points or at the centre
+   of mass, in its frame, or `slip_rotation_deg`), or a gripper has lost all pad contact, ends the
+   ramp: the load then is
    **k_sim**, the dynamic counterpart of k\\* (`ramp_max` where the grasp never let go, 0 where it let
    go under its bare weight, before the ramp);
 5. **shake**: a grasp that held the label's load k (k_sim ≥ k) is brought back to k weights, and
@@ -198,6 +199,7 @@ class _Trial:
         # the analytic contact points (object frame) that measure each gripper's slip: 0, 1 left, 2, 3 right
         self.points = (np.asarray(contacts, dtype=np.float64).reshape(4, 3) if contacts is not None
                        else grasps.jaw_endpoints().reshape(4, 3))
+        self.com = model.body_ipos[index.object_body].copy()  # (3,) object frame
         self.reader = ContactReader(model, index)
         nb = index.neighbour_bodies
         self.nb_rest_com = self.data.xipos[nb].copy()  # (n, 3) world frame
@@ -293,12 +295,15 @@ class _Trial:
         return out
 
     def slip_from(self, ref: NDArray[np.float64]) -> tuple[float, float]:
-        """The slip relative to each gripper since `ref` (object_in_bases): the largest motion of a
-        gripper's two analytic contact points in its own frame, and the largest rotation."""
+        """The slip relative to each gripper since `ref` (object_in_bases): the largest motion, in that
+        gripper's own frame, of its two analytic contact points and of the object's centre of mass,
+        and the largest rotation. The centre of mass catches an object swinging about the jaws' axis,
+        which leaves the contacts in place; an angle alone would call a 1 mm creep at a 1 cm patch a
+        6° turn."""
         now = self.object_in_bases()
         worst_t, worst_r = 0.0, 0.0
         for k in range(2):
-            p = self.points[2 * k : 2 * k + 2]
+            p = np.vstack([self.points[2 * k : 2 * k + 2], self.com])
             moved = p @ now[k, :3, :3].T + now[k, :3, 3] - (p @ ref[k, :3, :3].T + ref[k, :3, 3])
             worst_t = max(worst_t, float(np.linalg.norm(moved, axis=1).max()))
             worst_r = max(worst_r, relative_motion(ref[k], now[k])[1])
