@@ -28,7 +28,10 @@ from simgrasp.objects.model import make_object
 from simgrasp.objects.shipped import load_shipped, shipped_config
 from simgrasp.pipeline import run_pairs
 from simgrasp.sampler import sample_grasps
+from simgrasp.sim.agreement import Agreement
+from simgrasp.sim.outcomes import OUTCOME_NAMES
 from simgrasp.sim.run import read_sim_input, run_sim
+from simgrasp.sim.trial import UNLOAD_TIME
 from simgrasp.store.dataset import write_dataset
 
 
@@ -81,15 +84,17 @@ def main() -> None:
         print(f"{workers:>9}{rate:>10.1f}{ratio:>16.1f}")
     s = rows[-1][3]
     out = s.outcome[chosen]
-    agree = passed[chosen] == (out == 1)
-    print(f"\noutcomes: held {int((out == 1).sum())}, dropped {int((out == 0).sum())}, sim error {int((out == 2).sum())}; "
-          f"analytic and dynamic labels agree on {agree.mean():.0%}")
+    agreement = Agreement.of(passed[chosen], out, OUTCOME_NAMES)
+    counts = ", ".join(f"{name} {int((out == code).sum())}" for code, name in OUTCOME_NAMES.items() if (out == code).any())
+    print(f"\noutcomes: {counts}; {agreement.headline()}")
     if args.record:
         print(f"\n{'sim --record, 1 process':<24}{'trials/CPU s':>13}{'KB per trial':>14}   (best of {args.repeats})")
         for formats, rate, size in recorded:
             print(f"{formats:<24}{rate:>13.2f}{size / 1024 if size else float('nan'):>14.0f}")
-    print(f"protocol: {cfg.sim.approach_time + cfg.sim.close_time:.2f} s approach+close at most, "
-          f"{cfg.sim.settle_time + cfg.sim.lift_time + 6 / cfg.sim.shake_frequency + cfg.sim.hold_time:.2f} s under load; "
+    sim = cfg.sim
+    print(f"protocol, at most: approach and close {sim.approach_time + sim.close_time:.2f} s, load "
+          f"{sim.settle_time + sim.lift_time:.2f} s, ramp {sim.ramp_time:.2f} s, shake and hold "
+          f"{UNLOAD_TIME + 6 / sim.shake_frequency + sim.hold_time:.2f} s; "
           f"mean simulated {np.nanmean(s.figures['sim_time'][chosen]):.2f} s per trial")
 
 
