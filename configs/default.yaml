@@ -5,7 +5,7 @@ seed: 0                      # seeds every random choice (demo grasps, sim negat
 
 object:
   density: 500.0             # kg/m^3; mass = density x volume when no --mass is given
-  friction: 0.35             # Coulomb mu at the jaw contacts (0.3-0.4 typical for rubber pads)
+  friction: 0.35             # Coulomb mu at the jaw contacts, in (0, 2] (0.3-0.4 typical for rubber pads)
   repair: false              # true: merge vertices, fill holes, fix winding before refusing a non-watertight mesh
   gravity: [0.0, 0.0, -1.0]  # lone object: gravity direction in the object frame (scenes use the table frame)
 

@@ -171,10 +171,20 @@ def configured_gripper(cfg: Config, config_path: str | None) -> GripperGeometry:
     from simgrasp.gripper.geometry import gripper_for
 
     return gripper_for(cfg.gripper.model, cfg.gripper.max_width, source=config_path or "default config")
+def check_mass_args(args: argparse.Namespace) -> None:
+    """--mass and --density within their limits (simgrasp.config MAX_MASS, MAX_DENSITY), before any work."""
+    from simgrasp.objects.model import check_mass_density
+
+    check_mass_density(args.mass, args.density, None, ("--mass", "--density"))
+
+
 def cmd_sample(args: argparse.Namespace) -> int:
     from simgrasp.objects.model import load_solid, make_object
     from simgrasp.sampler import sample_grasps
 
+    if args.seed is not None and args.seed < 0:
+        raise InputError(None, f"--seed must be a non-negative integer, got {args.seed}")
+    check_mass_args(args)
     cfg = load_config(args.config)
     check_output_file(args.out)
     if args.grasps is not None and args.grasps <= 0:
@@ -200,6 +210,7 @@ def cmd_pairs(args: argparse.Namespace) -> int:
     from simgrasp.store.dataset import write_dataset
     from simgrasp.summary import print_summary
 
+    check_mass_args(args)
     cfg = load_config(args.config)
     gripper = configured_gripper(cfg, args.config)
     check_output_file(args.out)

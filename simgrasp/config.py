@@ -20,11 +20,20 @@ import yaml
 
 from simgrasp.errors import InputError
 
+# Physical limits of the object's settings; beyond them a value is a typo, and k * m * g may overflow.
+MAX_FRICTION = 2.0  # Coulomb mu at the jaws is in (0, 2]: rubber on rubber is about 1, 2 is already extreme
+MAX_MASS = 1e4  # kg, a given mass (--mass, a run config's objects[].mass) is in (0, 1e4]
+MAX_DENSITY = 1e5  # kg/m^3, a density (object.density, --density) is in (0, 1e5]: osmium is 2.26e4
+# CoACD's settings: below these it hangs (resolution 0, mcts_iterations 1), aborts the process
+# (preprocess_resolution < 5) or cannot form a hull (max_ch_vertex < 4). CoACD documents resolution
+# 1e3-1e4, preprocess_resolution 20-100, mcts_iterations 60-2000.
+COACD_MINIMA = {"resolution": 100, "preprocess_resolution": 20, "mcts_iterations": 10, "max_ch_vertex": 4}
+
 
 @dataclass(frozen=True)
 class ObjectConfig:
     density: float = 500.0  # kg/m^3, used when no mass is given
-    friction: float = 0.35  # Coulomb friction coefficient mu at the jaw contacts
+    friction: float = 0.35  # Coulomb friction coefficient mu at the jaw contacts, in (0, 2] (MAX_FRICTION)
     repair: bool = False  # fill holes / fix winding before refusing a non-watertight mesh
     gravity: tuple[float, float, float] = (0.0, 0.0, -1.0)  # lone object: direction in object frame
 
@@ -277,14 +286,24 @@ def config_from_dict(data: dict[str, Any], source: str = "<config>") -> Config:
     return cfg
 
 
+def _read_config_file(path: Path) -> dict[str, Any]:
+    """The config file's mapping; an unreadable file (permissions, a device error) is an InputError naming it."""
+    from simgrasp.fileio.yaml_mapping import read_yaml_mapping
+
+    try:
+        return read_yaml_mapping(path, "config", "config file not found")
+    except OSError as exc:
+        raise InputError(path, f"cannot read config file ({exc.strerror or type(exc).__name__})") from None
+    except UnicodeDecodeError:
+        raise InputError(path, "config file is not UTF-8 text") from None
+
+
 def load_config(path: str | Path | None) -> Config:
     """Load a YAML config; missing keys take their defaults. `None` gives the defaults."""
     if path is None:
         return Config()
-    from simgrasp.fileio.yaml_mapping import read_yaml_mapping
-
     path = Path(path)
-    return config_from_dict(read_yaml_mapping(path, "config", "config file not found"), str(path))
+    return config_from_dict(_read_config_file(path), str(path))
 
 
 def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -300,12 +319,29 @@ def config_keys(path: str | Path | None) -> frozenset[str]:
     """The dotted keys a config file sets itself ('object.friction', 'seed'), not the defaulted ones."""
     if path is None:
         return frozenset()
-    from simgrasp.fileio.yaml_mapping import read_yaml_mapping
+    return frozenset(flatten(_read_config_file(Path(path))))
 
-    return frozenset(flatten(read_yaml_mapping(Path(path), "config", "config file not found")))
+
+def check_seed_and_limits(cfg: Config, source: str) -> None:
+    """The run seed, the object's physical limits and CoACD's settings (InputError naming the key)."""
+    if cfg.seed < 0:
+        raise InputError(source, f"'seed' must be a non-negative integer, got {cfg.seed}")
+    if not 0 < cfg.object.friction <= MAX_FRICTION:
+        raise InputError(source, f"'object.friction' must be in (0, {MAX_FRICTION:g}] (Coulomb mu), "
+                         f"got {cfg.object.friction}")
+    if not 0 < cfg.object.density <= MAX_DENSITY:
+        raise InputError(source, f"'object.density' must be > 0 and at most {MAX_DENSITY:g} kg/m^3, "
+                         f"got {cfg.object.density}")
+    for name, least in COACD_MINIMA.items():
+        if getattr(cfg.coacd, name) < least:
+            raise InputError(source, f"'coacd.{name}' must be >= {least}, got {getattr(cfg.coacd, name)}")
+    if not (cfg.coacd.max_convex_hull >= 1 or cfg.coacd.max_convex_hull == -1):
+        raise InputError(source, f"'coacd.max_convex_hull' must be >= 1, or -1 for no limit, "
+                         f"got {cfg.coacd.max_convex_hull}")
 
 
 def validate_config(cfg: Config, source: str) -> None:
+    check_seed_and_limits(cfg, source)
     positive = {
         "object.density": cfg.object.density,
         "sdf.spacing": cfg.sdf.spacing,
@@ -342,8 +378,6 @@ def validate_config(cfg: Config, source: str) -> None:
                          "and neighbours are there, so the grasps must be pruned against them")
     if cfg.force_closure.fmax is not None and not cfg.force_closure.fmax > 0:
         raise InputError(source, f"'force_closure.fmax' must be > 0 or null, got {cfg.force_closure.fmax}")
-    if not cfg.object.friction > 0:
-        raise InputError(source, f"'object.friction' must be > 0, got {cfg.object.friction}")
     if not cfg.collision.penetration_tolerance > 0:
         raise InputError(source, "'collision.penetration_tolerance' must be > 0, "
                          f"got {cfg.collision.penetration_tolerance}")

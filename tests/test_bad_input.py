@@ -413,3 +413,260 @@ def test_ctrl_c_of_sim_exits_130_and_keeps_the_file(busy_file):
     assert wait_gone(workers) == []
     assert busy_file.read_bytes() == before
     assert not list(busy_file.parent.glob(".box.h5.*.tmp"))
+
+
+# --- a user's issue: bad values refused where they are read, before any work (exit 2, one line) ---
+
+# the pipeline with no kernel to compile: the reference solver, no collision checks
+FAST = {"force_closure": {"solver": "reference", "quality": False}, "collision": {"enabled": False}}
+
+
+def fast_config(folder: Path, name: str = "fast.yaml", **sections: object) -> Path:
+    """A config whose pipeline runs in seconds (reference solver, no collision checks), with a private SDF cache."""
+    data: dict = {"sdf": {"cache_dir": str(folder / "sdf")}, **FAST}
+    for key, values in sections.items():
+        data[key] = {**data.get(key, {}), **values} if isinstance(values, dict) else values
+    path = folder / name
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.fixture(scope="module")
+def stored(tmp_path_factory) -> dict[str, Path]:
+    """One `simgrasp pairs` run of the box with its two grasps (and its verdict recordings), for the
+    tests to copy and damage."""
+    folder = tmp_path_factory.mktemp("stored")
+    mesh = folder / "box.stl"
+    trimesh.creation.box(extents=(0.06, 0.06, 0.20)).export(mesh)
+    grasps = folder / "grasps.npy"
+    Grasps(np.stack([grasp_row([0, 0, 0.05], [0, 1, 0], [1, 0, 0], 0.07, score=0.9),
+                     grasp_row([0, 0, -0.05], [1, 0, 0], [0, 1, 0], 0.07, score=0.8)])).save(grasps)
+    config = fast_config(folder)
+    out = folder / "box.h5"
+    assert pairs(mesh, grasps, config, out, "--record", str(folder / "rec"), "--record-select", "all") == 0
+    return {"mesh": mesh, "grasps": grasps, "config": config, "file": out, "rec": folder / "rec"}
+
+
+def test_a_negative_seed_on_the_command_line_is_refused_before_any_work(stored, tmp_path, capsys):
+    out = tmp_path / "g.npy"
+    code = main(["sample", "--mesh", str(stored["mesh"]), "--out", str(out), "--seed", "-1",
+                 "--config", str(stored["config"]), "--no-progress"])
+    line = one_line_error(capsys, code, "--seed")
+    assert "non-negative integer, got -1" in line and not out.exists()
+    with pytest.raises(SystemExit) as done:  # not an integer: argparse refuses it, exit 2
+        main(["sample", "--mesh", str(stored["mesh"]), "--out", str(out), "--seed", "1.5", "--no-progress"])
+    assert done.value.code == 2 and "--seed: invalid int value: '1.5'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("seed,message", [(-1, "'seed' must be a non-negative integer, got -1"),
+                                          (1.5, "'seed' must be an integer, got 1.5")])
+def test_a_config_seed_that_is_negative_or_not_an_integer_is_refused(stored, tmp_path, capsys, seed, message):
+    config = fast_config(tmp_path, seed=seed)
+    out = tmp_path / "o.h5"
+    line = one_line_error(capsys, pairs(stored["mesh"], stored["grasps"], config, out), config)
+    assert message in line and not out.exists()
+
+
+@pytest.mark.parametrize("extra,message", [
+    (["--mass", "1e308"], "--mass must be > 0 and at most 10000 kg, got 1e+308"),
+    (["--mass", "20000"], "--mass must be > 0 and at most 10000 kg"),
+    (["--mass", "nan"], "--mass must be > 0 and at most 10000 kg, got nan"),
+    (["--density", "1e6"], "--density must be > 0 and at most 100000 kg/m^3, got 1e+06"),
+])
+def test_a_mass_or_density_beyond_its_limit_is_refused_before_any_work(stored, tmp_path, capsys, extra, message):
+    out = tmp_path / "o.h5"
+    code = main(["pairs", "--mesh", str(stored["mesh"]), "--grasps", str(stored["grasps"]), "--config",
+                 str(stored["config"]), "--out", str(out), "--no-progress", *extra])
+    line = one_line_error(capsys, code, extra[0])
+    assert message in line and not out.exists()
+    assert "time:" not in capsys.readouterr().out  # no stage ran
+
+
+def test_a_config_density_and_a_load_that_overflows_are_refused(stored, tmp_path, capsys, cfg, tall_box):
+    import dataclasses
+
+    from simgrasp.objects.model import make_object
+
+    config = fast_config(tmp_path, object={"density": 1e6})
+    line = one_line_error(capsys, pairs(stored["mesh"], stored["grasps"], config, tmp_path / "o.h5"), config)
+    assert "'object.density' must be > 0 and at most 100000 kg/m^3, got 1000000.0" in line
+    # the common path of --mass, --density and a run config's objects[].mass: make_object
+    with pytest.raises(InputError, match="box.stl: mass must be > 0 and at most 10000 kg, got 1e"):
+        make_object(tall_box, cfg, mesh_path="box.stl", mass=1e308)
+    huge_k = dataclasses.replace(cfg, force_closure=dataclasses.replace(cfg.force_closure, k=1e305))
+    with pytest.raises(InputError, match=r"box.stl: the load k \* m \* g = 1e\+305 x 10000 kg .* not a finite"):
+        make_object(tall_box, huge_k, mesh_path="box.stl", mass=1e4)
+
+
+@pytest.mark.parametrize("friction,accepted", [(50.0, False), (2.5, False), (0.0, False), (2.0, True), (0.35, True)])
+def test_friction_is_bounded_to_0_2(tmp_path, cfg, tall_box, friction, accepted):
+    import dataclasses
+
+    from simgrasp.config import load_config
+    from simgrasp.objects.model import make_object
+
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump({"object": {"friction": friction}}))
+    per_object = dataclasses.replace(cfg, object=dataclasses.replace(cfg.object, friction=friction))
+    if accepted:
+        assert load_config(path).object.friction == friction
+        assert make_object(tall_box, per_object, mass=0.3).friction == friction
+        return
+    with pytest.raises(InputError, match=rf"c.yaml: 'object.friction' must be in \(0, 2\] \(Coulomb mu\), "
+                                         rf"got {friction}"):
+        load_config(path)
+    # a run config's objects[].friction and a shipped object's own reach make_object through the config
+    with pytest.raises(InputError, match=r"box.stl: friction \(object.friction\) must be in \(0, 2\]"):
+        make_object(tall_box, per_object, mesh_path="box.stl", mass=0.3)
+
+
+@pytest.mark.parametrize("key,value,message", [
+    ("resolution", 0, ">= 100, got 0"),
+    ("resolution", 99, ">= 100, got 99"),
+    ("mcts_iterations", -1, ">= 10, got -1"),
+    ("mcts_iterations", 1, ">= 10, got 1"),
+    ("max_ch_vertex", 0, ">= 4, got 0"),
+    ("max_ch_vertex", 3, ">= 4, got 3"),
+    ("preprocess_resolution", 4, ">= 20, got 4"),
+    ("max_convex_hull", -5, ">= 1, or -1 for no limit, got -5"),
+    ("max_convex_hull", 0, ">= 1, or -1 for no limit, got 0"),
+])
+def test_coacd_settings_that_hang_abort_or_mean_nothing_are_refused(tmp_path, key, value, message):
+    from simgrasp.config import load_config
+
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump({"coacd": {key: value}}))
+    with pytest.raises(InputError, match=rf"c.yaml: 'coacd.{key}' must be {message}"):
+        load_config(path)
+
+
+def test_coacd_limits_keep_the_documented_values(tmp_path):
+    from simgrasp.config import load_config
+
+    path = tmp_path / "c.yaml"
+    for settings in ({"max_convex_hull": -1}, {"max_convex_hull": 1, "resolution": 100, "mcts_iterations": 10,
+                                               "max_ch_vertex": 4, "preprocess_resolution": 20}):
+        path.write_text(yaml.safe_dump({"coacd": settings}))
+        assert all(getattr(load_config(path).coacd, k) == v for k, v in settings.items())
+
+
+def damaged_copy(stored: dict[str, Path], folder: Path, damage: str, simulated: bool = False) -> Path:
+    """A copy of the stored file with one defect; `simulated`: every pair's trial stored as held,
+    with the file's own trial config, so `simgrasp sim` has nothing new to simulate."""
+    from simgrasp.sim.run import stored_config, trial_config
+
+    path = folder / "damaged.h5"
+    path.write_bytes(stored["file"].read_bytes())
+    with h5py.File(path, "r+") as h5:
+        if simulated:
+            h5["pairs/sim/outcome"][...] = 1
+            h5["pairs/sim"].attrs["trial_config"] = trial_config(stored_config(path))
+        if damage == "mass":
+            h5["object/mass"][()] = -1.0
+        elif damage == "index":
+            h5["pairs/index"][0] = [0, 99]
+        elif damage in ("passed", "outcome"):
+            name = {"passed": "pairs/fc/passed", "outcome": "pairs/sim/outcome"}[damage]
+            values = h5[name][()]
+            del h5[name]
+            h5[name] = np.concatenate([values, values])
+    return path
+
+
+@pytest.mark.parametrize("damage,message", [("mass", "/object/mass must be a positive number, got -1.0"),
+                                            ("index", "/pairs/index must hold rows of /grasps (0..1)")])
+def test_sim_refuses_a_damaged_file_even_with_nothing_new_to_simulate(stored, tmp_path, capsys, damage, message):
+    path = damaged_copy(stored, tmp_path, damage, simulated=True)
+    before = path.read_bytes()
+    line = one_line_error(capsys, main(["sim", str(path), "--select", "all", "--no-progress"]), path)
+    assert message in line and path.read_bytes() == before
+
+
+@pytest.mark.parametrize("damage,message", [
+    ("mass", "/object/mass must be a positive number, got -1.0"),
+    ("index", "/pairs/index must hold rows of /grasps (0..1), got 0..99"),
+    ("passed", "/pairs/fc/passed has 2 values, /pairs/index 1 rows"),
+    ("outcome", "/pairs/sim/outcome has 2 values, /pairs/index 1 rows"),
+])
+def test_report_refuses_a_damaged_file(stored, tmp_path, capsys, damage, message):
+    path = damaged_copy(stored, tmp_path, damage, simulated=True)
+    out = tmp_path / "report"
+    line = one_line_error(capsys, main(["report", str(path), "--out", str(out), "--no-render"]), path)
+    assert message in line and not out.exists()
+
+
+def damaged_recording(stored: dict[str, Path], folder: Path, suffix: str, damage: str) -> Path:
+    path = folder / f"{damage}{suffix}"
+    if damage == "garbage":
+        path.write_bytes(np.random.default_rng(3).bytes(3000))
+    else:  # the first half of a verdict recording `pairs --record` wrote
+        whole = (stored["rec"] / f"verdict_000000{suffix}").read_bytes()
+        path.write_bytes(whole[: len(whole) // 2] if damage == "half" else whole[:200])
+    return path
+
+
+@pytest.mark.parametrize("suffix,damage,message", [
+    (".mcap", "garbage", "cannot read it as an MCAP recording: damaged, truncated or another format (InvalidMagic"),
+    (".mcap", "half", "cannot read it as an MCAP recording"),
+    (".rrd", "garbage", "cannot read it as a rerun recording: damaged, truncated or another format (RuntimeError"),
+    (".rrd", "cut", "this rerun recording has no footer: it was cut off while written (truncated)"),
+    (".rrd", "half", "this rerun recording has no footer"),
+])
+def test_replay_of_a_damaged_recording_is_one_line_naming_it(stored, tmp_path, suffix, damage, message):
+    """In a real process: rerun's warnings (Python's and its Rust log) would reach the terminal."""
+    path = damaged_recording(stored, tmp_path, suffix, damage)
+    proc = subprocess.run([sys.executable, "-m", "simgrasp.cli", "replay", str(path), "--print"], capture_output=True,
+                          text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(REPO)}, timeout=120)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+    assert lines[0].startswith(f"simgrasp: error: {path}: ") and message in lines[0], lines[0]
+    assert proc.stdout == ""
+
+
+def test_replay_still_describes_an_intact_recording(stored, capsys):
+    for suffix in (".mcap", ".rrd"):
+        path = stored["rec"] / f"verdict_000000{suffix}"
+        assert main(["replay", str(path), "--print"]) == 0
+        out = capsys.readouterr()
+        assert f"{path}: pair 0, analytic" in out.out and out.err == ""
+
+
+def make_unreadable(monkeypatch, target: Path) -> None:
+    """Opening `target` raises PermissionError, as a chmod 000 file does for any user but root (the
+    tests run as root, who reads it anyway): through open() (trimesh) and Path.open (read_text/read_bytes)."""
+    import builtins
+    import pathlib
+
+    target.chmod(0)
+    denied = str(target.resolve())
+
+    def guarded(real):
+        def opener(file, *args, **kwargs):
+            if isinstance(file, (str, os.PathLike)) and os.path.realpath(file) == denied:
+                raise PermissionError(13, "Permission denied", str(file))
+            return real(file, *args, **kwargs)
+        return opener
+
+    monkeypatch.setattr(builtins, "open", guarded(builtins.open))
+    monkeypatch.setattr(pathlib.Path, "open", guarded(pathlib.Path.open))
+
+
+@pytest.mark.parametrize("which,cache", [("config", True), ("mesh", True), ("mesh", False)])
+def test_an_unreadable_mesh_or_config_is_refused_naming_it(stored, tmp_path, capsys, monkeypatch, which, cache):
+    mesh = tmp_path / "box.stl"
+    mesh.write_bytes(stored["mesh"].read_bytes())
+    config = fast_config(tmp_path, sdf={"cache_dir": str(tmp_path / "sdf") if cache else ""})
+    target = mesh if which == "mesh" else config
+    make_unreadable(monkeypatch, target)
+    out = tmp_path / "o.h5"
+    line = one_line_error(capsys, pairs(mesh, stored["grasps"], config, out), target)
+    assert f"cannot read {which} file (Permission denied)" in line and not out.exists()
+
+
+def test_a_config_that_is_not_text_is_refused_naming_it(tmp_path):
+    from simgrasp.config import load_config
+
+    path = tmp_path / "c.yaml"
+    path.write_bytes(b"\xff\xfe\x00binary")
+    with pytest.raises(InputError, match="c.yaml: config file is not UTF-8 text"):
+        load_config(path)

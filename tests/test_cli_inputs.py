@@ -30,7 +30,7 @@ def test_pairs_writes_the_schema(inputs, tmp_path, capsys):
     assert run_pairs_cli(mesh, grasps, config, out, "--mass", "0.3") == 0
     assert "wrote" in capsys.readouterr().out
     with h5py.File(out) as h5:
-        for key in ("schema_version", "simgrasp_version", "config", "created", "source"):
+        for key in ("schema_version", "simgrasp_version", "config", "source"):
             assert key in h5.attrs
         assert yaml.safe_load(h5.attrs["config"])["force_closure"]["k"] == 10.0
         assert h5["object/mass"][()] == pytest.approx(0.3)

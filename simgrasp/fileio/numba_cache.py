@@ -6,22 +6,30 @@ whose functions it calls: after an edit (or a `git pull`) of `forceclosure/dual.
 `ensure_numba_cache()`, run before numba is imported, points NUMBA_CACHE_DIR at
 `<base>/<key>`, the key a digest of every source file of the package, and removes the folders of
 other keys beside it. The base is the package's `__pycache__/numba`; where that cannot be
-written (a read-only install), the user's cache folder, else a temporary one (without any, numba
-raises "cannot cache function ... no locator available"). A NUMBA_CACHE_DIR the user set is
-left alone. Where numba was imported first (a user's `import numba` before `import simgrasp`),
-it has read its environment already: `numba.core.config.reload_config()` has it read the new
-folder before any kernel of the package is defined (numba picks a kernel's cache folder then).
+written (a read-only install), the user's cache folder, else a private one in the system's temp
+folder (without any, numba raises "cannot cache function ... no locator available"). numba
+unpickles its cache index, so a folder in a world-writable temp folder is used only when it is
+ours alone: `simgrasp-numba-<uid>`, made with mode 0700, a real folder (no link), owned by this
+user and writable by nobody else; where that name is taken by anything else (planted by another
+user, or left group/world-writable) a fresh mkdtemp() folder serves this process and its workers,
+and is removed at exit. A NUMBA_CACHE_DIR the user set is left alone. Where numba was imported
+first (a user's `import numba` before `import simgrasp`), it has read its environment already:
+`numba.core.config.reload_config()` has it read the new folder before any kernel of the package
+is defined (numba picks a kernel's cache folder then).
 """
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
 import re
 import shutil
+import stat
 import sys
 import tempfile
 from pathlib import Path
+from typing import Iterator
 
 from simgrasp.fileio.atomic import can_create_files
 
@@ -35,6 +43,54 @@ def _writable(folder: Path) -> bool:
     except OSError:
         return False
     return can_create_files(folder)
+
+
+def _uid() -> int:
+    return os.getuid() if hasattr(os, "getuid") else 0
+
+
+def private_folder(folder: Path) -> bool:
+    """`folder` is ours alone: made here with mode 0700 if missing, else an existing real folder (not a
+    link) owned by this user that neither group nor others may write. Anything else is refused."""
+    try:
+        folder.mkdir(mode=0o700)
+    except FileExistsError:
+        pass
+    except OSError:
+        return False
+    try:
+        st = os.lstat(folder)
+    except OSError:
+        return False
+    if not stat.S_ISDIR(st.st_mode) or st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        return False
+    return not hasattr(os, "getuid") or st.st_uid == os.getuid()
+
+
+def _fresh_private_base() -> Path | None:
+    """A new mkdtemp() folder (mode 0700, unpredictable name) for this process, removed at its exit."""
+    try:
+        base = Path(tempfile.mkdtemp(prefix=f"simgrasp-numba-{_uid()}-", dir=tempfile.gettempdir()))
+    except OSError:
+        return None
+    owner = os.getpid()
+    atexit.register(lambda: os.getpid() == owner and shutil.rmtree(base, ignore_errors=True))
+    return base
+
+
+def _temp_base() -> Path | None:
+    """The temp folder's cache base: `simgrasp-numba-<uid>` where it is private, else a fresh one."""
+    shared = Path(tempfile.gettempdir()) / f"simgrasp-numba-{_uid()}"
+    return shared if private_folder(shared) else _fresh_private_base()
+
+
+def _bases() -> Iterator[Path]:
+    """The cache bases, best first; the temp folder's is made (private) only when it comes to that."""
+    yield PACKAGE_DIR / "__pycache__" / "numba"
+    yield Path.home() / ".cache" / "simgrasp" / "numba"
+    base = _temp_base()  # in a folder anyone may write: private, or not at all
+    if base is not None:
+        yield base
 
 
 def source_key(package_dir: Path | None = None) -> str:
@@ -63,8 +119,7 @@ def ensure_numba_cache() -> str | None:
     if os.environ.get("NUMBA_CACHE_DIR"):
         return None
     key = source_key()
-    for base in (PACKAGE_DIR / "__pycache__" / "numba", Path.home() / ".cache" / "simgrasp" / "numba",
-                 Path(tempfile.gettempdir()) / f"simgrasp-numba-{os.getuid() if hasattr(os, 'getuid') else 0}"):
+    for base in _bases():
         folder = base / key
         if _writable(folder):
             _prune(base, key)

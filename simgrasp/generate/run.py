@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import shutil
 import sys
 import time
@@ -11,9 +12,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from simgrasp.errors import InputError
-from simgrasp.fileio.atomic import check_output_dir
+from simgrasp.fileio.atomic import ENVIRONMENT_FAULTS, check_free_space, check_output_dir
 from simgrasp.generate.executors import Executor, LocalExecutor, RayExecutor
-from simgrasp.generate.manifest import Manifest, ShardState, read_manifest, software_versions
+from simgrasp.generate.lock import run_lock
+from simgrasp.generate.manifest import MANIFEST, Manifest, ShardState, read_manifest, software_versions
 from simgrasp.generate.shards import WORK_DIR, ShardSpec, plan_shards
 from simgrasp.generate.spec import LoadedRun, changed_keys, load_run
 
@@ -63,7 +65,8 @@ def generate(config: str | Path | LoadedRun, out: str | Path, executor: str | No
              resume: bool = False, force: bool = False, progress: bool = True) -> GenerateSummary:
     """Run every shard not already done; the manifest is rewritten after each one.
 
-    config: a run config file, or one already checked (`spec.run_from_mapping`).
+    config: a run config file, or one already checked (`spec.run_from_mapping`). The run holds
+    RUN/.lock throughout: a second run into the same folder is refused at once (`lock.run_lock`).
     """
     start = time.perf_counter()
     run = config if isinstance(config, LoadedRun) else load_run(config)
@@ -73,31 +76,47 @@ def generate(config: str | Path | LoadedRun, out: str | Path, executor: str | No
     n_workers = run.spec.executor.workers if workers is None else workers
     if n_workers < 0:
         raise InputError(None, f"--workers must be >= 0, got {n_workers}")
-    manifest = _start_manifest(run, run_dir, resume, force, shards)
-    todo = [s for s in shards if manifest.shards[s.id].status != "done"]
-    pool = make_executor(kind, n_workers, run.spec.executor.address, str(run.source))  # reachable, or exit 2
-    run_dir.mkdir(parents=True, exist_ok=True)
-    shutil.rmtree(run_dir / WORK_DIR, ignore_errors=True)  # half-written shards of a killed run
-    manifest.write(run_dir)
-    bar = tqdm(total=len(shards), initial=len(shards) - len(todo), desc="shards", unit="shard",
-               disable=not progress or not sys.stderr.isatty(), file=sys.stderr)
-    try:
-        for end in pool.run(todo, str(run_dir.resolve()), run.canonical, run.spec.executor.retries):
-            if end.output is not None:
-                manifest.record(end.output, end.attempts)
-            else:
-                manifest.fail(end.shard.id, end.error, end.attempts)
-            manifest.write(run_dir)
-            bar.update(1)
-            elapsed = max(time.perf_counter() - start, 1e-9)
-            pairs = sum(int(v.counts.get("fc_input", 0)) for v in manifest.shards.values())
-            trials = sum(int(v.counts.get("sim_run", 0)) for v in manifest.shards.values())
-            bar.set_postfix_str(f"{pairs / elapsed:.0f} pairs/s, {trials / elapsed:.1f} trials/s")
-    finally:
-        bar.close()
-        pool.close()
+    check_free_space(run_dir / MANIFEST, MIN_FREE)  # a full disk: refused before any work
+    with run_lock(run_dir):  # before the manifest is read and .work removed: nobody else is running here
+        manifest = _start_manifest(run, run_dir, resume, force, shards)
+        todo = [s for s in shards if manifest.shards[s.id].status != "done"]
+        pool = make_executor(kind, n_workers, run.spec.executor.address, str(run.source))  # reachable, or exit 2
+        shutil.rmtree(run_dir / WORK_DIR, ignore_errors=True)  # half-written shards of a killed run
+        manifest.write(run_dir)
+        bar = tqdm(total=len(shards), initial=len(shards) - len(todo), desc="shards", unit="shard",
+                   disable=not progress or not sys.stderr.isatty(), file=sys.stderr)
+        ends = pool.run(todo, str(run_dir.resolve()), run.canonical, run.spec.executor.retries)
+        try:
+            for end in ends:
+                if end.output is not None:
+                    manifest.record(end.output, end.attempts)
+                else:
+                    manifest.fail(end.shard.id, end.error, end.attempts)
+                manifest.write(run_dir)
+                if end.output is None and _environment_fault(end.error):  # the other shards would fail alike
+                    raise InputError(None, end.error.removeprefix("InputError:").strip())
+                bar.update(1)
+                elapsed = max(time.perf_counter() - start, 1e-9)
+                pairs = sum(int(v.counts.get("fc_input", 0)) for v in manifest.shards.values())
+                trials = sum(int(v.counts.get("sim_run", 0)) for v in manifest.shards.values())
+                bar.set_postfix_str(f"{pairs / elapsed:.0f} pairs/s, {trials / elapsed:.1f} trials/s")
+        finally:
+            close = getattr(ends, "close", None)
+            if close is not None:
+                close()  # a pool stops before the lock is released
+            bar.close()
+            pool.close()
     return GenerateSummary(run_dir, manifest, pool.name, pool.workers, time.perf_counter() - start,
                            len(todo), len(shards) - len(todo))
+
+
+MIN_FREE = 1 << 20  # bytes free in the run folder to start a run at all (the manifest, the first shard's start)
+_FAULT = re.compile(r"^InputError: .*cannot write( it)?: (" + "|".join(ENVIRONMENT_FAULTS.values()) + ")")
+
+
+def _environment_fault(error: str) -> bool:
+    """A shard's error is a full disk, a quota, a read-only or unwritable folder: not the shard's fault."""
+    return bool(_FAULT.match(error))
 
 
 def summary_lines(summary: GenerateSummary) -> list[str]:

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from simgrasp.config import Config
+from simgrasp.errors import InputError
 from simgrasp.fileio.digest import file_sha256
 from simgrasp.generate.seeds import scene_seed, shard_seed
 from simgrasp.generate.spec import GraspNetEntry, LoadedRun, MeshEntry
@@ -186,21 +187,30 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
     counts: dict[str, int] = {"grasps_in": len(grasps)}
     if len(grasps) >= 2:
         result = run_pairs(obj, grasps, cfg, scene=scene)
-        write_dataset(work, result, cfg, source=source)
-        if views is not None:
-            from simgrasp.generate.scenes import write_cameras, write_scene
+        try:  # a shard that fails here (a full disk, ...) leaves no half-made file in RUN/.work
+            write_dataset(work, result, cfg, source=source)
+            if views is not None:
+                from simgrasp.generate.scenes import write_cameras, write_scene
 
-            gc = result.grasp_contacts
-            write_cameras(str(work), views, p["target"], result.grasps, gc.points, gc.ok)
-            write_scene(str(work), views, p["target"])
-        counts.update({k: int(result.stats[k]) for k in ("grasps_after_nms", "fc_input", "fc_passed")})
-        trials = int(canonical["simulate"]["trials"])
-        if trials > 0 and len(result.pairs):
-            summary = simulate_file(work, cfg, str(trials), progress=False)
-            done = summary.outcome[summary.selected]
-            counts.update(sim_run=int(len(done)), sim_held=int((done == HELD).sum()),
-                          sim_knocked=int((done == KNOCKED).sum()))
-        os.replace(work, final)
+                gc = result.grasp_contacts
+                write_cameras(str(work), views, p["target"], result.grasps, gc.points, gc.ok)
+                write_scene(str(work), views, p["target"])
+            counts.update({k: int(result.stats[k]) for k in ("grasps_after_nms", "fc_input", "fc_passed")})
+            trials = int(canonical["simulate"]["trials"])
+            if trials > 0 and len(result.pairs):
+                summary = simulate_file(work, cfg, str(trials), progress=False)
+                done = summary.outcome[summary.selected]
+                counts.update(sim_run=int(len(done)), sim_held=int((done == HELD).sum()),
+                              sim_knocked=int((done == KNOCKED).sum()))
+            os.replace(work, final)
+        except BaseException as exc:
+            work.unlink(missing_ok=True)
+            from simgrasp.fileio.atomic import environment_fault
+
+            fault = environment_fault(exc)
+            if fault is not None and not isinstance(exc, InputError):  # write_cameras, write_scene, the rename
+                raise InputError(final, f"cannot write it: {fault}") from None
+            raise
     else:  # nothing to pair: a finished shard without a file
         return ShardOutput(shard.id, "", "", counts, time.perf_counter() - start)
     return ShardOutput(shard.id, str(final.relative_to(root)), file_sha256(final), counts,

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.config import Config
+from simgrasp.config import MAX_DENSITY, MAX_FRICTION, MAX_MASS, Config
 from simgrasp.errors import InputError
 from simgrasp.objects.cache import cached
 from simgrasp.objects.sdf import SDFGrid, cached_sdf
@@ -69,6 +69,8 @@ def load_mesh(path: str | Path, scale: float = 1.0, repair: bool = False) -> tri
         raise InputError(path, f"scale must be > 0, got {scale}")
     try:
         loaded = trimesh.load(path, force="mesh", process=True)
+    except OSError as exc:  # unreadable: permissions, a device error
+        raise InputError(path, f"cannot read mesh file ({exc.strerror or type(exc).__name__})") from None
     except Exception as exc:  # trimesh raises many types for unreadable files
         raise InputError(path, f"cannot read mesh ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''})") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
@@ -174,7 +176,10 @@ def load_solid(path: str | Path, scale: float = 1.0, repair: bool = False,
     if cache_dir:
         digest = hashlib.sha256(f"solid-v{SOLID_CACHE_VERSION}|{scale!r}|{bool(repair)}|"
                                 f"trimesh {metadata.version('trimesh')}|".encode())
-        digest.update(path.read_bytes())
+        try:
+            digest.update(path.read_bytes())
+        except OSError as exc:  # unreadable: permissions, a device error
+            raise InputError(path, f"cannot read mesh file ({exc.strerror or type(exc).__name__})") from None
         key = f"solid-{digest.hexdigest()[:32]}"
     return cached(cache_dir, key, lambda: SolidMesh.from_trimesh(load_mesh(path, scale, repair)), read_solid,
                   write_solid, f"loading {path.name}")
@@ -192,6 +197,28 @@ def check_sdf_size(mesh: trimesh.Trimesh | SolidMesh, spacing: float, padding: f
                          f"{fits:.2g} m")
 
 
+def check_mass_density(mass: float | None, density: float | None, source: str | Path | None,
+                       names: tuple[str, str] = ("mass", "density")) -> None:
+    """Refuse (InputError naming `source` and `names`) a mass outside (0, MAX_MASS] kg or a density
+    outside (0, MAX_DENSITY] kg/m^3, or both given."""
+    if mass is not None and density is not None:
+        raise InputError(source, f"give {names[0]} or {names[1]}, not both")
+    if mass is not None and not (np.isfinite(mass) and 0 < mass <= MAX_MASS):
+        raise InputError(source, f"{names[0]} must be > 0 and at most {MAX_MASS:g} kg, got {mass:g}")
+    if density is not None and not (np.isfinite(density) and 0 < density <= MAX_DENSITY):
+        raise InputError(source, f"{names[1]} must be > 0 and at most {MAX_DENSITY:g} kg/m^3, got {density:g}")
+
+
+def check_load(mass: float, friction: float, cfg: Config, source: str | Path | None) -> None:
+    """Refuse a friction outside (0, MAX_FRICTION] and a mass whose load k * m * g is not finite."""
+    if not (np.isfinite(friction) and 0 < friction <= MAX_FRICTION):
+        raise InputError(source, f"friction (object.friction) must be in (0, {MAX_FRICTION:g}], got {friction}")
+    load = cfg.force_closure.k * mass * cfg.force_closure.g
+    if not (np.isfinite(load) and load > 0):
+        raise InputError(source, f"the load k * m * g = {cfg.force_closure.k:g} x {mass:g} kg x "
+                         f"{cfg.force_closure.g:g} m/s^2 is not a finite positive force")
+
+
 def make_object(
     mesh: trimesh.Trimesh | SolidMesh,
     cfg: Config,
@@ -206,15 +233,11 @@ def make_object(
     sdf: SDFGrid | None = None,
 ) -> ObjectModel:
     """Mass properties from the closed mesh (a checked trimesh or a SolidMesh); mass is given, or density × volume."""
-    if mass is not None and density is not None:
-        raise InputError(mesh_path or None, "give a mass or a density, not both")
-    if mass is not None and not (np.isfinite(mass) and mass > 0):
-        raise InputError(mesh_path or None, f"mass must be a positive number, got {mass}")
-    if density is not None and not (np.isfinite(density) and density > 0):
-        raise InputError(mesh_path or None, f"density must be a positive number, got {density}")
+    check_mass_density(mass, density, mesh_path or None)
     solid = mesh if isinstance(mesh, SolidMesh) else SolidMesh.from_trimesh(mesh)
     if mass is None:
         mass = (cfg.object.density if density is None else density) * solid.volume
+    check_load(mass, cfg.object.friction, cfg, mesh_path or name)
     # the unit-density inertia about the centre of mass, rescaled to the real mass
     inertia = solid.unit_inertia * (mass / solid.volume)
     g = np.asarray(cfg.object.gravity if gravity is None else gravity, dtype=np.float64)

@@ -12,13 +12,17 @@ import os
 import shutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import h5py
 
 from simgrasp.errors import InputError
 from simgrasp.record.index import INDEX, find_pair, read_index
+
+if TYPE_CHECKING:
+    from rerun.chunk import RrdReader
 
 
 def record_dir_of(h5_path: Path) -> Path:
@@ -68,13 +72,22 @@ def has_viewer() -> bool:
     return bool(display) and shutil.which("rerun") is not None
 
 
+def _unreadable(path: Path, kind: str, exc: Exception) -> InputError:
+    why = str(exc).splitlines()[0] if str(exc) else ""
+    return InputError(path, f"cannot read it as {kind} recording: damaged, truncated or another format "
+                            f"({type(exc).__name__}{': ' + why if why else ''})")
+
+
 def describe_mcap(path: Path) -> list[str]:
     from mcap.reader import make_reader
 
-    with open(path, "rb") as fh:
-        reader = make_reader(fh)
-        summary = reader.get_summary()
-        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    try:
+        with open(path, "rb") as fh:
+            reader = make_reader(fh)
+            summary = reader.get_summary()
+            meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    except Exception as exc:  # noqa: BLE001 - McapError, OSError, struct.error, UnicodeDecodeError ... on damage
+        raise _unreadable(path, "an MCAP", exc) from None
     info = meta.get("simgrasp", {})
     lines = [f"{path}: {_headline(info)}"]
     if summary is not None and summary.statistics is not None:
@@ -88,20 +101,43 @@ def describe_mcap(path: Path) -> list[str]:
     return lines
 
 
-def describe_rrd(path: Path) -> list[str]:
+def open_rrd(path: Path) -> RrdReader:
+    """rerun's reader of `path`, its warnings silenced; InputError naming the file where rerun cannot
+    read it, or where it has no footer (truncated: rerun would warn and read it up to the cut)."""
     from rerun.chunk import RrdReader
 
-    chunks = list(RrdReader(path).stream().to_chunks())
-    entities = sorted({c.entity_path for c in chunks})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            reader = RrdReader(path)
+        except Exception as exc:  # noqa: BLE001 - rerun raises RuntimeError, ValueError, OSError on damage
+            raise _unreadable(path, "a rerun", exc) from None
+    if any("no footer" in str(w.message) for w in caught):
+        raise InputError(path, "this rerun recording has no footer: it was cut off while written (truncated), "
+                               f"or not written by simgrasp; `rerun {path}` shows what it holds")
+    return reader
+
+
+def rrd_batches(path: Path) -> list[tuple[str, Any]]:
+    """(entity path, Arrow record batch) of every chunk of the file's recording."""
+    reader = open_rrd(path)
+    try:
+        return [(c.entity_path, c.to_record_batch()) for c in reader.stream().to_chunks()]
+    except Exception as exc:  # noqa: BLE001 - as in open_rrd
+        raise _unreadable(path, "a rerun", exc) from None
+
+
+def describe_rrd(path: Path) -> list[str]:
+    chunks = rrd_batches(path)
+    entities = sorted({entity for entity, _ in chunks})
     lo, hi = None, None
     info: dict[str, str] = {}
-    for c in chunks:
-        batch = c.to_record_batch()
+    for entity, batch in chunks:
         if "sim_time" in batch.schema.names:
             times = batch.column("sim_time").cast("int64").to_pylist()
             lo = min([t for t in times if t is not None] + ([lo] if lo is not None else []))
             hi = max([t for t in times if t is not None] + ([hi] if hi is not None else []))
-        if c.entity_path == "/summary" and "TextDocument:text" in batch.schema.names:
+        if entity == "/summary" and "TextDocument:text" in batch.schema.names:
             text = batch.column("TextDocument:text").to_pylist()[-1]
             for line in str(text[0] if isinstance(text, list) else text).splitlines():
                 if line.startswith("- **") and "**: " in line:
@@ -141,6 +177,7 @@ def replay(path: str | Path, pair: int | None = None, force_print: bool = False)
     files, _ = resolve(path, pair)
     rrd = next((f for f in files if f.suffix == ".rrd"), None)
     if rrd is not None and not force_print and has_viewer():
+        open_rrd(rrd)  # a damaged or truncated file is refused here, not in the viewer
         subprocess.Popen(["rerun", str(rrd)])  # the viewer runs on by itself
         return [f"opened {rrd} in the rerun viewer"]
     lines: list[str] = []

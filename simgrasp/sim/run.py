@@ -204,6 +204,23 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
                     contacts, patches, scene)
 
 
+def check_sim_file(path: Path) -> None:
+    """`check_sim_input` on the file's object and pairs alone (no mesh, no decomposition): whenever a
+    file is read, also when nothing of it is simulated."""
+    try:
+        with h5py.File(path, "r") as h5:
+            o = h5["object"]
+            world = np.asarray(o["world_T_object"][()], dtype=np.float64) if "world_T_object" in o else None
+            check_sim_input(path, float(o["mass"][()]), np.asarray(o["com"][()], dtype=np.float64),
+                            np.asarray(o["inertia"][()], dtype=np.float64), float(o["friction"][()]),
+                            np.asarray(o["gravity"][()], dtype=np.float64), world,
+                            Grasps(np.asarray(h5["grasps"][()], dtype=np.float64).reshape(-1, 17)),
+                            np.asarray(h5["pairs/index"][()]).reshape(-1, 2),
+                            np.asarray(h5["pairs/fc/passed"][()], dtype=bool).reshape(-1))
+    except (OSError, KeyError, ValueError, TypeError) as exc:
+        raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
+
+
 def stored_neighbours(path: Path) -> int:
     """How many neighbours the file's stored scene (/scene) has; 0 without one."""
     try:
@@ -620,7 +637,11 @@ def simulate_file(path: str | Path, cfg: Config | None = None, select: str = DEF
     runs: how many trials, out of how many passing and failing pairs, and an estimated time.
     """
     path = Path(path)
+    from simgrasp.fileio.atomic import check_replaceable
+
+    check_replaceable(path)  # a read-only folder, or no room for the copy it writes: refused before any trial
     cfg = sim_config(path, cfg)
+    check_sim_file(path)  # also when every selected pair is stored already
     if recorder is not None and recorder.directory.exists() and not recorder.directory.is_dir():
         raise InputError(recorder.directory, "--record must be a directory, and this is a file")
     if cfg.sim.scene_context == "neighbours" and stored_neighbours(path) and not stored_config(path).collision.enabled:
