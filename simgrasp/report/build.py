@@ -8,6 +8,7 @@ hold an earlier report (it is replaced); anything else is refused before any wor
 from __future__ import annotations
 
 import datetime as dt
+import json
 import math
 import os
 import platform
@@ -23,8 +24,9 @@ import numpy as np
 
 from simgrasp import __version__
 from simgrasp.errors import InputError
+from simgrasp.fileio.atomic import check_can_write, environment_fault
 from simgrasp.report import metrics, plots
-from simgrasp.report.collect import HELD, NOT_RUN, RunFile, collect
+from simgrasp.report.collect import HELD, NOT_RUN, RunFile, collect, stored_mesh
 from simgrasp.sim.outcomes import SIM_ERROR
 from simgrasp.report.page import write_pages
 
@@ -89,6 +91,7 @@ def write_report(paths: Sequence[str | Path], out: str | Path | None = None, for
     formats = parse_formats(formats)
     out = Path(out) if out is not None else default_out(paths)
     check_report_dir(out)
+    check_can_write(out)  # a read-only folder: refused before anything is read, plotted or rendered
     files = collect(paths)  # bad input fails here, before anything is written
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
@@ -103,8 +106,11 @@ def write_report(paths: Sequence[str | Path], out: str | Path | None = None, for
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(stage, out)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(stage, ignore_errors=True)
+        fault = environment_fault(exc)
+        if fault is not None and not isinstance(exc, InputError):  # a disk that filled while writing, ...
+            raise InputError(out, f"cannot write it: {fault}") from None
         raise
     return ReportResult(out, out / "index.html", tuple(out / p.relative_to(stage) for p in written),
                         tuple(context["notes"]))
@@ -117,9 +123,55 @@ def _umask() -> int:
 
 
 def _labels(files: Sequence[RunFile]) -> list[str]:
-    """Each file's object name, with the file's stem where two files hold objects of one name."""
+    """Each file's object name; where two files hold objects of one name, with where each comes from, read
+    off the file's name: 'box (shipped)', 'box (scene 0)' for a run's shipped__box.h5 and
+    scene__scene_0000__obj_box.h5 (else the file's stem, else the path as given)."""
     names = [f.name for f in files]
-    return [f"{f.name} ({f.path.stem})" if names.count(f.name) > 1 else f.name for f in files]
+    labels = [f.name for f in files]
+    for name in set(n for n in names if names.count(n) > 1):
+        group = [i for i, n in enumerate(names) if n == name]
+        for tell in (lambda f: _origin(f.path.stem, f.name), lambda f: f.path.stem, lambda f: f.given):
+            tags = [tell(files[i]) for i in group]
+            if all(tags) and len(set(tags)) == len(tags):
+                break
+        for i, tag in zip(group, tags):
+            labels[i] = f"{names[i]} ({tag})"
+    return labels
+
+
+_NUMBERED = re.compile(r"^([A-Za-z]+)_(\d+)$")
+
+
+def _origin(stem: str, name: str) -> str:
+    """Where a run's shard file comes from, from its stem (simgrasp.generate.shards.ShardSpec.file_name, the
+    shard id with '/' as '__') less the object's name: 'shipped__box' -> 'shipped', 'scene__scene_0000__obj_box'
+    -> 'scene 0', 'mesh__003_box' -> 'mesh 3', 'graspnet__scene_0001__kinect__0002__obj_005' ->
+    'graspnet scene 1 kinect 2'."""
+    words: list[str] = []
+    for part in stem.split("__"):
+        if part in (name, f"obj_{name}"):
+            continue
+        if part.endswith(f"_{name}"):
+            part = part[: -len(name) - 1]
+        m = _NUMBERED.match(part)
+        word = f"{m.group(1)} {int(m.group(2))}" if m else str(int(part)) if part.isdigit() else part
+        if word:
+            words.append(word)
+    if len(words) >= 2 and words[0] == "scene" and words[1].startswith("scene "):
+        words = words[1:]  # scene__scene_0000: 'scene 0', not 'scene scene 0'
+    if len(words) >= 2 and words[0] == "mesh" and words[1].isdigit():
+        words = [f"mesh {words[1]}", *words[2:]]
+    return " ".join(words)
+
+
+def _unique(slugs: list[str]) -> list[str]:
+    """The slugs, a number added to the second and later of one spelling (they name the pictures)."""
+    seen: dict[str, int] = {}
+    out = []
+    for slug in slugs:
+        seen[slug] = seen.get(slug, 0) + 1
+        out.append(slug if seen[slug] == 1 else f"{slug}_{seen[slug]}")
+    return out
 
 
 def _slug(text: str) -> str:
@@ -148,7 +200,7 @@ def build_context(files: Sequence[RunFile], out: Path, render: bool = True) -> d
     writes the plots and pictures under `out`/img."""
     notes: list[str] = []
     labels = _labels(files)
-    slugs = [_slug(label) for label in labels]
+    slugs = _unique([_slug(label) for label in labels])
     img = out / IMAGES
     funnels = [metrics.funnel(f) for f in files]
     run_funnel = metrics.sum_funnels(funnels)
@@ -263,7 +315,7 @@ def build_context(files: Sequence[RunFile], out: Path, render: bool = True) -> d
                 "k_sim": _run_k_sim(files)},
         "objects": objects,
         "figures": figures,
-        "provenance": provenance(files),
+        "provenance": provenance(files, labels),
         "notes": notes,
     }
 
@@ -363,9 +415,11 @@ def _contact_map(f: RunFile, path: Path) -> Path | None:
     from simgrasp.objects.model import load_mesh
     from simgrasp.sim.run import gravity_aligned
 
-    if not f.mesh_path:
-        raise InputError(f.path, "the file names no mesh (/object mesh_path)")
-    mesh = load_mesh(f.mesh_path, f.scale, bool(f.setting("object", "repair", default=False)))
+    mesh = stored_mesh(f)  # the mesh the pipeline used, where the file stores it (scene objects name no file)
+    if mesh is None:
+        if not f.mesh_path:
+            raise InputError(f.path, "the file stores no mesh and names no mesh file (/object mesh_path)")
+        mesh = load_mesh(f.mesh_path, f.scale, bool(f.setting("object", "repair", default=False)))
     R = f.world_T_object[:3, :3] if f.world_T_object is not None else gravity_aligned(f.gravity)[:3, :3]
     return plots.contact_map(f, np.asarray(mesh.vertices), np.asarray(mesh.faces), R, path)
 
@@ -377,7 +431,7 @@ def _version(package: str) -> str:
         return "not installed"
 
 
-def provenance(files: Sequence[RunFile]) -> dict[str, Any]:
+def provenance(files: Sequence[RunFile], labels: Sequence[str] | None = None) -> dict[str, Any]:
     configs: dict[str, list[str]] = {}
     for f in files:
         configs.setdefault(f.config_text, []).append(f.given)
@@ -385,8 +439,50 @@ def provenance(files: Sequence[RunFile]) -> dict[str, Any]:
         "inputs": [{"file": f.given, "path": str(f.path), "sha256": f.sha256, "size": f.size, "object": f.name,
                     **f.attrs} for f in files],
         "configs": [{"files": names, "text": text} for text, names in configs.items()],
+        "config_changes": config_changes(files, labels if labels is not None else _labels(files)),
         "software": {"simgrasp": __version__, "python": platform.python_version(),
                      **{p: _version(p) for p in PACKAGES}},
         "platform": platform.platform(),
         "mujoco_gl": os.environ.get("MUJOCO_GL", "unset"),
     }
+
+
+_UNSET = object()  # a key a config does not hold
+
+
+def _show(value: Any) -> str:
+    """A config value as the YAML would spell it, on one line."""
+    if value is _UNSET:
+        return "(not set)"
+    if isinstance(value, str):
+        return value
+    return json.dumps(value, default=str)
+
+
+def config_changes(files: Sequence[RunFile], labels: Sequence[str]) -> dict[str, Any]:
+    """The stored configs as what they change: the run's keys that differ from simgrasp's built-in defaults
+    (a key's run value: the one more than half of the files hold), and per file the keys where it differs
+    from the run's value (or the run has none). Values as strings, by dotted key ('object.friction')."""
+    from simgrasp.config import Config, flatten
+
+    defaults = flatten(Config().to_dict())
+    flat = [flatten(f.config) for f in files]
+    voters = [c for c in flat if c]  # a file that stores no config has no say in the run's
+    keys = sorted(set(defaults).union(*flat))
+    run: dict[str, Any] = {}
+    for key in keys:
+        values = [c.get(key, _UNSET) for c in voters]
+        for value in values:
+            if 2 * sum(v == value for v in values) > len(values):
+                run[key] = value
+                break
+    changed = [{"key": k, "value": _show(v), "default": _show(defaults.get(k, _UNSET))}
+               for k, v in run.items() if v is not _UNSET and v != defaults.get(k, _UNSET)]
+    per_file = []
+    for label, f, c in zip(labels, files, flat):
+        diff = [{"key": k, "value": _show(c.get(k, _UNSET)), "run": _show(run[k]) if k in run else "(varies)",
+                 "default": _show(defaults.get(k, _UNSET))}
+                for k in keys if c and c.get(k, _UNSET) != run.get(k, _UNSET)]
+        per_file.append({"file": f.given, "label": label, "keys": diff, "stores_config": bool(c)})
+    varying = sorted({d["key"] for entry in per_file for d in entry["keys"]})
+    return {"run": changed, "files": per_file, "varying": varying}

@@ -1,7 +1,8 @@
 """What a report reads: dataset files (given, or found under run directories) and their recordings.
 
 Everything is read once, here, into `RunFile`s; the other modules of the report never open a file
-themselves, except the mesh (plots, render), which they load from `RunFile.mesh_path`.
+themselves, except the mesh (plots, render): the one the file stores (/object/vertices and /object/faces,
+`stored_mesh`), else the mesh file `RunFile.mesh_path` names.
 
 Outcome codes come from the file: the `outcome_codes` attribute of `/pairs/sim/outcome` (or of
 `/pairs/sim`), a table such as "-1 not run, 0 dropped, 1 held, 2 sim error". Codes 0-2 keep their
@@ -19,7 +20,7 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable
+from typing import TYPE_CHECKING, Any, Iterable
 
 import h5py
 import numpy as np
@@ -27,6 +28,9 @@ from numpy.typing import NDArray
 
 from simgrasp.errors import InputError
 from simgrasp.fileio.digest import file_sha256
+
+if TYPE_CHECKING:
+    import trimesh
 
 NOT_RUN, DROPPED, HELD = -1, 0, 1
 DEFAULT_CODES = {NOT_RUN: "not run", DROPPED: "dropped", HELD: "held", 2: "sim error"}
@@ -185,7 +189,7 @@ def read_run_file(path: Path, given: str | None = None) -> RunFile:
             world = np.asarray(obj["world_T_object"][()], dtype=np.float64) if "world_T_object" in obj else None
             stats = {k: int(v) for k, v in h5["stats"].attrs.items()} if "stats" in h5 else {}
             pairs = h5["pairs"]
-            index = np.asarray(pairs["index"][()], dtype=np.int64).reshape(-1, 2)
+            index = _checked_index(path, h5)
             m = len(index)
             d_c2c = np.asarray(pairs["d_c2c"][()], dtype=np.float64).reshape(m)
             contacts = np.asarray(pairs["contacts"][()], dtype=np.float64).reshape(m, 4, 3)
@@ -202,6 +206,31 @@ def read_run_file(path: Path, given: str | None = None) -> RunFile:
                    d_c2c=d_c2c, contacts=contacts, passed=passed, quality=quality, outcome=outcome, codes=codes,
                    figures=figures, mesh_path=mesh_path, scale=scale, gravity=gravity, world_T_object=world,
                    recordings=recordings, notes=tuple(notes))
+
+
+PER_PAIR = ("d_c2c", "fc/passed", "fc/quality", "sim/outcome")  # one value per /pairs/index row
+
+
+def _checked_index(path: Path, h5: h5py.File) -> NDArray[np.int64]:
+    """/pairs/index (M, 2); InputError naming the file where /object/mass is not a positive number, an
+    index is not a row of /grasps, or a label or outcome is not one per pair (as `simgrasp sim` checks)."""
+    if "mass" in h5["object"]:
+        mass = float(h5["object/mass"][()])
+        if not (np.isfinite(mass) and mass > 0):
+            raise InputError(path, f"/object/mass must be a positive number, got {mass}")
+    raw = np.asarray(h5["pairs/index"][()])
+    if raw.size and not np.issubdtype(raw.dtype, np.integer):
+        raise InputError(path, f"/pairs/index must hold integer rows of /grasps, not {raw.dtype}")
+    index = raw.astype(np.int64).reshape(-1, 2)
+    rows = len(h5["grasps"]) if "grasps" in h5 else None
+    if index.size and (index.min() < 0 or (rows is not None and index.max() >= rows)):
+        where = f"0..{rows - 1}" if rows is not None else ">= 0"
+        raise InputError(path, f"/pairs/index must hold rows of /grasps ({where}), got {index.min()}..{index.max()}")
+    for name in PER_PAIR:
+        if name in h5["pairs"] and h5["pairs"][name].size != len(index):
+            raise InputError(path, f"/pairs/{name} has {h5['pairs'][name].size} values, /pairs/index "
+                                   f"{len(index)} rows")
+    return index
 
 
 def _read_sim(pairs: h5py.Group, m: int, notes: list[str]
@@ -270,6 +299,18 @@ def read_recordings(h5_path: Path, record_dir: str | None, m: int, notes: list[s
         if existing:
             out[pair] = existing
     return out
+
+
+def stored_mesh(f: RunFile) -> "trimesh.Trimesh | None":
+    """The mesh the pipeline used, as the file stores it (/object/vertices, /object/faces; checked against
+    /object mesh_sha256, as `simgrasp sim` reads it), or None where the file stores none (older files)."""
+    from simgrasp.sim.run import stored_object_mesh
+
+    try:
+        with h5py.File(f.path, "r") as h5:
+            return stored_object_mesh(h5["object"]) if "object" in h5 else None
+    except (OSError, KeyError, ValueError, TypeError) as exc:
+        raise InputError(f.path, f"the stored mesh cannot be read ({type(exc).__name__}: {exc})") from None
 
 
 def collect(paths: Iterable[str | Path]) -> list[RunFile]:

@@ -4,7 +4,9 @@ For a pair, two pictures of the scene `simgrasp.sim.scene.build_scene` compiles 
 (the object's CoACD hulls, both grippers), both from the same camera:
 - **at the grasp**: the object in its simulation pose, each gripper's base where
   `simgrasp.gripper.placement.object_T_base` puts it for its grasp (as a trial places it), and each
-  finger closed onto its analytic contact (`/pairs/contacts`), which are drawn as small spheres;
+  finger closed onto its analytic contact (`/pairs/contacts`), which are drawn as magenta spheres with a dark
+  rim on top of everything (a second pass of the markers alone, composited over the picture: the closed pads
+  would hide them otherwise);
 - **under load**: one frame of the pair's own trial, re-run here with `simgrasp.sim.trial.run_trial`
   and the file's config (deterministic, so it replays the stored outcome): of the frames under the
   10 g load while a gripper still touches the object, the one where the object has slipped farthest
@@ -28,6 +30,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 from scipy.spatial.transform import Rotation
 
 from simgrasp.grasps.array import Grasps
@@ -44,7 +47,8 @@ LOAD_PHASES = (LOAD, RAMP, SHAKE, HOLD)  # simgrasp.sim.trial.Trajectory.phase i
 PHASE_NAMES = dict(enumerate(TRIAL_PHASES))
 GRIPPER_RGBA = ((0.22, 0.38, 0.70, 1.0), (0.20, 0.55, 0.42, 1.0))  # left, right
 CONTACT_RGBA = (0.90, 0.10, 0.55, 1.0)
-CONTACT_RADIUS = 0.003  # m
+CONTACT_RADIUS = 0.004  # m, at least; 2.5 % of the framed radius where that is more (a large object's view)
+CONTACT_RIM = (40, 0, 25)  # the markers' outline, so they stand out on the pads and on the object
 BACKGROUND = (np.array([0.95, 0.96, 0.98]), np.array([0.80, 0.83, 0.87]))  # top, bottom of the image
 SYSTEM_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1 libopengl0"
 
@@ -250,20 +254,37 @@ class PairRenderer:
         cam.distance = 0.92 * radius / math.sin(math.radians(0.5 * m.vis.global_.fovy))
         r = self.renderer
         r.update_scene(d, camera=cam)
-        if markers is not None:
-            _add_spheres(r.scene, markers)
-        rgb = r.render().copy()
-        r.enable_segmentation_rendering()
-        try:
-            seg = r.render()
-        finally:
-            r.disable_segmentation_rendering()
+        rgb, seg = self._rgb_and_segments()
         background = seg[..., 1] == -1
         obj = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(seg[..., 0], self.index.object_geoms)
         t = np.linspace(0.0, 1.0, rgb.shape[0])[:, None, None]
         fill = (255 * ((1 - t) * BACKGROUND[0] + t * BACKGROUND[1])).astype(np.uint8)
         rgb = np.where(background[..., None], np.broadcast_to(fill, rgb.shape), rgb)
+        if markers is not None and len(markers):
+            # the contacts lie between the closed pads and the object, hidden in a depth-tested picture: render
+            # the markers alone from the same camera and paint them, with a dark rim, over the picture
+            r.scene.ngeom = 0
+            _add_spheres(r.scene, markers, max(CONTACT_RADIUS, 0.025 * radius))
+            marker_rgb, marker_seg = self._rgb_and_segments()
+            drawn = marker_seg[..., 1] != -1
+            rim = ndimage.binary_dilation(drawn, iterations=2) & ~drawn
+            rgb[rim] = CONTACT_RIM
+            rgb[drawn] = marker_rgb[drawn]
+            obj &= ~(drawn | rim)
+            background &= ~(drawn | rim)
         return rgb, obj, background
+
+    def _rgb_and_segments(self) -> tuple[NDArray[np.uint8], NDArray[np.int32]]:
+        """The colour picture and the segmentation ((H, W, 2): object id, type; -1 for none) of the scene as
+        it was last updated."""
+        r = self.renderer
+        rgb = r.render().copy()
+        r.enable_segmentation_rendering()
+        try:
+            seg = r.render().copy()
+        finally:
+            r.disable_segmentation_rendering()
+        return rgb, seg
 
     def at_grasp(self, pair: int, view: View) -> Frame:
         contacts = self.pose_at_grasp(pair)
@@ -283,12 +304,12 @@ def _forward(azimuth: float, elevation: float) -> NDArray[np.float64]:
     return np.array([math.cos(e) * math.cos(a), math.cos(e) * math.sin(a), math.sin(e)])
 
 
-def _add_spheres(scene: mujoco.MjvScene, points: NDArray[np.float64]) -> None:
+def _add_spheres(scene: mujoco.MjvScene, points: NDArray[np.float64], radius: float = CONTACT_RADIUS) -> None:
     for p in points:
         if scene.ngeom >= scene.maxgeom:
             return
         g = scene.geoms[scene.ngeom]
-        mujoco.mjv_initGeom(g, int(mujoco.mjtGeom.mjGEOM_SPHERE), np.array([CONTACT_RADIUS, 0.0, 0.0]),
+        mujoco.mjv_initGeom(g, int(mujoco.mjtGeom.mjGEOM_SPHERE), np.array([radius, 0.0, 0.0]),
                             np.asarray(p, dtype=np.float64), np.eye(3).reshape(9), np.array(CONTACT_RGBA, np.float32))
         g.segid = scene.ngeom
         scene.ngeom += 1
