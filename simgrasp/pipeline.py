@@ -18,7 +18,7 @@ from simgrasp.grasps.array import Grasps
 from simgrasp.grasps.nms import grasp_nms
 from simgrasp.grasps.pairing import PairSet, form_pairs
 from simgrasp.gripper.geometry import GripperGeometry, gripper_for, squeeze_force
-from simgrasp.gripper.placement import opening_widths
+from simgrasp.gripper.placement import centre_shift, centred, opening_widths
 from simgrasp.objects.model import ObjectModel
 
 
@@ -97,7 +97,10 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
     gc = jaw_contacts(grasps, obj.sdf, mesh, cfg.contacts, PadFace(gripper.fingers.length, gripper.fingers.height),
                       opening_widths(grasps, gripper, cfg.collision.opening_margin))
     lap("contacts")
-    collision = collision_stage(obj, grasps, pairs.index, cfg, gripper, scene, closed_widths(grasps, gc))
+    # tested where the grippers close: each centred on its two jaw contacts, as the simulated one is
+    shift = np.where(gc.ok, centre_shift(grasps, gc.points), 0.0)
+    collision = collision_stage(obj, centred(grasps, shift), pairs.index, cfg, gripper, scene,
+                                closed_widths(grasps, gc))
     pairs = pairs.subset(collision.keep)
     n_collision = len(pairs)
     lap("collision")

@@ -153,3 +153,31 @@ def test_distance_pruning_can_be_switched_off(tall_box, cfg):
     # every pair the distance rules keep, the collision rules judge the same way either way
     kept = {tuple(p) for p in pruned.pairs.index.tolist()}
     assert kept <= {tuple(p) for p in res.pairs.index.tolist()}
+
+
+def test_the_collision_checks_test_the_gripper_centred_on_its_contacts(cfg, tall_box, monkeypatch):
+    # a grasp across the 6 cm box whose centre sits 8 mm off the box's middle: its jaws touch the faces
+    # at x = ±3 cm, so coupled fingers close centred on x = 0, where the simulated gripper closes too
+    import simgrasp.pipeline as pipeline
+    from simgrasp.gripper.placement import centre_shift, centred
+
+    g1 = grasp_row([0.008, 0, 0.05], x=[0, 1, 0], y=[1, 0, 0], width=0.09)
+    g2 = grasp_row([0, 0, -0.05], x=[1, 0, 0], y=[0, 1, 0], width=0.07)
+    grasps = Grasps(np.stack([g1, g2]))
+    jaws = np.array([[[-0.03, 0, 0.05], [0.03, 0, 0.05]], [[0, -0.03, -0.05], [0, 0.03, -0.05]]])
+    assert centre_shift(grasps, jaws) == pytest.approx([-0.008, 0.0])
+    assert centred(grasps, centre_shift(grasps, jaws)).translations[0] == pytest.approx([0, 0, 0.05])
+    tested = []
+    real = pipeline.collision_stage
+
+    def spy(obj, grasps_tested, *args, **kwargs):  # type: ignore[no-untyped-def]
+        tested.append(grasps_tested.translations.copy())
+        return real(obj, grasps_tested, *args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "collision_stage", spy)
+    nms_off = dataclasses.replace(cfg, nms=dataclasses.replace(cfg.nms, translation=0.0, rotation_deg=0.0))
+    result = run_pairs(make_object(tall_box, nms_off, mass=0.2), grasps, nms_off)
+    assert len(result.grasps) == 2
+    (translations,) = tested
+    assert translations[0] == pytest.approx([0.0, 0.0, 0.05], abs=5e-4)  # moved onto its contacts' middle
+    assert translations[1] == pytest.approx([0.0, 0.0, -0.05], abs=5e-4)

@@ -187,6 +187,22 @@ def closing_regions(grasps: Grasps, gripper: GripperGeometry, margin: float) -> 
     return Boxes(centre, grasps.rotations.copy(), half)
 
 
+def centre_shift(grasps: Grasps, jaw_points: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(N,) m: how far each gripper moves along its closing axis to close centred on its two jaw
+    contacts jaw_points (N, 2, 3), object frame. Coupled fingers close symmetrically about the grasp
+    centre, so a gripper centred on its contacts brings both jaws to the object together instead of
+    one pushing it first; the simulated gripper closes from there (simgrasp.sim.trial), and so the
+    collision checks test it there."""
+    return np.einsum("ni,ni->n", np.asarray(jaw_points).mean(axis=1) - grasps.translations, grasps.closing)
+
+
+def centred(grasps: Grasps, shift: NDArray[np.float64]) -> Grasps:
+    """The grasps moved by shift (N,) m along their closing axes (`centre_shift`)."""
+    rows = grasps.array.copy()
+    rows[:, 13:16] += np.asarray(shift, dtype=np.float64)[:, None] * grasps.closing
+    return Grasps(rows)
+
+
 def object_T_base(grasps: Grasps, gripper: GripperGeometry) -> NDArray[np.float64]:
     """(N, 4, 4) pose of the MuJoCo model's base body (the palm's back face) for each grasp."""
     local = np.zeros((len(grasps), 1, 3))

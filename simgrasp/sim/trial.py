@@ -47,7 +47,7 @@ from numpy.typing import NDArray
 from simgrasp.config import SimConfig
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import GripperGeometry
-from simgrasp.gripper.placement import object_T_base, opening_widths
+from simgrasp.gripper.placement import centre_shift, centred, object_T_base, opening_widths
 from simgrasp.sim.classify import TrialMeasures, classify
 from simgrasp.sim.contact_table import ContactReader, ContactTable
 from simgrasp.sim.motion import Carrier, min_jerk, ramp_multiple, shake_wave
@@ -168,13 +168,11 @@ class _Trial:
         self.multiple = 1.0 if index.table_geom >= 0 else 0.0  # the load, in weights
         qp = index.object_qpos
         self.data.qpos[qp : qp + 7] = pose7(world_T_object)
-        object_base = object_T_base(grasps, gripper)  # (2, 4, 4)
         self.centre_shift = np.zeros(2)
         if contacts is not None:  # each gripper closes centred on its two analytic contacts along its closing axis
-            c = np.asarray(contacts, dtype=np.float64).reshape(2, 2, 3).mean(axis=1)
-            self.centre_shift = np.einsum("kj,kj->k", c - grasps.translations, grasps.closing)
-            object_base[:, :3, 3] += self.centre_shift[:, None] * grasps.closing
-        self.grasp_world = world_T_object @ object_base  # (2, 4, 4) world_T_base at the grasps
+            self.centre_shift = centre_shift(grasps, np.asarray(contacts, dtype=np.float64).reshape(2, 2, 3))
+        # (2, 4, 4) world_T_base at the grasps
+        self.grasp_world = world_T_object @ object_T_base(centred(grasps, self.centre_shift), gripper)
         self.opening = opening_widths(grasps, gripper, cfg.opening_margin)  # (2,) q1 + q2 at the start
         self.start = self.grasp_world.copy()
         self.start[:, :3, 3] -= cfg.backoff * self.grasp_world[:, :3, 0]
