@@ -1,7 +1,7 @@
 """Installed as a user installs it: the wheel carries the shipped data; the console script helps.
 
 The wheel test builds the wheel from a copy of the source tree, installs it into a fresh virtual
-environment (with the system's site-packages, so no dependency is downloaded) and runs a small
+environment (which sees the test environment's site-packages, so no dependency is downloaded) and runs a small
 demo from another folder with an empty home folder. It compiles numba's kernels for the fresh
 install, so it takes about a minute; `pytest -m "not wheel"` leaves it out.
 """
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import site
 import subprocess
 import sys
 import zipfile
@@ -37,6 +38,25 @@ def _run(argv: list[str], cwd: Path, env: dict[str, str], timeout: int = 600) ->
     return done
 
 
+def outer_site_dirs() -> list[str]:
+    """The site-packages folders this interpreter imports its dependencies from: a venv's, a conda
+    environment's or the system's, and the user's."""
+    dirs = [*site.getsitepackages(), site.getusersitepackages()]
+    return [d for d in dict.fromkeys(dirs) if Path(d).is_dir()]
+
+
+def see_outer_dependencies(python: Path, cwd: Path, env: dict[str, str]) -> None:
+    """Let the new venv of `python` import the test environment's dependencies (h5py, mujoco, ...)
+    without installing them again: a .pth file in its site-packages lists this interpreter's
+    site-packages folders. A plain path line adds a folder to sys.path without running the .pth files
+    inside it, so the checkout's own editable install stays out and the wheel's copy is imported.
+    (`venv --system-site-packages` would give the base interpreter's folders instead: inside a venv,
+    not this one's.)"""
+    purelib = _run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], cwd,
+                   env).stdout.strip()
+    (Path(purelib) / "outer_environment.pth").write_text("\n".join(outer_site_dirs()) + "\n")
+
+
 @pytest.mark.wheel
 def test_the_wheel_installs_and_runs_the_demo_from_elsewhere(tmp_path):
     src = tmp_path / "src"
@@ -60,8 +80,9 @@ def test_the_wheel_installs_and_runs_the_demo_from_elsewhere(tmp_path):
     assert shipped <= names
 
     venv = tmp_path / "venv"
-    _run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], tmp_path, env)
+    _run([sys.executable, "-m", "venv", str(venv)], tmp_path, env)
     python = venv / "bin" / "python"
+    see_outer_dependencies(python, tmp_path, env)
     _run([str(python), "-m", "pip", "install", "--quiet", "--no-deps", "--no-index", "--force-reinstall", str(wheel)],
          tmp_path, env)
     elsewhere = tmp_path / "elsewhere"
