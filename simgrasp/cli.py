@@ -348,8 +348,18 @@ def cmd_sim(args: argparse.Namespace) -> int:
                             overwrite=args.overwrite, report=print)
     print_sim_summary(Path(args.file), summary)
     if recorder is not None:
-        print(f"recordings: {Path(args.record) / 'index.json'}, {Path(args.record) / 'outcomes.mcap'}")
+        print(recordings_line(Path(args.record), len(summary.simulated_now)))
     return 0
+
+
+def recordings_line(record_dir: Path, simulated_now: int) -> str:
+    """What `sim --record` wrote: the index and the outcomes recording, only when this run simulated a
+    trial and the files are there; never a file that is not."""
+    written = [p for p in (record_dir / "index.json", record_dir / "outcomes.mcap") if p.is_file()]
+    if simulated_now and written:
+        return "recordings: " + ", ".join(str(p) for p in written)
+    return ("nothing recorded: every selected pair is simulated already (`--overwrite` runs them again, "
+            "recorded)")
 
 
 def cmd_generate(args: argparse.Namespace) -> int:

@@ -258,3 +258,12 @@ def test_a_run_without_record_writes_no_recording_and_imports_no_recorder(record
     assert sorted(p.name for p in work.iterdir()) == ["box.h5"]
     with h5py.File(h5) as f:
         assert "record_dir" not in f["pairs/sim"].attrs and int((f["pairs/sim/outcome"][()] >= 0).sum()) == 1
+
+
+def test_sim_record_with_nothing_new_to_simulate_names_no_recording(recorded, tmp_path, capsys):
+    # every pair of the file is simulated already: the run records nothing and must not say it did
+    out_dir = tmp_path / "again"
+    assert main(["sim", str(recorded["h5"]), "--select", "all", "--record", str(out_dir), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "nothing recorded" in printed and "recordings:" not in printed
+    assert not (out_dir / "index.json").exists() and not (out_dir / "outcomes.mcap").exists()
