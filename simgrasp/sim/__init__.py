@@ -9,6 +9,7 @@
 - classify: TrialMeasures, classify (the outcome rules, no MuJoCo)
 - poses: pose and slip arithmetic
 - agreement: Agreement, the analytic label against the outcome with every trial counted (no MuJoCo)
+- checkpoint: finished trials saved beside the file while sim runs, merged by the next run after a kill
 - run: simulate_file, run_sim, select_pairs (bounded by default), merge_trials (re-runs), sim_summary_lines
 
 May import: simgrasp.errors, simgrasp.config, simgrasp.fileio, simgrasp.objects, simgrasp.grasps, simgrasp.gripper.

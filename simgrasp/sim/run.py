@@ -31,6 +31,7 @@ from simgrasp.gripper.geometry import GripperGeometry, gripper_for, squeeze_forc
 from simgrasp.objects.cache import mesh_sha256
 from simgrasp.objects.model import load_mesh
 from simgrasp.sim import DEFAULT_SELECT
+from simgrasp.sim.checkpoint import Checkpoint, CheckpointTrials, checkpoint_path, file_identity, load_checkpoint
 from simgrasp.sim.decomposition import convex_parts
 from simgrasp.sim.outcomes import (
     DROPPED,
@@ -559,7 +560,11 @@ def _without_trajectory(r: TrialResult) -> TrialResult:
 
 
 def run_sim(inp: SimInput, selected: NDArray[np.int64], cfg: Config, gripper: GripperGeometry,
-            recorder: TrialRecorder | None = None, progress: bool = True) -> SimSummary:
+            recorder: TrialRecorder | None = None, progress: bool = True,
+            checkpoint: Checkpoint | None = None) -> SimSummary:
+    """Run the trials of the `selected` pairs, in batches (on sim.workers processes). Each finished batch
+    goes to `checkpoint` too, which saves the trials so far now and then, and once more when the run
+    ends, normally or not (an interrupt, an exception), so that a re-run keeps them."""
     m = len(inp.index)
     outcome = np.full(m, NOT_RUN, dtype=np.int8)
     figures = {name: np.full((m, *FIGURE_SHAPES.get(name, ())), np.nan) for name in FIGURES}
@@ -578,14 +583,20 @@ def run_sim(inp: SimInput, selected: NDArray[np.int64], cfg: Config, gripper: Gr
             if r.error:
                 errors[p] = r.error
         bar.update(len(results))
+        if checkpoint is not None:
+            checkpoint.add(results)
 
-    if workers == 1 or len(batches) <= 1:
-        for task in tasks:
-            take(_trial_batch(task))
-    else:
-        with worker_pool(workers) as pool:
-            for results in pool.map(_trial_batch, tasks):
-                take(results)
+    try:
+        if workers == 1 or len(batches) <= 1:
+            for task in tasks:
+                take(_trial_batch(task))
+        else:
+            with worker_pool(workers) as pool:
+                for results in pool.map(_trial_batch, tasks):
+                    take(results)
+    finally:
+        if checkpoint is not None:
+            checkpoint.flush()
     bar.close()
     return SimSummary(selected, outcome, figures, errors)
 
@@ -651,22 +662,79 @@ def simulate_file(path: str | Path, cfg: Config | None = None, select: str = DEF
     stored = read_stored_trials(path)
     selected = select_pairs(stored.passed, select, cfg)
     to_run, base = trials_to_run(path, stored, selected, cfg, overwrite)
+    to_run, base, kept, identity = resume_checkpoint(path, stored, base, to_run, trial_config(cfg), report)
     if report is not None:
         plan = plan_line(stored.passed, selected, to_run, cfg)
         neighbours = stored_neighbours(path) if cfg.sim.scene_context == "neighbours" and len(to_run) else 0
         report(plan + (f"; in its scene, with {neighbours} neighbours" if neighbours else ""))
-    if not len(to_run):  # every selected pair is stored already: the file stays as it is
+    if not len(to_run) and kept is None:  # every selected pair is stored already: the file stays as it is
         return SimSummary(selected, stored.outcome, stored.figures, {}, ran=to_run)
-    inp = read_sim_input(path, cfg)
-    gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width, source=str(path))
-    if recorder is not None:
-        recorder.start(path, inp, to_run, cfg, gripper)
-    new = run_sim(inp, to_run, cfg, gripper, recorder, progress)
-    if recorder is not None:
-        recorder.finish(new)
+    checkpoint = Checkpoint(checkpoint_path(path), trial_config(cfg), identity or file_identity(path),
+                            len(stored.passed), _figure_shapes(), NOT_RUN, kept, report)
+    if len(to_run):
+        inp = read_sim_input(path, cfg)
+        gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width, source=str(path))
+        if recorder is not None:
+            recorder.start(path, inp, to_run, cfg, gripper)
+        new = run_sim(inp, to_run, cfg, gripper, recorder, progress, checkpoint)
+        if recorder is not None:
+            recorder.finish(new)
+    else:  # an interrupted run had finished every trial left, but not written them
+        new = _no_trials(len(stored.passed), to_run)
     summary = merge_trials(base, new, selected)
+    if kept is not None:  # their sim errors too, as the run that was interrupted would have said
+        summary = SimSummary(summary.selected, summary.outcome, summary.figures, {**kept.errors, **summary.errors},
+                             ran=summary.ran)
     write_sim(path, summary, trial_config(cfg), None if recorder is None else recorder.directory)
+    checkpoint.remove()
     return summary
+
+
+def _figure_shapes() -> dict[str, tuple[int, ...]]:
+    """Each figure's shape per pair (FIGURE_SHAPES, () for one number)."""
+    return {name: FIGURE_SHAPES.get(name, ()) for name in FIGURES}
+
+
+def _no_trials(m: int, selected: NDArray[np.int64]) -> SimSummary:
+    """A run of no trial over a file of `m` pairs."""
+    return SimSummary(selected, np.full(m, NOT_RUN, dtype=np.int8),
+                      {name: np.full((m, *shape), np.nan) for name, shape in _figure_shapes().items()}, {})
+
+
+def resume_checkpoint(path: Path, stored: StoredTrials, base: StoredTrials | None, to_run: NDArray[np.int64],
+                      config: str, report: Callable[[str], None] | None = None
+                      ) -> tuple[NDArray[np.int64], StoredTrials | None, CheckpointTrials | None, str]:
+    """Keep the trials an interrupted run saved in the file's checkpoint (checkpoint_path): the pairs
+    still to run without them, the stored trials they join (`base` with them over it), the kept trials
+    (None: no usable checkpoint) and the file's identity ("" when there was no checkpoint to check).
+
+    A checkpoint of another trial config (`config`, trial_config()) or of another content of the file
+    (file_identity) is ignored and removed, and `report` says so; a usable one is reported as the
+    number of trials already simulated and kept."""
+    where = checkpoint_path(path)
+    if not where.exists():
+        return to_run, base, None, ""
+    identity = file_identity(path)
+    loaded = load_checkpoint(where, config, identity, len(stored.passed), _figure_shapes())
+    kept = loaded.trials
+    if kept is None or not len(kept.pairs):
+        where.unlink(missing_ok=True)
+        if report is not None and loaded.why:
+            report(f"sim: ignored the checkpoint {where.name} of an interrupted run, {loaded.why}; removed it")
+        return to_run, base, None, identity
+    if report is not None:
+        report(f"sim: {len(kept.pairs)} already simulated in an interrupted run, kept (from {where.name})")
+    outcome = (stored.outcome if base is None else base.outcome).copy()
+    figures = {name: (stored.figures if base is None else base.figures)[name].copy() for name in FIGURES}
+    if base is None:  # starting afresh (--overwrite, nothing stored): only the checkpoint's trials count
+        outcome[:] = NOT_RUN
+        for values in figures.values():
+            values[...] = np.nan
+    outcome[kept.pairs] = kept.outcome
+    for name in FIGURES:
+        figures[name][kept.pairs] = kept.figures[name]
+    joined = StoredTrials(stored.passed, outcome, figures, config, stored.names)
+    return to_run[~np.isin(to_run, kept.pairs)], joined, kept, identity
 
 
 # ----------------------------------------------------------------------------------------------
