@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import sys
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -24,6 +25,7 @@ MIN_VOLUME = 1e-9  # m^3 (1 mm^3): below this a mesh is treated as having no vol
 MAX_EXTENT = 1.0  # m: a larger object is beyond any parallel-jaw gripper (and usually in millimetres)
 MAX_SDF_NODES = 30_000_000  # about 0.7 GB of nodes and values while the grid is built
 SELF_CONTAINED = {".obj", ".stl", ".ply", ".off"}  # formats whose triangles are all in the one file (load_solid)
+TOUCH_TOLERANCE = 1e-6  # of the mesh's size: bodies nearer each other than this touch (merged_bodies)
 
 
 @dataclass(frozen=True)
@@ -96,12 +98,50 @@ def open_edge_loops(mesh: trimesh.Trimesh) -> tuple[int, int]:
     return len(loops), len(boundary)
 
 
-def merged_bodies(mesh: trimesh.Trimesh, source: str | Path) -> trimesh.Trimesh:
-    """One solid from a mesh of several closed bodies (convex pieces that overlap, as VHACD writes).
+def warn(source: str | Path, message: str) -> None:
+    """'simgrasp: warning: SOURCE: message' on one line of stderr (below an open status line)."""
+    from simgrasp.fileio import progress
 
-    Overlapping bodies would give a wrong SDF (inside one body, outside another: φ > 0 in the
-    solid) and a wrong mass. Their boolean union (manifold3d) is the solid they describe; disjoint
-    bodies come through unchanged.
+    progress._break_open_line()
+    print(f"simgrasp: warning: {source}: {' '.join(message.split())}", file=sys.stderr, flush=True)
+
+
+def _manifold(body: trimesh.Trimesh):  # type: ignore[no-untyped-def]
+    """The body as a manifold3d Manifold, converted as trimesh.boolean converts it (float32)."""
+    from manifold3d import Manifold, Mesh
+
+    return Manifold(mesh=Mesh(vert_properties=np.asarray(body.vertices, np.float32),
+                              tri_verts=np.asarray(body.faces, np.uint32)))
+
+
+def _gap(a: trimesh.Trimesh, b: trimesh.Trimesh, ma, mb, search: float) -> float:  # type: ignore[no-untyped-def]
+    """The distance between two bodies, at most `search` (manifold3d's min_gap; before manifold3d 3,
+    the vertices of each to the surface of the other)."""
+    if hasattr(ma, "min_gap"):
+        return float(ma.min_gap(mb, search))
+    import trimesh
+
+    d_ab = trimesh.proximity.closest_point(b, a.vertices)[1].min()
+    d_ba = trimesh.proximity.closest_point(a, b.vertices)[1].min()
+    return float(min(search, d_ab, d_ba))
+
+
+def merged_bodies(mesh: trimesh.Trimesh, source: str | Path) -> trimesh.Trimesh:
+    """One solid from a mesh of several closed bodies, by how they meet:
+
+    - bodies that overlap (a volume in common: convex pieces as VHACD writes them) are merged into
+      their boolean union (manifold3d), silently. Overlapping bodies would give a wrong SDF (inside one
+      body, outside another: φ > 0 in the solid) and a wrong mass; their union is the solid they describe;
+    - bodies that only touch along a face (an area in common, no volume) are merged into their union
+      too, with a warning on stderr (`warn`): the face inside would otherwise stay in the mesh, a surface
+      inside the solid (sampled contacts on it, φ ≈ 0 in the solid); the warning says so in case the
+      pieces were meant apart. Bodies that share the face's vertices as well are joined before this, in
+      `checked_solid` (`shared_walls_removed`);
+    - bodies that touch only along an edge or at a point (no face, no volume in common, after the union)
+      are refused (InputError): no closed solid holds them as one, and as separate bodies they would be
+      one rigid object held together by nothing. Let them overlap, or move them apart;
+    - bodies apart (nearer than TOUCH_TOLERANCE of the mesh's size counts as touching) come through
+      unchanged: several bodies of one rigid object.
     """
     import trimesh
 
@@ -113,22 +153,137 @@ def merged_bodies(mesh: trimesh.Trimesh, source: str | Path) -> trimesh.Trimesh:
     for body in bodies:
         if body.volume < 0:
             trimesh.repair.fix_inversion(body)
+    tol = TOUCH_TOLERANCE * float(max(np.max(mesh.extents), np.max(np.abs(mesh.vertices))))
     try:
         union = trimesh.boolean.union(bodies, engine="manifold")
+        touching, edge_only = _touching_bodies(bodies, tol)
     except Exception as exc:  # noqa: BLE001 - the union engine raises its own types
         raise InputError(source, f"mesh has {len(bodies)} separate bodies and their union failed "
                          f"({type(exc).__name__}); merge them into one closed solid") from None
     if not isinstance(union, trimesh.Trimesh) or not union.is_watertight:
         raise InputError(source, f"mesh has {len(bodies)} separate bodies whose union is not a closed solid; "
                          "merge them into one")
+    if edge_only:
+        raise InputError(source, f"mesh has {len(bodies)} separate bodies, {_pairs(edge_only)} of them touching "
+                         "only along an edge or at a point (no face or volume in common): no closed solid holds "
+                         "them as one. Bodies that overlap or share a face are merged into their union, bodies "
+                         "that touch only along an edge or at a point are refused: let them overlap, or move them "
+                         "apart")
+    if touching:
+        warn(source, f"mesh has {len(bodies)} separate bodies, {_pairs(touching)} of them only touching (they share "
+                     "a face, or part of one, but no volume); merged into their union, as overlapping bodies are: "
+                     "check that they were meant as one solid")
     return union
+
+
+def _pairs(count: int) -> str:
+    return "a pair" if count == 1 else f"{count} pairs"
+
+
+def _touching_bodies(bodies: list[trimesh.Trimesh], tol: float) -> tuple[int, int]:
+    """(touching, edge_only): how many pairs of the closed bodies touch without a volume in common, and
+    how many of those touch only along an edge or at a point (their union is two pieces) with nothing else
+    joining them (no chain of overlapping or face-sharing bodies between them)."""
+    manifolds = [_manifold(b) for b in bodies]
+    lo = np.array([b.bounds[0] for b in bodies]) - tol
+    hi = np.array([b.bounds[1] for b in bodies]) + tol
+    group = list(range(len(bodies)))  # union-find over bodies joined by a volume or a face
+
+    def root(i: int) -> int:
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+
+    touching = 0
+    apart_pairs: list[tuple[int, int]] = []
+    for i in range(len(bodies)):
+        for j in range(i + 1, len(bodies)):
+            if np.any(lo[i] > hi[j]) or np.any(lo[j] > hi[i]):
+                continue  # their boxes are apart
+            common = (manifolds[i] ^ manifolds[j]).volume()
+            if common > TOUCH_TOLERANCE * min(bodies[i].volume, bodies[j].volume):
+                group[root(i)] = root(j)  # overlapping
+                continue
+            if _gap(bodies[i], bodies[j], manifolds[i], manifolds[j], 2 * tol) > tol:
+                continue
+            touching += 1
+            if len((manifolds[i] + manifolds[j]).decompose()) == 1:
+                group[root(i)] = root(j)  # a face in common: their union is one piece
+            else:
+                apart_pairs.append((i, j))
+    return touching, sum(1 for i, j in apart_pairs if root(i) != root(j))
+
+
+def shared_walls_removed(mesh: trimesh.Trimesh, source: str | Path) -> trimesh.Trimesh | None:
+    """A mesh that is not watertight only because closed pieces touch with their vertices shared (as a
+    file with merged vertices holds two boxes side by side), made one that `merged_bodies` can judge;
+    None when that does not explain it (the caller refuses the mesh as not watertight).
+
+    Such pieces meet at edges of more than two faces. A face they share is in the mesh twice, once each
+    way round (triangulated alike or not): two patches bounded by the same loop of edges, enclosing no
+    volume. Both are removed and the pieces become one solid, the union, with a warning (`warn`), as
+    `merged_bodies` merges bodies that share a face. Pieces that still meet at edges of more than two
+    faces (touching along an edge or at a corner) are separated, each with its own vertices, for
+    `merged_bodies` to refuse."""
+    import trimesh
+
+    faces = np.asarray(mesh.faces, np.int64)
+    _, counts = np.unique(mesh.edges_sorted, axis=0, return_counts=True)
+    if not len(faces) or np.any(counts == 1) or not np.any(counts > 2):
+        return None  # holes, or no edge of more than two faces
+    n = len(mesh.vertices)
+    patches = trimesh.graph.connected_components(mesh.face_adjacency, nodes=np.arange(len(faces)), min_len=1)
+    loops: dict[frozenset[int], list[int]] = {}  # a patch's boundary (directed edges as a*n+b) -> patches
+    boundary = []
+    for k, patch in enumerate(patches):
+        directed = faces[patch][:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+        keys = directed[:, 0] * n + directed[:, 1]
+        edge = directed[~np.isin(directed[:, 1] * n + directed[:, 0], keys)]
+        boundary.append(edge)
+        if len(edge):
+            loops.setdefault(frozenset((edge[:, 0] * n + edge[:, 1]).tolist()), []).append(k)
+    size = float(max(np.max(mesh.extents), np.max(np.abs(mesh.vertices))))
+    walls: set[int] = set()
+    for k, patch in enumerate(patches):
+        if k in walls or not len(boundary[k]):
+            continue
+        reverse = frozenset((boundary[k][:, 1] * n + boundary[k][:, 0]).tolist())
+        for other in loops.get(reverse, []):
+            if other in walls or other == k:
+                continue
+            tri = np.asarray(mesh.vertices, np.float64)[faces[np.concatenate([patch, patches[other]])]]
+            volume = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0
+            area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+            if abs(volume) <= TOUCH_TOLERANCE * size * area:  # the two sides of one face between pieces
+                walls.update((k, other))
+                break
+    kept = np.setdiff1d(np.arange(len(faces)), np.concatenate([patches[k] for k in walls]) if walls else [])
+    joined = trimesh.Trimesh(mesh.vertices, faces[kept], process=False)
+    joined.remove_unreferenced_vertices()
+    if not joined.is_watertight:  # pieces still touching along an edge or at a corner: each on its own
+        patches = trimesh.graph.connected_components(joined.face_adjacency, nodes=np.arange(len(joined.faces)),
+                                                     min_len=1)
+        pieces = [trimesh.Trimesh(joined.vertices, joined.faces[p], process=False) for p in patches]
+        for piece in pieces:
+            piece.remove_unreferenced_vertices()
+        if not all(piece.is_watertight for piece in pieces):
+            return None
+        joined = trimesh.util.concatenate(pieces)
+    if walls:
+        shared = "a face" if len(walls) == 2 else f"{len(walls) // 2} faces"
+        warn(source, f"mesh holds closed pieces that share {shared} (vertices and all, no volume in common); "
+                     "merged into one solid, the face inside removed, as bodies that overlap or share a face "
+                     "are merged: check that they were meant as one solid")
+    return joined
 
 
 def checked_solid(mesh: trimesh.Trimesh, source: str | Path, repair: bool = False) -> trimesh.Trimesh:
     """Return a watertight, outward-wound mesh with positive volume, or raise InputError.
 
     Refuses an object larger than MAX_EXTENT (a mesh in millimetres, most often); several closed
-    bodies are merged into their union first (`merged_bodies`).
+    bodies are merged into their union first, or refused where they touch only along an edge or at a
+    point (`merged_bodies`; pieces that share vertices where they touch: `shared_walls_removed`).
     """
     import trimesh
 
@@ -136,6 +291,9 @@ def checked_solid(mesh: trimesh.Trimesh, source: str | Path, repair: bool = Fals
     if not extent <= MAX_EXTENT:
         raise InputError(source, f"mesh is {extent:.4g} m across, more than any parallel-jaw gripper holds "
                          f"(limit {MAX_EXTENT} m); if it is in millimetres, pass --scale 0.001")
+    if not mesh.is_watertight:
+        separated = shared_walls_removed(mesh, source)
+        mesh = mesh if separated is None else separated
     if not mesh.is_watertight and repair:
         mesh = mesh.copy()
         mesh.merge_vertices()
@@ -143,7 +301,9 @@ def checked_solid(mesh: trimesh.Trimesh, source: str | Path, repair: bool = Fals
         trimesh.repair.fix_normals(mesh)
     if not mesh.is_watertight:
         holes, edges = open_edge_loops(mesh)
-        where = f"{holes} holes ({edges} open edges)" if edges else "non-manifold edges"
+        _, counts = np.unique(mesh.edges_sorted, axis=0, return_counts=True)
+        where = (f"{holes} holes ({edges} open edges)" if edges else
+                 f"non-manifold edges ({int(np.count_nonzero(counts > 2))} edges of more than two faces)")
         hint = ("object.repair could not close them; fix the mesh" if repair
                 else "fix the mesh or set object.repair: true")
         raise InputError(source, f"mesh is not watertight: {where}; its centre of mass would be wrong. {hint}")

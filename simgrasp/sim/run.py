@@ -20,6 +20,7 @@ import numpy as np
 import trimesh
 import yaml
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
@@ -101,7 +102,11 @@ FIGURE_UNITS = {
                               "moved it (the carried target too); NaN: simulated without neighbours"),
 }
 BATCH = 8  # pairs per worker task at most (each task builds the scene once)
-SECONDS_PER_TRIAL = 0.15  # one process, the shipped mug (23 hulls), README's machine: the estimate only
+# the plan's time estimate (`estimated_time`), measured on this machine (2 cores shared with other work, its
+# speed varying about 2x from run to run) with `simgrasp sim` on the shipped mug (23 hulls; a held trial ramps the
+# load, about 4.8 s simulated), medians of 15 runs of 20 and of 5 trials: an estimate for this machine only
+SECONDS_PER_TRIAL = 0.7  # wall seconds per trial and process, two processes running
+START_UP_SECONDS = 1.8  # imports, the file and the cached hulls read, the scene built, the workers started
 # the config a trial's outcome depends on (the object's mass, friction and pairs come from the file) ...
 TRIAL_CONFIG = ("sim", "coacd", "gripper", "force_closure.fmax", "force_closure.g", "object.repair")
 # ... less what only selects, schedules, records or caches trials: stored trials stay valid when these change
@@ -279,13 +284,33 @@ def stored_object_mesh(group: h5py.Group) -> trimesh.Trimesh | None:
     return mesh
 
 
+def _canonical_faces(faces: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Faces (F, 3) in an order-free form that keeps each face's orientation: every row turned to start
+    at its smallest index, the rows sorted."""
+    start = faces.argmin(axis=1)
+    rolled = np.take_along_axis(faces, (start[:, None] + np.arange(3)) % 3, axis=1)
+    return rolled[np.lexsort(rolled.T[::-1])]
+
+
 def same_geometry(a: trimesh.Trimesh, b: trimesh.Trimesh) -> bool:
-    """The same mesh content, or the same solid within float32 rounding (a mesh file stores float32)."""
+    """The same mesh content, or the same mesh within float32 rounding (a mesh file may store float32),
+    whatever order its vertices and faces are listed in: each vertex of `a` lies within 1e-6 of the
+    mesh's size (its largest extent or coordinate) of its own vertex of `b`, and through that matching
+    the faces, each with its orientation, are the same set. Counts, bounds, volume and area alone would
+    take a mirror image for the same mesh; a mirror of an asymmetric mesh matches no vertex set."""
     if mesh_sha256(a) == mesh_sha256(b):
         return True
-    return (len(a.vertices) == len(b.vertices) and len(a.faces) == len(b.faces)
-            and np.allclose(a.bounds, b.bounds, rtol=0.0, atol=1e-6)
-            and abs(a.volume - b.volume) <= 1e-5 * abs(b.volume) and abs(a.area - b.area) <= 1e-5 * b.area)
+    va, vb = np.asarray(a.vertices, np.float64), np.asarray(b.vertices, np.float64)
+    fa, fb = np.asarray(a.faces, np.int64), np.asarray(b.faces, np.int64)
+    if va.shape != vb.shape or not len(vb) or fa.shape != fb.shape:
+        return False
+    if not (np.all(np.isfinite(va)) and np.all(np.isfinite(vb))):
+        return False
+    size = max(float(np.ptp(vb, axis=0).max()), float(np.abs(vb).max()))
+    distance, match = cKDTree(vb).query(va)  # a's vertex i is b's vertex match[i]
+    if not np.all(distance <= 1e-6 * size) or len(np.unique(match)) != len(vb):
+        return False
+    return bool(np.array_equal(_canonical_faces(match[fa]), _canonical_faces(fb)))
 
 
 def check_mesh_unchanged(path: Path, mesh_path: str, scale: float, mesh: trimesh.Trimesh, cfg: Config) -> None:
@@ -298,7 +323,8 @@ def check_mesh_unchanged(path: Path, mesh_path: str, scale: float, mesh: trimesh
         current = None
     if current is None or not same_geometry(current, mesh):
         raise InputError(path, f"the mesh file {mesh_path} changed since this dataset was written "
-                         "(its content no longer matches /object mesh_sha256); rerun `simgrasp pairs` on it")
+                         "(its vertices or faces no longer match the mesh stored in /object, within float32 "
+                         "rounding, in any order); rerun `simgrasp pairs` on it")
 
 
 def check_sim_input(path: Path, mass: float, com: NDArray[np.float64], inertia: NDArray[np.float64], friction: float,
@@ -412,13 +438,22 @@ def plan_line(passed: NDArray[np.bool_], selected: NDArray[np.int64], to_run: ND
 
 
 def estimated_time(trials: int, cfg: Config) -> str:
-    """A rough wall time for `trials` trials on sim.workers processes (SECONDS_PER_TRIAL each)."""
+    """A rough wall time for `trials` trials on sim.workers processes, 'about 9 s on 2 processes': the
+    start-up (START_UP_SECONDS) plus SECONDS_PER_TRIAL for each trial of the busiest process, which
+    takes run_sim's batches as they come (trials / workers where the batches share out evenly).
+
+    An estimate for the machine the constants were measured on (2 shared cores, the shipped mug):
+    objects with more hulls, or a faster or idle machine, differ."""
     workers = cfg.sim.workers or os.cpu_count() or 1
     size = max(1, min(BATCH, -(-trials // workers)))  # the batches run_sim makes
-    workers = 1 if workers == 1 else max(1, min(workers, -(-trials // size)))
-    seconds = trials * SECONDS_PER_TRIAL / workers
-    when = "under 1 s" if seconds < 1 else f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.0f} min"
-    return f"{'' if seconds < 1 else 'about '}{when} on {workers} process{'es' if workers > 1 else ''}"
+    batches = [min(size, trials - start) for start in range(0, trials, size)]
+    workers = 1 if workers == 1 else max(1, min(workers, len(batches)))
+    load = [0] * workers  # trials per process, each batch to the first process free
+    for batch in batches:
+        load[load.index(min(load))] += batch
+    seconds = START_UP_SECONDS + max(load) * SECONDS_PER_TRIAL
+    when = f"{seconds:.0f} s" if seconds < 90 else f"{seconds / 60:.0f} min"
+    return f"about {when} on {workers} process{'es' if workers > 1 else ''}"
 
 
 # ----------------------------------------------------------------------------------------------
