@@ -111,6 +111,8 @@ def test_rotating_object_grasps_and_gravity_together_changes_no_decision(tall_bo
     cfg = dataclasses.replace(cfg, force_closure=dataclasses.replace(cfg.force_closure, force_limit="normal"))
     if model == "line":
         cfg = line_model(cfg)
+    else:  # the flat jaws' own normals: a seated face presses along the jaw, which the bound below assumes
+        cfg = dataclasses.replace(cfg, contacts=dataclasses.replace(cfg.contacts, normals="pad"))
     grasps = _noisy_box_grasps(np.random.default_rng(2))
     _, base = run(tall_box, grasps, cfg, 0.45)
     transform = np.eye(4)

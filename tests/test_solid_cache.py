@@ -10,6 +10,7 @@ import textwrap
 import numpy as np
 import pytest
 import trimesh
+import yaml
 
 from simgrasp.config import Config
 from simgrasp.errors import InputError
@@ -91,9 +92,14 @@ def test_a_bad_mesh_is_refused_and_not_cached(tmp_path):
 
 
 def test_simgrasp_pairs_on_a_cached_mesh_imports_neither_trimesh_nor_scipy_spatial(inputs, tmp_path):
+    # with the jaw faces' own normals (contacts.normals: pad) nothing after the caches needs the mesh;
+    # the default mesh normals read the triangles, so trimesh is imported there by design
     from simgrasp.cli import main
 
     mesh, grasps, config = inputs
+    settings = yaml.safe_load(config.read_text())
+    settings["contacts"] = {"normals": "pad"}
+    config.write_text(yaml.safe_dump(settings))
     args = ["pairs", "--mesh", str(mesh), "--grasps", str(grasps), "--config", str(config), "--mass", "0.3"]
     assert main([*args, "--out", str(tmp_path / "first.h5")]) == 0  # fills the SDF and solid caches
     code = textwrap.dedent(f"""
