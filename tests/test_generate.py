@@ -171,6 +171,41 @@ def test_a_bad_run_config_fails_before_any_work(tmp_path, cache, capsys, change,
     assert not (out / "shards").exists() and not (out / "manifest.json").exists()
 
 
+@pytest.mark.parametrize("change,key", [
+    ({"seed": -1}, "'seed'"),
+    ({"seed": 2.5}, "'seed'"),
+    ({"seed": True}, "'seed'"),
+    ({"objects": [{"shipped": "box", "mass": 2e4}]}, "'objects[0].mass'"),
+    ({"objects": [{"shipped": "box"}, {"shipped": "can", "mass": -0.5}]}, "'objects[1].mass'"),
+    ({"objects": [{"shipped": "box", "density": 2e5}]}, "'objects[0].density'"),
+    ({"objects": [{"shipped": "box", "friction": 3.0}]}, "'objects[0].friction'"),
+])
+def test_a_bad_seed_or_object_limit_is_refused_at_load_naming_the_file_and_key(tmp_path, cache, capsys, change,
+                                                                                key):
+    """The run config's own seed and each object's mass (0, MAX_MASS], density and friction are
+    checked when the config is loaded, not when the object's shard starts."""
+    from simgrasp.errors import InputError
+    from simgrasp.generate.spec import load_run
+
+    config = write_run_config(tmp_path, cache, **change)
+    with pytest.raises(InputError) as info:
+        load_run(config)
+    assert key in str(info.value) and str(config) in str(info.value)
+    out = tmp_path / "run"
+    assert main(["generate", str(config), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0] and str(config) in err[0] and "Traceback" not in err[0]
+    assert not out.exists()
+
+
+def test_the_largest_mass_and_seed_zero_are_accepted(tmp_path, cache):
+    from simgrasp.config import MAX_MASS
+    from simgrasp.generate.spec import load_run
+
+    run = load_run(write_run_config(tmp_path, cache, seed=0, objects=[{"shipped": "box", "mass": MAX_MASS}]))
+    assert run.spec.seed == 0 and run.spec.objects[0].mass == MAX_MASS
+
+
 def test_graspnet_frames_are_shards_of_a_run(tmp_path, cache):
     """A run config's graspnet entry: one shard per object of the frame, in the table frame."""
     from simgrasp.graspnet.fixture import write_fixture

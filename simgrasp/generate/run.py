@@ -1,4 +1,11 @@
-"""`simgrasp generate`: a whole dataset from one run config, resumable, on a local pool or Ray."""
+"""`simgrasp generate`: a whole dataset from one run config, resumable, on a local pool or Ray.
+
+SIGINT or SIGTERM to the driver (`stop.py`): no further shard starts, the running shards finish
+and are recorded (every complete shard file is `done` in the manifest), the pool or Ray is shut
+down, then exit 130 (SIGINT) or 143 (SIGTERM) with one line; `--resume` runs what is left. A
+second signal stops the running shards at once. A Ray simgrasp started is shut down however the
+run ends (`RayExecutor.close` in a `finally`).
+"""
 
 from __future__ import annotations
 
@@ -8,6 +15,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from tqdm import tqdm
 
@@ -18,6 +26,7 @@ from simgrasp.generate.lock import run_lock
 from simgrasp.generate.manifest import MANIFEST, Manifest, ShardState, read_manifest, software_versions
 from simgrasp.generate.shards import WORK_DIR, ShardSpec, plan_shards
 from simgrasp.generate.spec import LoadedRun, changed_keys, load_run
+from simgrasp.generate.stop import Interrupted, StopSignals, exit_for, never
 
 
 @dataclass(frozen=True)
@@ -38,10 +47,11 @@ class GenerateSummary:
         return sum(int(v.counts.get(key, 0)) for v in self.manifest.shards.values())
 
 
-def make_executor(kind: str, workers: int, address: str, source: str) -> Executor:
+def make_executor(kind: str, workers: int, address: str, source: str,
+                  stop: Callable[[], bool] = never) -> Executor:
     if kind == "ray":
-        return RayExecutor(address, workers, source)
-    return LocalExecutor(workers)
+        return RayExecutor(address, workers, source, stop)
+    return LocalExecutor(workers, stop)
 
 
 def _start_manifest(run: LoadedRun, run_dir: Path, resume: bool, force: bool,
@@ -67,7 +77,23 @@ def generate(config: str | Path | LoadedRun, out: str | Path, executor: str | No
 
     config: a run config file, or one already checked (`spec.run_from_mapping`). The run holds
     RUN/.lock throughout: a second run into the same folder is refused at once (`lock.run_lock`).
+    SIGINT and SIGTERM (in the main thread): the running shards finish and are recorded, then
+    KeyboardInterrupt (`stop.Interrupted`) for SIGINT, one line and SystemExit(143) for SIGTERM.
     """
+    stop = StopSignals()
+    stop.install()
+    progress_note: list[str] = []
+    try:
+        return _generate(config, out, executor, workers, resume, force, progress, stop, progress_note)
+    except Interrupted as exc:
+        note = f": {progress_note[0]}" if progress_note else ""
+        raise exit_for(exc, f"simgrasp: terminated (SIGTERM){note}") from None
+    finally:
+        stop.restore()
+
+
+def _generate(config: str | Path | LoadedRun, out: str | Path, executor: str | None, workers: int | None,
+              resume: bool, force: bool, progress: bool, stop: StopSignals, note: list[str]) -> GenerateSummary:
     start = time.perf_counter()
     run = config if isinstance(config, LoadedRun) else load_run(config)
     run_dir = check_output_dir(out)
@@ -80,34 +106,58 @@ def generate(config: str | Path | LoadedRun, out: str | Path, executor: str | No
     with run_lock(run_dir):  # before the manifest is read and .work removed: nobody else is running here
         manifest = _start_manifest(run, run_dir, resume, force, shards)
         todo = [s for s in shards if manifest.shards[s.id].status != "done"]
-        pool = make_executor(kind, n_workers, run.spec.executor.address, str(run.source))  # reachable, or exit 2
-        shutil.rmtree(run_dir / WORK_DIR, ignore_errors=True)  # half-written shards of a killed run
-        manifest.write(run_dir)
-        bar = tqdm(total=len(shards), initial=len(shards) - len(todo), desc="shards", unit="shard",
-                   disable=not progress or not sys.stderr.isatty(), file=sys.stderr)
-        ends = pool.run(todo, str(run_dir.resolve()), run.canonical, run.spec.executor.retries)
+        pool: Executor | None = None
         try:
-            for end in ends:
+            pool = make_executor(kind, n_workers, run.spec.executor.address, str(run.source), stop)  # or exit 2
+            stop.draining = True  # from here on, a signal lets the running shards finish (stop.py)
+            stop.install()  # ray.init set a SIGTERM handler of its own
+            if progress and sys.stderr.isatty():
+                stop.notice = "simgrasp: stopping once the running shards finish (again: stop them now)"
+            shutil.rmtree(run_dir / WORK_DIR, ignore_errors=True)  # half-written shards of a killed run
+            manifest.write(run_dir)
+            bar = tqdm(total=len(shards), initial=len(shards) - len(todo), desc="shards", unit="shard",
+                       disable=not progress or not sys.stderr.isatty(), file=sys.stderr)
+            try:
+                _run_shards(pool, todo, run, run_dir, manifest, stop, bar, start)
+            finally:
+                bar.close()
+        finally:
+            if pool is not None:
+                with stop.critical():
+                    pool.close()  # a Ray simgrasp started is shut down on every way out
+            stop.draining = False  # nothing left to finish: a signal from here on raises at once
+            done = sum(st.status == "done" for st in manifest.shards.values())
+            note[:] = [f"{done} of {len(shards)} shards done; --resume finishes the run"]
+        stop.check()  # a signal came: the running shards are recorded, the pool is shut down
+    assert pool is not None
+    return GenerateSummary(run_dir, manifest, pool.name, pool.workers, time.perf_counter() - start,
+                           len(todo), len(shards) - len(todo))
+
+
+def _run_shards(pool: Executor, todo: list[ShardSpec], run: LoadedRun, run_dir: Path, manifest: Manifest,
+                stop: StopSignals, bar: tqdm, start: float) -> None:
+    """Record each shard's end in the manifest as it arrives; the pool is stopped before this returns."""
+    ends = pool.run(todo, str(run_dir.resolve()), run.canonical, run.spec.executor.retries)
+    try:
+        for end in ends:
+            with stop.critical():  # a finished shard is recorded whole, whatever signal comes
                 if end.output is not None:
                     manifest.record(end.output, end.attempts)
                 else:
                     manifest.fail(end.shard.id, end.error, end.attempts)
                 manifest.write(run_dir)
-                if end.output is None and _environment_fault(end.error):  # the other shards would fail alike
-                    raise InputError(None, end.error.removeprefix("InputError:").strip())
-                bar.update(1)
-                elapsed = max(time.perf_counter() - start, 1e-9)
-                pairs = sum(int(v.counts.get("fc_input", 0)) for v in manifest.shards.values())
-                trials = sum(int(v.counts.get("sim_run", 0)) for v in manifest.shards.values())
-                bar.set_postfix_str(f"{pairs / elapsed:.0f} pairs/s, {trials / elapsed:.1f} trials/s")
-        finally:
-            close = getattr(ends, "close", None)
-            if close is not None:
+            if end.output is None and _environment_fault(end.error):  # the other shards would fail alike
+                raise InputError(None, end.error.removeprefix("InputError:").strip())
+            bar.update(1)
+            elapsed = max(time.perf_counter() - start, 1e-9)
+            pairs = sum(int(v.counts.get("fc_input", 0)) for v in manifest.shards.values())
+            trials = sum(int(v.counts.get("sim_run", 0)) for v in manifest.shards.values())
+            bar.set_postfix_str(f"{pairs / elapsed:.0f} pairs/s, {trials / elapsed:.1f} trials/s")
+    finally:
+        close = getattr(ends, "close", None)
+        if close is not None:
+            with stop.critical():
                 close()  # a pool stops before the lock is released
-            bar.close()
-            pool.close()
-    return GenerateSummary(run_dir, manifest, pool.name, pool.workers, time.perf_counter() - start,
-                           len(todo), len(shards) - len(todo))
 
 
 MIN_FREE = 1 << 20  # bytes free in the run folder to start a run at all (the manifest, the first shard's start)

@@ -202,6 +202,7 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
                 done = summary.outcome[summary.selected]
                 counts.update(sim_run=int(len(done)), sim_held=int((done == HELD).sum()),
                               sim_knocked=int((done == KNOCKED).sum()))
+            digest = file_sha256(work)  # before the rename, the shard's last step: a complete file is reported
             os.replace(work, final)
         except BaseException as exc:
             work.unlink(missing_ok=True)
@@ -213,8 +214,7 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
             raise
     else:  # nothing to pair: a finished shard without a file
         return ShardOutput(shard.id, "", "", counts, time.perf_counter() - start)
-    return ShardOutput(shard.id, str(final.relative_to(root)), file_sha256(final), counts,
-                       time.perf_counter() - start)
+    return ShardOutput(shard.id, str(final.relative_to(root)), digest, counts, time.perf_counter() - start)
 
 
 def _export_scene_shard(shard: ShardSpec, root: Path, canonical: dict[str, Any], cfg: Config,

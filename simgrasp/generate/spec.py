@@ -43,7 +43,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from simgrasp.config import Config, config_from_dict, load_config, typed_from_mapping
+from simgrasp.config import (MAX_DENSITY, MAX_FRICTION, MAX_MASS, Config, config_from_dict, load_config,
+                             typed_from_mapping)
 from simgrasp.errors import InputError
 from simgrasp.fileio.yaml_mapping import read_yaml_mapping
 
@@ -165,10 +166,26 @@ def _pipeline_config(value: Any, base: Path, source: str) -> tuple[Config, Any]:
     raise InputError(source, "'config' must be a mapping of pipeline settings or the path of a config YAML")
 
 
+def _check_physical(entry: MeshEntry | GraspNetEntry, where: str, source: str) -> None:
+    """A given mass in (0, MAX_MASS] kg, density in (0, MAX_DENSITY] kg/m^3, friction in (0, MAX_FRICTION]
+    (0: not given), as `objects.model.check_mass_density` checks them when the shard starts."""
+    limits = {"mass": (MAX_MASS, "kg"), "density": (MAX_DENSITY, "kg/m^3"),
+              "friction": (MAX_FRICTION, "(Coulomb mu)")}
+    for name, (most, unit) in limits.items():
+        value = getattr(entry, name, 0.0)
+        if value < 0 or value > most:
+            raise InputError(source, f"'{where}.{name}' must be > 0 and at most {most:g} {unit}, got {value:g}")
+    if entry.mass and entry.density:
+        raise InputError(source, f"'{where}': give mass or density, not both")
+
+
 def check_entries(spec: RunSpec, source: str) -> None:
-    """Every input exists before any work: shipped names, mesh files, grasp files, GraspNet roots."""
+    """Every input exists before any work: shipped names, mesh files, grasp files, GraspNet roots;
+    the run seed and every object's mass, density and friction within their limits."""
     from simgrasp.objects.shipped import shipped_objects
 
+    if spec.seed < 0:  # typed_from_mapping refused a seed that is not an integer
+        raise InputError(source, f"'seed' must be a non-negative integer, got {spec.seed}")
     shipped = None
     for i, entry in enumerate(spec.objects):
         where = f"objects[{i}]"
@@ -183,11 +200,7 @@ def check_entries(spec: RunSpec, source: str) -> None:
             raise InputError(entry.mesh, f"mesh file not found ({source}: '{where}.mesh')")
         if entry.grasps and not Path(entry.grasps).is_file():
             raise InputError(entry.grasps, f"grasp file not found ({source}: '{where}.grasps')")
-        for name in ("mass", "density", "friction"):
-            if getattr(entry, name) < 0:
-                raise InputError(source, f"'{where}.{name}' must be > 0")
-        if entry.mass and entry.density:
-            raise InputError(source, f"'{where}': give mass or density, not both")
+        _check_physical(entry, where, source)
         if not entry.scale > 0:
             raise InputError(source, f"'{where}.scale' must be > 0")
     for i, entry in enumerate(spec.graspnet):
@@ -196,6 +209,7 @@ def check_entries(spec: RunSpec, source: str) -> None:
             raise InputError(entry.root or source, f"GraspNet-1B root not found ({source}: '{where}.root')")
         if not entry.scenes:
             raise InputError(source, f"'{where}.scenes' must list at least one scene")
+        _check_physical(entry, where, source)
     if not spec.objects and not spec.graspnet and spec.scenes.count == 0:
         raise InputError(source, "the run names no input: add 'objects', 'graspnet' or 'scenes'")
     sc = spec.scenes
