@@ -11,7 +11,7 @@ import trimesh
 from conftest import critical_mass, grasp_row
 
 import simgrasp.sim.decomposition as decomposition
-from simgrasp.config import CoACDConfig, Config, SDFConfig, SimConfig
+from simgrasp.config import CoACDConfig
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import load_gripper, squeeze_force
 from simgrasp.objects.model import make_object
@@ -22,12 +22,6 @@ from simgrasp.sim.run import NOT_RUN, read_sim_input, run_sim, select_pairs, sim
 from simgrasp.sim.scene import SimObject, build_scene
 from simgrasp.sim.trial import DROPPED, HELD, PUSHED, SIM_ERROR, SUPPORTED, Carrier, run_trial, shake_wave
 from simgrasp.store.dataset import write_dataset
-
-
-@pytest.fixture
-def sim_cfg(tmp_path) -> Config:
-    return dataclasses.replace(Config(), sdf=SDFConfig(cache_dir=str(tmp_path / "sdf")),
-                               coacd=CoACDConfig(cache_dir=str(tmp_path / "coacd")), sim=SimConfig(workers=1))
 
 
 def trial(mesh, grasps, mass, cfg, sim=None, record=False):
@@ -267,22 +261,6 @@ def test_the_default_selection_is_a_bounded_balanced_nested_sample(sim_cfg):
     assert set(small) <= set(sel) <= set(select_pairs(passed, "400", sim_cfg))  # nested
     only_passing = np.ones(40, dtype=bool)
     assert describe_selection(only_passing, select_pairs(only_passing, "16", sim_cfg)).endswith("0 of 0 failing")
-
-
-@pytest.fixture
-def six_pair_file(tmp_path, tall_box, sim_cfg):
-    """Four grasps on the tall box, six pairs, labels set by hand: three passing, three failing."""
-    mesh_path = tmp_path / "box.stl"
-    tall_box.export(mesh_path)
-    rows = [grasp_row([0, 0, z], x=[0, 1, 0], y=[1, 0, 0], width=0.07) for z in (-0.06, -0.02, 0.02, 0.06)]
-    cfg = dataclasses.replace(sim_cfg, pairing=dataclasses.replace(sim_cfg.pairing, distance_pruning=False),
-                              collision=dataclasses.replace(sim_cfg.collision, enabled=False))
-    obj = make_object(tall_box, cfg, mesh_path=str(mesh_path), mass=0.5 * critical_mass())
-    out = write_dataset(tmp_path / "six.h5", run_pairs(obj, Grasps(np.stack(rows)), cfg), cfg, source="test")
-    with h5py.File(out, "r+") as h5:
-        assert len(h5["pairs/index"]) == 6
-        h5["pairs/fc/passed"][...] = [True, False, True, False, True, False]
-    return out, cfg
 
 
 def test_a_rerun_merges_with_the_stored_trials(six_pair_file):

@@ -9,39 +9,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from conftest import critical_mass, grasp_row
 
 import simgrasp.sim.checkpoint as checkpoint
 import simgrasp.sim.run as run
-from simgrasp.config import CoACDConfig, Config, SDFConfig, SimConfig
-from simgrasp.grasps.array import Grasps
-from simgrasp.objects.model import make_object
-from simgrasp.pipeline import run_pairs
 from simgrasp.sim.checkpoint import CheckpointTrials, checkpoint_path, file_identity, save_checkpoint
 from simgrasp.sim.run import FIGURE_SHAPES, FIGURES, HELD, NOT_RUN, select_pairs, simulate_file, trial_config
-from simgrasp.store.dataset import write_dataset
-
-
-@pytest.fixture
-def sim_cfg(tmp_path) -> Config:
-    return dataclasses.replace(Config(), sdf=SDFConfig(cache_dir=str(tmp_path / "sdf")),
-                               coacd=CoACDConfig(cache_dir=str(tmp_path / "coacd")), sim=SimConfig(workers=1))
-
-
-@pytest.fixture
-def six_pair_file(tmp_path, tall_box, sim_cfg) -> tuple[Path, Config]:
-    """Four grasps on the 6 x 6 x 20 cm box, six pairs, labels set by hand: three passing, three failing."""
-    mesh_path = tmp_path / "box.stl"
-    tall_box.export(mesh_path)
-    rows = [grasp_row([0, 0, z], x=[0, 1, 0], y=[1, 0, 0], width=0.07) for z in (-0.06, -0.02, 0.02, 0.06)]
-    cfg = dataclasses.replace(sim_cfg, pairing=dataclasses.replace(sim_cfg.pairing, distance_pruning=False),
-                              collision=dataclasses.replace(sim_cfg.collision, enabled=False))
-    obj = make_object(tall_box, cfg, mesh_path=str(mesh_path), mass=0.5 * critical_mass())
-    out = write_dataset(tmp_path / "six.h5", run_pairs(obj, Grasps(np.stack(rows)), cfg), cfg, source="test")
-    with h5py.File(out, "r+") as h5:
-        assert len(h5["pairs/index"]) == 6
-        h5["pairs/fc/passed"][...] = [True, False, True, False, True, False]
-    return out, cfg
 
 
 def sim_results(path: Path) -> tuple[dict[str, np.ndarray], dict[str, object]]:
