@@ -41,7 +41,9 @@ It prints, per regime, per family and pooled ("all"):
    [10, 15), [15, 20), >= 20, with Wilson intervals;
 4. Spearman's rank correlation of k* and k_sim (/pairs/sim/k_sim: the load multiple at which the
    simulated grasp let go in the slow ramp; sim.ramp_max where it never did, 0 where it let go under
-   its bare weight) over the trials where both are finite, and the median k_sim / k* (k* > 1e-3);
+   its bare weight) over the trials where both are finite, with k* censored at sim.ramp_max as
+   k_sim is (simgrasp.report.metrics.k_sim_agreement), and the median k_sim / k* over the trials
+   with 0 < k* < sim.ramp_max;
 5. the sim errors;
 
 then one pooled line for both regimes together, the trial count and the wall time. Progress (one
@@ -68,6 +70,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from simgrasp.report.metrics import k_sim_agreement
 from simgrasp.sim.agreement import Agreement
 from simgrasp.sim.outcomes import OUTCOME_NAMES
 
@@ -117,25 +120,6 @@ def hold_by_bin(quality: np.ndarray, outcome: np.ndarray, held: int, sim_error: 
     return [(int((counted & (b == i) & (o == held)).sum()), int((counted & (b == i)).sum())) for i in range(len(BINS))]
 
 
-def k_sim_stats(quality: np.ndarray, k_sim: np.ndarray) -> tuple[float, float, int]:
-    """(Spearman rho of k* and k_sim over the trials with both finite, median k_sim / k* over those
-    with k* > K_ZERO, how many have both); NaN where undefined."""
-    q = np.asarray(quality, dtype=np.float64).reshape(-1)
-    ks = np.asarray(k_sim, dtype=np.float64).reshape(-1)
-    both = np.isfinite(q) & np.isfinite(ks)
-    n = int(both.sum())
-    rho = math.nan
-    if n >= 2 and np.ptp(q[both]) > 0 and np.ptp(ks[both]) > 0:
-        from scipy.stats import spearmanr
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            rho = float(spearmanr(q[both], ks[both]).statistic)
-    pos = both & (q > K_ZERO)
-    ratio = float(np.median(ks[pos] / q[pos])) if pos.any() else math.nan
-    return rho, ratio, n
-
-
 def threshold_mass(mass: float, quality: np.ndarray, target: float = THRESHOLD_TARGET) -> float | None:
     """m' = m * median(k*) / target over the finite k*; None where there is none or the median is 0."""
     q = np.asarray(quality, dtype=np.float64).reshape(-1)
@@ -158,8 +142,8 @@ def rate_text(k: int, n: int) -> str:
     return f"{100 * k / n:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}] ({k}/{n})"
 
 
-def num(v: float, fmt: str = ".2f") -> str:
-    return "-" if not np.isfinite(v) else format(v, fmt)
+def num(v: float | None, fmt: str = ".2f") -> str:
+    return "-" if v is None or not np.isfinite(v) else format(v, fmt)
 
 
 # --- the run ---------------------------------------------------------------------------------------
@@ -343,7 +327,8 @@ def main() -> None:
 
     def agree_row(label: str, sel: np.ndarray) -> str:
         c = agreement_counts(passed[sel], outcome[sel])
-        rho, ratio, nk = k_sim_stats(quality[sel], k_sim[sel])
+        ks = k_sim_agreement(quality[sel], k_sim[sel], cfg.sim.ramp_max)
+        rho, ratio, nk = ks["spearman"], ks["median_ratio"], ks["n"]
         return (f"| {label} | {c['trials']} | {c['n']} | {rate_text(c['agree'], c['n'])} | {num(rho)} | {num(ratio)} "
                 f"| {nk} | {c['sim_errors']} |")
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import importlib.util
-import math
 from pathlib import Path
 
 import numpy as np
@@ -43,14 +42,10 @@ def test_hold_by_bin_excludes_sim_errors(bench) -> None:  # type: ignore[no-unty
     assert bench.hold_by_bin(q, o, HELD, SIM_ERROR, NOT_RUN) == [(0, 1), (1, 1), (0, 0), (1, 2), (0, 0), (1, 1)]
 
 
-def test_threshold_mass_and_k_sim_stats(bench) -> None:  # type: ignore[no-untyped-def]
+def test_threshold_mass(bench) -> None:  # type: ignore[no-untyped-def]
     assert bench.threshold_mass(0.2, np.array([6.0, 24.0, np.nan, 30.0])) == pytest.approx(0.2 * 24.0 / 12.0)
     assert bench.threshold_mass(0.2, np.array([0.0, 0.0, 5.0])) is None
     assert bench.threshold_mass(0.2, np.array([np.nan])) is None
-    rho, ratio, n = bench.k_sim_stats(np.array([0.0, 5.0, 10.0, 20.0, 1.0]), np.array([0.0, 6.0, 12.0, 60.0, np.nan]))
-    assert n == 4 and rho == pytest.approx(1.0) and ratio == pytest.approx(1.2)
-    rho, ratio, n = bench.k_sim_stats(np.array([1.0]), np.array([np.nan]))
-    assert n == 0 and math.isnan(rho) and math.isnan(ratio)
 
 
 def test_rate_text(bench) -> None:  # type: ignore[no-untyped-def]

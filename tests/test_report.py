@@ -217,6 +217,19 @@ def test_k_sim_against_k_star_equals_a_hand_computation():
     assert flat == {"spearman": None, "median_ratio": pytest.approx(45.0), "n": 2}
 
 
+def test_k_sim_against_k_star_censors_k_star_at_the_ramp_end():
+    # k_sim stops at the ramp's end (60): the last three never let go. Their k* (80, 200, 120) have
+    # an order the simulator cannot see; ranked as they are they count as discordant pairs.
+    quality = np.array([5.0, 10.0, 30.0, 80.0, 200.0, 120.0])
+    k_sim = np.array([6.0, 9.0, 33.0, 60.0, 60.0, 60.0])
+    raw = metrics.k_sim_agreement(quality, k_sim)
+    censored = metrics.k_sim_agreement(quality, k_sim, ramp_max=60.0)
+    # censored k* = 5 10 30 60 60 60 ranks like k_sim exactly
+    assert censored["spearman"] == pytest.approx(1.0) and raw["spearman"] < 0.95
+    # the median ratio over 0 < k* < 60 only: 1.2, 0.9, 1.1
+    assert censored["median_ratio"] == pytest.approx(1.1) and censored["n"] == 6
+
+
 @pytest.mark.parametrize("text, expected", [
     ("-1 not run, 0 dropped, 1 held, 2 sim error", {-1: "not run", 0: "dropped", 1: "held", 2: "sim error"}),
     ("-1: not run; 0: dropped; 1: held; 3: supported", {-1: "not run", 0: "dropped", 1: "held", 3: "supported"}),

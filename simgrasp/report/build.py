@@ -303,7 +303,7 @@ def build_context(files: Sequence[RunFile], out: Path, render: bool = True) -> d
             "funnel": stages_dict(stages), "confusion": conf.as_dict(), "outcomes": metrics.outcome_counts(f),
             "calibration": [b.as_dict() for b in metrics.hold_by_k(f.quality, f.outcome, _k(f))],
             "k": _k(f), "contact_map": rel(contact_png), "examples": examples, "notes": obj_notes,
-            "k_sim": metrics.k_sim_agreement(f.quality, f.k_sim), "k_sim_plot": rel(k_sim_png)})
+            "k_sim": metrics.k_sim_agreement(f.quality, f.k_sim, _ramp_max(f)), "k_sim_plot": rel(k_sim_png)})
     return {
         "generator": GENERATOR,
         "simgrasp_version": __version__,
@@ -334,8 +334,10 @@ def _run_k_sim(files: Sequence[RunFile]) -> dict[str, Any]:
     with_k = [f for f in files if f.k_sim is not None]
     if not with_k:
         return metrics.k_sim_agreement(np.empty(0), None)
+    ends = {_ramp_max(f) for f in with_k}
     return metrics.k_sim_agreement(np.concatenate([f.quality for f in with_k]),
-                                   np.concatenate([np.asarray(f.k_sim, dtype=np.float64) for f in with_k]))
+                                   np.concatenate([np.asarray(f.k_sim, dtype=np.float64) for f in with_k]),
+                                   ends.pop() if len(ends) == 1 else None)
 
 
 def _sum_counts(counts: Iterable[dict[str, int]]) -> dict[str, int]:

@@ -248,12 +248,19 @@ def hold_by_k(quality: NDArray[np.float64], outcome: NDArray[np.integer], k: flo
 # --- the dynamic load k_sim against the analytic k* ---------------------------------------------
 
 
-def k_sim_agreement(quality: NDArray[np.float64], k_sim: NDArray[np.float64] | None) -> dict[str, float | int | None]:
+def k_sim_agreement(quality: NDArray[np.float64], k_sim: NDArray[np.float64] | None,
+                    ramp_max: float | None = None) -> dict[str, float | int | None]:
     """How the simulated grasp's largest held load k_sim follows the analytic k* (both in weights):
     {"spearman": Spearman's rank correlation over the trials where both are finite, "median_ratio":
     the median of k_sim / k* over those with k* > 0, "n": how many trials have both}. None where
     there is no such trial (or no `k_sim` at all), or where a rank correlation is undefined (fewer
-    than two trials, or one of them constant)."""
+    than two trials, or one of them constant).
+
+    k_sim is right-censored at the ramp's end: a grasp that never let go reads `ramp_max` whatever
+    its true limit. Given `ramp_max`, k* is censored the same way before ranking (min(k*, ramp_max)),
+    so two grasps that both outlast the ramp tie on both sides instead of counting as a discordant
+    pair the simulator cannot order; and the median ratio is taken over the trials with
+    0 < k* < ramp_max, the ones whose limit the ramp can reach."""
     from scipy.stats import spearmanr
 
     if k_sim is None:
@@ -262,12 +269,13 @@ def k_sim_agreement(quality: NDArray[np.float64], k_sim: NDArray[np.float64] | N
     ks = np.asarray(k_sim, dtype=np.float64).reshape(-1)
     both = np.isfinite(q) & np.isfinite(ks)
     n = int(both.sum())
+    ranked = q if ramp_max is None else np.minimum(q, ramp_max)
     rho = None
-    if n >= 2 and np.ptp(q[both]) > 0 and np.ptp(ks[both]) > 0:
+    if n >= 2 and np.ptp(ranked[both]) > 0 and np.ptp(ks[both]) > 0:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            value = float(spearmanr(q[both], ks[both]).statistic)
+            value = float(spearmanr(ranked[both], ks[both]).statistic)
         rho = value if math.isfinite(value) else None
-    positive = both & (q > 0)
+    positive = both & (q > 0) & (q < (math.inf if ramp_max is None else ramp_max))
     ratio = float(np.median(ks[positive] / q[positive])) if positive.any() else None
     return {"spearman": rho, "median_ratio": ratio if ratio is None or math.isfinite(ratio) else None, "n": n}
