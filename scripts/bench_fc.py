@@ -13,7 +13,6 @@ jaws' normal forces at most 2F). Each problem is solved by:
 
 - decision + k* (default): the k* bracket to quality_rtol, whose certificates decide the pairs;
 - decision alone (`quality: false`): the same bracket, stopped once it excludes the load;
-- the previous order: the first-order decision on every pair, then k* apart (drill only);
 - per-pair cvxpy on the first --baseline-pairs pairs, timed per pair.
 
 Numba's kernels are loaded before timing; a last row times the first call in a fresh process.
@@ -130,7 +129,6 @@ def main() -> None:
             problem, kept = pipeline_problem(name, count, args.seed, cache)
             problems.append((f"{name} ({kept} grasps)", problem))
         solve_fast(problems[0][1], quality=True, settings=settings)  # load numba's kernels before timing
-        solve_fast(problems[0][1], quality=True, settings=dataclasses.replace(settings, bracket=False))
         for label, problem in problems:
             t_k, with_k = timed(problem, True, settings)
             t_d, alone = timed(problem, False, settings)
@@ -139,9 +137,6 @@ def main() -> None:
             same = np.array_equal(with_k.passed, alone.passed) and np.array_equal(with_k.passed[:count], base_passed)
             rows.append((label, len(problem), len(problem) / t_d, len(problem) / t_k, t_k / t_d, 1 / t_base,
                          t_base * len(problem) / t_k, same, with_k.first_order, with_k.quality_undecided))
-            if label.startswith("drill") and len(rows) == 1:
-                t_old, old = timed(problem, True, dataclasses.replace(settings, bracket=False), repeats=1)
-                drill_old = (len(problem) / t_old, np.array_equal(old.passed, with_k.passed))
         t_import, t_numba, t_first = first_call(problems[0][1], cache)
 
     print(f"force closure, {args.threads} threads, pad patches (G 6 x 48), force limit "
@@ -157,8 +152,6 @@ def main() -> None:
         t_k = sum(r[1] / r[3] for r in rows[1:])
         print(f"| **demo objects, all** | {total_m:,} | {total_m / t_dec:,.0f} | {total_m / t_k:,.0f} | {t_k / t_dec:.2f} "
               "| | | | | |")
-    print(f"\nthe previous order (first-order decision on every pair, then k* apart), drill: {drill_old[0]:,.0f} pairs/s; "
-          f"same decisions: {drill_old[1]}")
     print(f"first call in a fresh process: imports {t_import:.2f} s, numba's start-up {t_numba:.2f} s, "
           f"then the first solve_fast (its kernels from numba's cache) {t_first:.2f} s")
     print(f"(per-pair cvxpy on the first {args.baseline_pairs} pairs of each object; "

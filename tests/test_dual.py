@@ -371,12 +371,10 @@ def on_lanes(Gs: list[np.ndarray], w_unit: np.ndarray):
     """dual_work for the pairs Gs, one a lane, each put there by `_start` (the gripper limit)."""
     nv = Gs[0].shape[1] // 12
     work = dual_work(nv, len(Gs))
-    (y, zm, arrays, S, Z, V, T, hb, Lt, sc, ws, dl, dd, lin, rd, E, Em, dS, dZ, dy, dZm, g, out, lane, it, bad, f, wr,
-     lam, y1, lamv) = work
     for ln, G in enumerate(Gs):
         points, frames = read_jaws(G)
-        _start(points, np.zeros(3), frames, w_unit, w_unit @ w_unit, MU, 2 * FMAX, 2, 8 * nv // 4, 0.0, y1, arrays[0],
-               arrays[1], y, zm, Z, lane[0], ln, np.empty(6))
+        _start(points, np.zeros(3), frames, w_unit, w_unit @ w_unit, MU, 2 * FMAX, 2, 8 * nv // 4, 0.0, work.y1,
+               work.jaws[0], work.jaws[1], work.y, work.zm, work.Z, work.lane[0], ln, np.empty(6))
     return work
 
 
@@ -389,8 +387,10 @@ def test_the_jaws_form_gives_the_grasp_maps_slacks_sums_and_schur_complement(ran
     Gs = [grasp_map(problem.patches[i], problem.normals[i], problem.com) for i in (0, 5, 17)]
     w_unit = problem.unit_wrench
     work = on_lanes(Gs, w_unit)
-    (y, zm, (frames, arms, cf, Kp), S, Z, V, T, (Hp, Bt), Lt, sc, ws, dl, (D, Di), lin, rd, E, Em, dS, dZ, dy, dZm, g,
-     out, lane, it, bad, f, wr, lam, y1, lamv) = work
+    y, S, T, Lt, sc, ws, lin, lane, bad = work.y, work.S, work.T, work.Lt, work.sc, work.ws, work.lin, work.lane, work.bad
+    frames, arms, cf, Kp = work.jaws
+    Hp, Bt = work.hessian
+    D, Di = work.diag
     nl, npts, sets = len(Gs), 16, 2
     y[:] = rng.normal(size=y.shape)
     X = rng.normal(size=(3, npts + 1, nl))
@@ -438,7 +438,7 @@ def test_a_nan_multiplier_gives_no_upper_bound():
     points, normals = two_pinches()
     G = grasp_map(pad(points, normals, 0.004), normals, np.zeros(3))
     work = on_lanes([G, G], WEIGHT_DOWN)
-    y, jaws, S = work[0], work[2], work[3]
+    y, jaws, S = work.y, work.jaws, work.S
     lam = np.array([0.0, 0.0, np.nan, 0.0, 0.0, 0.0])
     y[:] = 0.0  # the lanes' bound: lane 0 at that λ, lane 1 at ŵ/‖ŵ‖²
     y[:6, 0], y[:6, 1] = lam, WEIGHT_DOWN / (WEIGHT_DOWN @ WEIGHT_DOWN)

@@ -9,9 +9,9 @@ import pytest
 
 from simgrasp.config import ForceClosureConfig
 from simgrasp.forceclosure.dual import jaws_of
-from simgrasp.forceclosure.fast import FastSettings, _gram_rank, _metric, solve_fast
-from simgrasp.forceclosure.kernels import add_wrench, patch_add_wrench, patch_gram, patch_grasp_map, patch_sub_transpose
-from simgrasp.forceclosure.problem import FCProblem, FCStatus, make_problem
+from simgrasp.forceclosure.fast import ACCEPT, REJECT, UNDECIDED, FastSettings, _gram_rank, _metric, first_order_decisions, solve_fast
+from simgrasp.forceclosure.kernels import LIMIT_CODES, add_wrench, patch_add_wrench, patch_gram, patch_grasp_map, patch_sub_transpose
+from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide, make_problem
 from simgrasp.forceclosure.reference import solve_reference
 from simgrasp.forceclosure.solve import solve_force_closure
 
@@ -69,17 +69,36 @@ def reference_decisions(regimes) -> dict[str, object]:
     return {name: solve_reference(prob, quality=False) for name, prob in regimes.items()}
 
 
+def first_order_only(prob: FCProblem) -> FCResult:
+    """Every pair decided by the first-order method (`first_order_decisions`), which solve_fast runs
+    only on the pairs the k* bracket leaves open; the ones it leaves undecided go to Clarabel, as there."""
+    forces, loss, lower, code, rank = first_order_decisions(
+        prob, np.ascontiguousarray(prob.points()), np.ascontiguousarray(prob.normals), LIMIT_CODES[prob.force_limit],
+        FastSettings())
+    status = np.where(code == ACCEPT, FCStatus.CERT_ACCEPT, np.where(code == REJECT, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
+    undecided = np.flatnonzero(status == UNDECIDED)
+    if undecided.size:
+        ref = solve_reference(prob, quality=False, subset=undecided)
+        status[undecided], loss[undecided], forces[undecided] = ref.status[undecided], ref.loss[undecided], ref.forces[undecided]
+        lower[undecided] = ref.loss_bounds()[0][undecided]
+    m = len(prob)
+    return FCResult(loss=loss, passed=decide(prob, rank, status, loss), status=status, rank=rank, quality=np.zeros(m),
+                    forces=forces, quality_status=np.full(m, FCStatus.OPTIMAL, dtype=np.uint8),
+                    undecided=int(undecided.size), quality_undecided=0, loss_lower=lower, first_order=m)
+
+
 # the three ways the fast path decides: the k* bracket's certificates, with k* closed (the default)
-# or stopped once the load is excluded, and the first-order method alone
-PATHS = {"k* bracket": dict(quality=True), "bracket, decision only": dict(quality=False),
-         "first-order only": dict(quality=False, settings=FastSettings(bracket=False))}
+# or stopped once the load is excluded, and the first-order method alone on every pair
+PATHS = {"k* bracket": lambda prob: solve_fast(prob, quality=True),
+         "bracket, decision only": lambda prob: solve_fast(prob, quality=False),
+         "first-order only": first_order_only}
 
 
 @pytest.mark.parametrize("path", PATHS)
 @pytest.mark.parametrize("name", ["antipodal", "noise30", "random"])
 def test_fast_decisions_equal_the_reference_on_every_pair(regimes, reference_decisions, name, path):
     prob = regimes[name]
-    fast = solve_fast(prob, **PATHS[path])
+    fast = PATHS[path](prob)
     ref = reference_decisions[name]
     assert len(prob) == 7000
     assert 0.05 < ref.passed.mean() < 0.95, "the regime must exercise both outcomes"
@@ -95,7 +114,7 @@ def test_fast_decisions_equal_the_reference_on_every_pair(regimes, reference_dec
 @pytest.mark.parametrize("name", ["antipodal", "noise30", "random"])
 def test_accepted_forces_satisfy_cones_caps_and_balance(regimes, name, path):
     prob = regimes[name]
-    fast = solve_fast(prob, **PATHS[path])
+    fast = PATHS[path](prob)
     acc = np.flatnonzero(fast.status == FCStatus.CERT_ACCEPT)
     assert acc.size > 100
     f = fast.forces[acc]  # (A, 4, 3) object frame
@@ -114,7 +133,7 @@ def test_accepted_forces_satisfy_cones_caps_and_balance(regimes, name, path):
 def test_every_rejection_carries_a_valid_dual_certificate(regimes, path):
     # the reference's loss on rejected pairs is never below eps: the certificates never lie
     prob = regimes["noise30"]
-    fast = solve_fast(prob, **PATHS[path])
+    fast = PATHS[path](prob)
     rej = np.flatnonzero(fast.status == FCStatus.CERT_REJECT)[:400]
     sub = dataclasses.replace(prob, contacts=prob.contacts[rej], normals=prob.normals[rej])
     ref = solve_reference(sub, quality=False)
@@ -126,7 +145,7 @@ def test_the_stored_loss_is_a_certified_bracket_of_the_true_minimum(regimes, pat
     """A rejected pair's loss is the residual of its feasible forces, an upper bound; loss_lower is
     its dual bound: the reference's optimum lies between them, and the lower end proves the rejection."""
     prob = regimes["noise30"]
-    fast = solve_fast(prob, **PATHS[path])
+    fast = PATHS[path](prob)
     lower, upper = fast.loss_bounds()
     rej = np.flatnonzero(fast.status == FCStatus.CERT_REJECT)[:400]
     sub = dataclasses.replace(prob, contacts=prob.contacts[rej], normals=prob.normals[rej])
@@ -233,7 +252,7 @@ def test_the_gripper_limit_fast_equals_the_reference(regimes, patches):
     ref = solve_reference(sub, quality=False)
     assert 0.05 < ref.passed.mean() < 0.95
     for path in PATHS.values():
-        assert np.array_equal(solve_fast(sub, **path).passed, ref.passed)
+        assert np.array_equal(path(sub).passed, ref.passed)
     q = np.arange(0, len(idx), 20)
     qs = dataclasses.replace(sub, contacts=sub.contacts[q], normals=sub.normals[q],
                              patches=None if sub.patches is None else sub.patches[q])

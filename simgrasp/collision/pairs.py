@@ -12,10 +12,11 @@ rejecting near edges and corners.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 from numpy.typing import NDArray
 
 from simgrasp.collision.primitives import box_box_overlap, segment_box_distance_sq, segment_segment_distance_sq
+from simgrasp.fileio.jit import njit
 from simgrasp.gripper.placement import GripperParts
 
 N_PARTS = 4  # finger 1, finger 2, palm, wrist

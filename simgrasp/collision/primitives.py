@@ -18,8 +18,10 @@ extents (3,). The `*_batch` wrappers take K of each and run in parallel.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 from numpy.typing import NDArray
+
+from simgrasp.fileio.jit import njit
 
 SAT_EPS = 1e-9
 

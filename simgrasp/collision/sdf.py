@@ -21,9 +21,10 @@ capsule segment ends (K, 2, 3) and radii (K,).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 from numpy.typing import NDArray
 
+from simgrasp.fileio.jit import njit
 from simgrasp.gripper.placement import Boxes, Capsules
 from simgrasp.objects.sdf import SDFGrid
 from simgrasp.objects.sdf_kernel import phi_at

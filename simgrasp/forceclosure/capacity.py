@@ -26,6 +26,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from simgrasp.fileio.jit import njit
 from simgrasp.forceclosure.kernels import LIMIT_CODES, NORM, force_sets, patch_grasp_map, set_cap, support
 
 FEASIBILITY_RTOL = 1e-6  # a lower bound s must balance s·ŵ to this fraction of the load
@@ -35,7 +36,7 @@ CENTRING_TOL = 1.0  # centring stops after a full Newton step from a KKT residua
 CHUNK = 256  # pairs per parallel work item; scratch arrays are allocated once per chunk
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _inside(f: NDArray[np.float64], nv: int, mu: float, fmax: float, mode: int) -> bool:
     sets, ps = force_sets(mode, 4 * nv)
     cap = set_cap(fmax, mode)
@@ -56,7 +57,7 @@ def _inside(f: NDArray[np.float64], nv: int, mu: float, fmax: float, mode: int) 
     return True
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _set_normal_sum(f, i, ps):  # type: ignore[no-untyped-def]
     """Σ z over force set i's ps points: the normal force its cap bounds."""
     zsum = 0.0
@@ -65,7 +66,7 @@ def _set_normal_sum(f, i, ps):  # type: ignore[no-untyped-def]
     return zsum
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _barrier_grad(f, nv, mu, fmax, mode, g):  # type: ignore[no-untyped-def]
     """Gradient (12V,) of the barrier at f (strictly inside)."""
     mu2 = mu * mu
@@ -92,7 +93,7 @@ def _barrier_grad(f, nv, mu, fmax, mode, g):  # type: ignore[no-untyped-def]
                 g[o + 2] += 2.0 * c / p
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[no-untyped-def]
     """The barrier Hessian's inverse, H_j⁻¹ = D_j⁻¹ − β_j u_j u_jᵀ per force set j; False when a
     point block is singular in floating point (its point on the cone's boundary), True otherwise.
@@ -153,7 +154,7 @@ def _barrier_hess_parts(f, nv, mu, fmax, mode, Dinv, u, beta):  # type: ignore[n
     return True
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _hinv_apply(x, sets, ps, Dinv, u, beta, out):  # type: ignore[no-untyped-def]
     """out = H⁻¹ x for x (12V,), over `sets` force sets of `ps` points each (`force_sets`)."""
     for i in range(sets):
@@ -173,7 +174,7 @@ def _hinv_apply(x, sets, ps, Dinv, u, beta, out):  # type: ignore[no-untyped-def
                 out[o + r] -= beta[i] * u[o + r] * dot
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _cholesky6(S, L, dinv):  # type: ignore[no-untyped-def]
     """The Cholesky factor L (6, 6, lower) of the lower triangle of a symmetric S and the inverse of
     its diagonal, dinv (6,); False if S is not positive definite. Fixed size, so the loops unroll."""
@@ -192,7 +193,7 @@ def _cholesky6(S, L, dinv):  # type: ignore[no-untyped-def]
     return True
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _cholesky_solve6(L, dinv, b, out):  # type: ignore[no-untyped-def]
     """Solve L Lᵀ out = b (6,) with the factor and inverse diagonal from `_cholesky6`; out may be b."""
     for r in range(6):
@@ -207,7 +208,7 @@ def _cholesky_solve6(L, dinv, b, out):  # type: ignore[no-untyped-def]
         out[r] = acc * dinv[r]
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _kkt_residual(G, w_unit, x, nu, t, nv, mu, fmax, mode, g):  # type: ignore[no-untyped-def]
     """‖(∇(−t s + ψ) + Aᵀν, A x)‖ with A = [G ŵ]; leaves ∇ψ in g."""
     n = G.shape[1]
@@ -230,7 +231,7 @@ def _kkt_residual(G, w_unit, x, nu, t, nv, mu, fmax, mode, g):  # type: ignore[n
     return np.sqrt(total)
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, u, beta, HG, Hg, col, out, S, L, b, Sb,
                       Sw, dinv):  # type: ignore[no-untyped-def]
     """Infeasible-start Newton step for min −t s + ψ(f) s.t. G f + s ŵ = 0, by block elimination.
@@ -307,7 +308,7 @@ def _newton_direction(G, w_unit, x, t, nv, mu, fmax, mode, g, dx, nu_new, Dinv, 
     return True
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def capacity_work(nv):  # type: ignore[no-untyped-def]
     """The scratch arrays `capacity_one` needs for V = nv points per jaw, allocated once per thread."""
     n = 12 * nv
@@ -317,7 +318,7 @@ def capacity_work(nv):  # type: ignore[no-untyped-def]
             np.empty(6), np.empty(6))
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, lam_best, stop_at=-1.0):  # type: ignore[no-untyped-def]
     """(lower, upper, settled) for one pair, G (6, 12V); `work` from `capacity_work`.
 
@@ -433,7 +434,7 @@ def capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best
     return lower, upper, upper - lower <= rtol * upper + atol
 
 
-@nb.njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True)
 def capacity_batch(points, normals, com, w_unit, mu, fmax, mode, rtol, atol, max_newton, lower, upper, settled):  # type: ignore[no-untyped-def]
     """Fill lower, upper and settled (M,) for pairs with patch points (M, 4, V, 3), jaw normals (M, 4, 3)
     and one load ŵ (6,)."""

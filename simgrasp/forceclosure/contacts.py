@@ -39,6 +39,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from simgrasp.fileio.jit import njit
 from simgrasp.grasps.array import Grasps
 from simgrasp.objects.sdf import SDFGrid
 from simgrasp.objects.sdf_kernel import phi_at
@@ -155,7 +156,7 @@ class MeshNormals:
 # compiled SDF line search
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _first_crossing(values, origin, spacing, sx, sy, sz, dx, dy, dz, limit, step, tol):  # type: ignore[no-untyped-def]
     """λ of the first φ ≤ 0 along s + λ d within [0, limit], bisected to tol, then the linear zero
     of φ in the last bracket; 0 if s is inside; inf if none."""
@@ -185,7 +186,7 @@ def _first_crossing(values, origin, spacing, sx, sy, sz, dx, dy, dz, limit, step
     return lo + min(max(frac, 0.0), 1.0) * (hi - lo)
 
 
-@nb.njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True)
 def _face_search(values, origin, spacing, starts, dirs, ax, az, reach, xo, zo, step, tol, lam):  # type: ignore[no-untyped-def]
     """lam (J, nx, nz): the first crossing λ of every line of every jaw face (inf: none within reach)."""
     jaws = starts.shape[0]

@@ -74,12 +74,14 @@ correctly rounded like the C library's but without errno), so loops holding one 
 
 from __future__ import annotations
 
-import numba as nb
+from typing import Any, NamedTuple
+
 import numpy as np
 from llvmlite import ir as llvm_ir
 from numba.core import types
 from numba.extending import intrinsic
 
+from simgrasp.fileio.jit import njit
 from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6, _cholesky_solve6
 from simgrasp.forceclosure.kernels import NORM, force_sets, lever_arm, patch_add_wrench, set_cap, torque_column
 from simgrasp.forceclosure.noalias import NoAliasCompiler
@@ -103,9 +105,48 @@ def _sqrt(typingctx, x):  # type: ignore[no-untyped-def]
     return types.float64(types.float64), codegen
 
 
-@nb.njit(cache=True)
+class DualWork(NamedTuple):
+    """`dual_batch`'s scratch, one field per quantity of the method (nl lanes, npts = 4V + 1 rows per
+    point array, one of them unused; NY = 6 + MAX_SETS). `dual_work` makes it; nothing outside the
+    kernels reads it."""
+
+    y: Any  # (NY, nl) y = (λ, m): the dual λ (6) and one bound m_j per force set
+    zm: Any  # (MAX_SETS, nl) the bounds' multipliers z_m
+    jaws: Any  # (frames (9, 4, nl): R_i row-major, arms: 3 rows of (npts, nl): the lever arms ã_v in each jaw's
+    #            frame, cf: 8 rows of (4, nl): the jaws' terms of `_slacks`, Kp: 21 rows of (nl,): `_factor`'s sums)
+    S: Any  # (3, npts, nl) the slacks s_v (`_slacks`)
+    Z: Any  # (3, npts, nl) the cone variables z_v
+    V: Any  # 6 rows of (npts, nl): `_scaling`'s v, η, 1/√(sᵀJs), 1/√(zᵀJz) between its two loops
+    T: Any  # 21 rows of (npts, nl): the points' Nesterov-Todd scalings W, W⁻¹, W⁻² and Λ (`_scaling`)
+    hessian: Any  # (Hp: 21 rows of (nl,), Mᵀ W⁻² M's λλ block, then the Schur complement; Bt: 6 rows of
+    #               (MAX_SETS, nl), its λ-m columns) (`_factor`)
+    Lt: Any  # 21 rows of (nl,): the complement's factor (off-diagonal entries, inverse diagonal)
+    sc: Any  # 6 rows of (nl,): the factor's equilibration
+    ws: Any  # 6 rows of (nl,): the factor's solve with ŵ
+    dl: Any  # NY rows of (nl,): Δy as `_direction` solves it, lane by lane
+    diag: Any  # (D, Di): 2 × (MAX_SETS, nl), the m block's diagonal and its inverse
+    lin: Any  # (4, MAX_SETS, nl) the bounds' scalings: W, W⁻¹, W⁻² and Λ
+    rd: Any  # (NY, nl) the dual residual
+    E: Any  # 3 rows of (npts, nl): the right-hand side W⁻¹ d̃ of a step (`_direction`, `_corrector`)
+    Em: Any  # (MAX_SETS, nl) its bounds' part
+    dS: Any  # (3, npts, nl) Δs
+    dZ: Any  # 3 rows of (npts, nl): Δz
+    dy: Any  # (NY, nl) Δy = (Δλ, Δm)
+    dZm: Any  # (MAX_SETS, nl) Δz_m
+    g: Any  # (NY, nl) the step's right-hand side g = rd + Mᵀ E
+    out: Any  # (npts, nl) `_max_step`'s scratch
+    lane: Any  # 16 rows of (nl,): the per-lane scalars ν, the bracket, the duality measure, ... (`dual_batch`)
+    it: Any  # (nl,) int64: the iterations of each lane's pair
+    bad: Any  # (nl,) int64: `_factor`'s per-lane flags
+    f: Any  # (12V,) one pair's forces (`_held_one`)
+    wr: Any  # (6,) one pair's wrench (`_held_one`)
+    y1: Any  # (NY,) `_start`'s scratch
+    lamv: Any  # (6, nl) λ per lane (`_bound`)
+
+
+@njit(cache=True)
 def dual_work(nv, nl=LANES):  # type: ignore[no-untyped-def]
-    """Scratch for `dual_batch` (and `dual_one`) with V = nv points per jaw and nl lanes: the jaws'
+    """Scratch for `dual_batch` (and `dual_one`), a `DualWork`, with V = nv points per jaw and nl lanes: the jaws'
     frames (9, 4, nl) (R_i row-major), the points' arms (3 rows of (4V + 1, nl)), their scratch (8
     rows of (4, nl) and 21 of (nl,)), per-point arrays (rows, 4V + 1, nl) (one unused point, see
     below), the scalings V, T and the directions E, ΔZ as tuples of (4V + 1, nl) rows, the factor
@@ -114,7 +155,7 @@ def dual_work(nv, nl=LANES):  # type: ignore[no-untyped-def]
     allocation (rows of one array would share its reference count), zeroed: a lane that never gets
     a pair computes on zeros, never on uninitialised memory."""
     npts = 4 * nv + 1  # one unused point: rows 4V × nl × 8 bytes apart (4 KB for V = 4, nl = 32) share cache sets
-    return (np.zeros((NY, nl)), np.zeros((MAX_SETS, nl)),
+    return DualWork(np.zeros((NY, nl)), np.zeros((MAX_SETS, nl)),
             (np.zeros((9, 4, nl)), (np.zeros((npts, nl)), np.zeros((npts, nl)), np.zeros((npts, nl))),
              (np.zeros((4, nl)), np.zeros((4, nl)), np.zeros((4, nl)), np.zeros((4, nl)), np.zeros((4, nl)),
               np.zeros((4, nl)), np.zeros((4, nl)), np.zeros((4, nl))),
@@ -152,18 +193,18 @@ def dual_work(nv, nl=LANES):  # type: ignore[no-untyped-def]
             (np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
              np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl), np.zeros(nl),
              np.zeros(nl), np.zeros(nl)),
-            np.zeros(nl, dtype=np.int64), np.zeros(nl, dtype=np.int64), np.zeros(12 * nv), np.zeros(6), np.zeros(6),
+            np.zeros(nl, dtype=np.int64), np.zeros(nl, dtype=np.int64), np.zeros(12 * nv), np.zeros(6),
             np.zeros(NY), np.zeros((6, nl)))
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _sym3(a00, a11, a22, a01, a02, a12, x0, x1, x2):  # type: ignore[no-untyped-def]
     """A x for the symmetric 3 × 3 A given by its entries 00, 11, 22, 01, 02, 12 (the packed rows
     of the scalings), summed in that order per row."""
     return (a00 * x0 + a01 * x1 + a02 * x2, a01 * x0 + a11 * x1 + a12 * x2, a02 * x0 + a12 * x1 + a22 * x2)
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _turn_sym(r00, r01, r02, r10, r11, r12, r20, r21, r22, s00, s11, s22, s01, s02, s12):  # type: ignore[no-untyped-def]
     """R S Rᵀ for the rotation R (entries r_rc) and the symmetric S (packed 00, 11, 22, 01, 02, 12):
     its lower triangle 00, 10, 11, 20, 21, 22, then the third column of M = R S (rows of M by
@@ -178,7 +219,7 @@ def _turn_sym(r00, r01, r02, r10, r11, r12, r20, r21, r22, s00, s11, s22, s01, s
 
 # --- the lockstep arithmetic: every function works on all lanes -------------------------------------------------
 
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+@njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _jaw_terms(frames, y, mu, cf, nl):  # type: ignore[no-untyped-def]
     """cf (8 rows of (4, nl)): each jaw's share of its points' slacks at λ = y[:6] (`_slacks`): with
     u = R_iᵀλ_f and t = R_iᵀλ_τ, the rows u_n, −μ u_t1, −μ u_t2, t_0, t_1, μ t_0, μ t_1, μ t_2."""
@@ -215,7 +256,7 @@ def _jaw_terms(frames, y, mu, cf, nl):  # type: ignore[no-untyped-def]
             cf[7][i, ln] = mu * t2
 
 
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+@njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _slacks(frames, arms, cf, y, mu, sets, ps, S, with_m, nl):  # type: ignore[no-untyped-def]
     """S (3, 4V, nl): every point's slack s_v = P G_vᵀλ + m_j e₀ at y = (λ, m) (NY, nl) (P c = (c_n,
     −μ c_t1, −μ c_t2)); without with_m, the λ part only (m = 0). In jaw i's frame R_i, G_vᵀλ =
@@ -243,7 +284,7 @@ def _slacks(frames, arms, cf, y, mu, sets, ps, S, with_m, nl):  # type: ignore[n
                     S[0][j * ps + v, ln] += y[6 + j, ln]
 
 
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+@njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _add_transpose(frames, arms, X, Xm, mu, sets, ps, acc, out, nl):  # type: ignore[no-untyped-def]
     """out (NY, nl) += Mᵀ(X, Xm) for per-point 3-vectors X (3, 4V, nl) and per-set scalars Xm (sets,
     nl): the λ rows Σ_v G_v f̂_v with f̂_v = (−μ X_v1, −μ X_v2, X_v0), summed per jaw in its frame
@@ -289,7 +330,7 @@ def _add_transpose(frames, arms, X, Xm, mu, sets, ps, acc, out, nl):  # type: ig
                 out[6 + j, ln] += X[0][k, ln]
 
 
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+@njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _scaling(S, Z, y, zm, sets, npts, V, T, lin, nl):  # type: ignore[no-untyped-def]
     """The Nesterov-Todd scaling of every cone pair, into the tuple T of 21 rows (4V, nl): for points,
     W = η(2 v vᵀ − J) (rows W_ROW:W_ROW + 6, the entries 00, 11, 22, 01, 02, 12) with v = w̄^½,
@@ -371,7 +412,7 @@ def _scaling(S, Z, y, zm, sets, npts, V, T, lin, nl):  # type: ignore[no-untyped
             lin[3, j, ln] = _sqrt(m * zm[j, ln])
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _ridge_factor(Hp, sc, w_unit, Lt, ws, wx, bad, ln):  # type: ignore[no-untyped-def]
     """Lane ln's factor once more, with a ridge of 1e-12 on the equilibrated complement's diagonal
     (rank(G) < 6: λ has a direction no point sees): Lt, ws, wx and bad[ln] as `_factor` leaves
@@ -402,7 +443,7 @@ def _ridge_factor(Hp, sc, w_unit, Lt, ws, wx, bad, ln):  # type: ignore[no-untyp
     wx[ln] = acc
 
 
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+@njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _factor(frames, arms, T, lin, mu, sets, ps, Hp, Kp, Bt, Lt, sc, ws, D, Di, w_unit, wx, bad, nl):  # type: ignore[no-untyped-def]
     """Sum Mᵀ W⁻² M: its λλ block H into Hp (21 rows of (nl,), the lower triangle row by row), the
     λ-m columns B into Bt (6 rows of (MAX_SETS, nl)) and the diagonal m block into D (sets, nl),
@@ -768,7 +809,7 @@ def _factor(frames, arms, T, lin, mu, sets, ps, Hp, Kp, Bt, Lt, sc, ws, D, Di, w
             _ridge_factor(Hp, sc, w_unit, Lt, ws, wx, bad, ln)
 
 
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+@njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _direction(frames, arms, cf, acc, mu, rd, E, Em, T, lin, sets, ps, Lt, sc, ws, Bt, Di, wx, w_unit, g, dl, dy,  # type: ignore[no-untyped-def]
                dS, dZ, dZm, dnu, g_given, nl):
     """The step for the scaled complementarity right-hand side, given as E = W⁻¹ d̃ (3 rows of
@@ -908,7 +949,7 @@ def _direction(frames, arms, cf, acc, mu, rd, E, Em, T, lin, sets, ps, Lt, sc, w
             dZ[2][k, ln] = E[2][k, ln] - q2
 
 
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+@njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _cone_inverse_step(X, rnorm, dX, npts, out, inv, nl):  # type: ignore[no-untyped-def]
     """inv (nl) = max(inv, max_k 1/α_k) over the points' cones, inv starting at 0: α_k the step
     from X[:, k] along dX[:, k] to its cone's boundary (`_max_step`), with rnorm (4V, nl) =
@@ -936,7 +977,7 @@ def _cone_inverse_step(X, rnorm, dX, npts, out, inv, nl):  # type: ignore[no-unt
                 inv[ln] = out[k, ln]
 
 
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+@njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step, nl):  # type: ignore[no-untyped-def]
     """step (nl) = the largest α with s + αΔs and z + αΔz in their cones (both strictly inside;
     about 1e300 when unbounded): for x ∈ int Q³ the boundary is at 1/max(0, ‖ρ₁‖ − ρ₀), ρ =
@@ -956,7 +997,7 @@ def _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step,
         step[ln] = 1.0 / max(max(inv[ln], inv2[ln]), 1e-300)
 
 
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+@njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em, nl):  # type: ignore[no-untyped-def]
     """Mehrotra's combined right-hand side from the affine step (ΔS, ΔZ) and σμ (smu (nl)): d̃ = −Λ +
     Λ⧹(σμe − (W⁻¹ΔS)∘(WΔZ)) (∘ the Jordan product of Q³, ⧹ its inverse), returned as E = W⁻¹ d̃ =
@@ -988,7 +1029,7 @@ def _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em, nl):  # t
 
 # --- one lane's bookkeeping: scalar, strided along the lane axis ------------------------------------------------
 
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+@njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _bound(frames, arms, cf, y, wl, mu, cap, sets, ps, lam, S, best, bound, nl):  # type: ignore[no-untyped-def]
     """bound (nl) = σ_K(−Gᵀλ) = Σ_j cap·max(0, max_{v ∈ j} ‖(s_v1, s_v2)‖ − s_v0) (s the slacks' λ
     part, `_slacks`) at λ = y[:6]/wl, into lam (6, nl), on every lane; S (3, 4V, nl) and best (nl)
@@ -1012,14 +1053,14 @@ def _bound(frames, arms, cf, y, wl, mu, cap, sets, ps, lam, S, best, bound, nl):
             bound[ln] += cap * best[ln]
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _closed(lower, upper, rtol, atol):  # type: ignore[no-untyped-def]
     """Whether the bracket [lower, upper] is within rtol·upper + atol; never for an infinite upper end
     (inf − lower ≤ rtol·inf would say so)."""
     return np.isfinite(upper) and upper - lower <= rtol * upper + atol
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _held_one(points, com, R, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln):  # type: ignore[no-untyped-def]
     """The load lane ln's forces hold, or −1 when it is not certified: f_v = (−μ z_v1, −μ z_v2, z_v0)
     in f (12V,), projected into K (a point outside its cone put onto it, a set over its cap scaled
@@ -1066,7 +1107,7 @@ def _held_one(points, com, R, Z, mu, cap, sets, ps, w_unit, lam_best, f, wr, ln)
     return -1.0
 
 
-@nb.njit(cache=True, inline="always")  # into dual_batch's loop: called once a pair
+@njit(cache=True, inline="always")  # into dual_batch's loop: called once a pair
 def _start(points, com, R, w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arms, y, zm, Z, nu, ln, lam_best):  # type: ignore[no-untyped-def]
     """Put a pair on lane ln: its jaws' frames R_i (R (4, 3, 3), columns t, b, n) and lever arms ã_v
     (`_slacks`) of its patch points (4, V, 3) about com (3,), and the start. The start is strictly
@@ -1163,7 +1204,7 @@ def _start(points, com, R, w_unit, wn2, mu, cap, sets, ps, atol, y1, frames, arm
 
 # No fast-math anywhere here: with it, a process that compiles these kernels and one that loads them from
 # numba's cache got k* apart by up to 6e-10, and a seed must give identical results.
-@nb.njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
+@njit(cache=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_iter, stop_at, work, x_best, lam_best,  # type: ignore[no-untyped-def]
                lower_out, upper_out, settled_out, iterations_out):
     """The k* bracket of pairs q < count with patch points (≥count, 4, V, 3), centre of mass com
@@ -1174,8 +1215,12 @@ def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_i
     primal point (f, s) into x_best (≥count, 12V + 1) (lower = min(s, upper)) and the dual λ into
     lam_best (≥count, 6), as `dual_one` describes. The arrays must not overlap (the kernel is
     compiled with its arguments declared non-aliasing)."""
-    (y, zm, (frames, arms, cf, Kp), S, Z, V, T, (Hp, Bt), Lt, sc, ws, dl, (D, Di), lin, rd, E, Em, dS, dZ, dy, dZm, g, out,
-     lane, it, bad, f, wr, lam, y1, lamv) = work
+    y, zm, S, Z, V, T, Lt, sc, ws, dl = work.y, work.zm, work.S, work.Z, work.V, work.T, work.Lt, work.sc, work.ws, work.dl
+    frames, arms, cf, Kp = work.jaws
+    Hp, Bt = work.hessian
+    D, Di = work.diag
+    lin, rd, E, Em, dS, dZ, dy, dZm, g = work.lin, work.rd, work.E, work.Em, work.dS, work.dZ, work.dy, work.dZm, work.g
+    out, lane, it, bad, f, wr, y1, lamv = work.out, work.lane, work.it, work.bad, work.f, work.wr, work.y1, work.lamv
     nl = y.shape[1]
     n = 12 * points.shape[2]
     npts = n // 3
@@ -1396,7 +1441,7 @@ def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_i
                 lane_pair[ln] = -1  # the next pair comes at the top of the loop
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def jaws_of(G, points, R):  # type: ignore[no-untyped-def]
     """Read a grasp map G (6, 12V) in the jaws' form: each jaw's frame R (4, 3, 3) off its first
     point's force rows, and each point's lever arm into points (4, V, 3) (about a centre of mass at
@@ -1423,7 +1468,7 @@ def jaws_of(G, points, R):  # type: ignore[no-untyped-def]
     return True
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_best, stop_at=-1.0):  # type: ignore[no-untyped-def]
     """(lower, upper, settled, iterations) for one pair, G (6, 12V), force limit "normal" or
     "gripper"; `work` from `dual_work`. x_best (12V + 1,) ends as the certified primal point

@@ -42,12 +42,15 @@ is made, in one scratch array, only for the primal barrier and a rejection's sup
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.forceclosure.capacity import CHUNK, _cholesky6, _cholesky_solve6, capacity, capacity_one, capacity_work
+from simgrasp.config import ForceClosureConfig
+from simgrasp.fileio.jit import njit
+from simgrasp.forceclosure.capacity import CHUNK, _cholesky6, _cholesky_solve6, capacity_one, capacity_work
 from simgrasp.forceclosure.dual import dual_batch, dual_work
 from simgrasp.forceclosure.kernels import (
     LIMIT_CODES,
@@ -66,23 +69,41 @@ from simgrasp.forceclosure.kernels import (
 from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide
 
 UNDECIDED = 255
+
+
+class Decision(IntEnum):
+    """A certified decision of the fast path's kernels at the load (their `code` arrays)."""
+
+    OPEN = 0  # no certificate yet: the next stage (first-order method, re-bracket, Clarabel) decides
+    ACCEPT = 1  # feasible forces with ‖G f + w‖ < eps: held
+    REJECT = 2  # a dual direction whose weak-duality bound is ≥ eps: not held
+
+
+OPEN, ACCEPT, REJECT = int(Decision.OPEN), int(Decision.ACCEPT), int(Decision.REJECT)  # the kernels' constants
 DUAL_MIN_RTOL = 1e-5  # below this k* tolerance (the tight re-bracket) the primal barrier brackets, not `dual`
 BATCH = 1024  # pairs per parallel work item of the k* brackets at most: `dual.dual_batch` keeps its lanes busy on them
 MIN_BATCH = 128  # and at least; between the two, an eighth of the pairs, so that small problems keep both threads busy
 
 
+_CONFIG = ForceClosureConfig  # the fields FastSettings shares with the run config take their defaults from it
+
+
 @dataclass(frozen=True)
 class FastSettings:
-    max_iter: int = 3000  # iteration budget per pair before the reference path takes over
+    max_iter: int = _CONFIG.max_iter  # iteration budget per pair before the reference path takes over
     check_every: int = 4  # certificate checks every this many iterations
-    quality_rtol: float = 1e-3  # k* is bracketed to within quality_rtol·k* + quality_atol
+    quality_rtol: float = _CONFIG.quality_rtol  # k* is bracketed to within quality_rtol·k* + quality_atol
     quality_atol: float = 1e-3  # in multiples of the object's weight
     quality_newton: int = 400  # iteration budget per pair for k* (interior-point or Newton steps)
-    threads: int = 0  # compiled threads; 0 uses every core numba sees
-    bracket: bool = True  # decide from the k* bracket's certificates first; False: the first-order decision only
+    threads: int = _CONFIG.threads  # compiled threads; 0 uses every core numba sees
+
+    @classmethod
+    def from_config(cls, cfg: ForceClosureConfig) -> FastSettings:
+        """The settings a run config's force_closure section sets; the rest at their defaults."""
+        return cls(max_iter=cfg.max_iter, quality_rtol=cfg.quality_rtol, threads=cfg.threads)
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _dual_bound(G: NDArray[np.float64], w: NDArray[np.float64], u: NDArray[np.float64], mu: float, fmax: float,
                 mode: int) -> float:
     """uᵀw − σ_K(−Gᵀu) for unit u (6,): a lower bound on min_{f∈K} ‖G f + w‖ (weak duality)."""
@@ -92,7 +113,7 @@ def _dual_bound(G: NDArray[np.float64], w: NDArray[np.float64], u: NDArray[np.fl
     return bound - support(G, u, mu, fmax, mode)
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _power_rayleigh(A, v, z, iterations):  # type: ignore[no-untyped-def]
     """Rayleigh quotient of a symmetric positive semi-definite A (6, 6) after `iterations` power
     steps from v (6,); v ends as the last unit iterate, z (6,) is scratch."""
@@ -119,7 +140,7 @@ def _power_rayleigh(A, v, z, iterations):  # type: ignore[no-untyped-def]
     return rho
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _factor_solve(L, b, out):  # type: ignore[no-untyped-def]
     """out (6,) = (L Lᵀ)⁻¹ b for a lower Cholesky factor L (6, 6); out may be b."""
     for a in range(6):
@@ -134,7 +155,7 @@ def _factor_solve(L, b, out):  # type: ignore[no-untyped-def]
         out[a] = acc / L[a, a]
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _gram(G, GG):  # type: ignore[no-untyped-def]
     """GG (6, 6) = G Gᵀ. Each entry is summed over the columns in order, the 21 sums side by side in
     three groups of rows (one after another they are 21 long chains of additions, each waiting on
@@ -220,7 +241,7 @@ def _gram(G, GG):  # type: ignore[no-untyped-def]
             GG[b, a] = GG[a, b]
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _trace6(A):  # type: ignore[no-untyped-def]
     trace = 0.0
     for a in range(6):
@@ -228,13 +249,13 @@ def _trace6(A):  # type: ignore[no-untyped-def]
     return trace
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _add_diagonal(A, delta):  # type: ignore[no-untyped-def]
     for a in range(6):
         A[a, a] += delta
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _estimated_rank(GG, trace, rank_tol, Minv, L, v, z):  # type: ignore[no-untyped-def]
     """(rank(G), δ) from GG (6, 6) = G Gᵀ of trace `trace`, by the rule of `_metric`; fills L (6, 6,
     lower), the Cholesky factor of G Gᵀ + δI, and Minv = (G Gᵀ + δI)⁻¹ (6, 6). λmax comes from power
@@ -270,7 +291,7 @@ def _estimated_rank(GG, trace, rank_tol, Minv, L, v, z):  # type: ignore[no-unty
     return (6 if lmin > rank_tol * rank_tol * lmax else 5), delta
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _metric(G, rank_tol, P, Minv, GG, L, v, z):  # type: ignore[no-untyped-def]
     """Fill L (6, 6, lower), the Cholesky factor of G Gᵀ + δI, P = Gᵀ (G Gᵀ + δI)⁻¹ (12V, 6) and
     Minv = (G Gᵀ + δI)⁻¹ (6, 6); return rank(G).
@@ -290,7 +311,7 @@ def _metric(G, rank_tol, P, Minv, GG, L, v, z):  # type: ignore[no-untyped-def]
     return rank
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _gram_rank(GG, rank_tol, Minv, L, v, z):  # type: ignore[no-untyped-def]
     """rank(G) by `_metric`'s rule from GG (6, 6) = G Gᵀ, which it leaves as G Gᵀ + δI for the
     least-norm correction of `_bracket_decision`. A Cholesky factor of G Gᵀ − rank_tol²·tr(G Gᵀ)·I
@@ -311,7 +332,7 @@ def _gram_rank(GG, rank_tol, Minv, L, v, z):  # type: ignore[no-untyped-def]
     return rank
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _residual(G: NDArray[np.float64], f: NDArray[np.float64], w: NDArray[np.float64], r: NDArray[np.float64]) -> float:
     for a in range(6):  # r = w + G f
         r[a] = w[a]
@@ -322,7 +343,7 @@ def _residual(G: NDArray[np.float64], f: NDArray[np.float64], w: NDArray[np.floa
     return np.sqrt(norm2)
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _patch_residual(points, com, R, f, w, r):  # type: ignore[no-untyped-def]
     """`_residual` for `patch_grasp_map`'s G without G (`kernels.patch_add_wrench`): r = w + G f, ‖r‖."""
     for a in range(6):
@@ -334,12 +355,12 @@ def _patch_residual(points, com, R, f, w, r):  # type: ignore[no-untyped-def]
     return np.sqrt(norm2)
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _certify(G, Minv, w, f, r, u, v, mu, fmax, mode, eps):  # type: ignore[no-untyped-def]
-    """0 undecided, 1 accept, 2 reject; returns (code, residual, best dual bound); dual u in `u`, v scratch."""
+    """Returns (Decision code, residual, best dual bound); dual u in `u`, v scratch."""
     res = _residual(G, f, w, r)
     if res < eps:
-        return 1, res, 0.0
+        return ACCEPT, res, 0.0
     # Euclidean direction
     for a in range(6):
         u[a] = r[a] / res
@@ -362,11 +383,11 @@ def _certify(G, Minv, w, f, r, u, v, mu, fmax, mode, eps):  # type: ignore[no-un
             for a in range(6):
                 u[a] = v[a]
     if best >= eps:
-        return 2, res, best
-    return 0, res, best
+        return REJECT, res, best
+    return OPEN, res, best
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x_prev, r, v, lam_buf):  # type: ignore[no-untyped-def]
     """Run from the warm start f (in K) to the first certificate; returns (code, residual, bound, iterations).
 
@@ -381,7 +402,7 @@ def _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x
         x_prev[j] = f[j]
     t = 1.0
     code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, mode, eps)
-    if code != 0:
+    if code != OPEN:
         return code, res, bound, 0
     it = 0
     while it < max_iter:
@@ -414,13 +435,13 @@ def _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x
         t = t_next
         if it % check_every == 0:
             code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, mode, eps)
-            if code != 0:
+            if code != OPEN:
                 return code, res, bound, it
     code, res, bound = _certify(G, Minv, w, f, r, u, v, mu, fmax, mode, eps)
     return code, res, bound, it
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _jaw_forces(R, f, nv, out):  # type: ignore[no-untyped-def]
     """out (4, 3): each jaw's total force in the object frame from the patch forces f (12V,) in the jaw frames R."""
     for i in range(4):
@@ -433,7 +454,7 @@ def _jaw_forces(R, f, nv, out):  # type: ignore[no-untyped-def]
             out[i, a] = acc
 
 
-@nb.njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True)
 def _decide_batch(points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_iter, check_every,
                   forces, loss, lower, code, rank):  # type: ignore[no-untyped-def]
     """Per pair with patch points (M, 4, V, 3): rank(G), certified decision, each jaw's total force
@@ -471,7 +492,7 @@ def _decide_batch(points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_it
             _jaw_forces(R, f, nv, forces[p])
 
 
-@nb.njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True)
 def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol, rtol, atol, max_newton,
                    decision_only, threads, forces, loss, lower, code, rank, k_lo, k_hi,
                    settled):  # type: ignore[no-untyped-def]
@@ -480,12 +501,12 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
     interior-point method (`dual.dual_batch`, the "normal" and "gripper" limits) and, where that leaves it open or
     its certificate does not carry at the load, from the primal one (`capacity.capacity_one`):
 
-    - accept (code 1) when k_lo > load: the primal point of k_lo scaled by load/k_lo stays in K
+    - ACCEPT when k_lo > load: the primal point of k_lo scaled by load/k_lo stays in K
       (K is convex and holds 0); its balance is restored by the least-norm correction
       −Gᵀ(G Gᵀ)⁻¹(G f + w) and re-projected onto K, and the residual ‖G f + w‖ < eps is checked;
-    - reject (code 2) when k_hi < load: the dual λ of k_hi, normalised, gives the weak-duality
+    - REJECT when k_hi < load: the dual λ of k_hi, normalised, gives the weak-duality
       bound uᵀw − σ_K(−Gᵀu) = (load − k_hi)/‖λ‖, kept when ≥ eps;
-    - otherwise, and when rank(G) < 6, code 0: the first-order decision (`_decide_batch`) decides.
+    - otherwise, and when rank(G) < 6, OPEN: the first-order decision (`_decide_batch`) decides.
 
     decision_only: the bracket stops as soon as it excludes the load (k* itself is not wanted).
     threads: numba's thread count; the pairs go in chunks of equal size, as many to each thread (prange
@@ -539,12 +560,12 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
                 patch_grasp_map(points[p], normals[p], com, G, Rs[i])
                 bracket_lo, bracket_hi, bracket_ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton,
                                                                   work, x_best[i], lam_best[i], stop_at)
-            code[p] = 0
+            code[p] = OPEN
             if rank[p] == 6:
                 code[p] = _bracket_decision(points[p], normals[p], com, G, Ms[i], w, load, bracket_lo, bracket_hi,
                                             x_best[i], lam_best[i], mu, fmax, mode, eps, Rs[i], f, r, u, L, z, lam_buf,
                                             forces[p], loss, lower, p)
-                if code[p] == 0 and from_dual and (bracket_lo > load or bracket_hi < load):
+                if code[p] == OPEN and from_dual and (bracket_lo > load or bracket_hi < load):
                     # the dual's certificate did not carry at the load (its λ long on a flat dual, say):
                     # the primal barrier's bracket, whose multiplier stays bounded, decides; its k*
                     # bracket replaces the dual's only if it is settled too
@@ -561,7 +582,7 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
             settled[p] = bracket_ok
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def _bracket_decision(points, normals, com, G, M, w, load, lo, hi, x_best, lam_best, mu, fmax, mode, eps, R, f, r, u,
                       L, dinv, lam_buf, forces_p, loss, lower, p):  # type: ignore[no-untyped-def]
     """The decision at the load from a k* bracket [lo, hi] and its certificates (`_quality_batch`):
@@ -592,7 +613,7 @@ def _bracket_decision(points, normals, com, G, M, w, load, lo, hi, x_best, lam_b
             loss[p] = res
             lower[p] = 0.0
             _jaw_forces(R, f, nv, forces_p)
-            return 1
+            return ACCEPT
     elif hi < load:
         nrm = 0.0
         for a in range(6):
@@ -610,8 +631,8 @@ def _bracket_decision(points, normals, com, G, M, w, load, lo, hi, x_best, lam_b
                 loss[p] = res
                 lower[p] = min(bound, res)
                 _jaw_forces(R, f, nv, forces_p)
-                return 2
-    return 0
+                return REJECT
+    return OPEN
 
 
 def load_multiple(problem: FCProblem) -> float:
@@ -630,7 +651,7 @@ def _rebracket(problem: FCProblem, contacts: NDArray[np.float64], normals: NDArr
     within the bracket's width of the load): bracket k* again to REBRACKET_TOL, stopping once it
     excludes the load, and decide from its certificates as `_quality_batch` does. Only pairs whose
     k* lies within a hair of the load stay open for the reference. Updates the arrays in place."""
-    open_ = np.flatnonzero((code == 0) & (rank == 6))
+    open_ = np.flatnonzero((code == OPEN) & (rank == 6))
     if open_.size == 0:
         return
     n = open_.size
@@ -642,9 +663,28 @@ def _rebracket(problem: FCProblem, contacts: NDArray[np.float64], normals: NDArr
                    problem.unit_wrench, load, problem.mu, problem.fmax, mode, problem.eps, problem.rank_tol,
                    REBRACKET_TOL, REBRACKET_TOL, 4 * settings.quality_newton, True, nb.get_num_threads(), f_forces,
                    f_loss, f_lower, f_code, f_rank, k_lo, k_hi, settled)
-    done = f_code != 0
+    done = f_code != OPEN
     forces[open_[done]], loss[open_[done]], lower[open_[done]] = f_forces[done], f_loss[done], f_lower[done]
     code[open_[done]] = f_code[done]
+
+
+def first_order_decisions(problem: FCProblem, contacts: NDArray[np.float64], normals: NDArray[np.float64],
+                          mode: int, settings: FastSettings, which: NDArray[np.int64] | None = None,
+                          ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64],
+                                     NDArray[np.int64]]:
+    """The first-order decision (`_decide_batch`) of the pairs `which` (all where None) with patch
+    points contacts (M, 4, V, 3) and normals (M, 4, 3): (forces (W, 4, 3), loss (W,), lower (W,),
+    code (W,) Decision, rank (W,))."""
+    sub = slice(None) if which is None else which
+    c = np.ascontiguousarray(contacts[sub])
+    count = c.shape[0]
+    forces = np.zeros((count, 4, 3))
+    loss, lower = np.zeros(count), np.zeros(count)
+    code, rank = np.zeros(count, dtype=np.int64), np.zeros(count, dtype=np.int64)
+    _decide_batch(c, np.ascontiguousarray(normals[sub]), np.ascontiguousarray(problem.com, dtype=np.float64),
+                  problem.wrench, problem.mu, problem.fmax, mode, problem.eps, problem.rank_tol, settings.max_iter,
+                  settings.check_every, forces, loss, lower, code, rank)
+    return forces, loss, lower, code, rank
 
 
 def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings = FastSettings(),
@@ -653,8 +693,7 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
 
     The k* bracket's certificates decide most pairs first (`_quality_batch`): with quality the
     bracket is closed to `quality_rtol` and k* is returned, without it the bracket stops once it
-    excludes the load. The first-order decision runs only on the rest (`settings.bracket = False`:
-    on every pair, with k* computed apart)."""
+    excludes the load. The first-order decision (`first_order_decisions`) runs only on the rest."""
     nb.set_num_threads(settings.threads or nb.config.NUMBA_NUM_THREADS)
     m = len(problem)
     mode = LIMIT_CODES[problem.force_limit]
@@ -669,8 +708,8 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     quality_value = np.zeros(m)
     quality_status = np.full(m, FCStatus.OPTIMAL, dtype=np.uint8)
     unsettled = np.empty(0, dtype=np.int64)
-    first_order = np.arange(m)
-    if m and settings.bracket:
+    first_order = np.empty(0, dtype=np.int64)
+    if m:
         k_lo, k_hi, settled = np.zeros(m), np.zeros(m), np.zeros(m, dtype=np.bool_)
         load = load_multiple(problem)
         _quality_batch(contacts, normals, com, problem.wrench, problem.unit_wrench, load, problem.mu, problem.fmax,
@@ -681,27 +720,13 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
             full_rank = rank == 6
             quality_value = np.where(full_rank, 0.5 * (k_lo + k_hi), 0.0)  # k* = 0 when rank(G) < 6
             unsettled = np.flatnonzero(~settled & full_rank)
-        first_order = np.flatnonzero(code == 0)
+        first_order = np.flatnonzero(code == OPEN)
     if first_order.size:
-        sub = (slice(None) if first_order.size == m else first_order)
-        f_forces = np.zeros((first_order.size, 4, 3))
-        f_loss, f_lower = np.zeros(first_order.size), np.zeros(first_order.size)
-        f_code, f_rank = np.zeros(first_order.size, dtype=np.int64), np.zeros(first_order.size, dtype=np.int64)
-        _decide_batch(np.ascontiguousarray(contacts[sub]), np.ascontiguousarray(normals[sub]), com, problem.wrench,
-                      problem.mu, problem.fmax, mode, problem.eps, problem.rank_tol, settings.max_iter,
-                      settings.check_every, f_forces, f_loss, f_lower, f_code, f_rank)
-        forces[first_order], loss[first_order], lower[first_order] = f_forces, f_loss, f_lower
-        code[first_order], rank[first_order] = f_code, f_rank
-    if quality and m and not settings.bracket:  # k* on its own, after the first-order decisions
-        k_lo, k_hi, settled = capacity(contacts, normals, com, problem.unit_wrench, problem.mu, problem.fmax,
-                                       problem.force_limit, settings.quality_rtol, settings.quality_atol,
-                                       settings.quality_newton)
-        full_rank = rank == 6
-        quality_value = np.where(full_rank, 0.5 * (k_lo + k_hi), 0.0)
-        unsettled = np.flatnonzero(~settled & full_rank)
-    if settings.bracket:
-        _rebracket(problem, contacts, normals, com, mode, settings, forces, loss, lower, code, rank)
-    status = np.where(code == 1, FCStatus.CERT_ACCEPT, np.where(code == 2, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
+        (forces[first_order], loss[first_order], lower[first_order], code[first_order],
+         rank[first_order]) = first_order_decisions(problem, contacts, normals, mode, settings, first_order)
+    _rebracket(problem, contacts, normals, com, mode, settings, forces, loss, lower, code, rank)
+    status = np.where(code == ACCEPT, FCStatus.CERT_ACCEPT,
+                      np.where(code == REJECT, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
     undecided = np.flatnonzero(status == UNDECIDED)
     if undecided.size or unsettled.size:
         from simgrasp.forceclosure.reference import solve_reference  # cvxpy: imported only when needed (~1 s)
@@ -719,4 +744,4 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     return FCResult(loss=loss, passed=passed, status=status, rank=rank, quality=quality_value, forces=forces,
                     quality_status=quality_status, undecided=int(undecided.size),
                     quality_undecided=int(unsettled.size), loss_lower=lower,
-                    first_order=int(first_order.size) if settings.bracket else 0)
+                    first_order=int(first_order.size))

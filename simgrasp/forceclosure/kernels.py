@@ -18,8 +18,9 @@ set K_j (the force limit F, `force_limit`):
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
+
+from simgrasp.fileio.jit import njit
 
 # The force limit of a jaw, FCProblem.force_limit:
 NORMAL = 0  # "normal": the jaw's normal force at most F, friction on top
@@ -28,7 +29,7 @@ GRIPPER = 2  # "gripper": each gripper's two jaws' normal forces together at mos
 LIMIT_CODES = {"normal": NORMAL, "norm": NORM, "gripper": GRIPPER}
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def force_sets(mode: int, points: int) -> tuple[int, int]:
     """(sets, points per set) of a pair's `points` (4V) patch points: the force sets that share one
     normal-force cap — each jaw (NORMAL, NORM) or each gripper's two jaws (GRIPPER). A set's points
@@ -38,13 +39,13 @@ def force_sets(mode: int, points: int) -> tuple[int, int]:
     return 4, points // 4
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def set_cap(fmax: float, mode: int) -> float:
     """The normal-force cap of one force set: F for a jaw, 2F for a gripper's two coupled jaws."""
     return 2.0 * fmax if mode == GRIPPER else fmax
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def add_wrench(G, f, out):  # type: ignore[no-untyped-def]
     """out (6,) += G f for G (6, n), f (n,): each row summed over the columns in order, the six
     sums side by side (one row after another they are six long chains of additions, each waiting
@@ -71,7 +72,7 @@ def add_wrench(G, f, out):  # type: ignore[no-untyped-def]
     out[5] = r5
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def patch_frames(normals, R):  # type: ignore[no-untyped-def]
     """The jaws' contact frames R (4, 3, 3) for one pair's jaw normals (4, 3): columns t, b, n with
     n the unit normal and t ⟂ n from the coordinate axis least aligned with n; exactly
@@ -117,13 +118,13 @@ def patch_frames(normals, R):  # type: ignore[no-untyped-def]
         R[i, 2, 2] = n2
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def lever_arm(points, com, i, v):  # type: ignore[no-untyped-def]
     """Patch point v of jaw i (points (4, V, 3)) less the centre of mass com (3,): its lever arm r."""
     return points[i, v, 0] - com[0], points[i, v, 1] - com[1], points[i, v, 2] - com[2]
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def torque_column(r0, r1, r2, R, i, c):  # type: ignore[no-untyped-def]
     """Rows 3-5 of G's column for lever arm r (the point less the centre of mass) and jaw i's frame
     axis c: r × R[i, :, c], the same products as `patch_grasp_map`'s."""
@@ -133,7 +134,7 @@ def torque_column(r0, r1, r2, R, i, c):  # type: ignore[no-untyped-def]
     return r1 * z - r2 * y, r2 * x - r0 * z, r0 * y - r1 * x
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def patch_grasp_map(points, normals, com, G, R):  # type: ignore[no-untyped-def]
     """Fill G (6, 12V) and the jaws' contact frames R (4, 3, 3) for one pair's patch points (4, V, 3)
     and jaw normals (4, 3); the frames are exactly grasp_map.contact_frames'."""
@@ -150,7 +151,7 @@ def patch_grasp_map(points, normals, com, G, R):  # type: ignore[no-untyped-def]
                 G[3, col + c], G[4, col + c], G[5, col + c] = torque_column(r0, r1, r2, R, i, c)
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def patch_add_wrench(points, com, R, f, out):  # type: ignore[no-untyped-def]
     """out (6,) += G f for `patch_grasp_map`'s G of patch points (4, V, 3), com (3,) and frames R
     (4, 3, 3), without G: its columns made on the way, the sums in `add_wrench`'s order, so the
@@ -183,7 +184,7 @@ def patch_add_wrench(points, com, R, f, out):  # type: ignore[no-untyped-def]
     out[5] = w5
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def patch_sub_transpose(points, com, R, u, f):  # type: ignore[no-untyped-def]
     """f (12V,) −= Gᵀu for `patch_grasp_map`'s G (as `patch_add_wrench`), u (6,); each entry's sum
     over G's rows in order, as from G."""
@@ -204,7 +205,7 @@ def patch_sub_transpose(points, com, R, u, f):  # type: ignore[no-untyped-def]
                 f[col + c] -= acc
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def patch_gram(points, com, GG):  # type: ignore[no-untyped-def]
     """GG (6, 6) = G Gᵀ of `patch_grasp_map`'s G for one pair's patch points (4, V, 3), from the
     points alone: a point's columns are [R; [r]× R] with R its jaw's orthonormal frame, so they add
@@ -264,7 +265,7 @@ def patch_gram(points, com, GG):  # type: ignore[no-untyped-def]
     GG[4, 5] = -q21
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def cone_projection_norm(x: float, y: float, z: float, mu: float) -> float:
     """‖Π_C(c)‖ for the friction cone C = {‖(x, y)‖ ≤ μ z} and c = (x, y, z)."""
     s = np.sqrt(x * x + y * y)
@@ -275,7 +276,7 @@ def cone_projection_norm(x: float, y: float, z: float, mu: float) -> float:
     return (mu * s + z) / np.sqrt(1.0 + mu * mu)
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def support(G, u, mu, fmax, mode):  # type: ignore[no-untyped-def]
     """σ_K(−Gᵀu) = max over f ∈ K of −uᵀG f = Σ_j σ_Kj(−G_jᵀ u), for G (6, 12V), u (6,).
 
@@ -307,7 +308,7 @@ def support(G, u, mu, fmax, mode):  # type: ignore[no-untyped-def]
     return total
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _cone_z(s: float, z: float, mu: float) -> float:
     """The normal component of the projection of (s, z) (s = ‖f_t‖) onto the friction cone."""
     if s <= mu * z:
@@ -317,7 +318,7 @@ def _cone_z(s: float, z: float, mu: float) -> float:
     return (mu * s + z) / (1.0 + mu * mu)
 
 
-@nb.njit(cache=True, inline="always")
+@njit(cache=True, inline="always")
 def _project_cone(f, base, mu, shift):  # type: ignore[no-untyped-def]
     """In place: f[base:base+3] − shift·e_n projected onto the friction cone."""
     x = f[base]
@@ -339,7 +340,7 @@ def _project_cone(f, base, mu, shift):  # type: ignore[no-untyped-def]
     f[base + 2] = a
 
 
-@nb.njit(cache=True)
+@njit(cache=True)
 def project_jaw(f, base, nv, mu, fmax, mode, lam_buf):  # type: ignore[no-untyped-def]
     """In place: the Euclidean projection of a force set's nv point forces f[base : base + 3·nv] onto
     the set (a jaw, or a gripper's two jaws: `force_sets`); fmax is the set's cap (`set_cap`).

@@ -16,7 +16,6 @@ def solve_force_closure(problem: FCProblem, solver: str = "reference", quality: 
     if solver == "fast":
         from simgrasp.forceclosure.fast import FastSettings, solve_fast
 
-        settings = FastSettings() if cfg is None else FastSettings(
-            max_iter=cfg.max_iter, quality_rtol=cfg.quality_rtol, threads=cfg.threads)
+        settings = FastSettings() if cfg is None else FastSettings.from_config(cfg)
         return solve_fast(problem, quality=quality, settings=settings, progress=progress)
     raise ValueError(f"unknown force-closure solver {solver!r}")

@@ -5,11 +5,12 @@ In its own module so that only the compiled stages (collision, contact search) i
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
+from simgrasp.fileio.jit import njit
 
-@nb.njit(cache=True, inline="always")
+
+@njit(cache=True, inline="always")
 def phi_at(values, origin, spacing, x, y, z):  # type: ignore[no-untyped-def]
     """Trilinear φ at (x, y, z), exactly as SDFGrid.query (outside the grid: boundary value + distance)."""
     nx, ny, nz = values.shape
