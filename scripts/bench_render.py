@@ -14,10 +14,14 @@ import time
 import numpy as np
 import trimesh
 
-from simgrasp.config import Config
-from simgrasp.generate.cameras import REALSENSE_D435, hemisphere_views
-from simgrasp.generate.compose import compose_scene, scene_object
-from simgrasp.generate.render import render_views
+from simgrasp.fileio.mujoco_gl import choose_mujoco_gl
+
+choose_mujoco_gl()  # an entry point: offscreen OpenGL before anything imports mujoco
+
+from simgrasp.config import Config  # noqa: E402
+from simgrasp.generate.cameras import REALSENSE_D435, hemisphere_views  # noqa: E402
+from simgrasp.generate.compose import compose_scene, scene_object  # noqa: E402
+from simgrasp.generate.render import render_views  # noqa: E402
 
 
 def main() -> None:

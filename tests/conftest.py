@@ -14,7 +14,11 @@ import pytest
 import trimesh
 import yaml
 
-from simgrasp.config import CoACDConfig, Config, SDFConfig, SimConfig
+from simgrasp.fileio.mujoco_gl import choose_mujoco_gl
+
+choose_mujoco_gl()  # the test session is an entry point, as `simgrasp.cli.main` is: before any test imports mujoco
+
+from simgrasp.config import CoACDConfig, Config, SDFConfig, SimConfig  # noqa: E402
 from simgrasp.grasps.array import Grasps
 from simgrasp.objects.model import make_object
 from simgrasp.pipeline import run_pairs

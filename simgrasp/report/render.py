@@ -15,8 +15,8 @@ For a pair, two pictures of the scene `simgrasp.sim.scene.build_scene` compiles 
 The camera frames the object, the palms and the fingers from the view (15° steps of azimuth, four
 elevations) in which the two grippers stand farthest apart on the image and neither approaches along
 the line of sight. Offscreen rendering needs an OpenGL library:
-`simgrasp` picks MUJOCO_GL=egl (else osmesa) before mujoco is imported when the user has not set it
-(see simgrasp/__init__.py); `rendering_problem()` says why rendering does not work where it does not.
+this module picks MUJOCO_GL=egl (else osmesa) before it imports mujoco when the user has not set it
+(`simgrasp.fileio.mujoco_gl`; where mujoco was imported first, set MUJOCO_GL yourself); `rendering_problem()` says why rendering does not work where it does not.
 """
 
 from __future__ import annotations
@@ -27,7 +27,11 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-import mujoco
+from simgrasp.fileio.mujoco_gl import choose_mujoco_gl
+
+choose_mujoco_gl()  # before mujoco is imported: it reads MUJOCO_GL then
+
+import mujoco  # noqa: E402
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
