@@ -100,9 +100,10 @@ def _add_graspnet(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_sim(sub: argparse._SubParsersAction) -> None:
+    from simgrasp.fileio.schema import SIM
     from simgrasp.sim import DEFAULT_SELECT
 
-    p = sub.add_parser("sim", help="the dynamic double check in MuJoCo; writes /pairs/sim/* into the file")
+    p = sub.add_parser("sim", help=f"the dynamic double check in MuJoCo; writes {SIM}/* into the file")
     p.add_argument("file", help="dataset file written by `simgrasp pairs` or `simgrasp demo`")
     p.add_argument("--select", default=DEFAULT_SELECT,
                    help=f"N (default {DEFAULT_SELECT}): a seeded sample of N pairs, half passing where possible, a "
@@ -130,7 +131,8 @@ def _add_generate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, help="local processes (default: the config's; 0: one per core)")
     p.add_argument("--resume", action="store_true", help="keep the shards already done, redo the rest")
     p.add_argument("--force", action="store_true", help="with --resume: accept a changed config, recompute")
-    p.add_argument("--no-progress", action="store_true")
+    _add_common(p, "pipeline config YAML, in place of the run config's `config` entry (a changed one is a changed "
+                   "run: --resume refuses it without --force)")
 def _add_report(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("report", help="analytic against dynamic: DIR/index.html with tables, plots and pictures")
     p.add_argument("paths", nargs="+", metavar="PATH", help="dataset files (.h5) or run directories")
@@ -366,7 +368,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
     from simgrasp.generate.run import generate, summary_lines
 
     summary = generate(args.run_config, args.out, args.executor, args.workers, args.resume, args.force,
-                       progress=not args.no_progress)
+                       progress=not args.no_progress, pipeline_config=args.config)
     for line in summary_lines(summary):
         print(line)
     if summary.failed:
@@ -399,16 +401,19 @@ COMMANDS = {"sample": cmd_sample, "pairs": cmd_pairs, "graspnet": cmd_graspnet, 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from simgrasp import NUMBA_CACHE_NOTE
+    from simgrasp.fileio.jit import cache_note
+    from simgrasp.fileio.mujoco_gl import choose_mujoco_gl
 
+    choose_mujoco_gl()  # before any verb imports mujoco
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.verb is None:  # no verb: say which there are
         parser.print_help(sys.stderr)
         return 2
     progress.set_enabled(not getattr(args, "no_progress", False))
-    if NUMBA_CACHE_NOTE:
-        print(f"simgrasp: {NUMBA_CACHE_NOTE}", file=sys.stderr)
+    note = cache_note()
+    if note:
+        print(f"simgrasp: {note}", file=sys.stderr)
     try:
         return COMMANDS[args.verb](args)
     except InputError as exc:

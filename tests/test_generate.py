@@ -153,6 +153,24 @@ def test_resume_with_a_changed_config_is_refused(baseline, tmp_path, cache, caps
     assert "--resume" in capsys.readouterr().err
 
 
+def test_config_names_the_pipeline_config_in_place_of_the_run_configs(baseline, tmp_path, cache, capsys):
+    out = tmp_path / "run"
+    shutil.copytree(baseline, out)
+    run = write_run_config(tmp_path, cache)
+    pipeline = yaml.safe_load(run.read_text())["config"]
+    same = tmp_path / "same.yaml"
+    same.write_text(yaml.safe_dump(pipeline))  # the run config's own mapping, as a file: the same run
+    assert main(["generate", str(run), "--out", str(out), "--resume", "--config", str(same), "--no-progress"]) == 0
+    assert "2 kept, 0 run" in capsys.readouterr().out
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump({**pipeline, "force_closure": {"k": 12.0}}))
+    assert main(["generate", str(run), "--out", str(out), "--resume", "--config", str(changed), "--no-progress"]) == 2
+    assert "force_closure.k" in capsys.readouterr().err
+    assert main(["generate", str(run), "--out", str(tmp_path / "new"), "--config", str(tmp_path / "nope.yaml"),
+                 "--no-progress"]) == 2
+    assert "nope.yaml" in capsys.readouterr().err and not (tmp_path / "new").exists()
+
+
 @pytest.mark.parametrize("change,named", [
     ({"objectz": []}, "objectz"),
     ({"grasps": {"count": "many"}}, "grasps.count"),

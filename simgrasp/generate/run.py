@@ -72,10 +72,12 @@ def _start_manifest(run: LoadedRun, run_dir: Path, resume: bool, force: bool,
 
 
 def generate(config: str | Path | LoadedRun, out: str | Path, executor: str | None = None, workers: int | None = None,
-             resume: bool = False, force: bool = False, progress: bool = True) -> GenerateSummary:
+             resume: bool = False, force: bool = False, progress: bool = True,
+             pipeline_config: str | Path | None = None) -> GenerateSummary:
     """Run every shard not already done; the manifest is rewritten after each one.
 
-    config: a run config file, or one already checked (`spec.run_from_mapping`). The run holds
+    config: a run config file, or one already checked (`spec.run_from_mapping`); pipeline_config:
+    a pipeline config YAML in place of the run config file's `config` entry (`--config`). The run holds
     RUN/.lock throughout: a second run into the same folder is refused at once (`lock.run_lock`).
     SIGINT and SIGTERM (in the main thread): the running shards finish and are recorded, then
     KeyboardInterrupt (`stop.Interrupted`) for SIGINT, one line and SystemExit(143) for SIGTERM.
@@ -84,7 +86,8 @@ def generate(config: str | Path | LoadedRun, out: str | Path, executor: str | No
     stop.install()
     progress_note: list[str] = []
     try:
-        return _generate(config, out, executor, workers, resume, force, progress, stop, progress_note)
+        run = config if isinstance(config, LoadedRun) else load_run(config, pipeline_config)
+        return _generate(run, out, executor, workers, resume, force, progress, stop, progress_note)
     except Interrupted as exc:
         note = f": {progress_note[0]}" if progress_note else ""
         raise exit_for(exc, f"simgrasp: terminated (SIGTERM){note}") from None
@@ -92,10 +95,9 @@ def generate(config: str | Path | LoadedRun, out: str | Path, executor: str | No
         stop.restore()
 
 
-def _generate(config: str | Path | LoadedRun, out: str | Path, executor: str | None, workers: int | None,
+def _generate(run: LoadedRun, out: str | Path, executor: str | None, workers: int | None,
               resume: bool, force: bool, progress: bool, stop: StopSignals, note: list[str]) -> GenerateSummary:
     start = time.perf_counter()
-    run = config if isinstance(config, LoadedRun) else load_run(config)
     run_dir = check_output_dir(out)
     shards = plan_shards(run)
     kind = executor or run.spec.executor.kind

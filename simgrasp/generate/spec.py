@@ -228,10 +228,15 @@ def check_entries(spec: RunSpec, source: str) -> None:
         raise InputError(source, "'executor.workers' and 'executor.retries' must be >= 0")
 
 
-def load_run(path: str | Path) -> LoadedRun:
-    """Read and check a run config; paths in it become absolute, relative to its folder."""
+def load_run(path: str | Path, pipeline_config: str | Path | None = None) -> LoadedRun:
+    """Read and check a run config; paths in it become absolute, relative to its folder.
+    pipeline_config (`generate --config`): a pipeline config YAML in place of the run config's
+    `config` entry."""
     path = Path(path)
-    return run_from_mapping(read_yaml_mapping(path, "run config", "run config not found"), path)
+    data = read_yaml_mapping(path, "run config", "run config not found")
+    if pipeline_config is not None:
+        data = {**data, "config": str(Path(pipeline_config).resolve())}
+    return run_from_mapping(data, path)
 
 
 def run_from_mapping(data: dict[str, Any], path: Path) -> LoadedRun:
