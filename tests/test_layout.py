@@ -1,40 +1,31 @@
 """The package layout stays true: no import loops, and no stage imports a later stage.
 
 Every import is counted, the ones inside functions included, since a deferred import is still a
-dependency. The stage order is README's layout section.
+dependency. The stage order is the import-linter contract in pyproject.toml (`lint-imports`).
 """
 
 from __future__ import annotations
 
 import ast
+import os
+import shutil
+import subprocess
+import sys
+import tomllib
 from pathlib import Path
 
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "simgrasp"
 
-# Earliest first. A unit may import itself and the units before it, never one after it.
-STAGES = (
-    "errors",
-    "fileio",
-    "config",
-    "objects",
-    "grasps",
-    "gripper",
-    "collision",
-    "forceclosure",
-    "graspnet",
-    "pipeline",
-    "sampler",
-    "sim",
-    "store",
-    "record",
-    "report",
-    "summary",
-    "generate",
-    "demo",
-    "cli",
-)
+ROOT = PACKAGE.parent
+
+
+def lint_imports(root: Path) -> subprocess.CompletedProcess[str]:
+    """`lint-imports` on the package under root, by pyproject.toml's contracts."""
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    script = shutil.which("lint-imports", path=str(Path(sys.executable).parent)) or "lint-imports"
+    return subprocess.run([script, "--no-cache"], cwd=root, env=env, capture_output=True, text=True, timeout=120)
 
 
 def module_names() -> dict[str, Path]:
@@ -120,18 +111,14 @@ def test_no_import_loops() -> None:
 
 
 def test_no_stage_imports_a_later_stage() -> None:
-    modules = module_names()
-    graph = import_graph(modules)
-    rank = {name: i for i, name in enumerate(STAGES)}
-    upward = []
-    for module, targets in graph.items():
-        if module == "simgrasp":
-            continue
-        assert unit(module) in rank, f"{module}: its stage is not in the layout (tests/test_layout.py STAGES)"
-        for target in targets:
-            if rank[unit(target)] > rank[unit(module)]:
-                upward.append(f"{module} -> {target}")
-    assert upward == []
+    result = lint_imports(ROOT)
+    assert result.returncode == 0 and "1 kept, 0 broken" in result.stdout, result.stdout + result.stderr
+
+
+def test_every_package_is_a_layer() -> None:
+    layers = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"][0]["layers"]
+    units = {unit(m) for m in module_names() if m != "simgrasp"}
+    assert units == set(layers)
 
 
 def test_collision_stage_reads_no_yaml() -> None:
@@ -146,14 +133,18 @@ def test_collision_stage_reads_no_yaml() -> None:
                 assert not names & {"gripper_for", "load_gripper", "read_yaml_mapping"}, path
 
 
-def test_the_checker_sees_a_loop_and_an_upward_import() -> None:
+def test_the_checker_sees_a_loop_and_an_upward_import(tmp_path: Path) -> None:
     """The two checks above can fail: a planted loop and a planted upward import are found."""
     graph = {"simgrasp.a": {"simgrasp.b"}, "simgrasp.b": {"simgrasp.c"}, "simgrasp.c": {"simgrasp.a"}}
     assert strongly_connected(graph) == [["simgrasp.a", "simgrasp.b", "simgrasp.c"]]
     real = import_graph(module_names())
     assert "simgrasp.objects.model" in real and "simgrasp.config" in real["simgrasp.objects.model"]
-    rank = {name: i for i, name in enumerate(STAGES)}
-    assert rank[unit("simgrasp.sim.run")] > rank[unit("simgrasp.forceclosure.fast")]
+    shutil.copytree(PACKAGE, tmp_path / "simgrasp", ignore=shutil.ignore_patterns("__pycache__", "_data"))
+    shutil.copy(ROOT / "pyproject.toml", tmp_path)
+    with open(tmp_path / "simgrasp" / "objects" / "model.py", "a") as f:
+        f.write("\n\ndef _planted() -> None:\n    from simgrasp.report import build  # an upward import\n")
+    result = lint_imports(tmp_path)
+    assert result.returncode != 0 and "simgrasp.objects.model -> simgrasp.report.build" in result.stdout
 
 
 @pytest.mark.parametrize("package", sorted(p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists()))
