@@ -442,9 +442,8 @@ def run() -> None:
 
     The garbage collector is tuned for that process only (main() called from Python leaves it as it is):
     the thresholds above, and gc.freeze() once main() returns. At exit the interpreter runs full
-    collections that traverse every object still alive, numba's among them: 0.3-0.5 s at each exit of a
-    `simgrasp pairs` run on this project's machine, about 0.1 s frozen (README, Benchmarks). A frozen
-    object is never collected, which costs nothing here: the process ends right after."""
+    collections that traverse every object still alive, numba's many among them; frozen, they are
+    skipped. A frozen object is never collected, which costs nothing here: the process ends right after."""
     gc.set_threshold(*CONSOLE_GC_THRESHOLD)
     try:
         code = main()

@@ -17,7 +17,7 @@ import numpy as np
 from simgrasp.config import Config
 from simgrasp.fileio import progress
 
-COMPILE_SECONDS = 100  # a first compilation of every kernel, measured on a 2-core machine (README)
+COMPILE_SECONDS = 100  # what the status line announces: a first compilation of every kernel on 2 cores
 
 
 def entry_kernels() -> dict[str, Any]:
