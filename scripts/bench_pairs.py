@@ -53,7 +53,8 @@ def main() -> None:
             run_pairs(obj, grasps[np.arange(20)], cfg)
         gripper = load_gripper(cfg.gripper.model)
         all_pairs = np.stack(np.triu_indices(len(grasps), 1), axis=1)
-        prune_collisions(grasps, all_pairs[:1000], obj.sdf, gripper, cfg.collision)  # load the compiled kernels
+        prune_collisions(grasps, all_pairs[:1000], obj.sdf, gripper, cfg.collision,
+                         opening_margin=cfg.gripper.opening_margin)  # load the compiled kernels
         t0 = time.perf_counter()
         result = run_pairs(obj, grasps, cfg, progress=True)
         t1 = time.perf_counter()
@@ -61,10 +62,11 @@ def main() -> None:
         t_write = time.perf_counter() - t1
         total = time.perf_counter() - t0
         t0 = time.perf_counter()
-        every = prune_collisions(grasps, all_pairs, obj.sdf, gripper, cfg.collision)
+        every = prune_collisions(grasps, all_pairs, obj.sdf, gripper, cfg.collision,
+                                 opening_margin=cfg.gripper.opening_margin)
         t_every = time.perf_counter() - t0
         t0 = time.perf_counter()
-        parts = gripper_parts(grasps, gripper, cfg.collision.opening_margin)
+        parts = gripper_parts(grasps, gripper, cfg.gripper.opening_margin)
         gg_hit = grippers_collide(parts, all_pairs, cfg.collision.clearance)
         t_gg = time.perf_counter() - t0
     s = result.stats

@@ -95,7 +95,7 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
     lap("pairing")
     mesh = obj.mesh if uses_mesh_normals(cfg.contacts) else None  # built (trimesh imported) only when used
     gc = jaw_contacts(grasps, obj.sdf, mesh, cfg.contacts, PadFace(gripper.fingers.length, gripper.fingers.height),
-                      opening_widths(grasps, gripper, cfg.collision.opening_margin))
+                      opening_widths(grasps, gripper, cfg.gripper.opening_margin))
     lap("contacts")
     # tested where the grippers close: each centred on its two jaw contacts, as the simulated one is
     shift = np.where(gc.ok, centre_shift(grasps, gc.points), 0.0)

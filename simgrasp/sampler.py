@@ -179,19 +179,19 @@ def collision_status(grasps: Grasps, obj: ObjectModel, cfg: Config, gripper: Gri
                      scene: CollisionScene | None = None) -> NDArray[np.uint8]:
     """(N,) simgrasp.collision.rules.Rule per grasp (0 free): the pipeline's own per-grasp rules.
 
-    The gripper (fingers, palm, wrist proxy; `gripper.model`) opened to width + collision.opening_margin
+    The gripper (fingers, palm, wrist proxy; `gripper.model`) opened to width + gripper.opening_margin
     must not penetrate the object beyond collision.penetration_tolerance, must hold the object between
     its fingers, and must back off along −x by collision.approach_distance freely; in a scene it
     must clear the scene's table and neighbours, and a lone object's support plane with
-    collision.table. Run whatever collision.enabled says: the sampler never emits a grasp its own
+    object.table. Run whatever collision.enabled says: the sampler never emits a grasp its own
     gripper cannot take.
     """
     if len(grasps) == 0:
         return np.zeros(0, dtype=np.uint8)
-    parts = gripper_parts(grasps, gripper, cfg.collision.opening_margin)
-    regions = closing_regions(grasps, gripper, cfg.collision.opening_margin)
+    parts = gripper_parts(grasps, gripper, cfg.gripper.opening_margin)
+    regions = closing_regions(grasps, gripper, cfg.gripper.opening_margin)
     table = scene.table if scene is not None else None
-    if table is None and cfg.collision.table:
+    if table is None and cfg.object.table:
         table = support_plane(obj.mesh.vertices, obj.gravity)
     return check_grasps(parts, regions, obj.sdf, cfg.collision, table, scene.obstacles if scene is not None else ())
 
@@ -248,7 +248,7 @@ def _one_round(obj: ObjectModel, cfg: Config, rng: np.random.Generator, gripper:
         rows = np.flatnonzero(free)
         jc = jaw_contacts(grasps[rows], obj.sdf, obj.mesh, cfg.contacts,
                           PadFace(gripper.fingers.length, gripper.fingers.height),
-                          opening_widths(grasps[rows], gripper, cfg.collision.opening_margin))
+                          opening_widths(grasps[rows], gripper, cfg.gripper.opening_margin))
         closes[rows] = jc.ok
     return _Round(grasps[free & closes], len(points), len(ray), int(np.count_nonzero(~fc)),
                   int(np.count_nonzero(~good)) + int(np.count_nonzero(free & ~closes)),

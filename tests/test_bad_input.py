@@ -489,7 +489,7 @@ def test_a_config_density_and_a_load_that_overflows_are_refused(stored, tmp_path
 
     config = fast_config(tmp_path, object={"density": 1e6})
     line = one_line_error(capsys, pairs(stored["mesh"], stored["grasps"], config, tmp_path / "o.h5"), config)
-    assert "'object.density' must be > 0 and at most 100000 kg/m^3, got 1000000.0" in line
+    assert "'object.density' must be in (0, 100000] kg/m^3, got 1000000.0" in line
     # the common path of --mass, --density and a run config's objects[].mass: make_object
     with pytest.raises(InputError, match="box.stl: mass must be > 0 and at most 10000 kg, got 1e"):
         make_object(tall_box, cfg, mesh_path="box.stl", mass=1e308)
@@ -512,8 +512,7 @@ def test_friction_is_bounded_to_0_2(tmp_path, cfg, tall_box, friction, accepted)
         assert load_config(path).object.friction == friction
         assert make_object(tall_box, per_object, mass=0.3).friction == friction
         return
-    with pytest.raises(InputError, match=rf"c.yaml: 'object.friction' must be in \(0, 2\] \(Coulomb mu\), "
-                                         rf"got {friction}"):
+    with pytest.raises(InputError, match=rf"c.yaml: 'object.friction' must be in \(0, 2\], got {friction}"):
         load_config(path)
     # a run config's objects[].friction and a shipped object's own reach make_object through the config
     with pytest.raises(InputError, match=r"box.stl: friction \(object.friction\) must be in \(0, 2\]"):

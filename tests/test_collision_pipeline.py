@@ -79,7 +79,7 @@ def test_the_funnel_on_a_mug_is_printed_and_stored(kind, tmp_path, capsys):
     grasps_path = tmp_path / "mug_grasps.npy"
     grasps.save(grasps_path)
     config = tmp_path / "c.yaml"
-    config.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "sdf")}, "collision": {"table": True}}))
+    config.write_text(yaml.safe_dump({"sdf": {"cache_dir": str(tmp_path / "sdf")}, "object": {"table": True}}))
     out = tmp_path / "mug.h5"
     assert main(["pairs", "--mesh", str(mesh), "--grasps", str(grasps_path), "--mass", "0.25",
                  "--config", str(config), "--out", str(out), "--no-progress"]) == 0

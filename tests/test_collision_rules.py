@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 
 from simgrasp.collision.pairs import colliding_parts, grippers_collide
 from simgrasp.collision.rules import Obstacle, Plane, Rule, prune_collisions, support_plane
-from simgrasp.config import CollisionConfig, PairingConfig
+from simgrasp.config import CollisionConfig, GripperConfig, PairingConfig
 from simgrasp.grasps.array import Grasps
 from simgrasp.grasps.pairing import form_pairs
 from simgrasp.gripper.geometry import load_gripper
@@ -30,12 +30,13 @@ from simgrasp.objects.sdf import build_sdf
 
 G = load_gripper()
 CFG = CollisionConfig()
+MARGIN = GripperConfig().opening_margin
 WRIST = 3
 
 
 def parts_of(*rows):
     grasps = Grasps(np.stack(rows))
-    return grasps, gripper_parts(grasps, G, CFG.opening_margin)
+    return grasps, gripper_parts(grasps, G, MARGIN)
 
 
 def passes_distance_pruning(grasps: Grasps) -> bool:
@@ -105,12 +106,12 @@ def test_gripper_gripper_agrees_with_mujoco_on_the_whole_gripper():
     rows = [grasp_row(rng.uniform(-0.08, 0.08, 3), *Rotation.random(random_state=int(rng.integers(1 << 30))).as_matrix()[:, :2].T,
                       width=rng.uniform(0.01, 0.095), depth=rng.uniform(0, 0.04)) for _ in range(2 * n)]
     grasps = Grasps(np.stack(rows))
-    parts = gripper_parts(grasps, G, CFG.opening_margin)
+    parts = gripper_parts(grasps, G, MARGIN)
     index = np.arange(2 * n).reshape(n, 2)
     ours = grippers_collide(parts, index)
     assert np.array_equal(ours, colliding_parts(parts, index).any(axis=(1, 2)))
     poses = object_T_base(grasps, G)
-    q = finger_joint_positions(grasps, G, CFG.opening_margin)
+    q = finger_joint_positions(grasps, G, MARGIN)
     geoms = {p: [m.geom(p + name).id for name in names] for p in ("a/", "b/")}
     undecided = 0
     for k, (i, j) in enumerate(index):
@@ -178,7 +179,7 @@ def test_each_rule_rejects_its_case(box_sdf, cube_obstacle):
     )
     n = len(grasps)
     index = np.stack(np.triu_indices(n, 1), axis=1)
-    result = prune_collisions(grasps, index, box_sdf, G, CFG, table, obstacles)
+    result = prune_collisions(grasps, index, box_sdf, G, CFG, table, obstacles, opening_margin=MARGIN)
     assert result.grasp_status.tolist() == [int(r) for r in expected]
     # pairs take the earlier rule of their two grasps; the two free grasps are the perpendicular pair
     stats = result.stats()
@@ -192,7 +193,7 @@ def test_each_rule_rejects_its_case(box_sdf, cube_obstacle):
     assert stats["pruned_collision_gripper_gripper"] == 0 and stats["pairs_after_collision"] == 1
     assert result.keep.tolist() == [tuple(p) == (0, 1) for p in index]
     # without the scene and the table, only the object rules remain
-    alone = prune_collisions(grasps, index, box_sdf, G, CFG)
+    alone = prune_collisions(grasps, index, box_sdf, G, CFG, opening_margin=MARGIN)
     assert alone.grasp_status.tolist() == [0, 0, Rule.OBJECT, Rule.EMPTY, 0, 0, 0]
 
 
@@ -201,11 +202,14 @@ def test_no_approach_check_when_the_distance_is_zero(box_sdf, cube_obstacle):
     obstacles = (Obstacle(cube_obstacle, _pose([0, -0.29, -0.04])),)
     grasps = Grasps(row[None])
     cfg = dataclasses.replace(CFG, approach_distance=0.0)
-    assert prune_collisions(grasps, np.empty((0, 2), int), box_sdf, G, cfg, None, obstacles).grasp_status[0] == 0
+    assert prune_collisions(grasps, np.empty((0, 2), int), box_sdf, G, cfg, None, obstacles,
+                            opening_margin=MARGIN).grasp_status[0] == 0
     cfg = dataclasses.replace(CFG, approach_distance=0.03)  # backing off 3 cm stops 1 cm short of the cube
-    assert prune_collisions(grasps, np.empty((0, 2), int), box_sdf, G, cfg, None, obstacles).grasp_status[0] == 0
+    assert prune_collisions(grasps, np.empty((0, 2), int), box_sdf, G, cfg, None, obstacles,
+                            opening_margin=MARGIN).grasp_status[0] == 0
     cfg = dataclasses.replace(CFG, approach_distance=0.05)  # 5 cm goes 1 cm into it
-    assert prune_collisions(grasps, np.empty((0, 2), int), box_sdf, G, cfg, None, obstacles).grasp_status[0] == Rule.APPROACH
+    assert prune_collisions(grasps, np.empty((0, 2), int), box_sdf, G, cfg, None, obstacles,
+                            opening_margin=MARGIN).grasp_status[0] == Rule.APPROACH
 
 
 def test_the_support_plane_is_under_the_object_along_gravity():
@@ -246,12 +250,13 @@ def test_collision_decisions_do_not_depend_on_the_object_frame(box_sdf):
     grasps = box_face_grasps_mixed(60, np.random.default_rng(5))
     index = np.stack(np.triu_indices(len(grasps), 1), axis=1)
     cfg = dataclasses.replace(CFG, penetration_tolerance=0.002)
-    base = prune_collisions(grasps, index, box_sdf, G, cfg)
+    base = prune_collisions(grasps, index, box_sdf, G, cfg, opening_margin=MARGIN)
     transform = np.eye(4)
     transform[:3, :3] = Rotation.from_euler("xyz", [20, -35, 70], degrees=True).as_matrix()
     transform[:3, 3] = [0.3, -0.1, 0.05]
     mesh = trimesh.creation.box(extents=(0.06, 0.06, 0.2)).apply_transform(transform)
-    moved = prune_collisions(grasps.transformed(transform), index, build_sdf(mesh, 0.002, 0.02), G, cfg)
+    moved = prune_collisions(grasps.transformed(transform), index, build_sdf(mesh, 0.002, 0.02), G, cfg,
+                             opening_margin=MARGIN)
     counts = np.bincount(base.grasp_status, minlength=3)
     assert counts[Rule.FREE] >= 10 and counts[Rule.OBJECT] >= 5 and counts[Rule.EMPTY] >= 5
     assert np.count_nonzero(base.pair_status == Rule.GRIPPER_GRIPPER) >= 50

@@ -148,7 +148,7 @@ def test_no_sampled_gripper_sinks_into_the_object(name, cache):
     else:
         obj = make_object(SHAPES[name](), cfg, name=name, mass=0.3)
     grasps = sample_grasps(obj, cfg, np.random.default_rng(1)).grasps
-    parts = gripper_parts(grasps, load_gripper_default(cfg), cfg.collision.opening_margin)
+    parts = gripper_parts(grasps, load_gripper_default(cfg), cfg.gripper.opening_margin)
     tol = cfg.collision.penetration_tolerance
     b = parts.boxes
     pts = [_box_points(b.centre[:, k], b.rotation[:, k], b.half[:, k], tol) for k in range(3)]

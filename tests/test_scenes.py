@@ -267,7 +267,7 @@ def test_neighbours_refuse_a_file_whose_grasps_ignored_the_scene(tmp_path, cfg, 
 
 
 def test_a_scene_objects_grasps_are_pruned_against_its_table_by_default(cfg, composed):
-    """The scene's table is checked whatever collision.table says (that key adds a table for a lone
+    """The scene's table is checked whatever object.table says (that key adds a table for a lone
     object): a grasp whose fingers start below the table top is rejected by the TABLE rule."""
     from simgrasp.collision.rules import Rule
     from simgrasp.generate.scenes import collision_scene
@@ -275,7 +275,7 @@ def test_a_scene_objects_grasps_are_pruned_against_its_table_by_default(cfg, com
     from simgrasp.pipeline import run_pairs
 
     scene, objects = composed
-    assert not cfg.collision.table
+    assert not cfg.object.table
     sv = SceneViews(scene, objects, np.zeros((0, 4, 4)), REALSENSE_D435, [])
     for target, body in enumerate(objects):
         pose = scene.table_T_object[target]

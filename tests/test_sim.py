@@ -31,7 +31,8 @@ def trial(mesh, grasps, mass, cfg, sim=None, record=False):
     gripper = load_gripper()
     model, index = build_scene(SimObject(parts, obj.mass, obj.com, obj.inertia, cfg.object.friction), gripper, sim,
                                squeeze_force(gripper, cfg.force_closure.fmax))
-    return run_trial(model, index, grasps, np.eye(4), gripper, sim, record=record)
+    return run_trial(model, index, grasps, np.eye(4), gripper, sim, record=record,
+                     opening_margin=cfg.gripper.opening_margin)
 
 
 def test_box_held_by_two_antipodal_pairs(tall_box, perpendicular_pair, sim_cfg):
@@ -152,15 +153,15 @@ def test_sim_writes_outcomes_into_the_dataset(tmp_path, tall_box, perpendicular_
 def test_optional_table_carries_the_object_while_the_grippers_close(tall_box, perpendicular_pair, sim_cfg):
     from simgrasp.sim.run import table_height
 
-    with_table = dataclasses.replace(sim_cfg.sim, table=True)
     obj = make_object(tall_box, sim_cfg, mass=0.5 * critical_mass())
     so = SimObject(convex_parts(tall_box, sim_cfg.coacd), obj.mass, obj.com, obj.inertia, 0.35)
     height = table_height(so, np.eye(4))
     assert height == pytest.approx(-0.10)  # the box's bottom face, its gravity being −z
     gripper = load_gripper()
-    model, index = build_scene(so, gripper, with_table, 60.0, height)
+    model, index = build_scene(so, gripper, sim_cfg.sim, 60.0, height)  # object.table: true builds it so
     assert index.table_geom >= 0
-    r = run_trial(model, index, perpendicular_pair, np.eye(4), gripper, with_table)
+    r = run_trial(model, index, perpendicular_pair, np.eye(4), gripper, sim_cfg.sim,
+                  opening_margin=sim_cfg.gripper.opening_margin)
     assert r.outcome == HELD
 
 
@@ -200,7 +201,8 @@ def test_rotated_object_frame_gives_the_same_outcome(tall_box, perpendicular_pai
         obj = make_object(mesh, sim_cfg, mass=mass, gravity=gravity)
         so = SimObject(convex_parts(mesh, sim_cfg.coacd), obj.mass, obj.com, obj.inertia, 0.35)
         model, index = build_scene(so, gripper, sim_cfg.sim, 60.0)
-        r = run_trial(model, index, grasps, world_T_object, gripper, sim_cfg.sim)
+        r = run_trial(model, index, grasps, world_T_object, gripper, sim_cfg.sim,
+                      opening_margin=sim_cfg.gripper.opening_margin)
         upright = trial(tall_box, perpendicular_pair, mass, sim_cfg)
         assert r.outcome == upright.outcome == expected
         if expected == HELD:
@@ -556,7 +558,7 @@ def test_pad_distances_are_measured_in_the_jaw_plane(tall_box, perpendicular_pai
                                sim_cfg.sim, squeeze_force(gripper, None))
     grasps = Grasps(result.grasps.array[result.pairs.index[0]])
     r = run_trial(model, index, grasps, np.eye(4), gripper, sim_cfg.sim, contacts=contacts[0],
-                  patches=result.patches[0])
+                  patches=result.patches[0], opening_margin=sim_cfg.gripper.opening_margin)
     assert r.outcome == HELD
     assert r.squeeze_penetration > 3e-4  # the depth the 3-D distance would have counted
     np.testing.assert_allclose(r.pad_patch_distance, 0.0, atol=2e-5)
@@ -590,7 +592,8 @@ def neighbour_trial(tall_box, pair, sim_cfg, neighbour_x, sim=None):
     gripper = load_gripper()
     model, index = build_scene(target, gripper, sim, squeeze_force(gripper, sim_cfg.force_closure.fmax), -0.10,
                                (Neighbour("slab", other, world_T_neighbour),))
-    return model, index, run_trial(model, index, pair, np.eye(4), gripper, sim)
+    return model, index, run_trial(model, index, pair, np.eye(4), gripper, sim,
+                                   opening_margin=sim_cfg.gripper.opening_margin)
 
 
 def test_a_gripper_that_knocks_a_neighbour_over_is_knocked(tall_box, perpendicular_pair, sim_cfg):

@@ -221,19 +221,21 @@ def grippers_collide_any_order(open_parts: GripperParts, closed_parts: GripperPa
 def prune_collisions(grasps: Grasps, index: NDArray[np.integer], sdf: SDFGrid, gripper: GripperGeometry,
                      cfg: CollisionConfig, table: Plane | None = None,
                      obstacles: Sequence[Obstacle] = (),
-                     closed_widths: NDArray[np.float64] | None = None) -> CollisionResult:
-    """Every rule on N grasps (object frame) and the M candidate pairs index (M, 2).
+                     closed_widths: NDArray[np.float64] | None = None, *,
+                     opening_margin: float) -> CollisionResult:
+    """Every rule on N grasps (object frame) and the M candidate pairs index (M, 2), each gripper
+    open at width + opening_margin (gripper.opening_margin).
 
     closed_widths (N,): each gripper's finger gap once closed on its contacts; gripper against
     gripper is then checked open, closed and mixed (`grippers_collide_any_order`).
     """
-    parts = gripper_parts(grasps, gripper, cfg.opening_margin)
-    regions = closing_regions(grasps, gripper, cfg.opening_margin)
+    parts = gripper_parts(grasps, gripper, opening_margin)
+    regions = closing_regions(grasps, gripper, opening_margin)
     grasp_status = check_grasps(parts, regions, sdf, cfg, table, obstacles)
     index = np.asarray(index).reshape(-1, 2)
     pair_status = pair_rules(grasp_status, index)
     free = np.flatnonzero(pair_status == Rule.FREE)
-    closed = None if closed_widths is None else gripper_parts(grasps, gripper, cfg.opening_margin, closed_widths)
+    closed = None if closed_widths is None else gripper_parts(grasps, gripper, opening_margin, closed_widths)
     hit = grippers_collide_any_order(parts, closed, index[free], cfg.clearance)
     pair_status[free[hit]] = Rule.GRIPPER_GRIPPER
     return CollisionResult(grasp_status, pair_status)
@@ -248,12 +250,13 @@ def collision_stage(obj: ObjectModel, grasps: Grasps, index: NDArray[np.integer]
 
     A scene's table and neighbours are always checked (a GraspNet-1B frame, a composed scene): no
     gripper may start inside them. A lone object gets a table, the plane under it along gravity,
-    with `collision.table: true`.
+    with `object.table: true`.
     """
     if not cfg.collision.enabled:
         return CollisionResult.skipped(len(grasps), len(index))
     table = scene.table if scene is not None else None
-    if table is None and cfg.collision.table:
+    if table is None and cfg.object.table:
         table = support_plane(obj.solid.vertices, obj.gravity)
     obstacles = scene.obstacles if scene is not None else ()
-    return prune_collisions(grasps, index, obj.sdf, gripper, cfg.collision, table, obstacles, closed_widths)
+    return prune_collisions(grasps, index, obj.sdf, gripper, cfg.collision, table, obstacles, closed_widths,
+                            opening_margin=cfg.gripper.opening_margin)

@@ -108,7 +108,7 @@ BATCH = 8  # pairs per worker task at most (each task builds the scene once)
 SECONDS_PER_TRIAL = 0.7  # wall seconds per trial and process, two processes running
 START_UP_SECONDS = 1.8  # imports, the file and the cached hulls read, the scene built, the workers started
 # the config a trial's outcome depends on (the object's mass, friction and pairs come from the file) ...
-TRIAL_CONFIG = ("sim", "coacd", "gripper", "force_closure.fmax", "force_closure.g", "object.repair")
+TRIAL_CONFIG = ("sim", "coacd", "gripper", "force_closure.fmax", "force_closure.g", "object.repair", "object.table")
 # ... less what only selects, schedules, records or caches trials: stored trials stay valid when these change
 TRIAL_CONFIG_IGNORED = ("sim.workers", "sim.negatives", "sim.record_rate", "coacd.cache_dir")
 
@@ -362,7 +362,7 @@ def stored_config(path: Path) -> Config:
         data = yaml.safe_load(text if isinstance(text, str) else bytes(text).decode())
     except yaml.YAMLError:
         raise InputError(path, "its stored config is not valid YAML") from None
-    return config_from_dict(data if isinstance(data, dict) else {}, f"{path} (stored config)")
+    return config_from_dict(data if isinstance(data, dict) else {}, f"{path} (stored config)", stored=True)
 
 
 def sim_config(path: Path, given: Config | None) -> Config:
@@ -560,7 +560,7 @@ def trial_scene(inp: SimInput, gripper: GripperGeometry, cfg: Config) -> tuple[m
         world_T_table, neighbours = inp.scene.placed(inp.world_T_object)
         return build_scene(inp.obj, gripper, cfg.sim, force, float(world_T_table[2, 3]), neighbours)
     return build_scene(inp.obj, gripper, cfg.sim, force,
-                       table_height(inp.obj, inp.world_T_object) if cfg.sim.table else None)
+                       table_height(inp.obj, inp.world_T_object) if cfg.object.table else None)
 
 
 def pair_trial(model: mujoco.MjModel, scene: SceneIndex, inp: SimInput, pair: int, gripper: GripperGeometry,
@@ -569,7 +569,8 @@ def pair_trial(model: mujoco.MjModel, scene: SceneIndex, inp: SimInput, pair: in
     return run_trial(model, scene, Grasps(inp.grasps.array[inp.index[pair]]), inp.world_T_object, gripper, cfg.sim,
                      record=record, g=cfg.force_closure.g,
                      contacts=None if inp.contacts is None else inp.contacts[pair],
-                     load_factor=cfg.force_closure.k, patches=None if inp.patches is None else inp.patches[pair])
+                     load_factor=cfg.force_closure.k, patches=None if inp.patches is None else inp.patches[pair],
+                     opening_margin=cfg.gripper.opening_margin)
 
 
 def _trial_batch(args: tuple) -> list[tuple[int, TrialResult]]:  # type: ignore[type-arg]

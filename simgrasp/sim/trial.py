@@ -159,7 +159,7 @@ class _Trial:
     def __init__(self, model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_object: NDArray[np.float64],
                  gripper: GripperGeometry, cfg: SimConfig, record: bool, g: float,
                  contacts: NDArray[np.float64] | None, load_factor: float,
-                 patches: NDArray[np.float64] | None) -> None:
+                 patches: NDArray[np.float64] | None, opening_margin: float) -> None:
         self.model, self.index, self.grasps, self.gripper, self.cfg = model, index, grasps, gripper, cfg
         self.g, self.load_factor, self.patches, self.has_contacts = g, load_factor, patches, contacts is not None
         self.world_T_object = world_T_object
@@ -173,7 +173,7 @@ class _Trial:
             self.centre_shift = centre_shift(grasps, np.asarray(contacts, dtype=np.float64).reshape(2, 2, 3))
         # (2, 4, 4) world_T_base at the grasps
         self.grasp_world = world_T_object @ object_T_base(centred(grasps, self.centre_shift), gripper)
-        self.opening = opening_widths(grasps, gripper, cfg.opening_margin)  # (2,) q1 + q2 at the start
+        self.opening = opening_widths(grasps, gripper, opening_margin)  # (2,) q1 + q2 at the start
         self.start = self.grasp_world.copy()
         self.start[:, :3, 3] -= cfg.backoff * self.grasp_world[:, :3, 0]
         for k in range(2):
@@ -497,8 +497,9 @@ class _Trial:
 def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_object: NDArray[np.float64],
               gripper: GripperGeometry, cfg: SimConfig, record: bool = False, g: float = 9.81,
               contacts: NDArray[np.float64] | None = None, load_factor: float | None = None,
-              patches: NDArray[np.float64] | None = None) -> TrialResult:
-    """Simulate one pair: grasps (2, 17) in the object frame; the object starts at world_T_object.
+              patches: NDArray[np.float64] | None = None, *, opening_margin: float) -> TrialResult:
+    """Simulate one pair: grasps (2, 17) in the object frame; the object starts at world_T_object,
+    each gripper open at width + opening_margin (gripper.opening_margin).
 
     The model must come from `build_scene` with the same gripper. `load_factor` is the label's load
     k in weights (default `cfg.gravity_scale`), `g` gravity's magnitude. `contacts` (4, 3): the
@@ -514,7 +515,7 @@ def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_
     mujoco.set_mju_user_warning(lambda text: messages.append(" ".join(str(text).split())))
     try:
         trial = _Trial(model, index, grasps, world_T_object, gripper, cfg, record, g, contacts,
-                       cfg.gravity_scale if load_factor is None else load_factor, patches)
+                       cfg.gravity_scale if load_factor is None else load_factor, patches, opening_margin)
         result = _run_phases(trial)
     finally:
         mujoco.set_mju_user_warning(previous)
