@@ -145,3 +145,15 @@ def test_one_key_per_quantity_and_the_old_spellings():
                                          r"they are one key now, 'object.table'"):
         config_from_dict(old, "f.h5 (stored config)", stored=True)
 
+
+def test_run_config_objects_absent_is_none():
+    from simgrasp.generate.spec import GraspNetEntry, MeshEntry
+
+    for cls in (MeshEntry, GraspNetEntry):
+        entry = cls()
+        assert entry.mass is None and entry.density is None
+    assert MeshEntry().friction is None and MeshEntry().grasps is None
+    with pytest.raises(InputError, match=r"r.yaml: 'objects\[0\].mass' must be in \(0, 10000\] kg, got 0.0"):
+        typed_from_mapping(MeshEntry, {"shipped": "box", "mass": 0}, "r.yaml", "objects[0]")
+    fields = {f.name: f for f in dataclasses.fields(MeshEntry)}
+    assert fields["mass"].metadata["gt"] == 0 and fields["mass"].metadata["unit"] == "kg"

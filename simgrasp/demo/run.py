@@ -69,8 +69,8 @@ def demo_run_config(names: Sequence[str], cfg: Config, grasps: int | None, sim_t
     """configs/demo.yaml with the demo's options: its objects, the pipeline config, the counts."""
     data = _demo_defaults()
     data["config"] = cfg.to_dict()
-    friction = cfg.object.friction if keep_friction else 0.0
-    data["objects"] = [{"shipped": n, "friction": friction} for n in names]
+    given = {"friction": cfg.object.friction} if keep_friction else {}  # else each object's own
+    data["objects"] = [{"shipped": n, **given} for n in names]
     if grasps is not None:
         data.setdefault("grasps", {})["count"] = grasps
     if sim_trials is not None:

@@ -159,20 +159,20 @@ def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: 
         from simgrasp.graspnet.input import graspnet_input
 
         gn = graspnet_input(p["root"], p["scene"], p["ann"], p["camera"], p["object"], cfg,
-                            mass=p["mass"] or None, density=p["density"] or None)
+                            mass=p["mass"], density=p["density"])
         obj, grasps, scene, source = gn.obj, gn.grasps, gn.scene, gn.source
     else:
         if shard.kind == "shipped":
             mesh, meta = load_shipped(p["shipped"])
             cfg = shipped_config(cfg, meta)  # the object's own friction ...
-            name, mesh_path, mass = p["shipped"], str(meta.mesh_path), p["mass"] or meta.mass
+            name, mesh_path, mass = p["shipped"], str(meta.mesh_path), meta.mass if p["mass"] is None else p["mass"]
         else:
             mesh = load_mesh(p["mesh"], p["scale"], cfg.object.repair)
-            name, mesh_path, mass = Path(p["mesh"]).stem, p["mesh"], p["mass"] or None
-        if p["friction"]:  # ... unless the run config gives one
+            name, mesh_path, mass = Path(p["mesh"]).stem, p["mesh"], p["mass"]
+        if p["friction"] is not None:  # ... unless the run config gives one
             cfg = dataclasses.replace(cfg, object=dataclasses.replace(cfg.object, friction=p["friction"]))
         obj = make_object(mesh, cfg, name=name, mesh_path=mesh_path, scale=p["scale"], mass=mass,
-                          density=p["density"] or None)
+                          density=p["density"])
         if p["grasps"]:
             grasps = load_grasps(p["grasps"], cfg.gripper.max_width)
         else:

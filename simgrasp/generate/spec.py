@@ -43,32 +43,41 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from simgrasp.config import (MAX_DENSITY, MAX_FRICTION, MAX_MASS, Config, config_from_dict, load_config,
+from simgrasp.config import (MAX_DENSITY, MAX_FRICTION, MAX_MASS, Config, config_from_dict, load_config, setting,
                              typed_from_mapping)
 from simgrasp.errors import InputError
 from simgrasp.fileio.yaml_mapping import read_yaml_mapping
 
 
+def _mass(doc: str) -> Any:
+    return setting(None, unit="kg", gt=0, le=MAX_MASS, doc=doc)
+
+
+def _density(doc: str) -> Any:
+    return setting(None, unit="kg/m^3", gt=0, le=MAX_DENSITY, doc=doc)
+
+
 @dataclass(frozen=True)
 class MeshEntry:
-    mesh: str = ""
-    shipped: str = ""
-    mass: float = 0.0  # kg; 0: from density
-    density: float = 0.0  # kg/m^3; 0: config object.density
-    scale: float = 1.0
-    grasps: str = ""  # (N, 17) .npy in the mesh frame; "": the built-in sampler
-    friction: float = 0.0  # Coulomb mu; 0: a shipped object's own, else config object.friction
+    mesh: str | None = None  # a mesh file; exactly one of mesh and shipped
+    shipped: str | None = None  # a shipped object's name
+    mass: float | None = _mass("the object's mass; absent: from its density (a shipped object: its own mass)")
+    density: float | None = _density("absent: config object.density; not with mass")
+    scale: float = setting(1.0, gt=0, doc="the mesh's vertices are multiplied by this")
+    grasps: str | None = None  # (N, 17) .npy in the mesh frame; absent: the built-in sampler
+    friction: float | None = setting(None, gt=0, le=MAX_FRICTION,
+                                     doc="Coulomb mu; absent: a shipped object's own, else config object.friction")
 
 
 @dataclass(frozen=True)
 class GraspNetEntry:
-    root: str = ""
+    root: str | None = None
     scenes: tuple[int, ...] = ()
     annotations: tuple[int, ...] = (0,)
     camera: Literal["kinect", "realsense"] = "kinect"
     objects: tuple[int, ...] = ()
-    mass: float = 0.0
-    density: float = 0.0
+    mass: float | None = _mass("each object's mass; absent: from its density")
+    density: float | None = _density("absent: config object.density; not with mass")
 
 
 @dataclass(frozen=True)
@@ -167,15 +176,10 @@ def _pipeline_config(value: Any, base: Path, source: str) -> tuple[Config, Any]:
 
 
 def _check_physical(entry: MeshEntry | GraspNetEntry, where: str, source: str) -> None:
-    """A given mass in (0, MAX_MASS] kg, density in (0, MAX_DENSITY] kg/m^3, friction in (0, MAX_FRICTION]
-    (0: not given), as `objects.model.check_mass_density` checks them when the shard starts."""
-    limits = {"mass": (MAX_MASS, "kg"), "density": (MAX_DENSITY, "kg/m^3"),
-              "friction": (MAX_FRICTION, "(Coulomb mu)")}
-    for name, (most, unit) in limits.items():
-        value = getattr(entry, name, 0.0)
-        if value < 0 or value > most:
-            raise InputError(source, f"'{where}.{name}' must be > 0 and at most {most:g} {unit}, got {value:g}")
-    if entry.mass and entry.density:
+    """Mass or density, not both. (A given mass in (0, MAX_MASS] kg, density in (0, MAX_DENSITY] kg/m^3 and
+    friction in (0, MAX_FRICTION] are the fields' bounds, checked as typed_from_mapping reads the entry, as
+    `objects.model.check_mass_density` checks them when the shard starts.)"""
+    if entry.mass is not None and entry.density is not None:
         raise InputError(source, f"'{where}': give mass or density, not both")
 
 
@@ -201,8 +205,6 @@ def check_entries(spec: RunSpec, source: str) -> None:
         if entry.grasps and not Path(entry.grasps).is_file():
             raise InputError(entry.grasps, f"grasp file not found ({source}: '{where}.grasps')")
         _check_physical(entry, where, source)
-        if not entry.scale > 0:
-            raise InputError(source, f"'{where}.scale' must be > 0")
     for i, entry in enumerate(spec.graspnet):
         where = f"graspnet[{i}]"
         if not entry.root or not Path(entry.root).is_dir():
@@ -249,9 +251,9 @@ def run_from_mapping(data: dict[str, Any], path: Path) -> LoadedRun:
         raise InputError(source, f"unknown run config key '{unknown[0]}'")
     pipeline, config_value = _pipeline_config(data.get("config", {}), base, source)
     objects = _entries(data.get("objects"), MeshEntry, "objects", source)
-    objects = tuple(dataclasses.replace(o, mesh=_resolve(o.mesh, base) if o.mesh else "",
-                                        grasps=_resolve(o.grasps, base) if o.grasps else "") for o in objects)
-    graspnet = tuple(dataclasses.replace(g, root=_resolve(g.root, base) if g.root else "")
+    objects = tuple(dataclasses.replace(o, mesh=_resolve(o.mesh, base) if o.mesh else None,
+                                        grasps=_resolve(o.grasps, base) if o.grasps else None) for o in objects)
+    graspnet = tuple(dataclasses.replace(g, root=_resolve(g.root, base) if g.root else None)
                      for g in _entries(data.get("graspnet"), GraspNetEntry, "graspnet", source))
     rest = {k: v for k, v in data.items() if k in ("seed", "scenes", "grasps", "simulate", "executor")}
     for key in ("scenes", "grasps", "simulate", "executor"):
