@@ -23,7 +23,9 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 
 from simgrasp import __version__
+from simgrasp.config import Config
 from simgrasp.errors import InputError
+from simgrasp.fileio import schema as S
 from simgrasp.fileio.atomic import check_can_write, environment_fault
 from simgrasp.report import metrics, plots
 from simgrasp.report.collect import HELD, NOT_RUN, RunFile, collect, stored_mesh
@@ -178,8 +180,11 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_-]+", "_", text).strip("_") or "object"
 
 
+DEFAULTS = Config()  # what a file that stores no config (or not the key) was run with
+
+
 def _k(f: RunFile) -> float:
-    return float(f.setting("force_closure", "k", default=10.0))
+    return float(f.setting("force_closure", "k", default=DEFAULTS.force_closure.k))
 
 
 def _num(x: Any) -> Any:
@@ -246,9 +251,10 @@ def build_context(files: Sequence[RunFile], out: Path, render: bool = True) -> d
     first = files[0] if files else None
     slip_limits = {}
     if first is not None:
-        slip_limits = {"final_slip_translation": float(first.setting("sim", "slip_translation", default=0.02)),
-                       "final_slip_rotation": math.radians(float(first.setting("sim", "slip_rotation_deg",
-                                                                               default=20.0)))}
+        translation = first.setting("sim", "slip_translation", default=DEFAULTS.sim.slip_translation)
+        rotation_deg = first.setting("sim", "slip_rotation_deg", default=DEFAULTS.sim.slip_rotation_deg)
+        slip_limits = {"final_slip_translation": float(translation),
+                       "final_slip_rotation": math.radians(float(rotation_deg))}
     figure("slip", "Slip, held against dropped", plots.slip_chart(files, img / "slip.png", slip_limits),
            "The object's motion relative to the grippers' mid-frame: while closing, the largest under load, and "
            "at the end (which decides held; the dashed line is the limit).",
@@ -420,8 +426,8 @@ def _contact_map(f: RunFile, path: Path) -> Path | None:
     mesh = stored_mesh(f)  # the mesh the pipeline used, where the file stores it (scene objects name no file)
     if mesh is None:
         if not f.mesh_path:
-            raise InputError(f.path, "the file stores no mesh and names no mesh file (/object mesh_path)")
-        mesh = load_mesh(f.mesh_path, f.scale, bool(f.setting("object", "repair", default=False)))
+            raise InputError(f.path, f"the file stores no mesh and names no mesh file ({S.OBJECT} mesh_path)")
+        mesh = load_mesh(f.mesh_path, f.scale, bool(f.setting("object", "repair", default=DEFAULTS.object.repair)))
     R = f.world_T_object[:3, :3] if f.world_T_object is not None else gravity_aligned(f.gravity)[:3, :3]
     return plots.contact_map(f, np.asarray(mesh.vertices), np.asarray(mesh.faces), R, path)
 
@@ -465,9 +471,9 @@ def config_changes(files: Sequence[RunFile], labels: Sequence[str]) -> dict[str,
     """The stored configs as what they change: the run's keys that differ from simgrasp's built-in defaults
     (a key's run value: the one more than half of the files hold), and per file the keys where it differs
     from the run's value (or the run has none). Values as strings, by dotted key ('object.friction')."""
-    from simgrasp.config import Config, flatten
+    from simgrasp.config import flatten
 
-    defaults = flatten(Config().to_dict())
+    defaults = flatten(DEFAULTS.to_dict())
     flat = [flatten(f.config) for f in files]
     voters = [c for c in flat if c]  # a file that stores no config has no say in the run's
     keys = sorted(set(defaults).union(*flat))
