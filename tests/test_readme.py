@@ -1,5 +1,5 @@
-"""README holds what a user needs: it points at nothing outside the repository, its own-object
-commands run as written, and its config table names every key."""
+"""README holds what a user needs: it points at nothing outside the repository and its own-object
+commands run as written; the configuration page (docs/configuration.md) names every key."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from simgrasp.config import Config, flatten
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
+CONFIGURATION = (ROOT / "docs" / "configuration.md").read_text()
 
 
 def test_readme_links_no_file_outside_the_repository():
@@ -57,22 +58,24 @@ def test_readme_own_object_commands_run_as_written(tmp_path, monkeypatch, capsys
         assert np.count_nonzero(h5["pairs/sim/outcome"][()] != -1) == min(selected, len(h5["pairs/index"]))
 
 
-def readme_config_keys() -> set[str]:
-    """The dotted keys the configuration table names; a row's bare names take the section of its first."""
-    table = README[README.index("| key | default | meaning |"):]
-    table = table[: table.index("\n\n")]
+def documented_config_keys() -> set[str]:
+    """The dotted keys the configuration tables of docs/configuration.md name (every table headed
+    `| key | default | meaning |`); a row's bare names take the section of its first."""
     keys: set[str] = set()
-    for row in table.splitlines()[2:]:
-        section = ""
-        for name in re.findall(r"`([\w.*]+)`", row.split("|")[1]):
-            if "." in name:
-                section, _, name = name.partition(".")
-            keys.add(f"{section}.{name}" if section else name)
+    header = "| key | default | meaning |"
+    assert header in CONFIGURATION
+    for part in CONFIGURATION.split(header)[1:]:
+        for row in part.split("\n\n", 1)[0].strip().splitlines()[1:]:  # below the |---| row
+            section = ""
+            for name in re.findall(r"`([\w.*]+)`", row.split("|")[1]):
+                if "." in name:
+                    section, _, name = name.partition(".")
+                keys.add(f"{section}.{name}" if section else name)
     return keys
 
 
-def test_readme_config_table_names_every_key():
-    named = readme_config_keys()
+def test_configuration_page_names_every_key():
+    named = documented_config_keys()
     missing = [key for key in flatten(Config().to_dict())
                if key not in named and f"{key.partition('.')[0]}.*" not in named]
     assert missing == []
