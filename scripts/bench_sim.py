@@ -9,17 +9,28 @@ then in --workers processes. CoACD's decomposition is built (and cached) before 
 With --record it then runs the same trials in one process without and with `sim --record`, for
 each format (mcap, rrd, npz, and mcap+rrd, the default), best of --repeats interleaved runs, and
 prints trials per CPU second and the size per trial.
+
+**The stepping limit.** The same trials, in the same scene, stepped with no Python in the loop: each
+trial's inputs are recorded once (every step's actuator targets, mocap poses and load), then
+replayed open loop by `mujoco.rollout` (the load as each body's weight in `xfrc_applied`, gravity
+off, which is the same force), one trial after another in one process and on --workers processes
+(the trials dealt out as `simgrasp sim` deals them). The table prints trials/s for the real trials
+and for the limit, and the real rate as a share of the limit, per process count.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import multiprocessing
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import mujoco
 import numpy as np
+from mujoco import rollout
 
 from simgrasp.config import CoACDConfig, Config, SDFConfig
 from simgrasp.demo.run import object_rng
@@ -30,7 +41,7 @@ from simgrasp.pipeline import run_pairs
 from simgrasp.sampler import sample_grasps
 from simgrasp.sim.agreement import Agreement
 from simgrasp.sim.outcomes import OUTCOME_NAMES
-from simgrasp.sim.run import read_sim_input, run_sim
+from simgrasp.sim.run import pair_trial, read_sim_input, run_sim, trial_scene
 from simgrasp.sim.trial import UNLOAD_TIME
 from simgrasp.store.dataset import write_dataset
 
@@ -77,11 +88,17 @@ def main() -> None:
             wall = time.perf_counter() - t0
             sim_time = float(np.nansum(summary.figures["sim_time"]))
             rows.append((workers, len(chosen) / wall, sim_time / wall, summary))
+        inputs = [record_inputs(inp, int(pair), gripper, cfg) for pair in chosen]
+        limits = {workers: stepping_limit(inp, inputs, gripper, cfg, workers) for workers in (1, args.workers)}
         if args.record:
             recorded = bench_record(path, inp, chosen, cfg, gripper, Path(tmp), args.repeats)
-    print(f"\n{'processes':>9}{'trials/s':>10}{'sim s / wall s':>16}")
+    steps = sum(len(control) for _, control in inputs)
+    print(f"\n{'processes':>9}{'trials/s':>10}{'sim s / wall s':>16}{'limit, trials/s':>17}{'share of limit':>16}")
     for workers, rate, ratio, _ in rows:
-        print(f"{workers:>9}{rate:>10.1f}{ratio:>16.1f}")
+        limit = len(chosen) / limits[workers]
+        print(f"{workers:>9}{rate:>10.1f}{ratio:>16.1f}{limit:>17.1f}{rate / limit:>15.0%}")
+    print(f"limit: {steps:,} steps of the same trials replayed by mujoco.rollout "
+          f"({steps / limits[1]:,.0f} steps/s in one process)")
     s = rows[-1][3]
     out = s.outcome[chosen]
     agreement = Agreement.of(passed[chosen], out, OUTCOME_NAMES)
@@ -96,6 +113,61 @@ def main() -> None:
           f"{sim.settle_time + sim.lift_time:.2f} s, ramp {sim.ramp_time:.2f} s, shake and hold "
           f"{UNLOAD_TIME + 6 / sim.shake_frequency + sim.hold_time:.2f} s; "
           f"mean simulated {np.nanmean(s.figures['sim_time'][chosen]):.2f} s per trial")
+
+
+CONTROL_SPEC = (mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_MOCAP_POS
+                | mujoco.mjtState.mjSTATE_MOCAP_QUAT | mujoco.mjtState.mjSTATE_XFRC_APPLIED)
+STATE_SPEC = mujoco.mjtState.mjSTATE_FULLPHYSICS
+
+
+def record_inputs(inp, pair: int, gripper, cfg) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+    """(initial state (nstate,), controls (steps, ncontrol)) of one pair's trial as `simgrasp sim` runs it:
+    before every mj_step, the actuator targets, mocap poses and each body's weight (mass × the
+    trial's gravity at that step) as an applied force at its centre of mass."""
+    model, scene = trial_scene(inp, gripper, cfg)
+    real_step = mujoco.mj_step
+    first: list[np.ndarray] = []
+    rows: list[np.ndarray] = []
+    weight = np.zeros((model.nbody, 6))
+
+    def logged_step(m: mujoco.MjModel, d: mujoco.MjData, nstep: int = 1) -> None:
+        if not first:
+            state = np.empty(mujoco.mj_stateSize(m, STATE_SPEC))
+            mujoco.mj_getState(m, d, state, STATE_SPEC)
+            first.append(state)
+        weight[:, :3] = m.body_mass[:, None] * m.opt.gravity[None, :]
+        rows.append(np.concatenate([d.ctrl, weight.ravel(), d.mocap_pos.ravel(), d.mocap_quat.ravel()]))  # mjtState order
+        real_step(m, d, nstep)
+
+    mujoco.mj_step = logged_step
+    try:
+        pair_trial(model, scene, inp, pair, gripper, cfg)
+    finally:
+        mujoco.mj_step = real_step
+    return first[0], np.asarray(rows)
+
+
+def _replay(args: tuple) -> float:  # type: ignore[type-arg]
+    """Seconds to step these trials with mujoco.rollout, one after another (gravity off: the recorded
+    weights stand in for it)."""
+    inp, gripper, cfg, trials = args
+    model, _ = trial_scene(inp, gripper, cfg)
+    model.opt.gravity[:] = 0.0
+    data = mujoco.MjData(model)
+    t0 = time.perf_counter()
+    for state, control in trials:
+        rollout.rollout(model, data, state[None], control[None], control_spec=CONTROL_SPEC)
+    return time.perf_counter() - t0
+
+
+def stepping_limit(inp, inputs, gripper, cfg, workers: int) -> float:  # type: ignore[no-untyped-def]
+    """Wall seconds of the recorded trials replayed on `workers` processes, dealt out round robin:
+    the slowest process's stepping time (their start and scene build not counted)."""
+    chunks = [(inp, gripper, cfg, inputs[w::workers]) for w in range(workers)]
+    if workers == 1:
+        return _replay(chunks[0])
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return max(pool.map(_replay, chunks))
 
 
 def bench_record(path: Path, inp, chosen, cfg, gripper, tmp: Path, repeats: int) -> list[tuple[str, float, float]]:  # type: ignore[no-untyped-def]
