@@ -1,6 +1,6 @@
 """The dynamic double check in MuJoCo: CoACD hulls, the two-gripper scene, one trial, a run over a file.
 
-- outcomes: the outcome codes of /pairs/sim/outcome (OUTCOME_TABLE; no MuJoCo import)
+- outcomes: the outcome codes of /pairs/sim/outcome (aliases of simgrasp.fileio.schema's Outcome; no MuJoCo)
 - decomposition: convex_parts (CoACD, cached)
 - scene: build_scene (mujoco.MjSpec)
 - trial: run_trial, TrialResult, Trajectory: the named phases approach, close, load, ramp, shake, hold
