@@ -21,6 +21,7 @@ import numpy as np
 
 from simgrasp.config import Config
 from simgrasp.errors import InputError
+from simgrasp.fileio import schema as S
 from simgrasp.objects.shipped import objects_dir, shipped_objects
 
 if TYPE_CHECKING:
@@ -120,8 +121,8 @@ def run_demo(run: Path, names: Sequence[str], cfg: Config, grasps: int | None = 
             continue
         path = run / state.file
         with h5py.File(path, "r") as h5:
-            stats = {k: int(v) for k, v in h5["stats"].attrs.items()}
-            name = str(h5["object"].attrs["name"])
+            stats = {k: int(v) for k, v in h5[S.STATS.key].attrs.items()}
+            name = str(h5[S.OBJECT.key].attrs["name"])
         shard = DemoObject(f"{name} ({sid})" if sid.startswith("scene/") else name, path, stats)
         agreement = file_agreement(path) if stats.get("sim_run", 0) else None
         if agreement is not None:

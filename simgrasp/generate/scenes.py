@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from simgrasp.collision.rules import CollisionScene, Obstacle, Plane
 from simgrasp.config import Config
+from simgrasp.fileio import schema as S
 from simgrasp.generate.cameras import SENSORS, Intrinsics, hemisphere_views, project
 from simgrasp.generate.compose import ComposedScene, SceneObject, SceneSettings, compose_scene, scene_object
 from simgrasp.generate.render import Observation, render_views
@@ -98,26 +99,25 @@ def contacts_visible(contacts_object: NDArray[np.float64], ok: NDArray[np.bool_]
 def write_cameras(path: str, sv: SceneViews, target: int, grasps: Grasps, contacts: NDArray[np.float64],
                   contacts_ok: NDArray[np.bool_]) -> None:
     """Append /cameras/view_J (intrinsics, table_T_camera, grasps in the camera frame, visibility)."""
-    from simgrasp.store.dataset import describe
+    from simgrasp.store.dataset import describe, write_attrs
 
     table_T_object = sv.scene.table_T_object[target]
     with h5py.File(path, "a") as h5:
-        group = h5.create_group("cameras")
-        group.attrs["sensor"] = sv.intrinsics.name
-        group.attrs["scene_objects"] = ",".join(sv.scene.names)
+        group = h5.create_group(S.CAMERAS.key)
+        write_attrs(group, S.CAMERAS, sensor=sv.intrinsics.name, scene_objects=",".join(sv.scene.names))
         for j, (view, obs) in enumerate(zip(sv.views, sv.observations)):
             camera_T_object = invert_rigid(view) @ table_T_object
-            g = group.create_group(f"view_{j}")
-            describe(g.create_dataset("intrinsics", data=sv.intrinsics.K), "px",
-                     doc=f"(3, 3) K of a {sv.intrinsics.width} x {sv.intrinsics.height} image")
-            describe(g.create_dataset("table_T_camera", data=view), "m", "table <- camera (OpenCV: x right, y down)")
-            describe(g.create_dataset("grasps", data=grasps_in_camera(grasps, camera_T_object)),
-                     "as /grasps", "camera", doc="(N, 17) /grasps in this camera's frame")
+            g = group.create_group(S.CAMERA_VIEW.named(j=j))
+
+            def write(node: S.Node, data: object, **fields: object) -> None:
+                describe(g.create_dataset(node.name, data=data), node, **fields)
+
+            write(S.VIEW_INTRINSICS, sv.intrinsics.K, width=sv.intrinsics.width, height=sv.intrinsics.height)
+            write(S.VIEW_TABLE_T_CAMERA, view)
+            write(S.VIEW_GRASPS, grasps_in_camera(grasps, camera_T_object))
             seen = contacts_visible(contacts, contacts_ok, camera_T_object, sv.intrinsics, obs, target + 1)
-            describe(g.create_dataset("contact_visible", data=seen), "1",
-                     doc="(N, 2) each jaw contact of each grasp is seen in this view")
-            describe(g.create_dataset("grasp_visible", data=seen.all(axis=1)), "1",
-                     doc="(N,) both jaw contacts are seen in this view")
+            write(S.VIEW_CONTACT_VISIBLE, seen)
+            write(S.VIEW_GRASP_VISIBLE, seen.all(axis=1))
 
 
 def write_scene(path: str, sv: SceneViews, target: int) -> None:
@@ -127,20 +127,17 @@ def write_scene(path: str, sv: SceneViews, target: int) -> None:
     /scene attrs names (every object, scene order) and target (its index); /scene/table_T_object
     (k, 4, 4) every object's settled pose; /scene/object_I (I != target) each neighbour's mesh
     (object frame), mass, com, inertia and friction."""
-    from simgrasp.store.dataset import describe, write_body
+    from simgrasp.store.dataset import describe, write_attrs, write_body
 
     with h5py.File(path, "a") as h5:
-        group = h5.create_group("scene")
-        group.attrs["names"] = ",".join(sv.scene.names)
-        group.attrs["target"] = int(target)
-        group.attrs["seed"] = int(sv.scene.seed)
-        group.attrs["doc"] = "the composed scene this object was taken from, at rest on the table (z up, top at z = 0)"
-        describe(group.create_dataset("table_T_object", data=sv.scene.table_T_object), "m", "table <- object",
-                 doc="(k, 4, 4) every object's settled pose, in the order of the names attribute")
+        group = h5.create_group(S.SCENE.key)
+        write_attrs(group, S.SCENE, names=",".join(sv.scene.names), target=int(target), seed=int(sv.scene.seed),
+                    doc=S.SCENE.value("doc"))
+        describe(group.create_dataset(S.SCENE_TABLE_T_OBJECT.name, data=sv.scene.table_T_object),
+                 S.SCENE_TABLE_T_OBJECT)
         for i, obj in enumerate(sv.objects):
             if i == target:
                 continue
-            g = group.create_group(f"object_{i}")
-            g.attrs["name"] = obj.name
-            write_body(g, obj.mesh, obj.mass, obj.com, obj.inertia, obj.friction,
-                       "(V, 3) the neighbour's mesh, its own object frame")
+            g = group.create_group(S.SCENE_OBJECT.named(i=i))
+            write_attrs(g, S.SCENE_OBJECT, name=obj.name)
+            write_body(g, obj.mesh, obj.mass, obj.com, obj.inertia, obj.friction, S.NEIGHBOUR_BODY)

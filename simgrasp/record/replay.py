@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import h5py
 
 from simgrasp.errors import InputError
+from simgrasp.fileio import schema as S
 from simgrasp.record.index import INDEX, find_pair, read_index
 
 if TYPE_CHECKING:
@@ -28,7 +29,7 @@ if TYPE_CHECKING:
 def record_dir_of(h5_path: Path) -> Path:
     try:
         with h5py.File(h5_path, "r") as h5:
-            value = h5["pairs/sim"].attrs.get("record_dir") if "pairs/sim" in h5 else None
+            value = h5[S.SIM.key].attrs.get("record_dir") if S.SIM.key in h5 else None
     except OSError as exc:
         raise InputError(h5_path, f"not an HDF5 dataset file ({exc})") from None
     if value is None:

@@ -19,6 +19,7 @@ import trimesh
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
+from simgrasp.fileio.schema import parse_code_table
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import GripperGeometry
 from simgrasp.gripper.placement import (
@@ -49,8 +50,9 @@ def phase_name(phase: int) -> str:
 
 
 def parse_codes(table: str) -> dict[int, str]:
-    """A code table as the dataset stores it ("-1 not run, 0 dropped, 1 held, 2 sim error") as {code: name}."""
-    return {int(code): name.strip() for code, name in re.findall(r"(-?\d+)\s+([^,;]+)", str(table))}
+    """A code table as the dataset stores it ("-1 not run, 0 dropped, 1 held, 2 sim error") as {code: name}
+    ({} where it cannot be read; simgrasp.fileio.schema.parse_code_table)."""
+    return parse_code_table(table) or {}
 
 
 def code_key(name: str) -> str:

@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 
 from simgrasp.config import Config
 from simgrasp.errors import InputError
+from simgrasp.fileio.schema import OUTCOME_CODES, Outcome
 from simgrasp.gripper.geometry import GripperGeometry
 from simgrasp.record.index import write_index
 from simgrasp.record.samples import (
@@ -31,16 +32,15 @@ from simgrasp.record.samples import (
     gripper_body_parts,
     object_parts,
     outcome_name,
-    parse_codes,
     trial_samples,
 )
 from simgrasp.record.sink import DEFAULT_FORMATS, parse_formats, sink_for, suffix_of
 from simgrasp.record.verdict import object_mesh, read_analytic
-from simgrasp.sim.run import OUTCOME_TABLE, SimInput, SimSummary, select_pairs
+from simgrasp.sim.run import SimInput, SimSummary, select_pairs
 from simgrasp.sim.trial import HELD, SIM_ERROR, TrialResult
 
 OUTCOMES = "outcomes.mcap"
-NOT_RUN_CODE = -1
+NOT_RUN_CODE = int(Outcome.NOT_RUN)
 
 
 def trial_file(pair: int, suffix: str) -> str:
@@ -48,8 +48,8 @@ def trial_file(pair: int, suffix: str) -> str:
 
 
 def outcome_table() -> dict[int, str]:
-    """Outcome code -> name, from the table the simulator stores as /pairs/sim outcome_codes."""
-    return parse_codes(OUTCOME_TABLE)
+    """Outcome code -> name, the table the simulator stores as /pairs/sim outcome_codes."""
+    return dict(OUTCOME_CODES)
 
 
 def check_trial_select(select: str) -> str:

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from simgrasp.config import Config
 from simgrasp.errors import InputError
+from simgrasp.fileio import schema as S
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import gripper_for, squeeze_force
 from simgrasp.objects.model import load_mesh
@@ -59,12 +60,12 @@ def read_analytic(path: Path, rows: Sequence[int]) -> AnalyticPairs:
     sel = np.unique(np.asarray(rows, dtype=np.int64))
     try:
         with h5py.File(path, "r") as h5:
-            def take(name: str) -> NDArray:
-                return np.asarray(h5[name][sel]) if sel.size else np.asarray(h5[name][()])[:0]
+            def take(node: S.Node) -> NDArray:
+                return np.asarray(h5[node.key][sel]) if sel.size else np.asarray(h5[node.key][()])[:0]
 
-            return AnalyticPairs(sel, take("pairs/index").astype(np.int64), take("pairs/contacts"),
-                                 take("pairs/normals"), take("pairs/fc/forces"), take("pairs/fc/loss"),
-                                 take("pairs/fc/passed").astype(bool), take("pairs/fc/quality"))
+            return AnalyticPairs(sel, take(S.PAIRS_INDEX).astype(np.int64), take(S.PAIRS_CONTACTS),
+                                 take(S.PAIRS_NORMALS), take(S.FC_FORCES), take(S.FC_LOSS),
+                                 take(S.FC_PASSED).astype(bool), take(S.FC_QUALITY))
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
 
@@ -74,10 +75,11 @@ def object_mesh(path: Path, cfg: Config) -> tuple[trimesh.Trimesh, NDArray[np.fl
     with gravity along world −z, and its name."""
     try:
         with h5py.File(path, "r") as h5:
-            o = h5["object"]
+            o = h5[S.OBJECT.key]
             mesh_path, scale, name = str(o.attrs["mesh_path"]), float(o.attrs["scale"]), str(o.attrs["name"])
-            gravity = np.asarray(o["gravity"][()], dtype=np.float64)
-            world = np.asarray(o["world_T_object"][()], dtype=np.float64) if "world_T_object" in o else None
+            gravity = np.asarray(h5[S.OBJECT_GRAVITY.key][()], dtype=np.float64)
+            pose = S.OBJECT_WORLD_T_OBJECT.key
+            world = np.asarray(h5[pose][()], dtype=np.float64) if pose in h5 else None
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
     if world is None:
@@ -119,8 +121,8 @@ def record_verdicts(path: str | Path, directory: str | Path, select: str, cfg: C
         raise InputError(directory, "--record must be a directory, and this is a file")
     try:
         with h5py.File(path, "r") as h5:
-            passed = np.asarray(h5["pairs/fc/passed"][()], dtype=bool).reshape(-1)
-            grasps = Grasps(np.asarray(h5["grasps"][()], dtype=np.float64).reshape(-1, 17))
+            passed = np.asarray(h5[S.FC_PASSED.key][()], dtype=bool).reshape(-1)
+            grasps = Grasps(np.asarray(h5[S.GRASPS.key][()], dtype=np.float64).reshape(-1, 17))
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
     rows = verdict_rows(passed, select, cfg)

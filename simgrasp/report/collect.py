@@ -17,7 +17,6 @@ not run or not reached), the counterpart of the analytic k* (`/pairs/fc/quality`
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable
@@ -27,13 +26,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.errors import InputError
+from simgrasp.fileio import schema as S
 from simgrasp.fileio.digest import file_sha256
+from simgrasp.fileio.schema import parse_code_table
 
 if TYPE_CHECKING:
     import trimesh
 
-NOT_RUN, DROPPED, HELD = -1, 0, 1
-DEFAULT_CODES = {NOT_RUN: "not run", DROPPED: "dropped", HELD: "held", 2: "sim error"}
+NOT_RUN, DROPPED, HELD = S.Outcome.NOT_RUN, S.Outcome.DROPPED, S.Outcome.HELD
+DEFAULT_CODES = dict(S.STABLE_CODES)  # what a file without a readable table is taken to hold: codes -1 to 2
 RECORD_INDEX = "index.json"
 
 
@@ -88,58 +89,9 @@ class RunFile:
 
 
 def parse_outcome_codes(value: Any) -> dict[int, str] | None:
-    """The code table of an `outcome_codes` attribute, or None when it cannot be read.
-
-    Accepts the form simgrasp writes ("-1 not run, 0 dropped, 1 held, 2 sim error"), items
-    separated by commas, semicolons or new lines and written "CODE NAME", "CODE: NAME",
-    "CODE=NAME" or "NAME=CODE"; a JSON object (code -> name or name -> code); or an array of such items.
-    """
-    if isinstance(value, bytes):
-        value = value.decode("utf-8", "replace")
-    if isinstance(value, np.ndarray):
-        items = [v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v) for v in value.reshape(-1)]
-        return _parse_items(items)
-    if not isinstance(value, str):
-        return None
-    text = value.strip()
-    if text.startswith("{"):
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError:
-            return None
-        return _from_mapping(data) if isinstance(data, dict) else None
-    return _parse_items(re.split(r"[,;\n]", text))
-
-
-def _from_mapping(data: dict[Any, Any]) -> dict[int, str] | None:
-    table: dict[int, str] = {}
-    for k, v in data.items():
-        try:
-            table[int(k)] = str(v)
-        except (TypeError, ValueError):
-            try:
-                table[int(v)] = str(k)
-            except (TypeError, ValueError):
-                return None
-    return table or None
-
-
-_CODE_FIRST = re.compile(r"^\s*(-?\d+)\s*[:=]?\s*(\S.*?)\s*$")
-_NAME_FIRST = re.compile(r"^\s*(\S.*?)\s*[:=]\s*(-?\d+)\s*$")
-
-
-def _parse_items(items: Iterable[str]) -> dict[int, str] | None:
-    table: dict[int, str] = {}
-    for item in items:
-        if not item.strip():
-            continue
-        if m := _CODE_FIRST.match(item):
-            table[int(m.group(1))] = m.group(2)
-        elif m := _NAME_FIRST.match(item):
-            table[int(m.group(2))] = m.group(1)
-        else:
-            return None
-    return table or None
+    """The code table of an `outcome_codes` attribute, or None when it cannot be read
+    (simgrasp.fileio.schema.parse_code_table: "-1 not run, 0 dropped", "CODE: NAME", "NAME=CODE", JSON)."""
+    return parse_code_table(value)
 
 
 def expand_paths(paths: Iterable[str | Path]) -> list[tuple[str, Path]]:
@@ -180,23 +132,22 @@ def read_run_file(path: Path, given: str | None = None) -> RunFile:
             attrs = {k: _text(h5.attrs[k]) for k in ("schema_version", "simgrasp_version", "created", "source")
                      if k in h5.attrs}
             config_text = _text(h5.attrs.get("config", ""))
-            obj = h5["object"]
+            obj = h5[S.OBJECT.key]
             name = _text(obj.attrs.get("name", path.stem))
             mesh_path = _text(obj.attrs.get("mesh_path", ""))
             scale = float(obj.attrs.get("scale", 1.0))
-            gravity = np.asarray(obj["gravity"][()], dtype=np.float64).reshape(3) if "gravity" in obj \
+            gravity = _read(h5, S.OBJECT_GRAVITY).reshape(3) if S.OBJECT_GRAVITY.key in h5 \
                 else np.array([0.0, 0.0, -1.0])
-            world = np.asarray(obj["world_T_object"][()], dtype=np.float64) if "world_T_object" in obj else None
-            stats = {k: int(v) for k, v in h5["stats"].attrs.items()} if "stats" in h5 else {}
-            pairs = h5["pairs"]
+            world = _read(h5, S.OBJECT_WORLD_T_OBJECT) if S.OBJECT_WORLD_T_OBJECT.key in h5 else None
+            stats = {k: int(v) for k, v in h5[S.STATS.key].attrs.items()} if S.STATS.key in h5 else {}
+            h5[S.PAIRS.key]  # KeyError: no pairs
             index = _checked_index(path, h5)
             m = len(index)
-            d_c2c = np.asarray(pairs["d_c2c"][()], dtype=np.float64).reshape(m)
-            contacts = np.asarray(pairs["contacts"][()], dtype=np.float64).reshape(m, 4, 3)
-            passed = np.asarray(pairs["fc/passed"][()], dtype=bool).reshape(m)
-            quality = (np.asarray(pairs["fc/quality"][()], dtype=np.float64).reshape(m) if "fc/quality" in pairs
-                       else np.full(m, np.nan))
-            outcome, codes, figures, record_dir = _read_sim(pairs, m, notes)
+            d_c2c = _read(h5, S.PAIRS_D_C2C).reshape(m)
+            contacts = _read(h5, S.PAIRS_CONTACTS).reshape(m, 4, 3)
+            passed = _read(h5, S.FC_PASSED, bool).reshape(m)
+            quality = _read(h5, S.FC_QUALITY).reshape(m) if S.FC_QUALITY.key in h5 else np.full(m, np.nan)
+            outcome, codes, figures, record_dir = _read_sim(h5, m, notes)
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(path, f"not a simgrasp dataset file ({type(exc).__name__}: {exc})") from None
     config = _parse_config(config_text, notes)
@@ -208,39 +159,44 @@ def read_run_file(path: Path, given: str | None = None) -> RunFile:
                    recordings=recordings, notes=tuple(notes))
 
 
-PER_PAIR = ("d_c2c", "fc/passed", "fc/quality", "sim/outcome")  # one value per /pairs/index row
+PER_PAIR = (S.PAIRS_D_C2C, S.FC_PASSED, S.FC_QUALITY, S.SIM_OUTCOME)  # one value per /pairs/index row
+
+
+def _read(h5: h5py.File, node: S.Node, dtype: type = np.float64) -> NDArray[Any]:
+    """The dataset of the schema entry `node` as an array of `dtype`."""
+    return np.asarray(h5[node.key][()], dtype=dtype)
 
 
 def _checked_index(path: Path, h5: h5py.File) -> NDArray[np.int64]:
     """/pairs/index (M, 2); InputError naming the file where /object/mass is not a positive number, an
     index is not a row of /grasps, or a label or outcome is not one per pair (as `simgrasp sim` checks)."""
-    if "mass" in h5["object"]:
-        mass = float(h5["object/mass"][()])
+    mass_node, index_node = S.OBJECT_BODY.mass, S.PAIRS_INDEX
+    if mass_node.key in h5:
+        mass = float(h5[mass_node.key][()])
         if not (np.isfinite(mass) and mass > 0):
-            raise InputError(path, f"/object/mass must be a positive number, got {mass}")
-    raw = np.asarray(h5["pairs/index"][()])
+            raise InputError(path, f"{mass_node} must be a positive number, got {mass}")
+    raw = np.asarray(h5[index_node.key][()])
     if raw.size and not np.issubdtype(raw.dtype, np.integer):
-        raise InputError(path, f"/pairs/index must hold integer rows of /grasps, not {raw.dtype}")
+        raise InputError(path, f"{index_node} must hold integer rows of {S.GRASPS}, not {raw.dtype}")
     index = raw.astype(np.int64).reshape(-1, 2)
-    rows = len(h5["grasps"]) if "grasps" in h5 else None
+    rows = len(h5[S.GRASPS.key]) if S.GRASPS.key in h5 else None
     if index.size and (index.min() < 0 or (rows is not None and index.max() >= rows)):
         where = f"0..{rows - 1}" if rows is not None else ">= 0"
-        raise InputError(path, f"/pairs/index must hold rows of /grasps ({where}), got {index.min()}..{index.max()}")
-    for name in PER_PAIR:
-        if name in h5["pairs"] and h5["pairs"][name].size != len(index):
-            raise InputError(path, f"/pairs/{name} has {h5['pairs'][name].size} values, /pairs/index "
-                                   f"{len(index)} rows")
+        raise InputError(path, f"{index_node} must hold rows of {S.GRASPS} ({where}), got {index.min()}..{index.max()}")
+    for node in PER_PAIR:
+        if node.key in h5 and h5[node.key].size != len(index):
+            raise InputError(path, f"{node} has {h5[node.key].size} values, {index_node} {len(index)} rows")
     return index
 
 
-def _read_sim(pairs: h5py.Group, m: int, notes: list[str]
+def _read_sim(h5: h5py.File, m: int, notes: list[str]
               ) -> tuple[NDArray[np.int64], dict[int, str], dict[str, NDArray[np.float64]], str | None]:
     """Outcome codes (M,), their table, the other (M,) figures and the `record_dir` attribute."""
-    if "sim" not in pairs or "outcome" not in pairs["sim"]:
+    if S.SIM_OUTCOME.key not in h5:
         return np.full(m, NOT_RUN, dtype=np.int64), dict(DEFAULT_CODES), {}, None
-    sim = pairs["sim"]
-    outcome = np.asarray(sim["outcome"][()], dtype=np.int64).reshape(m)
-    raw = sim["outcome"].attrs.get("outcome_codes", sim.attrs.get("outcome_codes"))
+    sim, stored = h5[S.SIM.key], h5[S.SIM_OUTCOME.key]
+    outcome = np.asarray(stored[()], dtype=np.int64).reshape(m)
+    raw = stored.attrs.get("outcome_codes", sim.attrs.get("outcome_codes"))
     codes = parse_outcome_codes(raw) if raw is not None else None
     if codes is None:
         codes = dict(DEFAULT_CODES)
@@ -249,7 +205,7 @@ def _read_sim(pairs: h5py.Group, m: int, notes: list[str]
                          ", ".join(f"{c} {n}" for c, n in DEFAULT_CODES.items()))
     figures = {}
     for key, ds in sim.items():
-        if key == "outcome" or not isinstance(ds, h5py.Dataset):
+        if key == S.SIM_OUTCOME.name or not isinstance(ds, h5py.Dataset):
             continue
         if ds.shape == (m,) and np.issubdtype(ds.dtype, np.number):
             figures[key] = np.asarray(ds[()], dtype=np.float64)
@@ -308,7 +264,7 @@ def stored_mesh(f: RunFile) -> "trimesh.Trimesh | None":
 
     try:
         with h5py.File(f.path, "r") as h5:
-            return stored_object_mesh(h5["object"]) if "object" in h5 else None
+            return stored_object_mesh(h5[S.OBJECT.key]) if S.OBJECT.key in h5 else None
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(f.path, f"the stored mesh cannot be read ({type(exc).__name__}: {exc})") from None
 

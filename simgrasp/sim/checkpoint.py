@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.errors import InputError
+from simgrasp.fileio import schema as S
 from simgrasp.fileio.atomic import atomic_output
 
 if TYPE_CHECKING:
@@ -36,11 +37,9 @@ CHECKPOINT_BATCHES = 4  # save after this many finished batches ...
 CHECKPOINT_SECONDS = 10.0  # ... or this many seconds since the last save, whichever comes first ...
 CHECKPOINT_OVERHEAD = 10.0  # ... but never sooner than this many times the last save took (a large checkpoint)
 # what a trial's outcome depends on in the dataset file: its checkpoint is valid only while these are unchanged
-IDENTITY_DATASETS = ("grasps", "pairs/index", "pairs/fc/passed", "pairs/contacts", "pairs/patches", "object/mass",
-                     "object/com", "object/inertia", "object/friction", "object/gravity", "object/world_T_object",
-                     "object/vertices", "object/faces")
-IDENTITY_ATTRS = ("mesh_path", "scale", "mesh_sha256")  # of /object
-IDENTITY_GROUPS = ("scene",)  # every dataset under these
+IDENTITY_DATASETS = tuple(node.key for node in S.TRIAL_INPUTS)
+IDENTITY_ATTRS = S.TRIAL_INPUT_ATTRS  # of /object
+IDENTITY_GROUPS = tuple(node.key for node in S.TRIAL_INPUT_GROUPS)  # every dataset under these
 
 
 def checkpoint_path(path: Path) -> Path:
@@ -63,10 +62,11 @@ def file_identity(path: Path) -> str:
         for name in IDENTITY_DATASETS:
             if name in h5 and isinstance(h5[name], h5py.Dataset):
                 _hash_dataset(digest, name, np.asarray(h5[name][()]))
-        if "object" in h5:
+        if S.OBJECT.key in h5:
+            attrs = h5[S.OBJECT.key].attrs
             for key in IDENTITY_ATTRS:
-                if key in h5["object"].attrs:
-                    digest.update(f"@{key}={h5['object'].attrs[key]!r}|".encode())
+                if key in attrs:
+                    digest.update(f"@{key}={attrs[key]!r}|".encode())
         for group in IDENTITY_GROUPS:
             if group in h5 and isinstance(h5[group], h5py.Group):
                 names: list[str] = []

@@ -8,7 +8,6 @@ atomically: a copy is written next to it and renamed over it.
 from __future__ import annotations
 
 import os
-import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +25,7 @@ from tqdm import tqdm
 
 from simgrasp.config import Config, config_from_dict, flatten
 from simgrasp.errors import InputError
+from simgrasp.fileio import schema as S
 from simgrasp.fileio.atomic import atomic_output
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import GripperGeometry, gripper_for, squeeze_force
@@ -34,7 +34,7 @@ from simgrasp.objects.model import load_mesh
 from simgrasp.sim import DEFAULT_SELECT
 from simgrasp.sim.checkpoint import Checkpoint, CheckpointTrials, checkpoint_path, file_identity, load_checkpoint
 from simgrasp.sim.decomposition import convex_parts
-from simgrasp.sim.outcomes import (
+from simgrasp.sim.outcomes import (  # noqa: F401 (DROPPED ... SUPPORTED: importable from here)
     DROPPED,
     HELD,
     KNOCKED,
@@ -48,59 +48,11 @@ from simgrasp.sim.scene import SceneContext, SceneIndex, SimObject, build_scene
 from simgrasp.sim.trial import TrialResult, run_trial
 from simgrasp.sim.workers import worker_pool
 
-FIGURES = ("slip_close_translation", "slip_close_rotation", "slip_shake_translation", "slip_shake_rotation",
-           "final_slip_translation", "final_slip_rotation", "time_contact_lost", "peak_penetration", "sim_time",
-           "close_penetration", "squeeze_penetration", "pad_contact_distance", "peak_acceleration",
-           "support_fraction", "close_time", "approach_motion", "pad_contact_centroid", "centre_shift",
-           "pad_patch_distance", "knock_translation", "knock_rotation", "neighbour_motion", "k_sim", "shake_held")
-FIGURE_SHAPES = {"pad_contact_distance": (4,), "pad_contact_centroid": (4, 3), "centre_shift": (2,),
-                 "pad_patch_distance": (4,)}  # per pair; every other figure is one number per pair
-# units and frame of each /pairs/sim dataset (their `units` and `meaning` attributes)
-FIGURE_UNITS = {
-    "slip_close_translation": ("m", "the object's motion while the grippers close, the largest of its four analytic "
-                                    "contact points' (world frame; the grippers stand still)"),
-    "slip_close_rotation": ("rad", "the object's rotation while the grippers close"),
-    "slip_shake_translation": ("m", "the largest slip in the shake and hold: a gripper's analytic contact point "
-                                    "moving in its frame, from the start of the shake; NaN: not shaken"),
-    "slip_shake_rotation": ("rad", "the largest rotation of the object relative to a gripper in the shake and hold"),
-    "final_slip_translation": ("m", "at the end of the trial, the slip since closing (the largest contact-point "
-                                    "motion in its gripper's frame)"),
-    "final_slip_rotation": ("rad", "at the end of the trial, the object's rotation relative to a gripper since closing"),
-    "time_contact_lost": ("s", "from the start of the load until a gripper stopped gripping (both pads); NaN if never"),
-    "peak_penetration": ("m", "the deepest object-gripper contact once the squeeze has settled (under load)"),
-    "sim_time": ("s", "time simulated"),
-    "close_penetration": ("m", "the deepest object-gripper contact while closing"),
-    "squeeze_penetration": ("m", "the deepest pad contact when the squeeze has settled, before the load"),
-    "pad_contact_distance": ("m", "(M, 4) each pad's force-weighted contact centroid to its analytic contact "
-                                  "(/pairs/contacts order), object frame, in the jaw's plane, when the squeeze has "
-                                  "settled; NaN: no contact"),
-    "peak_acceleration": ("m/s^2", "the object's largest centre-of-mass acceleration in the shake and hold, world "
-                                   "frame, 10 ms means, gravity excluded"),
-    "support_fraction": ("1", "mean share of the load carried by palm, wrist, fingertip or finger-side contacts "
-                              "(their net force against gravity over the load), from the load phase up to the "
-                              "label's load k in the ramp"),
-    "close_time": ("s", "how long closing took: approach of the jaws, squeeze ramp, settling"),
-    "approach_motion": ("m", "the object's motion while the grippers approach, before closing (a collision), "
-                             "at its analytic contact points"),
-    "pad_patch_distance": ("m", "(M, 4) each pad's force-weighted contact centroid to its jaw's analytic contact "
-                                "patch (the hull of /pairs/patches), object frame, in the jaw's plane; 0 inside"),
-    "centre_shift": ("m", "(M, 2) how far each gripper was moved along its closing axis to close centred on its "
-                          "two analytic contacts (left, right)"),
-    "pad_contact_centroid": ("m", "(M, 4, 3) each pad's force-weighted contact centroid, object frame, when the "
-                                  "squeeze has settled; NaN: no contact"),
-    "knock_translation": ("m", "in its scene: the largest distance of a neighbour that a gripper touched from its "
-                               "settled pose (its centre of mass), through the trial; 0: no neighbour touched; "
-                               "NaN: simulated without neighbours"),
-    "knock_rotation": ("rad", "in its scene: the largest rotation of a neighbour that a gripper touched from its "
-                              "settled pose; NaN: simulated without neighbours"),
-    "k_sim": ("1", "the load, in weights, at which the grasp let go in the slow ramp (slipped past the slip "
-                   "limits or a gripper lost all pad contact): the dynamic counterpart of k*; sim.ramp_max where it "
-                   "never let go, 0 where it let go under its bare weight before the ramp, NaN where not run"),
-    "shake_held": ("1", "1 where the grasp, back at k weights after the ramp, came through the shake and hold "
-                        "within the slip limits, 0 where it did not, NaN where not shaken (k_sim < k, not run)"),
-    "neighbour_motion": ("m", "in its scene: the largest distance of any neighbour from its settled pose, whatever "
-                              "moved it (the carried target too); NaN: simulated without neighbours"),
-}
+# the trial's figures, /pairs/sim/<name>, each a TrialResult field: their dtype, shape, units and doc are the
+# schema's (simgrasp.fileio.schema.FIGURES), in the order they are written
+FIGURES = tuple(node.name for node in S.FIGURES)
+FIGURE_SHAPES = {node.name: node.pair_shape() for node in S.FIGURES if node.pair_shape()}  # per pair; else one number
+FIGURE_UNITS = {node.name: (node.unit, node.doc) for node in S.FIGURES}  # their `units` and `meaning` attributes
 BATCH = 8  # pairs per worker task at most (each task builds the scene once)
 # the plan's time estimate (`estimated_time`), measured on this machine (2 cores shared with other work, its
 # speed varying about 2x from run to run) with `simgrasp sim` on the shipped mug (23 hulls; a held trial ramps the
@@ -165,30 +117,39 @@ def gravity_aligned(gravity: NDArray[np.float64]) -> NDArray[np.float64]:
     return T
 
 
+def _read(h5: h5py.File | h5py.Group, node: S.Node, dtype: type | None = np.float64, key: str | None = None
+          ) -> NDArray:
+    """The dataset of schema entry `node` (at `key`, a filled-in template, where given) as an array."""
+    return np.asarray(h5[key or node.key][()], dtype=dtype)
+
+
+def _checked_fields(h5: h5py.File) -> tuple:  # type: ignore[type-arg]
+    """What check_sim_input checks, read from the file: the object's mass, com, inertia, friction,
+    gravity and pose (None without one), the grasps, the pair index and the labels."""
+    world = _read(h5, S.OBJECT_WORLD_T_OBJECT) if S.OBJECT_WORLD_T_OBJECT.key in h5 else None
+    return (float(_read(h5, S.OBJECT_BODY.mass)), _read(h5, S.OBJECT_BODY.com), _read(h5, S.OBJECT_BODY.inertia),
+            float(_read(h5, S.OBJECT_BODY.friction)), _read(h5, S.OBJECT_GRAVITY), world,
+            Grasps(_read(h5, S.GRASPS).reshape(-1, 17)), _read(h5, S.PAIRS_INDEX, None).reshape(-1, 2),
+            _read(h5, S.FC_PASSED, bool).reshape(-1))
+
+
 def read_sim_input(path: Path, cfg: Config) -> SimInput:
     if not path.is_file():
         raise InputError(path, "dataset file not found")
     try:
         with h5py.File(path, "r") as h5:
-            o = h5["object"]
+            o = h5[S.OBJECT.key]
             mesh_path = str(o.attrs["mesh_path"])
             scale = float(o.attrs["scale"])
-            mass = float(o["mass"][()])
-            com = np.asarray(o["com"][()], dtype=np.float64)
-            inertia = np.asarray(o["inertia"][()], dtype=np.float64)
-            friction = float(o["friction"][()])
-            gravity = np.asarray(o["gravity"][()], dtype=np.float64)
-            world = np.asarray(o["world_T_object"][()], dtype=np.float64) if "world_T_object" in o else None
-            stored_world = None if world is None else world.copy()
-            grasps = Grasps(np.asarray(h5["grasps"][()], dtype=np.float64).reshape(-1, 17))
-            index = np.asarray(h5["pairs/index"][()]).reshape(-1, 2)
-            passed = np.asarray(h5["pairs/fc/passed"][()], dtype=bool).reshape(-1)
+            fields = _checked_fields(h5)
             stored_mesh = stored_object_mesh(o)
-            contacts = np.asarray(h5["pairs/contacts"][()], dtype=np.float64).reshape(-1, 4, 3)
-            patches = np.asarray(h5["pairs/patches"][()], dtype=np.float64) if "pairs/patches" in h5 else None
+            contacts = _read(h5, S.PAIRS_CONTACTS).reshape(-1, 4, 3)
+            patches = _read(h5, S.PAIRS_PATCHES) if S.PAIRS_PATCHES.key in h5 else None
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
-    check_sim_input(path, mass, com, inertia, friction, gravity, world, grasps, index, passed)
+    check_sim_input(path, *fields)
+    mass, com, inertia, friction, gravity, world, grasps, index, passed = fields
+    stored_world = None if world is None else world.copy()
     mesh = stored_mesh if stored_mesh is not None else load_mesh(mesh_path, scale, cfg.object.repair)
     check_mesh_unchanged(path, mesh_path, scale, mesh, cfg)
     parts = convex_parts(mesh, cfg.coacd, name=mesh_path)
@@ -198,14 +159,15 @@ def read_sim_input(path: Path, cfg: Config) -> SimInput:
         world = world.copy()
         world[:3, 3] = 0.0
     if len(contacts) != len(index):
-        raise InputError(path, f"/pairs/contacts has {len(contacts)} rows, /pairs/index {len(index)}")
+        raise InputError(path, f"{S.PAIRS_CONTACTS} has {len(contacts)} rows, {S.PAIRS_INDEX} {len(index)}")
     if patches is not None and (patches.ndim != 4 or patches.shape[:2] != (len(index), 4) or patches.shape[3] != 3):
-        raise InputError(path, f"/pairs/patches must be (M, 4, V, 3) with M = {len(index)}, got {patches.shape}")
+        raise InputError(path, f"{S.PAIRS_PATCHES} must be {S.PAIRS_PATCHES.shape} with M = {len(index)}, "
+                               f"got {patches.shape}")
     scene = read_scene_context(path, cfg) if cfg.sim.scene_context == "neighbours" else None
     if scene is not None:
         stored_pose = scene.table_T_object[scene.target]
         if stored_world is None or not np.allclose(stored_world, stored_pose, rtol=0.0, atol=1e-9):
-            raise InputError(path, "/object/world_T_object is not the target's pose in /scene/table_T_object")
+            raise InputError(path, f"{S.OBJECT_WORLD_T_OBJECT} is not the target's pose in {S.SCENE_TABLE_T_OBJECT}")
     return SimInput(SimObject(parts, mass, com, inertia, friction), grasps, index.astype(np.int32), passed, world,
                     contacts, patches, scene)
 
@@ -215,14 +177,7 @@ def check_sim_file(path: Path) -> None:
     file is read, also when nothing of it is simulated."""
     try:
         with h5py.File(path, "r") as h5:
-            o = h5["object"]
-            world = np.asarray(o["world_T_object"][()], dtype=np.float64) if "world_T_object" in o else None
-            check_sim_input(path, float(o["mass"][()]), np.asarray(o["com"][()], dtype=np.float64),
-                            np.asarray(o["inertia"][()], dtype=np.float64), float(o["friction"][()]),
-                            np.asarray(o["gravity"][()], dtype=np.float64), world,
-                            Grasps(np.asarray(h5["grasps"][()], dtype=np.float64).reshape(-1, 17)),
-                            np.asarray(h5["pairs/index"][()]).reshape(-1, 2),
-                            np.asarray(h5["pairs/fc/passed"][()], dtype=bool).reshape(-1))
+            check_sim_input(path, *_checked_fields(h5))
     except (OSError, KeyError, ValueError, TypeError) as exc:
         raise InputError(path, f"not a simgrasp dataset file ({exc})") from None
 
@@ -231,7 +186,8 @@ def stored_neighbours(path: Path) -> int:
     """How many neighbours the file's stored scene (/scene) has; 0 without one."""
     try:
         with h5py.File(path, "r") as h5:
-            return max(0, len(h5["scene/table_T_object"]) - 1) if "scene/table_T_object" in h5 else 0
+            poses = S.SCENE_TABLE_T_OBJECT.key
+            return max(0, len(h5[poses]) - 1) if poses in h5 else 0
     except OSError:
         return 0
 
@@ -241,30 +197,32 @@ def read_scene_context(path: Path, cfg: Config) -> SceneContext | None:
     (CoACD, cached); None for a file without one (a lone object, a GraspNet-1B frame)."""
     try:
         with h5py.File(path, "r") as h5:
-            if "scene" not in h5:
+            if S.SCENE.key not in h5:
                 return None
-            g = h5["scene"]
+            g = h5[S.SCENE.key]
             names = tuple(n for n in _text(g.attrs["names"]).split(","))
             target = int(g.attrs["target"])
-            poses = np.asarray(g["table_T_object"][()], dtype=np.float64)
+            poses = _read(h5, S.SCENE_TABLE_T_OBJECT)
             raw = []
             for i in range(len(names)):
                 if i == target:
                     continue
-                o = g[f"object_{i}"]
-                raw.append((names[i], np.asarray(o["vertices"][()], np.float64), np.asarray(o["faces"][()], np.int64),
-                            float(o["mass"][()]), np.asarray(o["com"][()], np.float64),
-                            np.asarray(o["inertia"][()], np.float64), float(o["friction"][()])))
+                b = S.NEIGHBOUR_BODY
+                raw.append((names[i], _read(h5, b.vertices, key=b.vertices.at(i=i)),
+                            _read(h5, b.faces, np.int64, key=b.faces.at(i=i)),
+                            float(_read(h5, b.mass, key=b.mass.at(i=i))), _read(h5, b.com, key=b.com.at(i=i)),
+                            _read(h5, b.inertia, key=b.inertia.at(i=i)),
+                            float(_read(h5, b.friction, key=b.friction.at(i=i)))))
     except (OSError, KeyError, ValueError, TypeError) as exc:
-        raise InputError(path, f"its /scene group is not readable ({exc})") from None
+        raise InputError(path, f"its {S.SCENE} group is not readable ({exc})") from None
     if poses.shape != (len(names), 4, 4) or not np.all(np.isfinite(poses)) or not 0 <= target < len(names):
-        raise InputError(path, f"/scene/table_T_object must be ({len(names)}, 4, 4), finite, with the target "
+        raise InputError(path, f"{S.SCENE_TABLE_T_OBJECT} must be ({len(names)}, 4, 4), finite, with the target "
                                f"among them; got {poses.shape}, target {target}")
     neighbours = []
     for name, vertices, faces, mass, com, inertia, friction in raw:
         if not (mass > 0 and friction > 0 and com.shape == (3,) and inertia.shape == (3, 3)
                 and np.all(np.linalg.eigvalsh(0.5 * (inertia + inertia.T)) > 0)):
-            raise InputError(path, f"/scene neighbour {name}: mass, friction, com or inertia is not valid")
+            raise InputError(path, f"{S.SCENE} neighbour {name}: mass, friction, com or inertia is not valid")
         mesh = trimesh.Trimesh(vertices, faces, process=False)
         neighbours.append(SimObject(convex_parts(mesh, cfg.coacd, name=name), mass, com, inertia, friction))
     return SceneContext(names, target, poses, tuple(neighbours))
@@ -275,12 +233,13 @@ def stored_object_mesh(group: h5py.Group) -> trimesh.Trimesh | None:
 
     Checked against /object's mesh_sha256, so a damaged copy is refused rather than simulated.
     """
-    if "vertices" not in group or "faces" not in group:
+    vertices, faces = S.OBJECT_BODY.vertices, S.OBJECT_BODY.faces
+    if vertices.name not in group or faces.name not in group:
         return None
-    mesh = trimesh.Trimesh(np.asarray(group["vertices"][()], np.float64), np.asarray(group["faces"][()], np.int64),
+    mesh = trimesh.Trimesh(_read(group, vertices, key=vertices.name), _read(group, faces, np.int64, key=faces.name),
                            process=False)
     if "mesh_sha256" in group.attrs and mesh_sha256(mesh) != str(group.attrs["mesh_sha256"]):
-        raise ValueError("/object/vertices and /object/faces do not match /object mesh_sha256")
+        raise ValueError(f"{vertices} and {faces} do not match {S.OBJECT} mesh_sha256")
     return mesh
 
 
@@ -323,7 +282,7 @@ def check_mesh_unchanged(path: Path, mesh_path: str, scale: float, mesh: trimesh
         current = None
     if current is None or not same_geometry(current, mesh):
         raise InputError(path, f"the mesh file {mesh_path} changed since this dataset was written "
-                         "(its vertices or faces no longer match the mesh stored in /object, within float32 "
+                         f"(its vertices or faces no longer match the mesh stored in {S.OBJECT}, within float32 "
                          "rounding, in any order); rerun `simgrasp pairs` on it")
 
 
@@ -331,24 +290,25 @@ def check_sim_input(path: Path, mass: float, com: NDArray[np.float64], inertia: 
                     gravity: NDArray[np.float64], world: NDArray[np.float64] | None, grasps: Grasps,
                     index: NDArray, passed: NDArray[np.bool_]) -> None:
     """Refuse (InputError naming the file) what would make a trial meaningless or crash."""
+    b = S.OBJECT_BODY
     if not (np.isfinite(mass) and mass > 0):
-        raise InputError(path, f"/object/mass must be a positive number, got {mass}")
+        raise InputError(path, f"{b.mass} must be a positive number, got {mass}")
     if com.shape != (3,) or inertia.shape != (3, 3) or not (np.all(np.isfinite(com)) and np.all(np.isfinite(inertia))):
-        raise InputError(path, "/object/com must be (3,) and /object/inertia (3, 3), finite")
+        raise InputError(path, f"{b.com} must be (3,) and {b.inertia} (3, 3), finite")
     if np.any(np.linalg.eigvalsh(0.5 * (inertia + inertia.T)) <= 0):
-        raise InputError(path, "/object/inertia is not positive definite")
+        raise InputError(path, f"{b.inertia} is not positive definite")
     if not (np.isfinite(friction) and friction > 0):
-        raise InputError(path, f"/object/friction must be a positive number, got {friction}")
+        raise InputError(path, f"{b.friction} must be a positive number, got {friction}")
     if gravity.shape != (3,) or not np.all(np.isfinite(gravity)) or np.linalg.norm(gravity) == 0:
-        raise InputError(path, "/object/gravity must be a finite non-zero (3,) vector")
+        raise InputError(path, f"{S.OBJECT_GRAVITY} must be a finite non-zero (3,) vector")
     if world is not None and (world.shape != (4, 4) or not np.all(np.isfinite(world))):
-        raise InputError(path, "/object/world_T_object must be a finite (4, 4) transform")
+        raise InputError(path, f"{S.OBJECT_WORLD_T_OBJECT} must be a finite (4, 4) transform")
     if not np.all(np.isfinite(grasps.array)):
-        raise InputError(path, "/grasps holds non-finite values")
+        raise InputError(path, f"{S.GRASPS} holds non-finite values")
     if len(passed) != len(index):
-        raise InputError(path, f"/pairs/fc/passed has {len(passed)} rows, /pairs/index {len(index)}")
+        raise InputError(path, f"{S.FC_PASSED} has {len(passed)} rows, {S.PAIRS_INDEX} {len(index)}")
     if not np.issubdtype(index.dtype, np.integer) or (index.size and (index.min() < 0 or index.max() >= len(grasps))):
-        raise InputError(path, f"/pairs/index must hold rows of /grasps (0..{len(grasps) - 1})")
+        raise InputError(path, f"{S.PAIRS_INDEX} must hold rows of {S.GRASPS} (0..{len(grasps) - 1})")
 
 
 def stored_config(path: Path) -> Config:
@@ -497,14 +457,15 @@ class StoredTrials:
 def read_stored_trials(path: Path) -> StoredTrials:
     try:
         with h5py.File(path, "r") as h5:
-            passed = np.asarray(h5["pairs/fc/passed"][()], dtype=bool).reshape(-1)
+            passed = _read(h5, S.FC_PASSED, bool).reshape(-1)
             m = len(passed)
-            g = h5["pairs/sim"] if "pairs/sim" in h5 else None
+            g = h5[S.SIM.key] if S.SIM.key in h5 else None
             outcome = np.full(m, NOT_RUN, dtype=np.int8)
             figures = {name: np.full((m, *FIGURE_SHAPES.get(name, ())), np.nan) for name in FIGURES}
             config = None
-            if g is not None and "outcome" in g and g["outcome"].shape == (m,):
-                outcome = np.asarray(g["outcome"][()], dtype=np.int8)
+            key = S.SIM_OUTCOME.name
+            if g is not None and key in g and g[key].shape == (m,):
+                outcome = np.asarray(g[key][()], dtype=np.int8)
                 for name in FIGURES:
                     if name in g and g[name].shape == figures[name].shape:
                         figures[name] = np.asarray(g[name][()], dtype=np.float64)
@@ -644,31 +605,25 @@ def write_sim(path: Path, summary: SimSummary, config: str = "", record_dir: Pat
     with atomic_output(path) as tmp:
         shutil.copyfile(path, tmp)
         with h5py.File(tmp, "r+") as h5:
-            if "pairs/sim" in h5:
-                del h5["pairs/sim"]
-            g = h5.create_group("pairs/sim")
-            outcome = g.create_dataset("outcome", data=summary.outcome)
+            if S.SIM.key in h5:
+                del h5[S.SIM.key]
+            g = h5.create_group(S.SIM.key)
+            outcome = g.create_dataset(S.SIM_OUTCOME.name, data=summary.outcome)
             for name, values in summary.figures.items():
                 d = g.create_dataset(name, data=values)
-                units, meaning = FIGURE_UNITS[name]
-                d.attrs["units"] = units
-                d.attrs["meaning"] = meaning
-            outcome.attrs["outcome_codes"] = OUTCOME_TABLE
-            outcome.attrs["codes"] = OUTCOME_TABLE
-            outcome.attrs["units"] = "code"
-            g.attrs["outcome_codes"] = OUTCOME_TABLE
+                for key, text in S.FIGURE[name].described().items():  # units, meaning
+                    d.attrs[key] = text
+            described = {**S.SIM_OUTCOME.described(), "outcome_codes": S.SIM_OUTCOME.value("outcome_codes")}
+            for key in S.SIM_OUTCOME_ATTRS:
+                outcome.attrs[key] = described[key]
+            g.attrs["outcome_codes"] = S.SIM.value("outcome_codes")
             g.attrs["trial_config"] = config
             if record_dir is not None:
                 g.attrs["record_dir"] = str(Path(record_dir).resolve())
-            stats = h5.require_group("stats")
-            run = summary.outcome != NOT_RUN
-            stats.attrs["sim_run"] = int(run.sum())
-            stats.attrs["sim_held"] = int((summary.outcome == HELD).sum())
-            stats.attrs["sim_dropped"] = int((summary.outcome == DROPPED).sum())
-            stats.attrs["sim_error"] = int((summary.outcome == SIM_ERROR).sum())
-            stats.attrs["sim_supported"] = int((summary.outcome == SUPPORTED).sum())
-            stats.attrs["sim_pushed"] = int((summary.outcome == PUSHED).sum())
-            stats.attrs["sim_knocked"] = int((summary.outcome == KNOCKED).sum())
+            stats = h5.require_group(S.STATS.key)
+            for key, counted in S.SIM_COUNTS:
+                hits = summary.outcome != NOT_RUN if counted is None else summary.outcome == counted
+                stats.attrs[key] = int(hits.sum())
 
 
 def simulate_file(path: str | Path, cfg: Config | None = None, select: str = DEFAULT_SELECT,
@@ -777,19 +732,20 @@ def resume_checkpoint(path: Path, stored: StoredTrials, base: StoredTrials | Non
 # the summary: analytic label against simulated outcome
 
 
-def parse_outcome_codes(text: str) -> dict[int, str]:
-    """'-1 not run, 0 dropped, 1 held, 2 sim error' -> {-1: 'not run', 0: 'dropped', ...}."""
-    return {int(code): name.strip() for code, name in re.findall(r"(-?\d+)\s*[:=]?\s*([^,;:=\d][^,;]*)", text)}
+def parse_outcome_codes(text: object) -> dict[int, str]:
+    """'-1 not run, 0 dropped, 1 held, 2 sim error' -> {-1: 'not run', 0: 'dropped', ...}; {} where the
+    table cannot be read (simgrasp.fileio.schema.parse_code_table)."""
+    return S.parse_code_table(text) or {}
 
 
 def outcome_names(h5: h5py.File) -> dict[int, str]:
     """The code table of /pairs/sim/outcome (its `outcome_codes` attribute; older files: the group's)."""
-    for holder in ("pairs/sim/outcome", "pairs/sim"):
+    for holder in (S.SIM_OUTCOME.key, S.SIM.key):
         if holder in h5 and "outcome_codes" in h5[holder].attrs:
-            names = parse_outcome_codes(_text(h5[holder].attrs["outcome_codes"]))
+            names = parse_outcome_codes(h5[holder].attrs["outcome_codes"])
             if names:
                 return names
-    return parse_outcome_codes(OUTCOME_TABLE)
+    return dict(S.OUTCOME_CODES)
 
 
 # the agreement (every trial counts; sim errors apart) lives in its own module, free of MuJoCo, so

@@ -1,4 +1,4 @@
-"""The HDF5 dataset file: the schema README documents, written atomically.
+"""The HDF5 dataset file, as simgrasp.fileio.schema describes it (docs/dataset.md), written atomically.
 
 - dataset: write_dataset
 - run: open_run (a generate run's shards and pairs as numpy arrays)

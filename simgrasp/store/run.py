@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.errors import InputError
+from simgrasp.fileio import schema as S
 
 
 @dataclass(frozen=True)
@@ -62,18 +63,20 @@ class PairTable:
 def read_shard(path: Path, shard_id: str = "") -> ShardData:
     try:
         with h5py.File(path, "r") as h5:
-            o = h5["object"]
-            world = np.asarray(o["world_T_object"][()]) if "world_T_object" in o else np.eye(4)
+            def read(node: S.Node, dtype: type) -> NDArray:
+                return np.asarray(h5[node.key][()], dtype)
+
+            world = read(S.OBJECT_WORLD_T_OBJECT, np.float64) if S.OBJECT_WORLD_T_OBJECT.key in h5 else np.eye(4)
             return ShardData(
-                id=shard_id or path.stem, path=path, object_name=str(o.attrs["name"]),
-                grasps=np.asarray(h5["grasps"][()], np.float64).reshape(-1, 17),
-                pair_index=np.asarray(h5["pairs/index"][()], np.int32).reshape(-1, 2),
-                contacts=np.asarray(h5["pairs/contacts"][()], np.float64).reshape(-1, 4, 3),
-                normals=np.asarray(h5["pairs/normals"][()], np.float64).reshape(-1, 4, 3),
-                fc_passed=np.asarray(h5["pairs/fc/passed"][()], bool).reshape(-1),
-                k_star=np.asarray(h5["pairs/fc/quality"][()], np.float64).reshape(-1),
-                sim_outcome=np.asarray(h5["pairs/sim/outcome"][()], np.int8).reshape(-1),
-                world_T_object=world.astype(np.float64), gravity=np.asarray(o["gravity"][()], np.float64))
+                id=shard_id or path.stem, path=path, object_name=str(h5[S.OBJECT.key].attrs["name"]),
+                grasps=read(S.GRASPS, np.float64).reshape(-1, 17),
+                pair_index=read(S.PAIRS_INDEX, np.int32).reshape(-1, 2),
+                contacts=read(S.PAIRS_CONTACTS, np.float64).reshape(-1, 4, 3),
+                normals=read(S.PAIRS_NORMALS, np.float64).reshape(-1, 4, 3),
+                fc_passed=read(S.FC_PASSED, bool).reshape(-1),
+                k_star=read(S.FC_QUALITY, np.float64).reshape(-1),
+                sim_outcome=read(S.SIM_OUTCOME, np.int8).reshape(-1),
+                world_T_object=world.astype(np.float64), gravity=read(S.OBJECT_GRAVITY, np.float64))
     except (OSError, KeyError, ValueError) as exc:
         raise InputError(path, f"not a readable simgrasp dataset file ({type(exc).__name__}: {exc})") from None
 
