@@ -60,6 +60,8 @@ def test_the_trial_figures_come_from_the_schema():
     assert FIGURE_SHAPES == {"pad_contact_distance": (4,), "pad_contact_centroid": (4, 3), "centre_shift": (2,),
                              "pad_patch_distance": (4,)}
     assert set(FIGURES) <= {f.name for f in dataclasses.fields(TrialResult)}
+    result = TrialResult(S.Outcome.SIM_ERROR, *([np.nan] * 8), 0.0, "error", None)
+    assert {name: np.shape(getattr(result, name)) for name in FIGURES} == {n.name: n.pair_shape() for n in S.FIGURES}
     assert all(n.dtype == "float64" and n.doc_attr == "meaning" for n in S.FIGURES)
 
 

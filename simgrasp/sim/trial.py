@@ -102,40 +102,38 @@ class Trajectory:
 
 @dataclass(frozen=True)
 class TrialResult:
-    outcome: int  # simgrasp.sim.outcomes code
-    slip_close_translation: float  # m, the object's motion while the grippers close, at its analytic contacts
-    slip_close_rotation: float  # rad
-    slip_shake_translation: float  # m, the largest slip relative to a gripper in the shake and hold; NaN: no shake
-    slip_shake_rotation: float  # rad
-    final_slip_translation: float  # m, at the end: the largest contact-point motion in its gripper's frame
-    final_slip_rotation: float  # rad, at the end: the object's largest rotation relative to a gripper
-    time_contact_lost: float  # s from the start of the load until a gripper stopped gripping, NaN if never
-    peak_penetration: float  # m, the deepest object–gripper contact once the squeeze has settled
-    sim_time: float  # s simulated
+    """One trial: its outcome (simgrasp.fileio.schema.Outcome), the error of a SIM_ERROR, the sampled
+    trajectory when recorded, and the trial's figures. Each other field is the figure of its name,
+    /pairs/sim/<name>: its unit, shape per pair and meaning are simgrasp.fileio.schema.FIGURE[name]'s
+    (the page docs/dataset.md lists them); NaN where not measured."""
+
+    outcome: int
+    slip_close_translation: float
+    slip_close_rotation: float
+    slip_shake_translation: float
+    slip_shake_rotation: float
+    final_slip_translation: float
+    final_slip_rotation: float
+    time_contact_lost: float
+    peak_penetration: float
+    sim_time: float
     error: str  # "" unless outcome is SIM_ERROR
     trajectory: Trajectory | None
-    close_penetration: float = np.nan  # m, the deepest object–gripper contact while closing
-    squeeze_penetration: float = np.nan  # m, the deepest pad contact when the squeeze has settled
-    pad_contact_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))
-    # (4,) m, each pad's force-weighted contact centroid to its analytic contact, object frame, in the
-    # jaw's plane, when the squeeze has settled (pads in /pairs/contacts order); NaN without contact or
-    # analytic contacts
-    peak_acceleration: float = np.nan  # m/s², the object's largest centre-of-mass acceleration in the shake
-    support_fraction: float = np.nan  # mean share of the load that support contacts carry (against gravity), up to k
-    close_time: float = np.nan  # s, how long closing took (contact, squeeze ramp, settling)
-    approach_motion: float = np.nan  # m, the object's motion during the approach at its contacts (a gripper hit it)
-    centre_shift: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
-    # (2,) m, how far each gripper was moved along its closing axis to be centred on its two analytic contacts
-    pad_contact_centroid: NDArray[np.float64] = field(default_factory=lambda: np.full((4, 3), np.nan))
-    # (4, 3) m, each pad's force-weighted contact centroid in the object frame when the squeeze has settled
-    pad_patch_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))
-    # (4,) m, that centroid to its jaw's analytic contact patch (the hull of its patch points; 0 inside),
-    # in the jaw's plane: where the analytic force may act, which the pad's pressure centre should be
-    knock_translation: float = np.nan  # m, the largest motion of a neighbour a gripper touched (0: none touched)
-    knock_rotation: float = np.nan  # rad, the largest rotation of a neighbour a gripper touched
-    neighbour_motion: float = np.nan  # m, the largest motion of any neighbour, whatever moved it; NaN: no neighbours
-    k_sim: float = np.nan  # weights the ramp reached before the grasp let go (ramp_max: never); NaN: sim error
-    shake_held: float = np.nan  # 1: came through the shake and hold at k weights, 0: did not; NaN: not shaken
+    close_penetration: float = np.nan
+    squeeze_penetration: float = np.nan
+    pad_contact_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))  # (4,)
+    peak_acceleration: float = np.nan
+    support_fraction: float = np.nan
+    close_time: float = np.nan
+    approach_motion: float = np.nan
+    centre_shift: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))  # (2,)
+    pad_contact_centroid: NDArray[np.float64] = field(default_factory=lambda: np.full((4, 3), np.nan))  # (4, 3)
+    pad_patch_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))  # (4,)
+    knock_translation: float = np.nan
+    knock_rotation: float = np.nan
+    neighbour_motion: float = np.nan
+    k_sim: float = np.nan
+    shake_held: float = np.nan
 
 
 @dataclass
