@@ -106,18 +106,35 @@ class ContactReader:
         into_object = frame[:, 0, :] * np.where(obj_is_b, 1.0, -1.0)[:, None]  # normal, gripper -> object
         part = np.where(self.owner[other] == 2, LEFT_SUPPORT, RIGHT_SUPPORT).astype(np.int8)
         pad = self.pad_of[other]
-        for i in np.flatnonzero(pad >= 0):
-            side, finger = divmod(int(pad[i]), 2)
-            y = data.xmat[self.index.base_body[side]].reshape(3, 3)[:, 1]
-            closing = y if finger == 0 else -y  # finger_1 sits at −y and closes along +y
-            if float(into_object[i] @ closing) >= PAD_FACE_COS:
-                part[i] = pad[i]
-        force = np.empty((sel.size, 3))
-        for j, c in enumerate(sel):
-            mujoco.mj_contactForce(self.model, data, int(c), self._force)
-            f_world = frame[j].T @ self._force[:3]  # on geom b, whose side the normal points to
-            force[j] = f_world if obj_is_b[j] else -f_world
+        on_pad = np.flatnonzero(pad >= 0)
+        if on_pad.size:
+            side, finger = np.divmod(pad[on_pad].astype(np.int64), 2)
+            y = data.xmat[np.asarray(self.index.base_body)].reshape(2, 3, 3)[:, :, 1][side]  # (P, 3) each base's +y
+            closing = np.where((finger == 0)[:, None], y, -y)  # finger_1 sits at −y and closes along +y
+            facing = np.einsum("ij,ij->i", into_object[on_pad], closing) >= PAD_FACE_COS
+            part[on_pad[facing]] = pad[on_pad[facing]]
+        local = self._contact_frame_forces(data, sel)  # (C, 3) in each contact's frame, on geom b
+        force = np.einsum("cji,cj->ci", frame, local)  # frameᵀ f: world frame, on geom b (the normal's side)
+        force[~obj_is_b] *= -1.0
         return ContactTable(part, force, data.contact.pos[sel].copy(), -data.contact.dist[sel], touched)
+
+    def _contact_frame_forces(self, data: mujoco.MjData, sel: NDArray[np.int64]) -> NDArray[np.float64]:
+        """(C, 3) the normal and two tangential forces of contacts `sel`, in their contact frames, as
+        mj_contactForce gives them: with elliptic cones (the trial scene's) its rows of efc_force, read
+        here at once; zero for a contact that has no constraint rows (excluded, or beyond its margin)."""
+        if self.model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
+            out = np.empty((sel.size, 3))
+            for j, c in enumerate(sel):
+                mujoco.mj_contactForce(self.model, data, int(c), self._force)
+                out[j] = self._force[:3]
+            return out
+        address = data.contact.efc_address[sel]
+        dim = data.contact.dim[sel]
+        k = np.arange(3)
+        rows = (address >= 0)[:, None] & (k[None, :] < np.minimum(dim, 3)[:, None])
+        out = np.zeros((sel.size, 3))
+        out[rows] = data.efc_force[(address[:, None] + k[None, :])[rows]]
+        return out
 
     def _neighbours_touched(self, geom: NDArray[np.int64], o: NDArray[np.int8]) -> NDArray[np.bool_]:
         touched = np.zeros(self.n_neighbours, dtype=bool)

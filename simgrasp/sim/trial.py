@@ -66,7 +66,8 @@ from simgrasp.sim.outcomes import (
     SIM_ERROR,
     SUPPORTED,
 )
-from simgrasp.sim.poses import hull_distance, in_plane, points_motion, pose7, quat, relative_motion, rigid_inverse
+from simgrasp.sim.poses import (hull_distance, in_plane, points_motion, pose7, quat, relative_motion, rigid_inverse,
+                                rotation_angle)
 from simgrasp.sim.scene import SceneIndex
 
 __all__ = ["DISPLACED", "DROPPED", "HELD", "KNOCKED", "PUSHED", "SIM_ERROR", "SUPPORTED", "Carrier", "Trajectory",
@@ -196,6 +197,8 @@ class _Trial:
         self.points = (np.asarray(contacts, dtype=np.float64).reshape(4, 3) if contacts is not None
                        else grasps.jaw_endpoints().reshape(4, 3))
         self.com = model.body_ipos[index.object_body].copy()  # (3,) object frame
+        # (2, 3, 3) where each gripper's slip is measured: its two analytic contacts and the centre of mass
+        self.slip_points = np.stack([np.vstack([self.points[2 * k : 2 * k + 2], self.com]) for k in range(2)])
         self.reader = ContactReader(model, index)
         nb = index.neighbour_bodies
         self.nb_rest_com = self.data.xipos[nb].copy()  # (n, 3) world frame
@@ -299,10 +302,10 @@ class _Trial:
         now = self.object_in_bases()
         worst_t, worst_r = 0.0, 0.0
         for k in range(2):
-            p = np.vstack([self.points[2 * k : 2 * k + 2], self.com])
+            p = self.slip_points[k]
             moved = p @ now[k, :3, :3].T + now[k, :3, 3] - (p @ ref[k, :3, :3].T + ref[k, :3, 3])
             worst_t = max(worst_t, float(np.linalg.norm(moved, axis=1).max()))
-            worst_r = max(worst_r, relative_motion(ref[k], now[k])[1])
+            worst_r = max(worst_r, rotation_angle(ref[k, :3, :3].T @ now[k, :3, :3]))
         return worst_t, worst_r
 
     def set_mocap(self, world_T_base: NDArray[np.float64], rotate: bool = True) -> None:
