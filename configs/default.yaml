@@ -37,7 +37,7 @@ pairing:                     # Forming the pairs of two grasps and pruning them 
   chunk_rows: 256            # grasps per row block when forming pairs; bounds memory at chunk_rows x N
   distance_pruning: true     # false: skip the d_c2c / d_w2w thresholds, every pair goes on to the collision checks
 
-contacts:                    # Where each jaw touches the object (simgrasp.forceclosure.contacts); README "Pipeline".
+contacts:                    # Where each jaw touches the object (simgrasp.forceclosure.contacts); docs/pipeline.md.
   tolerance: 0.0001          # m, bisection refines each zero crossing to this
   step_fraction: 0.5         # march step along each line, as a fraction of sdf.spacing
   jaw: pad                   # pad: the finger's flat jaw face (length x height) closes on the object and touches
@@ -62,7 +62,7 @@ contacts:                    # Where each jaw touches the object (simgrasp.force
                              # turn as sim.push_rotation_deg, beyond which a trial counts as pushed
 
 force_closure:               # The analytic check: does the pair's four contacts hold k times the object's weight
-                             # (README "Force closure").
+                             # (docs/force-closure.md).
   k: 10.0                    # weights, the load is k x the object's weight, along gravity
   g: 9.81                    # m/s^2, gravity's magnitude
   fmax: null                 # N, the force limit F; null: the gripper's squeeze force (actuator.squeeze_force, 60 N
@@ -85,8 +85,7 @@ gripper:                     # The parallel-jaw gripper (simgrasp.gripper): its 
                              # where the collision checks put it and where the simulated gripper starts
   model: compact_pj          # gripper definition: a name in models/grippers/ or a path to a gripper.yaml
 
-collision:                   # Exact checks after distance pruning (simgrasp.collision.rules); README "Gripper and
-                             # collision".
+collision:                   # Exact checks after distance pruning (simgrasp.collision.rules); docs/gripper.md.
   enabled: true              # false: skip them all, every distance-pruned pair goes on to the contacts
   penetration_tolerance: 0.0005  # m, a part may sink this deep into the object, the table or a neighbour (the
                                  # simulator's hulls lie within ~1 mm of the mesh: a deeper graze is a collision
@@ -120,8 +119,8 @@ coacd:                       # Convex decomposition of the object for the simula
   seed: 0                    # CoACD's own random seed
   cache_dir: ~/.cache/simgrasp/coacd  # on-disk cache keyed by mesh content and these parameters; "" disables it
 
-sim:                         # The dynamic double check in MuJoCo (simgrasp.sim.scene, simgrasp.sim.trial); README
-                             # "Simulation protocol".
+sim:                         # The dynamic double check in MuJoCo (simgrasp.sim.scene, simgrasp.sim.trial);
+                             # docs/simulation.md.
   timestep: 0.002            # s, the simulator's time step
   integrator: implicitfast   # MuJoCo's integrator
   iterations: 50             # constraint solver iterations

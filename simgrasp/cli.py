@@ -125,7 +125,7 @@ def _add_sim(sub: argparse._SubParsersAction) -> None:
 
 def _add_generate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("generate", help="a whole dataset from one run config (shards, manifest, resume)")
-    p.add_argument("run_config", help="run config YAML (README 'Generating datasets')")
+    p.add_argument("run_config", help="run config YAML (docs/generate.md)")
     p.add_argument("--out", required=True, help="run directory: manifest.json and shards/")
     p.add_argument("--executor", choices=["local", "ray"], help="where shards run (default: the config's, local)")
     p.add_argument("--workers", type=int, help="local processes (default: the config's; 0: one per core)")

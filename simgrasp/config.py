@@ -108,7 +108,7 @@ class PairingConfig:
 
 @dataclass(frozen=True)
 class ContactConfig:
-    """Where each jaw touches the object (simgrasp.forceclosure.contacts); README "Pipeline"."""
+    """Where each jaw touches the object (simgrasp.forceclosure.contacts); docs/pipeline.md."""
 
     tolerance: float = setting(1e-4, unit="m", gt=0, doc="bisection refines each zero crossing to this")
     step_fraction: float = setting(0.5, gt=0, doc="march step along each line, as a fraction of sdf.spacing")
@@ -146,7 +146,7 @@ class ContactConfig:
 
 @dataclass(frozen=True)
 class ForceClosureConfig:
-    """The analytic check: does the pair's four contacts hold k times the object's weight (README "Force closure")."""
+    """The analytic check: does the pair's four contacts hold k times the object's weight (docs/force-closure.md)."""
 
     k: float = setting(10.0, unit="weights", gt=0, doc="the load is k x the object's weight, along gravity")
     g: float = setting(9.81, unit="m/s^2", gt=0, doc="gravity's magnitude")
@@ -186,7 +186,7 @@ class GripperConfig:
 
 @dataclass(frozen=True)
 class CollisionConfig:
-    """Exact checks after distance pruning (simgrasp.collision.rules); README "Gripper and collision"."""
+    """Exact checks after distance pruning (simgrasp.collision.rules); docs/gripper.md."""
 
     enabled: bool = setting(True, doc="false: skip them all, every distance-pruned pair goes on to the contacts")
     penetration_tolerance: float = setting(
@@ -243,7 +243,7 @@ class CoACDConfig:
 
 @dataclass(frozen=True)
 class SimConfig:
-    """The dynamic double check in MuJoCo (simgrasp.sim.scene, simgrasp.sim.trial); README "Simulation protocol"."""
+    """The dynamic double check in MuJoCo (simgrasp.sim.scene, simgrasp.sim.trial); docs/simulation.md."""
 
     timestep: float = setting(0.002, unit="s", gt=0, doc="the simulator's time step")
     integrator: Literal["implicitfast", "Euler", "RK4", "implicit"] = setting("implicitfast",

@@ -100,7 +100,7 @@ class ExecutorSpec:
 
 @dataclass(frozen=True)
 class ScenesSpec:
-    """Composed cluttered scenes (README 'Composed scenes')."""
+    """Composed cluttered scenes (docs/generate.md)."""
 
     count: int = 0  # composed scenes
     objects: int = 4  # objects per scene, drawn from `names`
