@@ -290,8 +290,18 @@ def test_a_rerun_merges_with_the_stored_trials(six_pair_file):
     # workers do not change a trial: still the same config
     assert len(simulate_file(path, dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, workers=2)),
                              select="4", progress=False).simulated_now) == 0
+    # trials stored before sim.table and sim.opening_margin became object.table and gripper.opening_margin:
+    # the same config under the old names, so they are kept too
+    with h5py.File(path, "r+") as h5:
+        text = h5["pairs/sim"].attrs["trial_config"]
+        text = text.decode() if isinstance(text, bytes) else text
+        assert "object.table" in text and "gripper.opening_margin" in text
+        h5["pairs/sim"].attrs["trial_config"] = (text.replace("object.table", "sim.table")
+                                                 .replace("gripper.opening_margin", "sim.opening_margin"))
+    assert len(simulate_file(path, cfg, select="5", progress=False).simulated_now) == 1
+    before = path.read_bytes()
     other = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, hold_time=0.2))
-    with pytest.raises(InputError, match=r"holds 4 simulated trials from another config \(they ran with "
+    with pytest.raises(InputError, match=r"holds 5 simulated trials from another config \(they ran with "
                                          r"sim.hold_time 0.3, now 0.2\); --overwrite replaces them"):
         simulate_file(path, other, select="4", progress=False)
     assert path.read_bytes() == before

@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
-from simgrasp.config import Config, config_from_dict, flatten
+from simgrasp.config import MOVED, Config, config_from_dict, flatten
 from simgrasp.errors import InputError
 from simgrasp.fileio import schema as S
 from simgrasp.fileio.atomic import atomic_output
@@ -429,6 +429,19 @@ def trial_config(cfg: Config) -> str:
     return yaml.safe_dump(kept, sort_keys=True)
 
 
+def _same_trial_config(stored: str | None, current: str) -> bool:
+    """Whether a stored trial_config() text says what `current` says once the keys that were merged
+    (config.MOVED: sim.table, sim.opening_margin in files written before) take their new names."""
+    try:
+        old, new = yaml.safe_load(stored or ""), yaml.safe_load(current)
+    except yaml.YAMLError:
+        return False
+    if not isinstance(old, dict):
+        return False
+    folded = {MOVED.get(key, key): value for key, value in old.items()}
+    return len(folded) == len(old) and folded == new
+
+
 def _config_difference(stored: str, current: str) -> str:
     """The first config key whose value differs, for the refusal message."""
     try:
@@ -491,7 +504,7 @@ def trials_to_run(path: Path, stored: StoredTrials, selected: NDArray[np.int64],
     if overwrite or not done.any():
         return selected, None
     current = trial_config(cfg)
-    if stored.config != current:
+    if stored.config != current and not _same_trial_config(stored.config, current):
         why = ("no config is stored with them (an earlier simgrasp)" if stored.config is None
                else f"they ran with {_config_difference(stored.config, current)}")
         raise InputError(path, f"holds {int(done.sum())} simulated trials from another config ({why}); "
