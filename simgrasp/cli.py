@@ -401,7 +401,7 @@ COMMANDS = {"sample": cmd_sample, "pairs": cmd_pairs, "graspnet": cmd_graspnet, 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from simgrasp.fileio.jit import cache_note
+    from simgrasp.fileio.numba_cache import cache_note
     from simgrasp.fileio.mujoco_gl import choose_mujoco_gl
 
     choose_mujoco_gl()  # before any verb imports mujoco

@@ -3,24 +3,17 @@
 numba picks a kernel's cache folder when the kernel is defined (decorated), from NUMBA_CACHE_DIR.
 So the first kernel the package defines has `fileio.numba_cache.ensure_numba_cache` point that at
 the folder of these sources, once per process: importing `simgrasp` alone changes nothing; the
-work happens where a module that holds kernels is imported (or where an entry point asks for it,
-`cache_note`).
+work happens where a module that holds kernels is imported (or where an entry point asks for its
+note, `fileio.numba_cache.cache_note`, which imports no numba).
 """
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import numba
 
-from simgrasp.fileio.numba_cache import ensure_numba_cache
-
-
-@functools.cache
-def cache_note() -> str | None:
-    """Choose the kernel cache folder (once); a note where it is not the package's own folder."""
-    return ensure_numba_cache()
+from simgrasp.fileio.numba_cache import cache_note
 
 
 def njit(*args: Any, **kwargs: Any) -> Any:

@@ -3,17 +3,18 @@
 numba checks a cached kernel only against the stamp of the file that defines it, not of the files
 whose functions it calls: after an edit (or a `git pull`) of `forceclosure/dual.py` alone,
 `fast._quality_batch`, which links in `dual.dual_batch`'s machine code, would load the old one. So
-`ensure_numba_cache()`, run before numba is imported, points NUMBA_CACHE_DIR at
+`ensure_numba_cache()`, run before the package defines a kernel, points NUMBA_CACHE_DIR at
 `<base>/<key>`, the key a digest of every source file of the package, and removes the folders of
-other keys beside it. The base is the package's `__pycache__/numba`; where that cannot be
-written (a read-only install), the user's cache folder, else a private one in the system's temp
+other keys beside it. It runs once per process (`cache_note`), where the first kernel is defined
+(`fileio.jit.njit`) or where an entry point asks for its note. The base is the package's
+`__pycache__/numba`; where that cannot be written (a read-only install), the user's cache folder, else a private one in the system's temp
 folder (without any, numba raises "cannot cache function ... no locator available"). numba
 unpickles its cache index, so a folder in a world-writable temp folder is used only when it is
 ours alone: `simgrasp-numba-<uid>`, made with mode 0700, a real folder (no link), owned by this
 user and writable by nobody else; where that name is taken by anything else (planted by another
 user, or left group/world-writable) a fresh mkdtemp() folder serves this process and its workers,
-and is removed at exit. A NUMBA_CACHE_DIR the user set is left alone. Where numba was imported
-first (a user's `import numba` before `import simgrasp`), it has read its environment already:
+and is removed at exit. A NUMBA_CACHE_DIR the user set is left alone. Where numba is imported
+first (a kernel module imports it before defining a kernel), it has read its environment already:
 `numba.core.config.reload_config()` has it read the new folder before any kernel of the package
 is defined (numba picks a kernel's cache folder then).
 """
@@ -21,6 +22,7 @@ is defined (numba picks a kernel's cache folder then).
 from __future__ import annotations
 
 import atexit
+import functools
 import hashlib
 import os
 import re
@@ -130,3 +132,9 @@ def ensure_numba_cache() -> str | None:
                 return None
             return f"numba: the package folder is read-only; caching compiled kernels in {folder}"
     return None  # no writable folder at all: numba reports it
+
+
+@functools.cache
+def cache_note() -> str | None:
+    """`ensure_numba_cache()` once per process: its note where the folder is not the package's own."""
+    return ensure_numba_cache()
