@@ -2,7 +2,8 @@
 
 MuJoCo reads MUJOCO_GL once, when `mujoco` is imported. `simgrasp report`'s pictures and
 `generate`'s camera views need an offscreen context on machines without a display, so the entry
-points (`simgrasp.cli.main`) and the modules that render call `choose_mujoco_gl()` first.
+points (`simgrasp.cli.main`, each `generate` shard in `generate.shards.run_shard`) and the
+report's renderer, on import, call `choose_mujoco_gl()` first.
 """
 
 from __future__ import annotations

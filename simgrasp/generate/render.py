@@ -41,10 +41,7 @@ def _mj_camera_quat(table_T_camera: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def build_render_model(scene: ComposedScene, objects: list[SceneObject], views: NDArray[np.float64],
                        intrinsics: Intrinsics, table_half: float):  # type: ignore[no-untyped-def]
-    from simgrasp.fileio.mujoco_gl import choose_mujoco_gl
-
-    choose_mujoco_gl()
-    import mujoco
+    import mujoco  # offscreen OpenGL chosen before: shards.run_shard, cli.main
 
     spec = mujoco.MjSpec()
     spec.modelname = "simgrasp_render"
@@ -80,10 +77,7 @@ def build_render_model(scene: ComposedScene, objects: list[SceneObject], views: 
 def render_views(scene: ComposedScene, objects: list[SceneObject], views: NDArray[np.float64],
                  intrinsics: Intrinsics, table_half: float = 0.3) -> list[Observation]:
     """One Observation per view (table_T_camera (V, 4, 4), OpenCV camera frames)."""
-    from simgrasp.fileio.mujoco_gl import choose_mujoco_gl
-
-    choose_mujoco_gl()
-    import mujoco
+    import mujoco  # offscreen OpenGL chosen before: shards.run_shard, cli.main
 
     model = build_render_model(scene, objects, views, intrinsics, table_half)
     data = mujoco.MjData(model)

@@ -121,6 +121,9 @@ def _shard_config(cfg: Config, seed: int, cores: int) -> Config:
 
 def run_shard(shard: ShardSpec, run_dir: str, canonical: dict[str, Any], cores: int) -> ShardOutput:
     """Run one shard and write RUN/shards/<id>.h5 (through RUN/.work, renamed when complete)."""
+    from simgrasp.fileio.mujoco_gl import choose_mujoco_gl
+
+    choose_mujoco_gl()  # a worker's entry (local or Ray): MuJoCo's offscreen OpenGL before mujoco is imported
     from simgrasp.config import config_from_dict
     from simgrasp.grasps.array import load_grasps
     from simgrasp.objects.model import load_mesh, make_object
