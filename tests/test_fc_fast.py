@@ -9,9 +9,10 @@ import pytest
 
 from simgrasp.config import ForceClosureConfig
 from simgrasp.forceclosure.dual import jaws_of
-from simgrasp.forceclosure.fast import ACCEPT, REJECT, UNDECIDED, FastSettings, _gram_rank, _metric, first_order_decisions, solve_fast
-from simgrasp.forceclosure.kernels import LIMIT_CODES, add_wrench, patch_add_wrench, patch_gram, patch_grasp_map, patch_sub_transpose
-from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, decide, make_problem
+from simgrasp.forceclosure.fast import (FastSettings, _gram_rank, _metric, certified_result, first_order_decisions,
+                                        solve_fast)
+from simgrasp.forceclosure.kernels import add_wrench, patch_add_wrench, patch_gram, patch_grasp_map, patch_sub_transpose
+from simgrasp.forceclosure.problem import FCProblem, FCResult, FCStatus, make_problem
 from simgrasp.forceclosure.reference import solve_reference
 from simgrasp.forceclosure.solve import solve_force_closure
 
@@ -71,20 +72,11 @@ def reference_decisions(regimes) -> dict[str, object]:
 
 def first_order_only(prob: FCProblem) -> FCResult:
     """Every pair decided by the first-order method (`first_order_decisions`), which solve_fast runs
-    only on the pairs the k* bracket leaves open; the ones it leaves undecided go to Clarabel, as there."""
-    forces, loss, lower, code, rank = first_order_decisions(
-        prob, np.ascontiguousarray(prob.points()), np.ascontiguousarray(prob.normals), LIMIT_CODES[prob.force_limit],
-        FastSettings())
-    status = np.where(code == ACCEPT, FCStatus.CERT_ACCEPT, np.where(code == REJECT, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
-    undecided = np.flatnonzero(status == UNDECIDED)
-    if undecided.size:
-        ref = solve_reference(prob, quality=False, subset=undecided)
-        status[undecided], loss[undecided], forces[undecided] = ref.status[undecided], ref.loss[undecided], ref.forces[undecided]
-        lower[undecided] = ref.loss_bounds()[0][undecided]
+    only on the pairs the k* bracket leaves open; the ones it leaves open go to Clarabel, as there."""
+    forces, loss, lower, code, rank = first_order_decisions(prob)
     m = len(prob)
-    return FCResult(loss=loss, passed=decide(prob, rank, status, loss), status=status, rank=rank, quality=np.zeros(m),
-                    forces=forces, quality_status=np.full(m, FCStatus.OPTIMAL, dtype=np.uint8),
-                    undecided=int(undecided.size), quality_undecided=0, loss_lower=lower, first_order=m)
+    return certified_result(prob, False, forces, loss, lower, code, rank, np.zeros(m),
+                            np.full(m, FCStatus.OPTIMAL, dtype=np.uint8), np.empty(0, dtype=np.int64), m)
 
 
 # the three ways the fast path decides: the k* bracket's certificates, with k* closed (the default)

@@ -56,8 +56,7 @@ def compile_kernels() -> None:
     The built-in defaults, whatever the run's config: the kernels' types do not depend on it, and
     every stage runs (distance pruning off, so pairs reach the gripper-gripper test and force closure)."""
     from simgrasp.demo.data import box_face_grasps, demo_box
-    from simgrasp.forceclosure.fast import FastSettings, first_order_decisions
-    from simgrasp.forceclosure.kernels import LIMIT_CODES
+    from simgrasp.forceclosure.fast import first_order_decisions
     from simgrasp.forceclosure.problem import make_problem
     from simgrasp.objects.model import make_object
     from simgrasp.objects.sdf import build_sdf
@@ -72,8 +71,7 @@ def compile_kernels() -> None:
     # the first-order decision, which a run reaches only for the pairs the k* bracket leaves open
     problem = make_problem(result.contacts, result.normals, obj.com, obj.mass, obj.gravity, obj.friction,
                            cfg.force_closure, fmax=result.fmax, patches=result.patches)
-    first_order_decisions(problem, np.ascontiguousarray(problem.points()), np.ascontiguousarray(problem.normals),
-                          LIMIT_CODES[problem.force_limit], FastSettings())
+    first_order_decisions(problem)
 
 
 def compile_kernels_visibly() -> None:

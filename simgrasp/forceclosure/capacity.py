@@ -22,12 +22,11 @@ without an internal force) are reported unsettled and go to the reference solver
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.fileio.jit import njit
-from simgrasp.forceclosure.kernels import LIMIT_CODES, NORM, force_sets, patch_grasp_map, set_cap, support
+from simgrasp.forceclosure.kernels import NORM, force_sets, set_cap, support
 
 FEASIBILITY_RTOL = 1e-6  # a lower bound s must balance s·ŵ to this fraction of the load
 T_GROWTH = 50.0  # the barrier parameter's factor per outer step
@@ -432,47 +431,3 @@ def capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best
         t_c = t
         t *= growth
     return lower, upper, upper - lower <= rtol * upper + atol
-
-
-@njit(cache=True, parallel=True)
-def capacity_batch(points, normals, com, w_unit, mu, fmax, mode, rtol, atol, max_newton, lower, upper, settled):  # type: ignore[no-untyped-def]
-    """Fill lower, upper and settled (M,) for pairs with patch points (M, 4, V, 3), jaw normals (M, 4, 3)
-    and one load ŵ (6,)."""
-    m = points.shape[0]
-    nv = points.shape[2]
-    chunks = (m + CHUNK - 1) // CHUNK
-    for c in nb.prange(chunks):
-        G = np.empty((6, 12 * nv))
-        R = np.empty((4, 3, 3))
-        work = capacity_work(nv)
-        x_best = np.empty(12 * nv + 1)
-        lam_best = np.empty(6)
-        for p in range(c * CHUNK, min(m, (c + 1) * CHUNK)):
-            patch_grasp_map(points[p], normals[p], com, G, R)
-            lo, hi, ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best, lam_best)
-            lower[p] = lo
-            upper[p] = hi
-            settled[p] = ok
-
-
-def capacity(points: NDArray[np.float64], normals: NDArray[np.float64], com: NDArray[np.float64],
-             unit_wrench: NDArray[np.float64], mu: float, fmax: float, force_limit: str = "normal",
-             rtol: float = 1e-3, atol: float = 1e-3, max_newton: int = 400
-             ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
-    """Certified k* brackets (lower, upper, settled), each (M,), for the jaws' patch points
-    (M, 4, V, 3) — or point contacts (M, 4, 3) — and inward jaw normals (M, 4, 3).
-
-    A bracket is settled when upper − lower ≤ rtol·upper + atol (atol in multiples of the weight).
-    """
-    pts = np.asarray(points, dtype=np.float64)
-    if pts.ndim == 3:
-        pts = pts[:, :, None, :]
-    m = pts.shape[0]
-    lower = np.zeros(m)
-    upper = np.full(m, np.inf)
-    settled = np.zeros(m, dtype=np.bool_)
-    if m:
-        capacity_batch(np.ascontiguousarray(pts), np.ascontiguousarray(normals, dtype=np.float64),
-                       np.ascontiguousarray(com, dtype=np.float64), np.asarray(unit_wrench, dtype=np.float64),
-                       mu, fmax, LIMIT_CODES[force_limit], rtol, atol, max_newton, lower, upper, settled)
-    return lower, upper, settled

@@ -668,15 +668,17 @@ def _rebracket(problem: FCProblem, contacts: NDArray[np.float64], normals: NDArr
     code[open_[done]] = f_code[done]
 
 
-def first_order_decisions(problem: FCProblem, contacts: NDArray[np.float64], normals: NDArray[np.float64],
-                          mode: int, settings: FastSettings, which: NDArray[np.int64] | None = None,
+def first_order_decisions(problem: FCProblem, settings: FastSettings = FastSettings(),
+                          which: NDArray[np.int64] | None = None, contacts: NDArray[np.float64] | None = None,
                           ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64],
                                      NDArray[np.int64]]:
-    """The first-order decision (`_decide_batch`) of the pairs `which` (all where None) with patch
-    points contacts (M, 4, V, 3) and normals (M, 4, 3): (forces (W, 4, 3), loss (W,), lower (W,),
-    code (W,) Decision, rank (W,))."""
+    """The first-order decision (`_decide_batch`) of the pairs `which` (all where None): (forces
+    (W, 4, 3), loss (W,), lower (W,), code (W,) Decision, rank (W,)). contacts: the problem's patch
+    points (M, 4, V, 3) where the caller has them already."""
     sub = slice(None) if which is None else which
-    c = np.ascontiguousarray(contacts[sub])
+    mode = LIMIT_CODES[problem.force_limit]
+    c = np.ascontiguousarray((problem.points() if contacts is None else contacts)[sub], dtype=np.float64)
+    normals = np.asarray(problem.normals, dtype=np.float64)
     count = c.shape[0]
     forces = np.zeros((count, 4, 3))
     loss, lower = np.zeros(count), np.zeros(count)
@@ -723,8 +725,18 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
         first_order = np.flatnonzero(code == OPEN)
     if first_order.size:
         (forces[first_order], loss[first_order], lower[first_order], code[first_order],
-         rank[first_order]) = first_order_decisions(problem, contacts, normals, mode, settings, first_order)
+         rank[first_order]) = first_order_decisions(problem, settings, first_order, contacts)
     _rebracket(problem, contacts, normals, com, mode, settings, forces, loss, lower, code, rank)
+    return certified_result(problem, quality, forces, loss, lower, code, rank, quality_value, quality_status,
+                            unsettled, int(first_order.size), progress)
+
+
+def certified_result(problem: FCProblem, quality: bool, forces: NDArray[np.float64], loss: NDArray[np.float64],
+                     lower: NDArray[np.float64], code: NDArray[np.int64], rank: NDArray[np.int64],
+                     quality_value: NDArray[np.float64], quality_status: NDArray[np.uint8],
+                     unsettled: NDArray[np.int64], first_order: int, progress: bool = False) -> FCResult:
+    """The FCResult of the kernels' Decision codes (M,): the pairs left OPEN, and the k* left
+    `unsettled`, go to Clarabel (`reference.solve_reference`); every array is filled in place."""
     status = np.where(code == ACCEPT, FCStatus.CERT_ACCEPT,
                       np.where(code == REJECT, FCStatus.CERT_REJECT, UNDECIDED)).astype(np.uint8)
     undecided = np.flatnonzero(status == UNDECIDED)
@@ -743,5 +755,4 @@ def solve_fast(problem: FCProblem, quality: bool = True, settings: FastSettings 
     passed = decide(problem, rank, status, loss)
     return FCResult(loss=loss, passed=passed, status=status, rank=rank, quality=quality_value, forces=forces,
                     quality_status=quality_status, undecided=int(undecided.size),
-                    quality_undecided=int(unsettled.size), loss_lower=lower,
-                    first_order=int(first_order.size))
+                    quality_undecided=int(unsettled.size), loss_lower=lower, first_order=first_order)
