@@ -14,7 +14,7 @@ prints trials per CPU second and the size per trial.
 trial's inputs are recorded once (every step's actuator targets, mocap poses and load), then
 replayed open loop by `mujoco.rollout` (the load as each body's weight in `xfrc_applied`, gravity
 off, which is the same force), one trial after another in one process and on --workers processes
-(the trials dealt out as `simgrasp sim` deals them). The table prints trials/s for the real trials
+(the trials dealt out round robin). The table prints trials/s for the real trials
 and for the limit, and the real rate as a share of the limit, per process count.
 """
 

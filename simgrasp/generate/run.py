@@ -86,6 +86,8 @@ def generate(config: str | Path | LoadedRun, out: str | Path, executor: str | No
     stop.install()
     progress_note: list[str] = []
     try:
+        if isinstance(config, LoadedRun) and pipeline_config is not None:
+            raise ValueError("generate: pipeline_config goes with a run config file, not a LoadedRun (load_run takes it)")
         run = config if isinstance(config, LoadedRun) else load_run(config, pipeline_config)
         return _generate(run, out, executor, workers, resume, force, progress, stop, progress_note)
     except Interrupted as exc:

@@ -82,6 +82,7 @@ class ContactReader:
         for j, b in enumerate(index.neighbour_bodies):
             self.neighbour_of[model.geom_bodyid == b] = j
         self.n_neighbours = len(index.neighbour_bodies)
+        self.base_bodies = np.asarray(index.base_body)  # (2,) the left and right base bodies
         self._force = np.zeros(6)
 
     def empty(self) -> ContactTable:
@@ -109,7 +110,7 @@ class ContactReader:
         on_pad = np.flatnonzero(pad >= 0)
         if on_pad.size:
             side, finger = np.divmod(pad[on_pad].astype(np.int64), 2)
-            y = data.xmat[np.asarray(self.index.base_body)].reshape(2, 3, 3)[:, :, 1][side]  # (P, 3) each base's +y
+            y = data.xmat[self.base_bodies].reshape(2, 3, 3)[:, :, 1][side]  # (P, 3) each base's +y
             closing = np.where((finger == 0)[:, None], y, -y)  # finger_1 sits at −y and closes along +y
             facing = np.einsum("ij,ij->i", into_object[on_pad], closing) >= PAD_FACE_COS
             part[on_pad[facing]] = pad[on_pad[facing]]
