@@ -258,12 +258,13 @@ def test_sigint_during_a_ray_run_records_what_finished_and_shuts_ray_down(tmp_pa
     fake = FakeRay(on_wait=interrupt_once)
     monkeypatch.setitem(sys.modules, "ray", fake)
     out = tmp_path / "run"
+    handler_before = signal.getsignal(signal.SIGINT)  # SIG_IGN where pytest runs as a shell's background job
     with pytest.raises(KeyboardInterrupt):
         generate(_ray_config(tmp_path, cache), out, progress=False)
     assert fake.count("shutdown") == 1
     states = {k: v["status"] for k, v in json.loads((out / "manifest.json").read_text())["shards"].items()}
     assert states == {"shipped/box": "done", "shipped/can": "pending", "shipped/bottle": "pending"}
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the driver's handlers are put back
+    assert signal.getsignal(signal.SIGINT) is handler_before  # the driver's handlers are put back
 
 
 FAKE_RAY_SIGTERM = textwrap.dedent("""
