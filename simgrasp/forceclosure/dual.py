@@ -939,7 +939,7 @@ def _direction(frames, arms, cf, acc, mu, rd, E, Em, T, lin, sets, ps, Lt, sc, w
     for j in range(sets):
         for ln in range(nl):
             dZm[j, ln] = Em[j, ln] - lin[2, j, ln] * dy[6 + j, ln]
-    _slacks(frames, arms, cf, dy, mu, sets, ps, dS, True, nl)
+    _slacks(frames, arms, cf, dy, mu, sets, ps, dS, np.bool_(True), nl)
     for k in range(npts):
         for ln in range(nl):
             q0, q1, q2 = _sym3(T[Q_ROW + 0][k, ln], T[Q_ROW + 1][k, ln], T[Q_ROW + 2][k, ln], T[Q_ROW + 3][k, ln],
@@ -1037,7 +1037,7 @@ def _bound(frames, arms, cf, y, wl, mu, cap, sets, ps, lam, S, best, bound, nl):
     for a in range(6):
         for ln in range(nl):
             lam[a, ln] = y[a, ln] / wl[ln]
-    _slacks(frames, arms, cf, lam, mu, sets, ps, S, False, nl)
+    _slacks(frames, arms, cf, lam, mu, sets, ps, S, np.bool_(False), nl)
     for ln in range(nl):
         bound[ln] = 0.0
     for j in range(sets):
@@ -1291,7 +1291,7 @@ def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_i
                 active += 1
         if active == 0:
             break
-        _slacks(frames, arms, cf, y, mu, sets, ps, S, True, nl)
+        _slacks(frames, arms, cf, y, mu, sets, ps, S, np.bool_(True), nl)
         # the residual Mᵀz − c − ν(ŵ, 0) (the forces' balance G f − νŵ and each set's Σ f_n + z_j − cap) and the
         # duality measure sᵀz / (points + sets)
         for a in range(6):
@@ -1325,7 +1325,7 @@ def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_i
                 Em[j, ln] = -zm[j, ln]
                 g[6 + j, ln] = -cap
         _direction(frames, arms, cf, Kp, mu, rd, E, Em, T, lin, sets, ps, Lt, sc, ws, Bt, Di, wx, w_unit, g, dl, dy, dS, dZ, dZm, dnu,
-                   True, nl)
+                   np.bool_(True), nl)
         _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step, nl)
         for ln in range(nl):
             step[ln] = min(1.0, step[ln])
@@ -1348,7 +1348,7 @@ def dual_batch(points, com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_i
             smu[ln] = rho * rho * rho * gap[ln]
         _corrector(Z, zm, T, lin, dS, dZ, dy, dZm, smu, sets, npts, E, Em, nl)
         _direction(frames, arms, cf, Kp, mu, rd, E, Em, T, lin, sets, ps, Lt, sc, ws, Bt, Di, wx, w_unit, g, dl, dy, dS, dZ, dZm, dnu,
-                   False, nl)
+                   np.bool_(False), nl)
         _max_step(S, dS, Z, dZ, y, dy, zm, dZm, sets, npts, V, out, inv, inv2, step, nl)
         for ln in range(nl):
             step_y[ln] = min(1.0, STEP_FRACTION / max(inv[ln], 1e-300))
