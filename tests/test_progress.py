@@ -82,7 +82,7 @@ def test_sample_shows_the_sdf_build_and_the_sampling_unless_told_not_to(terminal
 
 def test_the_first_compilation_gets_one_status_line(terminal, monkeypatch):
     calls = []
-    monkeypatch.setattr(kernels, "kernels_to_compile", lambda: ["forceclosure.fast._decide_batch"])
+    monkeypatch.setattr(kernels, "kernels_to_compile", lambda: ["forceclosure.fast._decide_chunk"])
     monkeypatch.setattr(kernels, "compile_kernels", lambda: calls.append(1))
     kernels.compile_kernels_visibly()
     assert calls == [1] and terminal.getvalue().startswith("compiling kernels, once per install (numba, about ")

@@ -12,13 +12,13 @@ A capsule collides with a box when its segment is closer to the box than its rad
 capsules collide when their segments are closer than the sum of their radii.
 
 Shapes: a box is a centre (3,), a rotation frame_R_box (3, 3) whose columns are its axes, and half
-extents (3,). The `*_batch` wrappers take K of each and run in parallel.
+extents (3,). The `*_batch` wrappers take K of each (for checks and tests; the pipeline calls the single tests from
+`collision.pairs`).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 from numpy.typing import NDArray
 
 from simgrasp.fileio.jit import njit
@@ -169,21 +169,21 @@ def segment_segment_distance_sq(p1, q1, p2, q2):  # type: ignore[no-untyped-def]
     return total
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True)
 def _box_box_batch(c1, r1, h1, c2, r2, h2, out):  # type: ignore[no-untyped-def]
-    for k in prange(out.shape[0]):
+    for k in range(out.shape[0]):
         out[k] = box_box_overlap(c1[k], r1[k], h1[k], c2[k], r2[k], h2[k])
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True)
 def _segment_box_batch(p0, p1, c, r, h, out):  # type: ignore[no-untyped-def]
-    for k in prange(out.shape[0]):
+    for k in range(out.shape[0]):
         out[k] = np.sqrt(segment_box_distance_sq(p0[k], p1[k], c[k], r[k], h[k]))
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True)
 def _segment_segment_batch(p1, q1, p2, q2, out):  # type: ignore[no-untyped-def]
-    for k in prange(out.shape[0]):
+    for k in range(out.shape[0]):
         out[k] = np.sqrt(segment_segment_distance_sq(p1[k], q1[k], p2[k], q2[k]))
 
 

@@ -21,10 +21,9 @@ capsule segment ends (K, 2, 3) and radii (K,).
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
 from numpy.typing import NDArray
 
-from simgrasp.fileio.jit import njit
+from simgrasp.fileio.jit import njit, run_chunks
 from simgrasp.gripper.placement import Boxes, Capsules
 from simgrasp.objects.sdf import SDFGrid
 from simgrasp.objects.sdf_kernel import phi_at
@@ -55,7 +54,7 @@ def _point_segment_distance(px, py, pz, s0, s1):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def _region_below(values, origin, spacing, centre, axes, half, is_capsule, s0, s1, radius,
-                  threshold, min_half, undecided=True):  # type: ignore[no-untyped-def]
+                  threshold, min_half, undecided):  # type: ignore[no-untyped-def]
     """True when the region holds a point with φ < threshold, by subdivision (see module doc).
 
     The region is the box (centre, axes, half), or, with is_capsule, the capsule (s0, s1, radius)
@@ -129,21 +128,21 @@ def _region_touches(values, origin, spacing, centre, axes, half, min_half):  # t
     """True when the box holds a point with φ ≤ 0 found at cells no smaller than min_half."""
     no_segment = np.zeros(3)
     # φ < the smallest positive double ⇔ φ ≤ 0
-    return _region_below(values, origin, spacing, centre, axes, half, False, no_segment, no_segment, 0.0,
-                         5e-324, min_half, False)
+    return _region_below(values, origin, spacing, centre, axes, half, np.bool_(False), no_segment, no_segment, 0.0,
+                         5e-324, min_half, np.bool_(False))
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True, nogil=True)
 def _boxes_below(values, origin, spacing, centre, axes, half, threshold, min_half, out):  # type: ignore[no-untyped-def]
     dummy = np.zeros(3)
-    for k in prange(out.shape[0]):
-        out[k] = _region_below(values, origin, spacing, centre[k], axes[k], half[k], False, dummy, dummy, 0.0,
-                               threshold, min_half)
+    for k in range(out.shape[0]):
+        out[k] = _region_below(values, origin, spacing, centre[k], axes[k], half[k], np.bool_(False), dummy, dummy,
+                               0.0, threshold, min_half, np.bool_(True))
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True, nogil=True)
 def _capsules_below(values, origin, spacing, ends, radius, threshold, min_half, out):  # type: ignore[no-untyped-def]
-    for k in prange(out.shape[0]):
+    for k in range(out.shape[0]):
         s0 = ends[k, 0]
         s1 = ends[k, 1]
         d = s1 - s0
@@ -164,13 +163,13 @@ def _capsules_below(values, origin, spacing, ends, radius, threshold, min_half, 
             axes[a, 2] = e2[a]
         centre = 0.5 * (s0 + s1)
         half = np.array([0.5 * length + radius[k], radius[k], radius[k]])
-        out[k] = _region_below(values, origin, spacing, centre, axes, half, True, s0, s1, radius[k],
-                               threshold, min_half)
+        out[k] = _region_below(values, origin, spacing, centre, axes, half, np.bool_(True), s0, s1, radius[k],
+                               threshold, min_half, np.bool_(True))
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True, nogil=True)
 def _boxes_touch(values, origin, spacing, centre, axes, half, min_half, out):  # type: ignore[no-untyped-def]
-    for k in prange(out.shape[0]):
+    for k in range(out.shape[0]):
         out[k] = _region_touches(values, origin, spacing, centre[k], axes[k], half[k], min_half)
 
 
@@ -191,8 +190,9 @@ def boxes_reach_below(sdf: SDFGrid, boxes: Boxes, level: float, resolution: floa
     flat = boxes.reshape(-1)
     out = np.empty(flat.centre.shape[0], dtype=np.bool_)
     values, origin, spacing = _grid(sdf)
-    _boxes_below(values, origin, spacing, _f64(flat.centre), _f64(flat.rotation), _f64(flat.half),
-                 float(level), float(resolution), out)
+    centre, rotation, half = _f64(flat.centre), _f64(flat.rotation), _f64(flat.half)
+    run_chunks(lambda a, b: _boxes_below(values, origin, spacing, centre[a:b], rotation[a:b], half[a:b], float(level),
+                                         float(resolution), out[a:b]), out.shape[0])
     return out.reshape(boxes.centre.shape[:-1])
 
 
@@ -201,8 +201,9 @@ def capsules_reach_below(sdf: SDFGrid, capsules: Capsules, level: float, resolut
     flat = capsules.reshape(-1)
     out = np.empty(flat.ends.shape[0], dtype=np.bool_)
     values, origin, spacing = _grid(sdf)
-    _capsules_below(values, origin, spacing, _f64(flat.ends), _f64(flat.radius), float(level),
-                    float(resolution), out)
+    ends, radius = _f64(flat.ends), _f64(flat.radius)
+    run_chunks(lambda a, b: _capsules_below(values, origin, spacing, ends[a:b], radius[a:b], float(level),
+                                            float(resolution), out[a:b]), out.shape[0])
     return out.reshape(capsules.radius.shape)
 
 
@@ -211,7 +212,9 @@ def boxes_hold_surface(sdf: SDFGrid, boxes: Boxes, min_half: float = SURFACE_MIN
     flat = boxes.reshape(-1)
     out = np.empty(flat.centre.shape[0], dtype=np.bool_)
     values, origin, spacing = _grid(sdf)
-    _boxes_touch(values, origin, spacing, _f64(flat.centre), _f64(flat.rotation), _f64(flat.half), min_half, out)
+    centre, rotation, half = _f64(flat.centre), _f64(flat.rotation), _f64(flat.half)
+    run_chunks(lambda a, b: _boxes_touch(values, origin, spacing, centre[a:b], rotation[a:b], half[a:b], min_half,
+                                         out[a:b]), out.shape[0])
     return out.reshape(boxes.centre.shape[:-1])
 
 
@@ -239,11 +242,11 @@ def sdf_values(sdf: SDFGrid, points: NDArray[np.float64]) -> NDArray[np.float64]
     flat = _f64(np.asarray(points).reshape(-1, 3))
     out = np.empty(flat.shape[0])
     values, origin, spacing = _grid(sdf)
-    _phi_batch(values, origin, spacing, flat, out)
+    run_chunks(lambda a, b: _phi_batch(values, origin, spacing, flat[a:b], out[a:b]), out.shape[0])
     return out.reshape(np.asarray(points).shape[:-1])
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True, nogil=True)
 def _phi_batch(values, origin, spacing, points, out):  # type: ignore[no-untyped-def]
-    for k in prange(out.shape[0]):
+    for k in range(out.shape[0]):
         out[k] = phi_at(values, origin, spacing, points[k, 0], points[k, 1], points[k, 2])

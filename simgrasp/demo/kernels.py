@@ -30,8 +30,8 @@ def entry_kernels() -> dict[str, Any]:
         "collision.sdf._capsules_below": sdf._capsules_below,
         "collision.sdf._boxes_touch": sdf._boxes_touch,
         "collision.pairs._pairs_collide": pairs._pairs_collide,
-        "forceclosure.fast._quality_batch": fast._quality_batch,
-        "forceclosure.fast._decide_batch": fast._decide_batch,
+        "forceclosure.fast._quality_chunk": fast._quality_chunk,
+        "forceclosure.fast._decide_chunk": fast._decide_chunk,
     }
 
 

@@ -2,7 +2,7 @@
 
 numba checks a cached kernel only against the stamp of the file that defines it, not of the files
 whose functions it calls: after an edit (or a `git pull`) of `forceclosure/dual.py` alone,
-`fast._quality_batch`, which links in `dual.dual_batch`'s machine code, would load the old one. So
+`fast._quality_chunk`, which links in `dual.dual_batch`'s machine code, would load the old one. So
 `ensure_numba_cache()`, run before the package defines a kernel, points NUMBA_CACHE_DIR at
 `<base>/<key>`, the key a digest of every source file of the package, and removes the folders of
 other keys beside it. It runs once per process (`cache_note`), where the first kernel is defined

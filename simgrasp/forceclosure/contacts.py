@@ -35,11 +35,10 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import TYPE_CHECKING
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
-from simgrasp.fileio.jit import njit
+from simgrasp.fileio.jit import njit, run_chunks
 from simgrasp.grasps.array import Grasps
 from simgrasp.objects.sdf import SDFGrid
 from simgrasp.objects.sdf_kernel import phi_at
@@ -186,13 +185,13 @@ def _first_crossing(values, origin, spacing, sx, sy, sz, dx, dy, dz, limit, step
     return lo + min(max(frac, 0.0), 1.0) * (hi - lo)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def _face_search(values, origin, spacing, starts, dirs, ax, az, reach, xo, zo, step, tol, lam):  # type: ignore[no-untyped-def]
     """lam (J, nx, nz): the first crossing λ of every line of every jaw face (inf: none within reach)."""
     jaws = starts.shape[0]
     nx = xo.shape[1]
     nz = zo.shape[0]
-    for j in nb.prange(jaws):
+    for j in range(jaws):
         for a in range(nx):
             for b in range(nz):
                 sx = starts[j, 0] + xo[j, a] * ax[j, 0] + zo[b] * az[j, 0]
@@ -265,8 +264,11 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
         g1 = min(n, g0 + grasp_chunk)
         a, b = 2 * g0, 2 * g1
         lam = np.full((b - a, xo.shape[1], zo.shape[0]), np.inf)
-        _face_search(values, origin, float(sdf.spacing), starts[a:b], dirs[a:b], ax[a:b], az[a:b], reach[a:b],
-                     np.ascontiguousarray(xo[a:b]), zo, step, tolerance, lam)
+        xo_chunk = np.ascontiguousarray(xo[a:b])
+        run_chunks(lambda j0, j1: _face_search(values, origin, float(sdf.spacing), starts[a + j0:a + j1],
+                                               dirs[a + j0:a + j1], ax[a + j0:a + j1], az[a + j0:a + j1],
+                                               reach[a + j0:a + j1], xo_chunk[j0:j1], zo, step, tolerance,
+                                               lam[j0:j1]), b - a, 16)
         lam4 = lam.reshape(g1 - g0, 2, xo.shape[1], zo.shape[0])
         tilt = np.zeros((b - a, 2))  # (J, 2) each jaw's seating turn, the same for both jaws of a grasp
         if pad is not None and seat_turn_deg > 0.0:

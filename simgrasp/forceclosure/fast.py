@@ -49,7 +49,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.config import ForceClosureConfig
-from simgrasp.fileio.jit import njit
+from simgrasp.fileio.jit import njit, run_chunks
 from simgrasp.forceclosure.capacity import CHUNK, _cholesky6, _cholesky_solve6, capacity_one, capacity_work
 from simgrasp.forceclosure.dual import dual_batch, dual_work
 from simgrasp.forceclosure.kernels import (
@@ -454,48 +454,48 @@ def _jaw_forces(R, f, nv, out):  # type: ignore[no-untyped-def]
             out[i, a] = acc
 
 
-@njit(cache=True, parallel=True)
-def _decide_batch(points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_iter, check_every,
-                  forces, loss, lower, code, rank):  # type: ignore[no-untyped-def]
+@njit(cache=True, nogil=True)
+def _decide_chunk(start, stop, points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_iter,
+                  check_every, forces, loss, lower, code, rank):  # type: ignore[no-untyped-def]
     """Per pair with patch points (M, 4, V, 3): rank(G), certified decision, each jaw's total force
     (M, 4, 3) in the object frame, and the bracket [lower, loss] of min ‖G f + w‖: loss is the
-    residual of those (feasible) forces, lower the best weak-duality bound (0 when none is positive)."""
-    m = points.shape[0]
+    residual of those (feasible) forces, lower the best weak-duality bound (0 when none is positive);
+    the pairs start .. stop − 1 of the batch (`fileio.jit.run_chunks`: CHUNK pairs a call)."""
     nv = points.shape[2]
     ncols = 12 * nv
-    chunks = (m + CHUNK - 1) // CHUNK
-    for c in nb.prange(chunks):
-        G = np.empty((6, ncols))
-        R = np.empty((4, 3, 3))
-        P = np.empty((ncols, 6))
-        Minv = np.empty((6, 6))
-        GG = np.empty((6, 6))
-        L = np.zeros((6, 6))
-        f = np.empty(ncols)
-        y = np.empty(ncols)
-        x_prev = np.empty(ncols)
-        u = np.empty(6)
-        v = np.empty(6)
-        r = np.empty(6)
-        z = np.empty(6)
-        lam_buf = np.empty(4 * nv)  # a force set's breakpoints: up to 2 per point, 2V points a gripper
-        for p in range(c * CHUNK, min(m, (c + 1) * CHUNK)):
-            patch_grasp_map(points[p], normals[p], com, G, R)
-            rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z)
-            for j in range(ncols):
-                f[j] = 0.0
-            k, res, bound, _ = _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x_prev, r,
-                                      v, lam_buf)
-            code[p] = k
-            loss[p] = res
-            lower[p] = min(max(bound, 0.0), res)
-            _jaw_forces(R, f, nv, forces[p])
+    G = np.empty((6, ncols))
+    R = np.empty((4, 3, 3))
+    P = np.empty((ncols, 6))
+    Minv = np.empty((6, 6))
+    GG = np.empty((6, 6))
+    L = np.zeros((6, 6))
+    f = np.empty(ncols)
+    y = np.empty(ncols)
+    x_prev = np.empty(ncols)
+    u = np.empty(6)
+    v = np.empty(6)
+    r = np.empty(6)
+    z = np.empty(6)
+    lam_buf = np.empty(4 * nv)  # a force set's breakpoints: up to 2 per point, 2V points a gripper
+    for p in range(start, stop):
+        patch_grasp_map(points[p], normals[p], com, G, R)
+        rank[p] = _metric(G, rank_tol, P, Minv, GG, L, v, z)
+        for j in range(ncols):
+            f[j] = 0.0
+        k, res, bound, _ = _fista(G, P, Minv, w, f, mu, fmax, mode, eps, max_iter, check_every, u, y, x_prev, r,
+                                  v, lam_buf)
+        code[p] = k
+        loss[p] = res
+        lower[p] = min(max(bound, 0.0), res)
+        _jaw_forces(R, f, nv, forces[p])
 
 
-@njit(cache=True, parallel=True)
-def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol, rtol, atol, max_newton,
-                   decision_only, threads, forces, loss, lower, code, rank, k_lo, k_hi,
-                   settled):  # type: ignore[no-untyped-def]
+def _quality_batch(points: NDArray[np.float64], normals: NDArray[np.float64], com: NDArray[np.float64],
+                   w: NDArray[np.float64], w_unit: NDArray[np.float64], load: float, mu: float, fmax: float,
+                   mode: int, eps: float, rank_tol: float, rtol: float, atol: float, max_newton: int,
+                   decision_only: bool, threads: int, forces: NDArray[np.float64], loss: NDArray[np.float64],
+                   lower: NDArray[np.float64], code: NDArray[np.int64], rank: NDArray[np.int64],
+                   k_lo: NDArray[np.float64], k_hi: NDArray[np.float64], settled: NDArray[np.bool_]) -> None:
     """k* brackets [k_lo, k_hi] and, from their certificates (`_bracket_decision`), the decision at
     the load w = load·ŵ, per pair with patch points (M, 4, V, 3). The bracket comes from the dual
     interior-point method (`dual.dual_batch`, the "normal" and "gripper" limits) and, where that leaves it open or
@@ -506,80 +506,89 @@ def _quality_batch(points, normals, com, w, w_unit, load, mu, fmax, mode, eps, r
       −Gᵀ(G Gᵀ)⁻¹(G f + w) and re-projected onto K, and the residual ‖G f + w‖ < eps is checked;
     - REJECT when k_hi < load: the dual λ of k_hi, normalised, gives the weak-duality
       bound uᵀw − σ_K(−Gᵀu) = (load − k_hi)/‖λ‖, kept when ≥ eps;
-    - otherwise, and when rank(G) < 6, OPEN: the first-order decision (`_decide_batch`) decides.
+    - otherwise, and when rank(G) < 6, OPEN: the first-order decision (`_decide_chunk`) decides.
 
     decision_only: the bracket stops as soon as it excludes the load (k* itself is not wanted).
-    threads: numba's thread count; the pairs go in chunks of equal size, as many to each thread (prange
-    hands each thread an equal run of chunks).
+    threads: the pairs go in chunks of equal size, a multiple of `threads` of them, each a call of the
+    compiled `_quality_chunk` on that many threads (`fileio.jit.run_chunks`).
     """
     m = points.shape[0]
-    nv = points.shape[2]
-    n = 12 * nv
     if m == 0:
         return
     batch = min(BATCH, max(MIN_BATCH, (m + 7) // 8))
     chunks = (m + batch - 1) // batch
     chunks = min(m, (chunks + threads - 1) // threads * threads)
     batch = (m + chunks - 1) // chunks
-    chunks = (m + batch - 1) // batch
+
+    def run(first: int, stop: int) -> None:
+        _quality_chunk(first, stop - first, points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol,
+                       rtol, atol, max_newton, decision_only, forces, loss, lower, code, rank, k_lo, k_hi, settled)
+
+    run_chunks(run, m, batch, threads)
+
+
+@njit(cache=True, nogil=True)
+def _quality_chunk(first, count, points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol, rtol, atol,
+                   max_newton, decision_only, forces, loss, lower, code, rank, k_lo, k_hi,
+                   settled):  # type: ignore[no-untyped-def]
+    """`_quality_batch` for the pairs first .. first + count − 1 (the arrays are the whole batch's)."""
+    nv = points.shape[2]
+    n = 12 * nv
     use_dual = mode != NORM and rtol >= DUAL_MIN_RTOL
     stop_at = load if decision_only else -1.0
-    for c in nb.prange(chunks):
-        first = c * batch
-        count = min(m, first + batch) - first
-        Rs = np.empty((count, 4, 3, 3))
-        Ms = np.empty((count, 6, 6))  # G Gᵀ + δI (`_gram_rank`)
-        G = np.empty((6, n))  # a pair's grasp map, made only where the primal barrier or a rejection needs it
-        x_best = np.zeros((count, n + 1))
-        lam_best = np.zeros((count, 6))
-        lo = np.zeros(count)
-        hi = np.full(count, np.inf)
-        ok = np.zeros(count, dtype=np.bool_)
-        iterations = np.zeros(count, dtype=np.int64)
-        Minv = np.empty((6, 6))
-        L = np.empty((6, 6))
-        v = np.empty(6)
-        z = np.empty(6)
-        r = np.empty(6)
-        u = np.empty(6)
-        f = np.empty(n)
-        lam_buf = np.empty(4 * nv)  # a force set's breakpoints: up to 2 per point, 2V points a gripper
-        work = capacity_work(nv)
-        for i in range(count):
-            patch_frames(normals[first + i], Rs[i])
-            patch_gram(points[first + i], com, Ms[i])
-            rank[first + i] = _gram_rank(Ms[i], rank_tol, Minv, L, v, z)
-        if use_dual:  # the batch's brackets, LANES pairs at a time
-            dual_batch(points[first:first + count], com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_newton,
-                       stop_at, dual_work(nv), x_best, lam_best, lo, hi, ok, iterations)
-        for i in range(count):
-            p = first + i
-            from_dual = use_dual and (ok[i] or (stop_at >= 0.0 and (lo[i] > stop_at or hi[i] < stop_at)))
-            bracket_lo, bracket_hi, bracket_ok = lo[i], hi[i], ok[i]
-            if not from_dual:
+    Rs = np.empty((count, 4, 3, 3))
+    Ms = np.empty((count, 6, 6))  # G Gᵀ + δI (`_gram_rank`)
+    G = np.empty((6, n))  # a pair's grasp map, made only where the primal barrier or a rejection needs it
+    x_best = np.zeros((count, n + 1))
+    lam_best = np.zeros((count, 6))
+    lo = np.zeros(count)
+    hi = np.full(count, np.inf)
+    ok = np.zeros(count, dtype=np.bool_)
+    iterations = np.zeros(count, dtype=np.int64)
+    Minv = np.empty((6, 6))
+    L = np.empty((6, 6))
+    v = np.empty(6)
+    z = np.empty(6)
+    r = np.empty(6)
+    u = np.empty(6)
+    f = np.empty(n)
+    lam_buf = np.empty(4 * nv)  # a force set's breakpoints: up to 2 per point, 2V points a gripper
+    work = capacity_work(nv)
+    for i in range(count):
+        patch_frames(normals[first + i], Rs[i])
+        patch_gram(points[first + i], com, Ms[i])
+        rank[first + i] = _gram_rank(Ms[i], rank_tol, Minv, L, v, z)
+    if use_dual:  # the batch's brackets, LANES pairs at a time
+        dual_batch(points[first:first + count], com, Rs, count, w_unit, mu, fmax, mode, rtol, atol, max_newton,
+                   stop_at, dual_work(nv), x_best, lam_best, lo, hi, ok, iterations)
+    for i in range(count):
+        p = first + i
+        from_dual = use_dual and (ok[i] or (stop_at >= 0.0 and (lo[i] > stop_at or hi[i] < stop_at)))
+        bracket_lo, bracket_hi, bracket_ok = lo[i], hi[i], ok[i]
+        if not from_dual:
+            patch_grasp_map(points[p], normals[p], com, G, Rs[i])
+            bracket_lo, bracket_hi, bracket_ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton,
+                                                              work, x_best[i], lam_best[i], stop_at)
+        code[p] = OPEN
+        if rank[p] == 6:
+            code[p] = _bracket_decision(points[p], normals[p], com, G, Ms[i], w, load, bracket_lo, bracket_hi,
+                                        x_best[i], lam_best[i], mu, fmax, mode, eps, Rs[i], f, r, u, L, z, lam_buf,
+                                        forces[p], loss, lower, p)
+            if code[p] == OPEN and from_dual and (bracket_lo > load or bracket_hi < load):
+                # the dual's certificate did not carry at the load (its λ long on a flat dual, say):
+                # the primal barrier's bracket, whose multiplier stays bounded, decides; its k*
+                # bracket replaces the dual's only if it is settled too
                 patch_grasp_map(points[p], normals[p], com, G, Rs[i])
-                bracket_lo, bracket_hi, bracket_ok = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton,
-                                                                  work, x_best[i], lam_best[i], stop_at)
-            code[p] = OPEN
-            if rank[p] == 6:
-                code[p] = _bracket_decision(points[p], normals[p], com, G, Ms[i], w, load, bracket_lo, bracket_hi,
-                                            x_best[i], lam_best[i], mu, fmax, mode, eps, Rs[i], f, r, u, L, z, lam_buf,
+                lo2, hi2, ok2 = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best[i],
+                                             lam_best[i], stop_at)
+                code[p] = _bracket_decision(points[p], normals[p], com, G, Ms[i], w, load, lo2, hi2, x_best[i],
+                                            lam_best[i], mu, fmax, mode, eps, Rs[i], f, r, u, L, z, lam_buf,
                                             forces[p], loss, lower, p)
-                if code[p] == OPEN and from_dual and (bracket_lo > load or bracket_hi < load):
-                    # the dual's certificate did not carry at the load (its λ long on a flat dual, say):
-                    # the primal barrier's bracket, whose multiplier stays bounded, decides; its k*
-                    # bracket replaces the dual's only if it is settled too
-                    patch_grasp_map(points[p], normals[p], com, G, Rs[i])
-                    lo2, hi2, ok2 = capacity_one(G, w_unit, mu, fmax, mode, rtol, atol, max_newton, work, x_best[i],
-                                                 lam_best[i], stop_at)
-                    code[p] = _bracket_decision(points[p], normals[p], com, G, Ms[i], w, load, lo2, hi2, x_best[i],
-                                                lam_best[i], mu, fmax, mode, eps, Rs[i], f, r, u, L, z, lam_buf,
-                                                forces[p], loss, lower, p)
-                    if ok2 or not bracket_ok:
-                        bracket_lo, bracket_hi, bracket_ok = lo2, hi2, ok2
-            k_lo[p] = bracket_lo
-            k_hi[p] = bracket_hi
-            settled[p] = bracket_ok
+                if ok2 or not bracket_ok:
+                    bracket_lo, bracket_hi, bracket_ok = lo2, hi2, ok2
+        k_lo[p] = bracket_lo
+        k_hi[p] = bracket_hi
+        settled[p] = bracket_ok
 
 
 @njit(cache=True)
@@ -672,7 +681,7 @@ def first_order_decisions(problem: FCProblem, settings: FastSettings = FastSetti
                           which: NDArray[np.int64] | None = None, contacts: NDArray[np.float64] | None = None,
                           ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64],
                                      NDArray[np.int64]]:
-    """The first-order decision (`_decide_batch`) of the pairs `which` (all where None): (forces
+    """The first-order decision (`_decide_chunk`) of the pairs `which` (all where None): (forces
     (W, 4, 3), loss (W,), lower (W,), code (W,) Decision, rank (W,)). contacts: the problem's patch
     points (M, 4, V, 3) where the caller has them already."""
     sub = slice(None) if which is None else which
@@ -683,9 +692,14 @@ def first_order_decisions(problem: FCProblem, settings: FastSettings = FastSetti
     forces = np.zeros((count, 4, 3))
     loss, lower = np.zeros(count), np.zeros(count)
     code, rank = np.zeros(count, dtype=np.int64), np.zeros(count, dtype=np.int64)
-    _decide_batch(c, np.ascontiguousarray(normals[sub]), np.ascontiguousarray(problem.com, dtype=np.float64),
-                  problem.wrench, problem.mu, problem.fmax, mode, problem.eps, problem.rank_tol, settings.max_iter,
-                  settings.check_every, forces, loss, lower, code, rank)
+    n = np.ascontiguousarray(normals[sub])
+    com = np.ascontiguousarray(problem.com, dtype=np.float64)
+
+    def run(start: int, stop: int) -> None:
+        _decide_chunk(start, stop, c, n, com, problem.wrench, problem.mu, problem.fmax, mode, problem.eps,
+                      problem.rank_tol, settings.max_iter, settings.check_every, forces, loss, lower, code, rank)
+
+    run_chunks(run, count, CHUNK)
     return forces, loss, lower, code, rank
 
 
