@@ -5,8 +5,9 @@
 
 Each command runs as a user would run it, in a subprocess with an empty home folder (so no SDF or
 CoACD cache) and an empty NUMBA_CACHE_DIR (so every kernel compiles), then once more warm (the
-caches it left). The unit is a fixed Python loop timed in the same run (`LOOP`, a million
-multiply-adds in CPython), so that the figure survives the machine's swings: the cold first
+caches it left). The unit is a fixed Python loop timed in the same run
+(`simgrasp.demo.kernels.LOOP`, a million multiply-adds in CPython, the unit of the compile
+estimate `simgrasp` shows), so that the figure survives the machine's swings: the cold first
 `pairs` plus `sim` in loops, and what of it is one-time (cold less warm).
 
 With --kernels it also compiles the entry kernels (`simgrasp.demo.kernels.compile_kernels`) into an
@@ -29,7 +30,7 @@ import tempfile
 import time
 from pathlib import Path
 
-LOOP = "s = 0\nfor i in range(1_000_000):\n    s += i * i\n"
+from simgrasp.demo.kernels import loop_seconds
 
 KERNEL_TIMES = r"""
 import json, time
@@ -52,17 +53,6 @@ total = time.perf_counter() - t0
 top = [(name, seconds) for name, seconds, depth in spans if depth == 0]
 print(json.dumps({"total": total, "top": top, "count": len(spans)}))
 """
-
-
-def loop_seconds(repeats: int = 7) -> float:
-    """The fixed Python loop's best time in this process (s)."""
-    code = compile(LOOP, "<loop>", "exec")
-    best = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        exec(code, {})
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def run_timed(command: list[str], env: dict[str, str], cwd: Path) -> float:
@@ -112,11 +102,11 @@ def main() -> None:
         def sim(out: str) -> list[str]:
             return [*simgrasp, "sim", out, "--select", str(args.select)]
 
-        loop_before = loop_seconds()
+        loop_before = loop_seconds(7)
         env = fresh_env(root)
         cold = [run_timed(pairs("cold.h5"), env, work), run_timed(sim("cold.h5"), env, work)]
         warm = [run_timed(pairs("warm.h5"), env, work), run_timed(sim("warm.h5"), env, work)]
-        loop = min(loop_before, loop_seconds())
+        loop = min(loop_before, loop_seconds(7))
         kernels = None
         if args.kernels:
             env = fresh_env(root)

@@ -85,13 +85,17 @@ def test_the_first_compilation_gets_one_status_line(terminal, monkeypatch):
     monkeypatch.setattr(kernels, "kernels_to_compile", lambda: ["forceclosure.fast._decide_chunk"])
     monkeypatch.setattr(kernels, "compile_kernels", lambda: calls.append(1))
     kernels.compile_kernels_visibly()
-    assert calls == [1] and terminal.getvalue().startswith("compiling kernels, once per install (numba, about ")
+    shown = terminal.getvalue()
+    assert calls == [1] and shown.startswith("compiling kernels (first-order decision), once per install (numba, about ")
+    seconds = int(shown.split("about ")[1].split(" s)")[0])
+    assert 5 <= seconds <= kernels.COMPILE_LOOPS["forceclosure.fast._decide_chunk"] * 1.0  # at most 1 s a loop
     monkeypatch.setattr(kernels, "kernels_to_compile", lambda: [])
     kernels.compile_kernels_visibly()
     assert len(calls) == 1  # compiled already: nothing to say, nothing to do
 
 
 def test_the_warm_up_reaches_every_entry_kernel():
+    assert set(kernels.COMPILE_LOOPS) == set(kernels.entry_kernels())  # each with its share of the estimate
     kernels.compile_kernels()
     assert all(k.signatures for k in kernels.entry_kernels().values())
     assert kernels.kernels_to_compile() == []

@@ -10,6 +10,7 @@ finds them compiled.
 from __future__ import annotations
 
 import dataclasses
+import time
 from typing import Any
 
 import numpy as np
@@ -17,19 +18,54 @@ import numpy as np
 from simgrasp.config import Config
 from simgrasp.fileio import progress
 
-COMPILE_SECONDS = 100  # what the status line announces: a first compilation of every kernel on 2 cores
+# Each entry kernel's first compilation (with what it calls), in runs of the fixed Python loop LOOP
+# (`scripts/bench_cold.py --kernels` measures both in one run): the status line announces the sum
+# of those to compile at this machine's speed of the day.
+COMPILE_LOOPS = {
+    "collision.sdf._boxes_below": 20,
+    "collision.sdf._capsules_below": 30,
+    "collision.sdf._boxes_touch": 5,
+    "collision.pairs._pairs_collide": 50,
+    "forceclosure.contacts._face_search": 20,
+    "forceclosure.fast._quality_chunk": 850,
+    "forceclosure.fast._decide_chunk": 35,
+}
+LOOP = "s = 0\nfor i in range(1_000_000):\n    s += i * i\n"  # a million multiply-adds in CPython
+
+STAGES = {"collision": "collision", "forceclosure.contacts": "contact search", "forceclosure.fast._quality": "k*",
+          "forceclosure.fast._decide": "first-order decision"}  # entry kernel prefix: what a user calls it
+
+
+def loop_seconds(repeats: int = 3) -> float:
+    """The fixed Python loop's best time in this process (s): about 60 ms on a 2-core laptop-class CPU."""
+    code = compile(LOOP, "<loop>", "exec")
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        exec(code, {})
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def compile_note(names: list[str]) -> str:
+    """The status line for compiling the entry kernels `names`: what they serve and about how long."""
+    stages = sorted({label for name in names for prefix, label in STAGES.items() if name.startswith(prefix)})
+    what = f" ({', '.join(stages)})" if stages else ""
+    seconds = sum(COMPILE_LOOPS[name] for name in names) * loop_seconds()
+    return f"compiling kernels{what}, once per install (numba, about {max(5, round(seconds, -1)):.0f} s)"
 
 
 def entry_kernels() -> dict[str, Any]:
     """The compiled functions the pipeline calls from Python, by name (the others are compiled into these)."""
     from simgrasp.collision import pairs, sdf
-    from simgrasp.forceclosure import fast
+    from simgrasp.forceclosure import contacts, fast
 
     return {
         "collision.sdf._boxes_below": sdf._boxes_below,
         "collision.sdf._capsules_below": sdf._capsules_below,
         "collision.sdf._boxes_touch": sdf._boxes_touch,
         "collision.pairs._pairs_collide": pairs._pairs_collide,
+        "forceclosure.contacts._face_search": contacts._face_search,
         "forceclosure.fast._quality_chunk": fast._quality_chunk,
         "forceclosure.fast._decide_chunk": fast._decide_chunk,
     }
@@ -76,6 +112,8 @@ def compile_kernels() -> None:
 
 def compile_kernels_visibly() -> None:
     """With progress shown: compile what is not compiled yet, under one status line."""
-    if progress.enabled() and kernels_to_compile():
-        with progress.status(f"compiling kernels, once per install (numba, about {COMPILE_SECONDS} s)"):
-            compile_kernels()
+    if progress.enabled():
+        names = kernels_to_compile()
+        if names:
+            with progress.status(compile_note(names)):
+                compile_kernels()
