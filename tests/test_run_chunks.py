@@ -1,5 +1,5 @@
-"""fileio.jit.run_chunks: every item once, an error raised in the caller, and the batch kernels'
-results independent of the thread count."""
+"""fileio.jit.run_chunks: every item once, an error raised in the caller, and a kernel run on it
+(the contact search) independent of the thread count."""
 
 from __future__ import annotations
 
@@ -9,9 +9,8 @@ import numba
 import numpy as np
 import pytest
 
-from simgrasp.collision.sdf import boxes_reach_below, sdf_values
 from simgrasp.fileio.jit import MIN_CHUNK, run_chunks
-from simgrasp.gripper.placement import Boxes
+from simgrasp.forceclosure.contacts import find_contacts
 from simgrasp.objects.sdf import build_sdf
 
 
@@ -63,25 +62,23 @@ def test_an_error_in_a_run_reaches_the_caller_after_the_other_threads_end():
     assert threading.active_count() == 1  # no helper left running
 
 
-def test_sdf_kernels_give_the_same_answers_on_one_and_on_two_threads(tmp_path):
+def test_the_contact_search_gives_the_same_contacts_on_one_and_on_two_threads():
     import trimesh
 
-    mesh = trimesh.creation.icosphere(subdivisions=3, radius=0.04)
-    sdf = build_sdf(mesh, 0.003, 0.02)
-    rng = np.random.default_rng(3)
-    points = rng.uniform(-0.06, 0.06, size=(5000, 3))
-    k = 3000
-    boxes = Boxes(centre=rng.uniform(-0.06, 0.06, size=(k, 3)),
-                  rotation=np.broadcast_to(np.eye(3), (k, 3, 3)).copy(),
-                  half=rng.uniform(0.002, 0.02, size=(k, 3)))
+    from test_contacts_sdf import cylinder_grasps
+
+    mesh = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=96)
+    sdf = build_sdf(mesh, 0.002, 0.02)
+    grasps = cylinder_grasps(np.random.default_rng(0), 300, 0.03, 0.1)
     before = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
-        phi_1, below_1 = sdf_values(sdf, points), boxes_reach_below(sdf, boxes, 0.0, 0.001)
+        one = find_contacts(grasps, sdf, tolerance=1e-4, chunk=128)  # 64 grasps a chunk, 16 jaws a run
         numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
-        phi_2, below_2 = sdf_values(sdf, points), boxes_reach_below(sdf, boxes, 0.0, 0.001)
+        two = find_contacts(grasps, sdf, tolerance=1e-4, chunk=128)
     finally:
         numba.set_num_threads(before)
-    assert np.array_equal(phi_1, phi_2) and np.array_equal(below_1, below_2)
-    assert 0 < below_1.sum() < k  # some boxes reach into the sphere, some do not
-    assert np.allclose(phi_1, np.linalg.norm(points, axis=1) - 0.04, atol=0.004)
+    assert one.ok.all() and np.array_equal(one.ok, two.ok)
+    assert np.array_equal(one.points, two.points) and np.array_equal(one.normals, two.normals)
+    radial = np.linalg.norm(one.points[..., :2], axis=-1)
+    assert np.allclose(radial, 0.03, atol=5e-4)  # on the cylinder's side

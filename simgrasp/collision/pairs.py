@@ -1,6 +1,6 @@
 """Gripper against gripper, for every candidate pair: each of the four parts of one (two fingers,
 palm, wrist capsule) against each of the four of the other, with the exact tests of
-`simgrasp.collision.primitives`, compiled, over chunks of pairs on threads (`fileio.jit.run_chunks`).
+`simgrasp.collision.primitives`, compiled and parallel over pairs.
 
 A bounding sphere per part, and one per gripper, skip the part pairs that cannot touch; the first
 colliding part pair ends a pair's test. With `clearance` > 0 two parts collide when they come
@@ -12,10 +12,11 @@ rejecting near edges and corners.
 from __future__ import annotations
 
 import numpy as np
+from numba import prange
 from numpy.typing import NDArray
 
 from simgrasp.collision.primitives import box_box_overlap, segment_box_distance_sq, segment_segment_distance_sq
-from simgrasp.fileio.jit import njit, run_chunks
+from simgrasp.fileio.jit import njit
 from simgrasp.gripper.placement import GripperParts
 
 N_PARTS = 4  # finger 1, finger 2, palm, wrist
@@ -45,9 +46,9 @@ def _spheres_apart(sc, sr, a, i, b, j, slack):  # type: ignore[no-untyped-def]
     return dx * dx + dy * dy + dz * dz > reach * reach
 
 
-@njit(cache=True, nogil=True)
+@njit(parallel=True, cache=True)
 def _pairs_collide(index, bc, br, bh, ce, cr, sc, sr, gc, gr, clearance, slack, out):  # type: ignore[no-untyped-def]
-    for m in range(index.shape[0]):
+    for m in prange(index.shape[0]):
         a = index[m, 0]
         b = index[m, 1]
         hit = False
@@ -67,9 +68,9 @@ def _pairs_collide(index, bc, br, bh, ce, cr, sc, sr, gc, gr, clearance, slack, 
         out[m] = hit
 
 
-@njit(cache=True, nogil=True)
+@njit(parallel=True, cache=True)
 def _part_matrix(index, bc, br, bh, ce, cr, sc, sr, clearance, slack, out):  # type: ignore[no-untyped-def]
-    for m in range(index.shape[0]):
+    for m in prange(index.shape[0]):
         a = index[m, 0]
         b = index[m, 1]
         for i in range(N_PARTS):
@@ -118,9 +119,7 @@ def grippers_collide(parts: GripperParts, index: NDArray[np.integer], clearance:
     out = np.empty(idx.shape[0], dtype=np.bool_)
     if idx.shape[0]:
         bc, br, bh, ce, cr, sc, sr, gc, gr = _arrays(parts)
-        slack = _sphere_slack(clearance)
-        run_chunks(lambda a, b: _pairs_collide(idx[a:b], bc, br, bh, ce, cr, sc, sr, gc, gr, float(clearance), slack,
-                                               out[a:b]), idx.shape[0])
+        _pairs_collide(idx, bc, br, bh, ce, cr, sc, sr, gc, gr, float(clearance), _sphere_slack(clearance), out)
     return out
 
 
@@ -134,7 +133,5 @@ def colliding_parts(parts: GripperParts, index: NDArray[np.integer], clearance: 
     out = np.zeros((idx.shape[0], N_PARTS, N_PARTS), dtype=np.bool_)
     if idx.shape[0]:
         bc, br, bh, ce, cr, sc, sr, _, _ = _arrays(parts)
-        slack = _sphere_slack(clearance)
-        run_chunks(lambda a, b: _part_matrix(idx[a:b], bc, br, bh, ce, cr, sc, sr, float(clearance), slack, out[a:b]),
-                   idx.shape[0])
+        _part_matrix(idx, bc, br, bh, ce, cr, sc, sr, float(clearance), _sphere_slack(clearance), out)
     return out

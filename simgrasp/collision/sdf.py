@@ -21,9 +21,10 @@ capsule segment ends (K, 2, 3) and radii (K,).
 from __future__ import annotations
 
 import numpy as np
+from numba import prange
 from numpy.typing import NDArray
 
-from simgrasp.fileio.jit import njit, run_chunks
+from simgrasp.fileio.jit import njit
 from simgrasp.gripper.placement import Boxes, Capsules
 from simgrasp.objects.sdf import SDFGrid
 from simgrasp.objects.sdf_kernel import phi_at
@@ -132,17 +133,17 @@ def _region_touches(values, origin, spacing, centre, axes, half, min_half):  # t
                          5e-324, min_half, np.bool_(False))
 
 
-@njit(cache=True, nogil=True)
+@njit(parallel=True, cache=True)
 def _boxes_below(values, origin, spacing, centre, axes, half, threshold, min_half, out):  # type: ignore[no-untyped-def]
     dummy = np.zeros(3)
-    for k in range(out.shape[0]):
+    for k in prange(out.shape[0]):
         out[k] = _region_below(values, origin, spacing, centre[k], axes[k], half[k], np.bool_(False), dummy, dummy,
                                0.0, threshold, min_half, np.bool_(True))
 
 
-@njit(cache=True, nogil=True)
+@njit(parallel=True, cache=True)
 def _capsules_below(values, origin, spacing, ends, radius, threshold, min_half, out):  # type: ignore[no-untyped-def]
-    for k in range(out.shape[0]):
+    for k in prange(out.shape[0]):
         s0 = ends[k, 0]
         s1 = ends[k, 1]
         d = s1 - s0
@@ -167,9 +168,9 @@ def _capsules_below(values, origin, spacing, ends, radius, threshold, min_half, 
                                threshold, min_half, np.bool_(True))
 
 
-@njit(cache=True, nogil=True)
+@njit(parallel=True, cache=True)
 def _boxes_touch(values, origin, spacing, centre, axes, half, min_half, out):  # type: ignore[no-untyped-def]
-    for k in range(out.shape[0]):
+    for k in prange(out.shape[0]):
         out[k] = _region_touches(values, origin, spacing, centre[k], axes[k], half[k], min_half)
 
 
@@ -190,9 +191,8 @@ def boxes_reach_below(sdf: SDFGrid, boxes: Boxes, level: float, resolution: floa
     flat = boxes.reshape(-1)
     out = np.empty(flat.centre.shape[0], dtype=np.bool_)
     values, origin, spacing = _grid(sdf)
-    centre, rotation, half = _f64(flat.centre), _f64(flat.rotation), _f64(flat.half)
-    run_chunks(lambda a, b: _boxes_below(values, origin, spacing, centre[a:b], rotation[a:b], half[a:b], float(level),
-                                         float(resolution), out[a:b]), out.shape[0])
+    _boxes_below(values, origin, spacing, _f64(flat.centre), _f64(flat.rotation), _f64(flat.half),
+                 float(level), float(resolution), out)
     return out.reshape(boxes.centre.shape[:-1])
 
 
@@ -201,9 +201,8 @@ def capsules_reach_below(sdf: SDFGrid, capsules: Capsules, level: float, resolut
     flat = capsules.reshape(-1)
     out = np.empty(flat.ends.shape[0], dtype=np.bool_)
     values, origin, spacing = _grid(sdf)
-    ends, radius = _f64(flat.ends), _f64(flat.radius)
-    run_chunks(lambda a, b: _capsules_below(values, origin, spacing, ends[a:b], radius[a:b], float(level),
-                                            float(resolution), out[a:b]), out.shape[0])
+    _capsules_below(values, origin, spacing, _f64(flat.ends), _f64(flat.radius), float(level),
+                    float(resolution), out)
     return out.reshape(capsules.radius.shape)
 
 
@@ -212,9 +211,7 @@ def boxes_hold_surface(sdf: SDFGrid, boxes: Boxes, min_half: float = SURFACE_MIN
     flat = boxes.reshape(-1)
     out = np.empty(flat.centre.shape[0], dtype=np.bool_)
     values, origin, spacing = _grid(sdf)
-    centre, rotation, half = _f64(flat.centre), _f64(flat.rotation), _f64(flat.half)
-    run_chunks(lambda a, b: _boxes_touch(values, origin, spacing, centre[a:b], rotation[a:b], half[a:b], min_half,
-                                         out[a:b]), out.shape[0])
+    _boxes_touch(values, origin, spacing, _f64(flat.centre), _f64(flat.rotation), _f64(flat.half), min_half, out)
     return out.reshape(boxes.centre.shape[:-1])
 
 
@@ -242,11 +239,11 @@ def sdf_values(sdf: SDFGrid, points: NDArray[np.float64]) -> NDArray[np.float64]
     flat = _f64(np.asarray(points).reshape(-1, 3))
     out = np.empty(flat.shape[0])
     values, origin, spacing = _grid(sdf)
-    run_chunks(lambda a, b: _phi_batch(values, origin, spacing, flat[a:b], out[a:b]), out.shape[0])
+    _phi_batch(values, origin, spacing, flat, out)
     return out.reshape(np.asarray(points).shape[:-1])
 
 
-@njit(cache=True, nogil=True)
+@njit(parallel=True, cache=True)
 def _phi_batch(values, origin, spacing, points, out):  # type: ignore[no-untyped-def]
-    for k in range(out.shape[0]):
+    for k in prange(out.shape[0]):
         out[k] = phi_at(values, origin, spacing, points[k, 0], points[k, 1], points[k, 2])

@@ -22,13 +22,13 @@ from simgrasp.fileio import progress
 # (`scripts/bench_cold.py --kernels` measures both in one run): the status line announces the sum
 # of those to compile at this machine's speed of the day.
 COMPILE_LOOPS = {
-    "collision.sdf._boxes_below": 20,
-    "collision.sdf._capsules_below": 30,
-    "collision.sdf._boxes_touch": 5,
-    "collision.pairs._pairs_collide": 50,
-    "forceclosure.contacts._face_search": 20,
-    "forceclosure.fast._quality_chunk": 850,
-    "forceclosure.fast._decide_chunk": 35,
+    "collision.sdf._boxes_below": 30,
+    "collision.sdf._capsules_below": 70,
+    "collision.sdf._boxes_touch": 30,
+    "collision.pairs._pairs_collide": 65,
+    "forceclosure.contacts._face_search": 22,
+    "forceclosure.fast._quality_chunk": 970,
+    "forceclosure.fast._decide_chunk": 45,
 }
 LOOP = "s = 0\nfor i in range(1_000_000):\n    s += i * i\n"  # a million multiply-adds in CPython
 

@@ -7,9 +7,10 @@ work happens where a module that holds kernels is imported (or where an entry po
 note, `fileio.numba_cache.cache_note`, which imports no numba).
 
 `run_chunks` runs a kernel over consecutive chunks of a batch on Python threads, the kernel compiled
-with `nogil=True`: the package's batch kernels are plain loops rather than numba's `parallel=True`
-prange, whose first compilation cost about a fifth of every kernel's together (each parallel
-kernel's loop body outlined, compiled and optimised again with everything it calls).
+with `nogil=True`: the force-closure and contact-search kernels are plain loops run so rather than
+numba's `parallel=True` prange, whose first compilation outlines the loop body and compiles and
+optimises it again with everything it calls (for the k* kernel, as long as the rest of its compile).
+The collision kernels, small and cheap to compile, keep prange: there its code ran faster.
 """
 
 from __future__ import annotations

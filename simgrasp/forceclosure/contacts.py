@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from simgrasp.fileio.jit import njit, run_chunks
+from simgrasp.fileio.noalias import NoAliasCompiler
 from simgrasp.grasps.array import Grasps
 from simgrasp.objects.sdf import SDFGrid
 from simgrasp.objects.sdf_kernel import phi_at
@@ -185,7 +186,7 @@ def _first_crossing(values, origin, spacing, sx, sy, sz, dx, dy, dz, limit, step
     return lo + min(max(frac, 0.0), 1.0) * (hi - lo)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _face_search(values, origin, spacing, starts, dirs, ax, az, reach, xo, zo, step, tol, lam):  # type: ignore[no-untyped-def]
     """lam (J, nx, nz): the first crossing λ of every line of every jaw face (inf: none within reach)."""
     jaws = starts.shape[0]

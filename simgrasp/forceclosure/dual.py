@@ -66,7 +66,7 @@ test checks bit for bit). A lane whose pair settles, stalls or runs out of itera
 batch's next pair. The bookkeeping that branches (the certificates, the stopping tests, a pair's
 start) is scalar, lane by lane. Arrays written at several rows in one loop are tuples of 2-D
 arrays, indexed with constants only (a loop over a tuple's rows indexes it at run time, element by
-element, through a jump table, and does not vectorise: such loops are written out row by row), and the kernel's array arguments are declared non-aliasing (`noalias.NoAliasCompiler`), so
+element, through a jump table, and does not vectorise: such loops are written out row by row), and the kernel's array arguments are declared non-aliasing (`fileio.noalias.NoAliasCompiler`), so
 LLVM needs no run-time overlap checks; square roots use the `llvm.sqrt` intrinsic (`_sqrt`,
 correctly rounded like the C library's but without errno), so loops holding one vectorise.
 `dual_one` is the same method for one pair.
@@ -84,7 +84,7 @@ from numba.extending import intrinsic
 from simgrasp.fileio.jit import njit
 from simgrasp.forceclosure.capacity import FEASIBILITY_RTOL, _cholesky6, _cholesky_solve6
 from simgrasp.forceclosure.kernels import NORM, force_sets, lever_arm, patch_add_wrench, set_cap, torque_column
-from simgrasp.forceclosure.noalias import NoAliasCompiler
+from simgrasp.fileio.noalias import NoAliasCompiler
 
 STEP_FRACTION = 0.98  # of each side's step to its cones' boundary (0.99: 5.12 iterations on the drill, 0.97: 5.14)
 MIN_STEP = 1e-10  # a shorter step is a stall: the pair goes to the primal method

@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 
 from simgrasp.config import ForceClosureConfig
 from simgrasp.fileio.jit import njit, run_chunks
+from simgrasp.fileio.noalias import NoAliasCompiler
 from simgrasp.forceclosure.capacity import CHUNK, _cholesky6, _cholesky_solve6, capacity_one, capacity_work
 from simgrasp.forceclosure.dual import dual_batch, dual_work
 from simgrasp.forceclosure.kernels import (
@@ -454,7 +455,7 @@ def _jaw_forces(R, f, nv, out):  # type: ignore[no-untyped-def]
             out[i, a] = acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _decide_chunk(start, stop, points, normals, com, w, mu, fmax, mode, eps, rank_tol, max_iter,
                   check_every, forces, loss, lower, code, rank):  # type: ignore[no-untyped-def]
     """Per pair with patch points (M, 4, V, 3): rank(G), certified decision, each jaw's total force
@@ -527,7 +528,7 @@ def _quality_batch(points: NDArray[np.float64], normals: NDArray[np.float64], co
     run_chunks(run, m, batch, threads)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy", pipeline_class=NoAliasCompiler)
 def _quality_chunk(first, count, points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol, rtol, atol,
                    max_newton, decision_only, forces, loss, lower, code, rank, k_lo, k_hi,
                    settled):  # type: ignore[no-untyped-def]
