@@ -23,12 +23,12 @@ from simgrasp.fileio import progress
 # of those to compile at this machine's speed of the day.
 COMPILE_LOOPS = {
     "collision.sdf._boxes_below": 30,
-    "collision.sdf._capsules_below": 70,
-    "collision.sdf._boxes_touch": 30,
+    "collision.sdf._capsules_below": 65,
+    "collision.sdf._boxes_touch": 10,
     "collision.pairs._pairs_collide": 65,
     "forceclosure.contacts._face_search": 22,
-    "forceclosure.fast._quality_chunk": 970,
-    "forceclosure.fast._decide_chunk": 45,
+    "forceclosure.fast._quality_chunk": 900,
+    "forceclosure.fast._decide_chunk": 40,
 }
 LOOP = "s = 0\nfor i in range(1_000_000):\n    s += i * i\n"  # a million multiply-adds in CPython
 
