@@ -10,7 +10,7 @@ note, `fileio.numba_cache.cache_note`, which imports no numba).
 with `nogil=True`: the force-closure and contact-search kernels are plain loops run so rather than
 numba's `parallel=True` prange, whose first compilation outlines the loop body and compiles and
 optimises it again with everything it calls (for the k* kernel, as long as the rest of its compile).
-The collision kernels, small and cheap to compile, keep prange: there its code ran faster.
+The collision kernels use prange: they compile in seconds, and there it runs their code faster.
 """
 
 from __future__ import annotations
