@@ -56,10 +56,11 @@ def test_an_error_in_a_run_reaches_the_caller_after_the_other_threads_end():
         if start == 0:
             ended.set()
 
+    threads_before = threading.active_count()  # the suite's other threads (tqdm's monitor, say)
     with pytest.raises(ValueError, match="run 4 failed"):
         run_chunks(call, 8, 1, threads=2)
     assert ended.is_set()
-    assert threading.active_count() == 1  # no helper left running
+    assert threading.active_count() == threads_before  # no helper left running
 
 
 def test_the_contact_search_gives_the_same_contacts_on_one_and_on_two_threads():
