@@ -83,3 +83,22 @@ def test_the_contact_search_gives_the_same_contacts_on_one_and_on_two_threads():
     assert np.array_equal(one.points, two.points) and np.array_equal(one.normals, two.normals)
     radial = np.linalg.norm(one.points[..., :2], axis=-1)
     assert np.allclose(radial, 0.03, atol=5e-4)  # on the cylinder's side
+
+
+def test_no_run_starts_after_a_failure_or_an_interrupt_in_the_calling_thread():
+    import time
+
+    for failure in (ValueError, KeyboardInterrupt):
+        started: list[int] = []
+        lock = threading.Lock()
+
+        def call(start: int, stop: int) -> None:
+            with lock:
+                started.append(start)
+            if threading.current_thread() is threading.main_thread() and len(started) > 2:
+                raise failure("stop here")
+            time.sleep(0.005)
+
+        with pytest.raises(failure):
+            run_chunks(call, 200, 1, threads=2)
+        assert len(started) < 20, (failure, len(started))  # not the 200 runs: the helper stopped too

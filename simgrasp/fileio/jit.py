@@ -40,7 +40,8 @@ def run_chunks(call: Callable[[int, int], None], count: int, chunk: int | None =
 
     chunk None: four runs a thread, of at least MIN_CHUNK items. `call` runs a compiled kernel with
     `nogil=True` on its run of the batch and writes that run of its outputs only, so the result does
-    not depend on the thread count; an error in any run is raised here once every run has ended."""
+    not depend on the thread count. An error in a run is raised here once the runs under way have
+    ended; no run starts after it."""
     workers = numba.get_num_threads() if threads is None else max(1, threads)
     if chunk is None:
         chunk = max(MIN_CHUNK, -(-count // (4 * workers)))
@@ -53,9 +54,10 @@ def run_chunks(call: Callable[[int, int], None], count: int, chunk: int | None =
         return
     lock = threading.Lock()
     errors: list[BaseException] = []
+    stop = threading.Event()  # a run failed, or the caller was interrupted: start no more
 
-    def work() -> None:  # take the next run until none is left (or a run failed)
-        while not errors:
+    def work() -> None:  # take the next run until none is left
+        while not stop.is_set():
             with lock:
                 start = next(starts, None)
             if start is None:
@@ -64,12 +66,16 @@ def run_chunks(call: Callable[[int, int], None], count: int, chunk: int | None =
                 call(start, min(count, start + chunk))
             except BaseException as exc:  # raised in the caller's thread below
                 errors.append(exc)
+                stop.set()
 
     helpers = [threading.Thread(target=work, daemon=True) for _ in range(workers - 1)]
     for helper in helpers:
         helper.start()
     try:
         work()  # the calling thread takes runs too
+    except BaseException:  # KeyboardInterrupt, say: the helpers finish the run they are in
+        stop.set()
+        raise
     finally:
         for helper in helpers:
             helper.join()
