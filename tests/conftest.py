@@ -104,3 +104,22 @@ def six_pair_file(tmp_path, tall_box, sim_cfg) -> tuple[Path, Config]:
         assert len(h5["pairs/index"]) == 6
         h5["pairs/fc/passed"][...] = [True, False, True, False, True, False]
     return out, cfg
+
+
+def write_run_config(folder: Path, cache: Path, shipped: tuple[str, ...] = ("box", "can"), **extra: object) -> Path:
+    """folder/run.yaml: a small `generate` run of the shipped objects `shipped` (8 grasps, 2 trials
+    each, 2 workers, no retries), its SDF and CoACD caches under `cache`; extra keys replace the spec's."""
+    import yaml
+
+    spec = {
+        "seed": 7,
+        "config": {"sdf": {"cache_dir": str(cache / "sdf")}, "coacd": {"cache_dir": str(cache / "coacd")}},
+        "objects": [{"shipped": name} for name in shipped],
+        "grasps": {"count": 8},
+        "simulate": {"trials": 2},
+        "executor": {"workers": 2, "retries": 0},
+        **extra,
+    }
+    path = folder / "run.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path

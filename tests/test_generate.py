@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
+from conftest import write_run_config
+
 from simgrasp.cli import main
 from simgrasp.fileio.digest import file_sha256
 from simgrasp.generate.run import generate
@@ -23,21 +25,6 @@ from simgrasp.store.run import open_run
 
 REPO = Path(__file__).resolve().parents[1]
 SHARDS = ("shipped/box", "shipped/can")
-
-
-def write_run_config(folder: Path, cache: Path, **extra: object) -> Path:
-    spec = {
-        "seed": 7,
-        "config": {"sdf": {"cache_dir": str(cache / "sdf")}, "coacd": {"cache_dir": str(cache / "coacd")}},
-        "objects": [{"shipped": "box"}, {"shipped": "can"}],
-        "grasps": {"count": 8},
-        "simulate": {"trials": 2},
-        "executor": {"workers": 2, "retries": 0},
-        **extra,
-    }
-    path = folder / "run.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    return path
 
 
 @pytest.fixture(scope="module")

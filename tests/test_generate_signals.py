@@ -19,7 +19,8 @@ import types
 from pathlib import Path
 
 import pytest
-import yaml
+
+from conftest import write_run_config
 
 from simgrasp.cli import main
 from simgrasp.fileio.digest import file_sha256
@@ -28,21 +29,6 @@ from simgrasp.generate.shards import ShardOutput
 
 REPO = Path(__file__).resolve().parents[1]
 OBJECTS = ("box", "can", "bottle", "mug")
-
-
-def write_run_config(folder: Path, cache: Path, objects=OBJECTS, **extra: object) -> Path:
-    spec = {
-        "seed": 7,
-        "config": {"sdf": {"cache_dir": str(cache / "sdf")}, "coacd": {"cache_dir": str(cache / "coacd")}},
-        "objects": [{"shipped": name} for name in objects],
-        "grasps": {"count": 8},
-        "simulate": {"trials": 2},
-        "executor": {"workers": 2, "retries": 0},
-        **extra,
-    }
-    path = folder / "run.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    return path
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +74,7 @@ def assert_every_complete_shard_is_done(out: Path) -> dict[str, str]:
                                               (signal.SIGTERM, 143, "terminated")])
 def test_a_signal_to_the_driver_lets_running_shards_finish_and_records_them(tmp_path, cache, capsys,
                                                                             signum, code, word):
-    config = write_run_config(tmp_path, cache)
+    config = write_run_config(tmp_path, cache, shipped=OBJECTS)
     out = tmp_path / "run"
     proc = _start(["-m", "simgrasp.cli", "generate", str(config), "--out", str(out), "--no-progress"])
     done_before = _wait_for_a_done_shard(proc, out)  # box done, say; can and bottle running, mug waiting
@@ -111,7 +97,7 @@ def test_a_signal_to_the_driver_lets_running_shards_finish_and_records_them(tmp_
 
 
 def test_a_second_signal_stops_the_running_shards_at_once(tmp_path, cache):
-    config = write_run_config(tmp_path, cache, objects=("box", "can", "bottle"))
+    config = write_run_config(tmp_path, cache, shipped=("box", "can", "bottle"))
     out = tmp_path / "run"
     proc = _start(["-m", "simgrasp.cli", "generate", str(config), "--out", str(out), "--no-progress"])
     _wait_for_a_done_shard(proc, out)
@@ -212,7 +198,7 @@ class FakeRay(types.ModuleType):
 
 
 def _ray_config(tmp_path: Path, cache: Path) -> Path:
-    return write_run_config(tmp_path, cache, objects=("box", "can", "bottle"), executor={"kind": "ray"})
+    return write_run_config(tmp_path, cache, shipped=("box", "can", "bottle"), executor={"kind": "ray"})
 
 
 def test_a_local_ray_is_started_without_a_dashboard_and_shut_down_after_the_run(tmp_path, cache, monkeypatch):
