@@ -95,6 +95,7 @@ def main() -> None:
         env = fresh_env(root)
         run_timed([*simgrasp, "sample", "--mesh", mesh.name, "--out", "grasps.npy", "--grasps", str(args.grasps)],
                   env, work)
+
         def pairs(out: str) -> list[str]:
             return [*simgrasp, "pairs", "--mesh", mesh.name, "--grasps", "grasps.npy", "--mass", str(meta.mass),
                     "--out", out]

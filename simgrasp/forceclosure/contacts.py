@@ -265,10 +265,9 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
         g1 = min(n, g0 + grasp_chunk)
         a, b = 2 * g0, 2 * g1
         lam = np.full((b - a, xo.shape[1], zo.shape[0]), np.inf)
-        xo_chunk = np.ascontiguousarray(xo[a:b])
-        run_chunks(lambda j0, j1: _face_search(values, origin, float(sdf.spacing), starts[a + j0:a + j1],
-                                               dirs[a + j0:a + j1], ax[a + j0:a + j1], az[a + j0:a + j1],
-                                               reach[a + j0:a + j1], xo_chunk[j0:j1], zo, step, tolerance,
+        jaw_arrays = (starts[a:b], dirs[a:b], ax[a:b], az[a:b], reach[a:b], np.ascontiguousarray(xo[a:b]))
+        run_chunks(lambda j0, j1: _face_search(values, origin, float(sdf.spacing),
+                                               *(array[j0:j1] for array in jaw_arrays), zo, step, tolerance,
                                                lam[j0:j1]), b - a, 16)
         lam4 = lam.reshape(g1 - g0, 2, xo.shape[1], zo.shape[0])
         tilt = np.zeros((b - a, 2))  # (J, 2) each jaw's seating turn, the same for both jaws of a grasp
