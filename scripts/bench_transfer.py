@@ -5,6 +5,7 @@ seeded procedural objects (simgrasp.objects.procedural, eight shape families).
     python scripts/bench_transfer.py [--seed 1000] [--count 40] [--families wedge,ring] [--objects pen_00,blob_01]
                                      [--grasps 60] [--trials 16] [--regimes realistic,threshold] [--workers 2]
                                      [--config C.yaml] [--set KEY=VALUE ...] [--dump trials.npz] [--plot kstar.png]
+                                     [--keep DIR]
 
 The rule. The shipped objects and the tests are what the model (contacts, force closure, the
 simulated trial) was tuned on; a figure from them says how well it was fitted, not how well it
@@ -49,7 +50,8 @@ It prints, per regime, per family and pooled ("all"):
 then one pooled line for both regimes together, the trial count and the wall time. Progress (one
 line per object) goes to stderr. `--dump` writes every trial (regime, object, family, pair, k*,
 label, outcome, k_sim, mass and every /pairs/sim figure as fig_<name>) to an .npz; `--plot` draws
-k* against k_sim (log-log, one panel per regime, coloured by outcome).
+k* against k_sim (log-log, one panel per regime, coloured by outcome); `--keep DIR` keeps each object's
+mesh and its dataset files (`<name>_<regime>.h5`, trials included) for `simgrasp report` or a closer look.
 
 The configuration is the built-in default, or `--config C.yaml`, with `--set KEY=VALUE` overrides
 (YAML values, dotted keys: `--set contacts.jaw=line`); `--workers` sets sim.workers. The same
@@ -59,6 +61,7 @@ command prints the same numbers. Run it with the package importable (`pip instal
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import math
 import sys
@@ -231,6 +234,8 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override one config key (YAML value), repeatable")
     parser.add_argument("--dump", default=None, help="write every trial to this .npz")
+    parser.add_argument("--keep", default=None, metavar="DIR",
+                        help="keep each object's mesh (.stl) and dataset files (one per regime) in DIR")
     parser.add_argument("--plot", default=None, help="draw k* against k_sim to this .png")
     args = parser.parse_args()
     regimes = [r.strip() for r in args.regimes.split(",") if r.strip()]
@@ -262,7 +267,11 @@ def main() -> None:
           f"{args.grasps} grasps, {args.trials} trials per object per regime ({', '.join(regimes)}), "
           f"config seed {cfg.seed}, {args.workers} workers", file=sys.stderr)
 
-    with tempfile.TemporaryDirectory(prefix="bench_transfer_") as tmp:
+    keep = Path(args.keep) if args.keep else None
+    if keep is not None:
+        keep.mkdir(parents=True, exist_ok=True)
+    with (contextlib.nullcontext(str(keep)) if keep is not None
+          else tempfile.TemporaryDirectory(prefix="bench_transfer_")) as tmp:
         for idx, po in objects:
             t0 = time.perf_counter()
             mesh_path = Path(tmp) / f"{po.name}.stl"
