@@ -147,8 +147,9 @@ sim:                         # The dynamic double check in MuJoCo (simgrasp.sim.
                              # where it never did
   patch_tolerance: 0.015     # m, "displaced": once squeezed, a pad presses this far from its analytic contact patch
                              # (in the jaw plane; three quarters of the pad height: on another feature)
-  push_translation: 0.01     # m, "pushed": closing moved the object more than this ...
-  push_rotation_deg: 10.0    # degrees, ... or turned it more than this
+  push_translation: 0.01     # m, "pushed": closing moved the object more than this (or turned it past
+                             # push_rotation_deg) and left a pad this far from its analytic patch ...
+  push_rotation_deg: 10.0    # degrees, ... or turned the load's direction in the object frame more than this
   slip_translation: 0.005    # m, the grasp let go (ends the ramp: k_sim): a gripper's analytic contact point or the
                              # object's centre of mass moved this far in its frame ...
   slip_rotation_deg: 15.0    # degrees, ... or the object turned this far relative to a gripper (or a gripper lost all

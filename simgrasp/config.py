@@ -285,8 +285,10 @@ class SimConfig:
                                          "contact patch (in the jaw plane; three quarters of the pad height: on "
                                          "another feature)")
     push_translation: float = setting(0.01, unit="m", gt=0, doc="\"pushed\": closing moved the object more than "
-                                                                "this ...")
-    push_rotation_deg: float = setting(10.0, unit="degrees", gt=0, doc="... or turned it more than this")
+                                                                "this (or turned it past push_rotation_deg) and "
+                                                                "left a pad this far from its analytic patch ...")
+    push_rotation_deg: float = setting(10.0, unit="degrees", gt=0, doc="... or turned the load's direction in the "
+                                                                       "object frame more than this")
     slip_translation: float = setting(0.005, unit="m", gt=0,
                                       doc="the grasp let go (ends the ramp: k_sim): a gripper's analytic contact "
                                           "point or the object's centre of mass moved this far in its frame ...")

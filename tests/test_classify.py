@@ -33,9 +33,12 @@ def test_a_failed_simulation_is_an_error_never_a_hold():
     assert classify(with_(k_sim=np.nan), S) == SIM_ERROR
 
 
+OFF_PATCH = np.array([0.0, 0.011, 0.0, 0.0])  # one pad 11 mm from its analytic patch: past push_translation
+
+
 @pytest.mark.parametrize("changes, expected", [
-    ({"slip_close_translation": 0.011}, PUSHED),
-    ({"slip_close_rotation": np.deg2rad(11.0)}, PUSHED),
+    ({"slip_close_translation": 0.011, "pad_patch_distance": OFF_PATCH}, PUSHED),
+    ({"slip_close_rotation": np.deg2rad(11.0), "close_load_turn": np.deg2rad(11.0)}, PUSHED),
     ({"pad_patch_distance": np.array([0.0, 0.0, S.patch_tolerance + 1e-3, np.nan])}, DISPLACED),
     ({"support_fraction": 0.2}, SUPPORTED),
     ({"knock_translation": 0.02, "knock_rotation": 0.0}, KNOCKED),
@@ -57,6 +60,45 @@ def test_the_rules_apply_in_order():
     assert classify(with_(pad_patch_distance=np.full(4, np.nan)), S) == HELD
     assert classify(with_(pad_patch_distance=np.full(4, 0.009)), dataclasses.replace(S, patch_tolerance=0.01)) == HELD
     assert classify(with_(pad_patch_distance=np.full(4, 0.009)), dataclasses.replace(S, patch_tolerance=0.008)) == DISPLACED
+
+
+def test_a_push_is_a_closing_motion_that_changed_the_grasp():
+    moved = with_(slip_close_translation=0.03, slip_close_rotation=np.deg2rad(30.0))
+    # the object rolled 30 degrees about the load's axis (a pen about its own axis) and the pads still
+    # press on their analytic patches: the labelled grasp, tested as labelled
+    assert classify(moved, S) == HELD
+    assert classify(dataclasses.replace(moved, k_sim=5.0), S) == DROPPED
+    # the same motion with a pad pushed off its patch, with a pad that no longer touches, or with the
+    # load's direction in the object frame turned past push_rotation_deg: another grasp
+    assert classify(dataclasses.replace(moved, pad_patch_distance=OFF_PATCH), S) == PUSHED
+    assert classify(dataclasses.replace(moved, pad_patch_distance=np.array([0.0, np.nan, 0.0, 0.0])), S) == PUSHED
+    assert classify(dataclasses.replace(moved, close_load_turn=np.deg2rad(10.5)), S) == PUSHED
+    assert classify(dataclasses.replace(moved, close_load_turn=np.deg2rad(9.5)), S) == HELD
+    # a pad off its patch or a turned load without the object moving is no push (off the patch past
+    # patch_tolerance it is displaced)
+    assert classify(with_(pad_patch_distance=OFF_PATCH, close_load_turn=np.deg2rad(20.0)), S) == HELD
+    # the limits are the settings'
+    wide = dataclasses.replace(S, push_translation=0.05, push_rotation_deg=40.0)
+    assert classify(dataclasses.replace(moved, pad_patch_distance=OFF_PATCH, close_load_turn=0.5), wide) == HELD
+
+
+def test_the_load_turn_counts_only_what_tilts_the_load_in_the_object_frame():
+    from scipy.spatial.transform import Rotation
+
+    from simgrasp.sim.trial import load_turn
+
+    before = np.eye(4)
+    before[:3, 3] = [0.1, 0.2, 0.3]
+    after = before.copy()
+    after[:3, :3] = Rotation.from_rotvec([0.0, 0.0, 0.7]).as_matrix()  # about world z, the load's axis
+    assert load_turn(before, after) == pytest.approx(0.0, abs=1e-9)
+    after[:3, :3] = Rotation.from_rotvec([0.25, 0.0, 0.0]).as_matrix()  # tilts the load by 0.25 rad
+    assert load_turn(before, after) == pytest.approx(0.25)
+    turned = np.eye(4)
+    turned[:3, :3] = Rotation.from_rotvec([0.0, 0.4, 0.0]).as_matrix()
+    tilt = np.eye(4)
+    tilt[:3, :3] = Rotation.from_rotvec([0.0, -0.25, 0.0]).as_matrix()  # a world turn about y tilts the load
+    assert load_turn(turned, tilt @ turned) == pytest.approx(0.25)  # relative to where it started
 
 
 def test_the_ramp_is_geometric_from_one_to_its_top():

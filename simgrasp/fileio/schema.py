@@ -423,6 +423,8 @@ FIGURES = (
                          "it never let go, 0 where it let go under its bare weight before the ramp, NaN where not run"),
     figure("shake_held", "1", "1 where the grasp, back at k weights after the ramp, came through the shake and hold "
                               "within the slip limits, 0 where it did not, NaN where not shaken (k_sim < k, not run)"),
+    figure("close_load_turn", "rad", "how far closing turned the load's direction (gravity) in the object frame; a "
+                                     "turn about the load's own axis is none"),
 )
 FIGURE = {node.name: node for node in FIGURES}
 

@@ -9,8 +9,12 @@ figure of its own (`shake_held`) and decides no outcome: its accelerations (abou
 In this order:
 1. *sim error*: the simulator failed (NaN, divergence, a MuJoCo warning, an exception);
 2. *knocked*: in its scene, a neighbour that a gripper touched moved or turned past the knock limits;
-3. *pushed*: closing moved the object's analytic contacts past `push_translation` or turned it past
-   `push_rotation_deg`: the pads did not close where the analytic contacts are;
+3. *pushed*: closing moved the object (its analytic contacts past `push_translation`, or turned it
+   past `push_rotation_deg`, in the world) and so changed the grasp: once squeezed, a pad presses
+   farther than `push_translation` from its jaw's analytic contact patch (or not at all), or the
+   load's direction in the object frame turned past `push_rotation_deg`. A motion that changes
+   neither (a pen rolling about its own axis under the pads, the load along that axis) leaves the
+   labelled grasp as it was, and the later rules judge it;
 4. *displaced*: a pad's pressure centre, once the squeeze settled, lies farther than
    `patch_tolerance` from its jaw's analytic contact patch (in the jaw's plane): the pads close on
    another feature than the one labelled, so the trial tests another grasp;
@@ -41,6 +45,7 @@ class TrialMeasures:
     error: str = ""  # non-empty: the simulator failed
     slip_close_translation: float = 0.0  # m, the object's motion at its analytic contacts while closing
     slip_close_rotation: float = 0.0  # rad
+    close_load_turn: float = 0.0  # rad, how far closing turned the load's direction in the object frame
     pad_patch_distance: NDArray[np.float64] = field(default_factory=lambda: np.full(4, np.nan))  # (4,) m
     support_fraction: float = np.nan  # share of the load carried by support contacts, up to k
     knock_translation: float = np.nan  # m; NaN: no neighbours
@@ -52,7 +57,13 @@ def is_knocked(m: TrialMeasures, s: SimConfig) -> bool:
 
 
 def is_pushed(m: TrialMeasures, s: SimConfig) -> bool:
-    return bool(m.slip_close_translation > s.push_translation or m.slip_close_rotation > np.deg2rad(s.push_rotation_deg))
+    turn = np.deg2rad(s.push_rotation_deg)
+    moved = m.slip_close_translation > s.push_translation or m.slip_close_rotation > turn
+    if not moved:
+        return False
+    d = np.asarray(m.pad_patch_distance, dtype=np.float64)
+    off_patch = bool(np.any(~np.isfinite(d)) or np.any(d > s.push_translation))
+    return off_patch or bool(m.close_load_turn > turn)
 
 
 def is_displaced(m: TrialMeasures, s: SimConfig) -> bool:

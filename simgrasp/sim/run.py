@@ -63,6 +63,9 @@ START_UP_SECONDS = 1.8  # imports, the file and the cached hulls read, the scene
 TRIAL_CONFIG = ("sim", "coacd", "gripper", "force_closure.fmax", "force_closure.g", "object.repair", "object.table")
 # ... less what only selects, schedules, records or caches trials: stored trials stay valid when these change
 TRIAL_CONFIG_IGNORED = ("sim.workers", "sim.negatives", "sim.record_rate", "coacd.cache_dir")
+# ... and the trial protocol's revision, raised whenever the same config would decide an outcome otherwise
+# (2: a closing motion that leaves the grasp as it was is no push), so trials of an earlier one are refused
+TRIAL_PROTOCOL = 2
 
 
 @dataclass(frozen=True)
@@ -421,11 +424,13 @@ def estimated_time(trials: int, cfg: Config) -> str:
 
 
 def trial_config(cfg: Config) -> str:
-    """The config that decides a trial's outcome, as YAML: TRIAL_CONFIG less TRIAL_CONFIG_IGNORED."""
+    """The config that decides a trial's outcome, as YAML: TRIAL_CONFIG less TRIAL_CONFIG_IGNORED, and
+    the protocol's revision (`protocol`, TRIAL_PROTOCOL)."""
     full = flatten(cfg.to_dict())
-    kept = {key: value for key, value in full.items()
-            if any(key == k or key.startswith(f"{k}.") for k in TRIAL_CONFIG)
-            and not any(key == k or key.startswith(f"{k}.") for k in TRIAL_CONFIG_IGNORED)}
+    kept: dict[str, object] = {key: value for key, value in full.items()
+                               if any(key == k or key.startswith(f"{k}.") for k in TRIAL_CONFIG)
+                               and not any(key == k or key.startswith(f"{k}.") for k in TRIAL_CONFIG_IGNORED)}
+    kept["protocol"] = TRIAL_PROTOCOL
     return yaml.safe_dump(kept, sort_keys=True)
 
 

@@ -135,6 +135,7 @@ class TrialResult:
     neighbour_motion: float = np.nan
     k_sim: float = np.nan
     shake_held: float = np.nan
+    close_load_turn: float = np.nan
 
 
 @dataclass
@@ -526,6 +527,14 @@ def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_
     return result
 
 
+def load_turn(world_T_before: NDArray[np.float64], world_T_after: NDArray[np.float64]) -> float:
+    """rad: the angle between the load's direction (world −z) in the object frame before and after,
+    for two object poses (4, 4). A turn about the load's own axis is none."""
+    before = world_T_before[:3, :3].T @ -UP
+    after = world_T_after[:3, :3].T @ -UP
+    return float(np.arccos(np.clip(before @ after, -1.0, 1.0)))
+
+
 def _run_phases(trial: _Trial) -> TrialResult:
     """approach, close, load, ramp, shake and hold, then the measures and their outcome."""
     ok = trial.approach()
@@ -537,6 +546,7 @@ def _run_phases(trial: _Trial) -> TrialResult:
     close_duration = trial.data.time - t_close
     now_close = trial.object_pose()
     slip_close = (points_motion(ref_close, now_close, trial.points), relative_motion(ref_close, now_close)[1])
+    close_load_turn = load_turn(ref_close, now_close)
     squeezed = trial.squeezed_contacts() if ok else {}
     after_close = trial.object_in_bases()
     trial.watch.peak_penetration = 0.0
@@ -561,7 +571,7 @@ def _run_phases(trial: _Trial) -> TrialResult:
     n_nb = trial.reader.n_neighbours
     measures = TrialMeasures(
         load_multiple=trial.load_factor, k_sim=k_sim if ok else np.nan, error=trial.error if not ok else "",
-        slip_close_translation=slip_close[0], slip_close_rotation=slip_close[1],
+        slip_close_translation=slip_close[0], slip_close_rotation=slip_close[1], close_load_turn=close_load_turn,
         pad_patch_distance=np.asarray(squeezed.get("pad_patch_distance", np.full(4, np.nan))),
         support_fraction=support, knock_translation=w.knock_translation if n_nb else np.nan,
         knock_rotation=w.knock_rotation if n_nb else np.nan)
@@ -582,4 +592,5 @@ def _run_phases(trial: _Trial) -> TrialResult:
         pad_contact_centroid=np.asarray(squeezed.get("pad_contact_centroid", np.full((4, 3), np.nan))),
         centre_shift=trial.centre_shift, pad_patch_distance=measures.pad_patch_distance,
         knock_translation=measures.knock_translation, knock_rotation=measures.knock_rotation,
-        neighbour_motion=w.neighbour_motion if n_nb else np.nan, k_sim=measures.k_sim, shake_held=shake[2])
+        neighbour_motion=w.neighbour_motion if n_nb else np.nan, k_sim=measures.k_sim, shake_held=shake[2],
+        close_load_turn=close_load_turn)
