@@ -82,23 +82,25 @@ def test_a_push_is_a_closing_motion_that_changed_the_grasp():
     assert classify(dataclasses.replace(moved, pad_patch_distance=OFF_PATCH, close_load_turn=0.5), wide) == HELD
 
 
-def test_the_load_turn_counts_only_what_tilts_the_load_in_the_object_frame():
+def test_the_load_turn_counts_only_what_tilts_the_load_in_the_body_frame():
     from scipy.spatial.transform import Rotation
 
-    from simgrasp.sim.trial import load_turn
+    from simgrasp.sim.poses import direction_turn
+
+    down = np.array([0.0, 0.0, -1.0])
 
     before = np.eye(4)
     before[:3, 3] = [0.1, 0.2, 0.3]
     after = before.copy()
     after[:3, :3] = Rotation.from_rotvec([0.0, 0.0, 0.7]).as_matrix()  # about world z, the load's axis
-    assert load_turn(before, after) == pytest.approx(0.0, abs=1e-9)
+    assert direction_turn(before, after, down) == pytest.approx(0.0, abs=1e-9)
     after[:3, :3] = Rotation.from_rotvec([0.25, 0.0, 0.0]).as_matrix()  # tilts the load by 0.25 rad
-    assert load_turn(before, after) == pytest.approx(0.25)
+    assert direction_turn(before, after, down) == pytest.approx(0.25)
     turned = np.eye(4)
     turned[:3, :3] = Rotation.from_rotvec([0.0, 0.4, 0.0]).as_matrix()
     tilt = np.eye(4)
     tilt[:3, :3] = Rotation.from_rotvec([0.0, -0.25, 0.0]).as_matrix()  # a world turn about y tilts the load
-    assert load_turn(turned, tilt @ turned) == pytest.approx(0.25)  # relative to where it started
+    assert direction_turn(turned, tilt @ turned, down) == pytest.approx(0.25)  # relative to where it started
 
 
 def test_the_ramp_is_geometric_from_one_to_its_top():

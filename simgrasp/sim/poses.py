@@ -1,5 +1,6 @@
 """Pose arithmetic for the trial: 4x4 rigid transforms, MuJoCo's [x y z qw qx qy qz] poses, the motion
-of object-frame points between two poses, and distances in a jaw's plane."""
+of object-frame points between two poses, a world direction's turn in the body frame, and distances
+in a jaw's plane."""
 
 from __future__ import annotations
 
@@ -32,6 +33,15 @@ def rigid_inverse(T: NDArray[np.float64]) -> NDArray[np.float64]:
 def rotation_angle(R: NDArray[np.float64]) -> float:
     """The rotation angle (rad) of a rotation matrix (3, 3)."""
     cos = 0.5 * (float(np.trace(R)) - 1.0)
+    return float(np.arccos(min(1.0, max(-1.0, cos))))
+
+
+def direction_turn(ref: NDArray[np.float64], now: NDArray[np.float64], world_direction: NDArray[np.float64]) -> float:
+    """rad: how far a world direction (3,) turned in the body's own frame between two of its poses (4, 4);
+    a turn about that direction is none."""
+    before = ref[:3, :3].T @ world_direction
+    after = now[:3, :3].T @ world_direction
+    cos = float(before @ after) / float(np.linalg.norm(before) * np.linalg.norm(after))
     return float(np.arccos(min(1.0, max(-1.0, cos))))
 
 

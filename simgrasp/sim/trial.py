@@ -66,8 +66,8 @@ from simgrasp.sim.outcomes import (
     SIM_ERROR,
     SUPPORTED,
 )
-from simgrasp.sim.poses import (hull_distance, in_plane, points_motion, pose7, quat, relative_motion, rigid_inverse,
-                                rotation_angle)
+from simgrasp.sim.poses import (direction_turn, hull_distance, in_plane, points_motion, pose7, quat, relative_motion,
+                                rigid_inverse, rotation_angle)
 from simgrasp.sim.scene import SceneIndex
 
 __all__ = ["DISPLACED", "DROPPED", "HELD", "KNOCKED", "PUSHED", "SIM_ERROR", "SUPPORTED", "Carrier", "Trajectory",
@@ -527,14 +527,6 @@ def run_trial(model: mujoco.MjModel, index: SceneIndex, grasps: Grasps, world_T_
     return result
 
 
-def load_turn(world_T_before: NDArray[np.float64], world_T_after: NDArray[np.float64]) -> float:
-    """rad: the angle between the load's direction (world −z) in the object frame before and after,
-    for two object poses (4, 4). A turn about the load's own axis is none."""
-    before = world_T_before[:3, :3].T @ -UP
-    after = world_T_after[:3, :3].T @ -UP
-    return float(np.arccos(np.clip(before @ after, -1.0, 1.0)))
-
-
 def _run_phases(trial: _Trial) -> TrialResult:
     """approach, close, load, ramp, shake and hold, then the measures and their outcome."""
     ok = trial.approach()
@@ -546,7 +538,7 @@ def _run_phases(trial: _Trial) -> TrialResult:
     close_duration = trial.data.time - t_close
     now_close = trial.object_pose()
     slip_close = (points_motion(ref_close, now_close, trial.points), relative_motion(ref_close, now_close)[1])
-    close_load_turn = load_turn(ref_close, now_close)
+    close_load_turn = direction_turn(ref_close, now_close, -UP)  # the load's direction, in the object frame
     squeezed = trial.squeezed_contacts() if ok else {}
     after_close = trial.object_in_bases()
     trial.watch.peak_penetration = 0.0
