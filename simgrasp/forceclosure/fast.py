@@ -521,18 +521,21 @@ def _quality_batch(points: NDArray[np.float64], normals: NDArray[np.float64], co
     chunks = min(m, (chunks + threads - 1) // threads * threads)
     batch = (m + chunks - 1) // chunks
 
-    def run(first: int, stop: int) -> None:
-        _quality_chunk(first, stop - first, points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol,
+    def run(start: int, stop: int) -> None:
+        _quality_chunk(start, stop, points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol,
                        rtol, atol, max_newton, decision_only, forces, loss, lower, code, rank, k_lo, k_hi, settled)
 
     run_chunks(run, m, batch, threads)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", pipeline_class=NoAliasCompiler)
-def _quality_chunk(first, count, points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol, rtol, atol,
+def _quality_chunk(start, stop, points, normals, com, w, w_unit, load, mu, fmax, mode, eps, rank_tol, rtol, atol,
                    max_newton, decision_only, forces, loss, lower, code, rank, k_lo, k_hi,
                    settled):  # type: ignore[no-untyped-def]
-    """`_quality_batch` for the pairs first .. first + count − 1 (the arrays are the whole batch's)."""
+    """`_quality_batch` for the pairs start .. stop − 1 (the arrays are the whole batch's), as
+    `_decide_chunk` takes its run (`fileio.jit.run_chunks`)."""
+    first = start
+    count = stop - start
     nv = points.shape[2]
     n = 12 * nv
     use_dual = mode != NORM and rtol >= DUAL_MIN_RTOL
