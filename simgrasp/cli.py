@@ -305,11 +305,12 @@ def write_npy_atomic(path: str | Path, array: np.ndarray) -> Path:
     return path
 
 
-def _compile_kernels() -> None:
-    """numba's first compilation under a status line, when progress is shown (simgrasp.demo.kernels)."""
-    from simgrasp.demo.kernels import compile_kernels_visibly
+def _compile_kernels(simulation: bool = False, analytic: bool = True) -> None:
+    """numba's first compilation of the command's kernels under a status line, when progress is shown
+    (simgrasp.demo.kernels): the analytic pipeline's, the simulation's, or both."""
+    from simgrasp.demo.kernels import ANALYTIC, SIMULATION, compile_kernels_visibly
 
-    compile_kernels_visibly()
+    compile_kernels_visibly((ANALYTIC if analytic else ()) + (SIMULATION if simulation else ()))
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -322,7 +323,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
             raise InputError(None, f"--{name} must be >= 0, got {getattr(args, name)}")
     check_output_dir(args.out)
     names = demo_names(args.objects)
-    _compile_kernels()
+    _compile_kernels(simulation=args.sim != 0)
     scenes = args.scenes if args.scenes is not None else (0 if args.objects else None)
     run_demo(Path(args.out), names, cfg, args.grasps, progress=progress.enabled(), sim_trials=args.sim,
              scenes=scenes, keep_friction="object.friction" in config_keys(args.config), workers=args.workers)
@@ -346,6 +347,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
 
         check_output_dir(args.record)
         recorder = SimRecorder(args.record, args.record_format, args.record_select)
+    _compile_kernels(simulation=True, analytic=False)
     summary = simulate_file(args.file, cfg, args.select, recorder, progress=progress.enabled(),
                             overwrite=args.overwrite, report=print)
     print_sim_summary(Path(args.file), summary)

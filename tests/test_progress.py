@@ -82,14 +82,14 @@ def test_sample_shows_the_sdf_build_and_the_sampling_unless_told_not_to(terminal
 
 def test_the_first_compilation_gets_one_status_line(terminal, monkeypatch):
     calls = []
-    monkeypatch.setattr(kernels, "kernels_to_compile", lambda: ["forceclosure.fast._decide_chunk"])
-    monkeypatch.setattr(kernels, "compile_kernels", lambda: calls.append(1))
+    monkeypatch.setattr(kernels, "kernels_to_compile", lambda stages: ["forceclosure.fast._decide_chunk"])
+    monkeypatch.setattr(kernels, "compile_kernels", lambda names: calls.append(names))
     kernels.compile_kernels_visibly()
     shown = terminal.getvalue()
-    assert calls == [1] and shown.startswith("compiling kernels (first-order decision), once per install (numba, about ")
+    assert calls == [["forceclosure.fast._decide_chunk"]] and shown.startswith("compiling kernels (first-order decision), once per install (numba, about ")
     seconds = int(shown.split("about ")[1].split(" s)")[0])
     assert 5 <= seconds <= kernels.COMPILE_LOOPS["forceclosure.fast._decide_chunk"] * 1.0  # at most 1 s a loop
-    monkeypatch.setattr(kernels, "kernels_to_compile", lambda: [])
+    monkeypatch.setattr(kernels, "kernels_to_compile", lambda stages: [])
     kernels.compile_kernels_visibly()
     assert len(calls) == 1  # compiled already: nothing to say, nothing to do
 

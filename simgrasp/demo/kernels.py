@@ -1,10 +1,12 @@
 """Numba's first compilation, made visible: one status line instead of a silent half minute.
 
 The compiled kernels are cached on disk (numba `cache=True`), so only the first run after an
-install or an upgrade compiles them. When progress is shown and a kernel the pipeline calls is
-neither compiled in this process nor in numba's cache, `compile_kernels_visibly` runs the analytic
-pipeline once on a tiny box under the status line "compiling kernels, once ..."; the real run then
-finds them compiled.
+install or an upgrade compiles them. When progress is shown and a kernel the command calls is
+neither compiled in this process nor in numba's cache, `compile_kernels_visibly` compiles it under
+the status line "compiling kernels, once ...": the analytic ones by running the analytic pipeline
+once on a tiny box, the simulation's check kernels on a box resting on a plane. The real run then
+finds them compiled. Each command compiles only its own: `sample`, `pairs` and `graspnet` the
+analytic kernels, `sim` the simulation's, `demo` both.
 """
 
 from __future__ import annotations
@@ -29,11 +31,15 @@ COMPILE_LOOPS = {
     "forceclosure.contacts._face_search": 22,
     "forceclosure.fast._quality_chunk": 900,
     "forceclosure.fast._decide_chunk": 40,
+    "sim.check_kernels.object_gripper_contacts": 6,
+    "sim.check_kernels.slip_since": 4,
 }
+ANALYTIC = ("collision.", "forceclosure.")  # the entry kernels of `sample`, `pairs` and `graspnet`
+SIMULATION = ("sim.",)  # of `sim`; `demo` runs both
 LOOP = "s = 0\nfor i in range(1_000_000):\n    s += i * i\n"  # a million multiply-adds in CPython
 
 STAGES = {"collision": "collision", "forceclosure.contacts": "contact search", "forceclosure.fast._quality": "k*",
-          "forceclosure.fast._decide": "first-order decision"}  # entry kernel prefix: what a user calls it
+          "forceclosure.fast._decide": "first-order decision", "sim.check_kernels": "simulation checks"}  # entry kernel prefix: what a user calls it
 
 
 def loop_seconds(repeats: int = 3) -> float:
@@ -59,6 +65,7 @@ def entry_kernels() -> dict[str, Any]:
     """The compiled functions the pipeline calls from Python, by name (the others are compiled into these)."""
     from simgrasp.collision import pairs, sdf
     from simgrasp.forceclosure import contacts, fast
+    from simgrasp.sim import check_kernels
 
     return {
         "collision.sdf._boxes_below": sdf._boxes_below,
@@ -68,6 +75,8 @@ def entry_kernels() -> dict[str, Any]:
         "forceclosure.contacts._face_search": contacts._face_search,
         "forceclosure.fast._quality_chunk": fast._quality_chunk,
         "forceclosure.fast._decide_chunk": fast._decide_chunk,
+        "sim.check_kernels.object_gripper_contacts": check_kernels.object_gripper_contacts,
+        "sim.check_kernels.slip_since": check_kernels.slip_since,
     }
 
 
@@ -81,16 +90,23 @@ def _ready(kernel: Any) -> bool:
         return True
 
 
-def kernels_to_compile() -> list[str]:
-    """Names of the entry kernels that the next run would have to compile."""
-    return [name for name, kernel in entry_kernels().items() if not _ready(kernel)]
+def kernels_to_compile(stages: tuple[str, ...] = ANALYTIC + SIMULATION) -> list[str]:
+    """Names of the entry kernels of `stages` (name prefixes) that the next run would have to compile."""
+    return [name for name, kernel in entry_kernels().items() if name.startswith(stages) and not _ready(kernel)]
 
 
-def compile_kernels() -> None:
-    """Run the analytic pipeline once on a tiny box, so that every entry kernel is compiled and cached.
+def compile_kernels(names: list[str] | None = None) -> None:
+    """Compile and cache the entry kernels `names` (all where None): for an analytic one, run the
+    analytic pipeline once on a tiny box; for a simulation one, `sim.check_kernels.warm_up`.
 
     The built-in defaults, whatever the run's config: the kernels' types do not depend on it, and
     every stage runs (distance pruning off, so pairs reach the gripper-gripper test and force closure)."""
+    if names is None or any(name.startswith(SIMULATION) for name in names):
+        from simgrasp.sim.check_kernels import warm_up
+
+        warm_up()
+    if names is not None and not any(name.startswith(ANALYTIC) for name in names):
+        return
     from simgrasp.demo.data import box_face_grasps, demo_box
     from simgrasp.forceclosure.fast import first_order_decisions
     from simgrasp.forceclosure.problem import make_problem
@@ -110,10 +126,11 @@ def compile_kernels() -> None:
     first_order_decisions(problem)
 
 
-def compile_kernels_visibly() -> None:
-    """With progress shown: compile what is not compiled yet, under one status line."""
+def compile_kernels_visibly(stages: tuple[str, ...] = ANALYTIC + SIMULATION) -> None:
+    """With progress shown: compile what of `stages` (ANALYTIC, SIMULATION or both) is not compiled
+    yet, under one status line."""
     if progress.enabled():
-        names = kernels_to_compile()
+        names = kernels_to_compile(stages)
         if names:
             with progress.status(compile_note(names)):
-                compile_kernels()
+                compile_kernels(names)

@@ -2,7 +2,9 @@
 
 A contact between the object and a gripper is a *pad contact* when it lies on a finger's jaw box
 and its normal is within 60° of that finger's closing direction (the jaw face), and a *support
-contact* otherwise (palm, wrist, fingertips, the fingers' outer faces).
+contact* otherwise (palm, wrist, fingertips, the fingers' outer faces). The loop over MuJoCo's
+contacts is `simgrasp.sim.check_kernels.object_gripper_contacts` (compiled: in numpy it cost as much
+as the steps between two checks).
 """
 
 from __future__ import annotations
@@ -13,10 +15,9 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from simgrasp.sim.check_kernels import LEFT, LEFT_SUPPORT, OBJECT, RIGHT, object_gripper_contacts
 from simgrasp.sim.scene import SceneIndex
 
-PAD_FACE_COS = 0.5  # a finger contact is a pad contact when its normal is within 60° of the closing direction
-LEFT_SUPPORT, RIGHT_SUPPORT = 4, 5  # ContactTable.part of a support contact of the left / right gripper
 
 
 @dataclass(frozen=True)
@@ -73,9 +74,9 @@ class ContactReader:
         self.index = index
         # which body each geom belongs to: 1 object, 2 left gripper, 3 right gripper, 0 anything else
         self.owner = np.zeros(model.ngeom, dtype=np.int8)
-        self.owner[index.object_geoms] = 1
-        self.owner[index.gripper_geoms[0]] = 2
-        self.owner[index.gripper_geoms[1]] = 3
+        self.owner[index.object_geoms] = OBJECT
+        self.owner[index.gripper_geoms[0]] = LEFT
+        self.owner[index.gripper_geoms[1]] = RIGHT
         self.pad_of = np.full(model.ngeom, -1, dtype=np.int8)  # geom -> pad 0..3 ([side, finger] row-major)
         self.pad_of[index.pad_geoms.reshape(-1)] = np.arange(4)
         self.neighbour_of = np.full(model.ngeom, -1, dtype=np.int64)
@@ -83,7 +84,9 @@ class ContactReader:
             self.neighbour_of[model.geom_bodyid == b] = j
         self.n_neighbours = len(index.neighbour_bodies)
         self.base_bodies = np.asarray(index.base_body)  # (2,) the left and right base bodies
-        self._force = np.zeros(6)
+        self._untouched = np.zeros(0, dtype=bool)
+        if model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:  # the forces are read as an elliptic cone's rows
+            raise ValueError("ContactReader reads elliptic-cone contact forces; the model's cone is pyramidal")
 
     def empty(self) -> ContactTable:
         return ContactTable(np.empty(0, np.int8), np.empty((0, 3)), np.empty((0, 3)), np.empty(0),
@@ -93,54 +96,21 @@ class ContactReader:
         n = data.ncon
         if n == 0:
             return self.empty()
-        geom = data.contact.geom[:n]
-        o = self.owner[geom]
-        touched = self._neighbours_touched(geom, o)
-        a_obj = o[:, 0] == 1
-        b_obj = o[:, 1] == 1
-        sel = np.flatnonzero((a_obj & (o[:, 1] >= 2)) | (b_obj & (o[:, 0] >= 2)))
-        if sel.size == 0:
-            return ContactTable(np.empty(0, np.int8), np.empty((0, 3)), np.empty((0, 3)), np.empty(0), touched)
-        frame = data.contact.frame[sel].reshape(-1, 3, 3)
-        obj_is_b = b_obj[sel]
-        other = np.where(obj_is_b, geom[sel, 0], geom[sel, 1])
-        into_object = frame[:, 0, :] * np.where(obj_is_b, 1.0, -1.0)[:, None]  # normal, gripper -> object
-        part = np.where(self.owner[other] == 2, LEFT_SUPPORT, RIGHT_SUPPORT).astype(np.int8)
-        pad = self.pad_of[other]
-        on_pad = np.flatnonzero(pad >= 0)
-        if on_pad.size:
-            side, finger = np.divmod(pad[on_pad].astype(np.int64), 2)
-            y = data.xmat[self.base_bodies].reshape(2, 3, 3)[:, :, 1][side]  # (P, 3) each base's +y
-            closing = np.where((finger == 0)[:, None], y, -y)  # finger_1 sits at −y and closes along +y
-            facing = np.einsum("ij,ij->i", into_object[on_pad], closing) >= PAD_FACE_COS
-            part[on_pad[facing]] = pad[on_pad[facing]]
-        local = self._contact_frame_forces(data, sel)  # (C, 3) in each contact's frame, on geom b
-        force = np.einsum("cji,cj->ci", frame, local)  # frameᵀ f: world frame, on geom b (the normal's side)
-        force[~obj_is_b] *= -1.0
-        return ContactTable(part, force, data.contact.pos[sel].copy(), -data.contact.dist[sel], touched)
+        contact = data.contact
+        part = np.empty(n, dtype=np.int8)
+        force = np.empty((n, 3))
+        pos = np.empty((n, 3))
+        depth = np.empty(n)
+        count = object_gripper_contacts(contact.geom, contact.frame, contact.pos, contact.dist, contact.efc_address,
+                                        contact.dim, data.efc_force, data.xmat, self.base_bodies, self.owner,
+                                        self.pad_of, part, force, pos, depth)
+        touched = self._neighbours_touched(contact.geom) if self.n_neighbours else self._untouched
+        return ContactTable(part[:count], force[:count], pos[:count], depth[:count], touched)
 
-    def _contact_frame_forces(self, data: mujoco.MjData, sel: NDArray[np.int64]) -> NDArray[np.float64]:
-        """(C, 3) the normal and two tangential forces of contacts `sel`, in their contact frames, as
-        mj_contactForce gives them: with elliptic cones (the trial scene's) its rows of efc_force, read
-        here at once; zero for a contact that has no constraint rows (excluded, or beyond its margin)."""
-        if self.model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:
-            out = np.empty((sel.size, 3))
-            for j, c in enumerate(sel):
-                mujoco.mj_contactForce(self.model, data, int(c), self._force)
-                out[j] = self._force[:3]
-            return out
-        address = data.contact.efc_address[sel]
-        dim = data.contact.dim[sel]
-        k = np.arange(3)
-        rows = (address >= 0)[:, None] & (k[None, :] < np.minimum(dim, 3)[:, None])
-        out = np.zeros((sel.size, 3))
-        out[rows] = data.efc_force[(address[:, None] + k[None, :])[rows]]
-        return out
-
-    def _neighbours_touched(self, geom: NDArray[np.int64], o: NDArray[np.int8]) -> NDArray[np.bool_]:
+    def _neighbours_touched(self, geom: NDArray[np.int32]) -> NDArray[np.bool_]:
+        """(n,) whether a gripper geom touches each neighbour, from the contacts' geom pairs (ncon, 2)."""
         touched = np.zeros(self.n_neighbours, dtype=bool)
-        if not self.n_neighbours:
-            return touched
+        o = self.owner[geom]
         nb = self.neighbour_of[geom]
         for a, b in ((0, 1), (1, 0)):
             hit = (nb[:, a] >= 0) & (o[:, b] >= 2)

@@ -6,29 +6,40 @@ Every profile here is a pure function of time, so a trial's commanded motion is 
 
 from __future__ import annotations
 
+from typing import TypeVar
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from simgrasp.config import SimConfig
 
+ArrayOrFloat = TypeVar("ArrayOrFloat", float, NDArray[np.float64])
+
 SHAKE_AXES = 6  # one period along x, y, z, then one about x, y, z
 SHAKE_WAYPOINTS = ((0.0, 0.0), (0.25, 1.0), (0.75, -1.0), (1.0, 0.0))  # (fraction of the period, value)
 
 
-def min_jerk(s: float) -> float:
-    """The minimum-jerk blend 10s³ − 15s⁴ + 6s⁵ on [0, 1]: zero velocity and acceleration at both ends."""
-    s = min(max(s, 0.0), 1.0)
+def min_jerk(s: ArrayOrFloat) -> ArrayOrFloat:
+    """The minimum-jerk blend 10s³ − 15s⁴ + 6s⁵ on [0, 1]: zero velocity and acceleration at both ends.
+    s: a float, or an array of them (the blend of each)."""
+    if isinstance(s, np.ndarray):
+        s = np.clip(s, 0.0, 1.0)
+    else:
+        s = min(max(s, 0.0), 1.0)
     return s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
 
 
-def shake_wave(s: float) -> float:
-    """One shake period, s ∈ [0, 1]: minimum jerk through 0, +1, −1, 0 at s = 0, ¼, ¾, 1."""
-    s = min(max(s, 0.0), 1.0)
-    for (s0, v0), (s1, v1) in zip(SHAKE_WAYPOINTS[:-1], SHAKE_WAYPOINTS[1:]):
-        if s <= s1:
-            return v0 + (v1 - v0) * min_jerk((s - s0) / (s1 - s0))
-    return 0.0
+def shake_wave(s: ArrayOrFloat) -> ArrayOrFloat:
+    """One shake period, s ∈ [0, 1]: minimum jerk through 0, +1, −1, 0 at s = 0, ¼, ¾, 1.
+    s: a float, or an array of them."""
+    many = np.clip(np.asarray(s, dtype=np.float64), 0.0, 1.0)
+    out = np.zeros_like(many)
+    segments = list(zip(SHAKE_WAYPOINTS[:-1], SHAKE_WAYPOINTS[1:]))
+    for (s0, v0), (s1, v1) in reversed(segments):  # the first segment that reaches s wins
+        on = many <= s1
+        out[on] = v0 + (v1 - v0) * min_jerk((many[on] - s0) / (s1 - s0))
+    return out if isinstance(s, np.ndarray) else float(out)
 
 
 def ramp_multiple(tau: float, ramp_time: float, ramp_max: float) -> float:
@@ -60,22 +71,33 @@ class Carrier:
         return SHAKE_AXES * self.period
 
     def at(self, phase: str, tau: float) -> NDArray[np.float64]:
+        """(4, 4) the motion tau seconds into the phase."""
+        return self.motions(phase, np.array([tau], dtype=np.float64))[0]
+
+    def motions(self, phase: str, tau: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(n, 4, 4) the motions at times tau (n,) into the phase: a phase's steps at once."""
         cfg = self.cfg
-        M = np.eye(4)
+        tau = np.asarray(tau, dtype=np.float64).reshape(-1)
+        M = np.tile(np.eye(4), (len(tau), 1, 1))
         if phase == "lift":
-            M[2, 3] = cfg.lift_height * min_jerk(tau / cfg.lift_time)
+            M[:, 2, 3] = cfg.lift_height * min_jerk(tau / cfg.lift_time)
             return M
-        M[2, 3] = cfg.lift_height
-        if phase != "shake" or tau >= self.shake_duration:
+        M[:, 2, 3] = cfg.lift_height
+        if phase != "shake":
             return M
-        segment = min(int(tau / self.period), SHAKE_AXES - 1)
+        shaking = tau < self.shake_duration
+        segment = np.minimum((tau / self.period).astype(np.int64), SHAKE_AXES - 1)
         wave = shake_wave((tau - segment * self.period) / self.period)
-        axis = np.eye(3)[segment % 3]
-        if segment < 3:
-            M[:3, 3] += cfg.shake_translation * wave * axis
-        else:
-            R = Rotation.from_rotvec(np.deg2rad(cfg.shake_rotation_deg) * wave * axis).as_matrix()
-            pivot = self.pivot + M[:3, 3]
-            M[:3, :3] = R
-            M[:3, 3] = pivot - R @ pivot + M[:3, 3]
+        top = M[0, :3, 3].copy()
+        for axis in range(3):
+            along = np.flatnonzero(shaking & (segment == axis))
+            M[along, axis, 3] += cfg.shake_translation * wave[along]
+            about = np.flatnonzero(shaking & (segment == axis + 3))
+            if about.size:
+                rotvec = np.zeros((about.size, 3))
+                rotvec[:, axis] = np.deg2rad(cfg.shake_rotation_deg) * wave[about]
+                R = Rotation.from_rotvec(rotvec).as_matrix()  # (k, 3, 3)
+                pivot = self.pivot + top
+                M[about, :3, :3] = R
+                M[about, :3, 3] = pivot - R @ pivot + top
         return M

@@ -48,6 +48,7 @@ from simgrasp.config import SimConfig
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import GripperGeometry
 from simgrasp.gripper.placement import centre_shift, centred, object_T_base, opening_widths
+from simgrasp.sim.check_kernels import slip_since
 from simgrasp.sim.classify import TrialMeasures, classify
 from simgrasp.sim.contact_table import ContactReader, ContactTable
 from simgrasp.sim.motion import Carrier, min_jerk, ramp_multiple, shake_wave
@@ -67,7 +68,7 @@ from simgrasp.sim.outcomes import (
     SUPPORTED,
 )
 from simgrasp.sim.poses import (direction_turn, hull_distance, in_plane, points_motion, pose7, quat, relative_motion,
-                                rigid_inverse, rotation_angle)
+                                rigid_inverse)
 from simgrasp.sim.scene import SceneIndex
 
 __all__ = ["DISPLACED", "DROPPED", "HELD", "KNOCKED", "PUSHED", "SIM_ERROR", "SUPPORTED", "Carrier", "Trajectory",
@@ -165,6 +166,7 @@ class _Trial:
         self.world_T_object = world_T_object
         self.data = mujoco.MjData(model)
         model.opt.gravity[:] = (0.0, 0.0, -g) if index.table_geom >= 0 else 0.0
+        self.gravity = model.opt.gravity  # (3,) a view: set_load writes its z
         self.multiple = 1.0 if index.table_geom >= 0 else 0.0  # the load, in weights
         qp = index.object_qpos
         self.data.qpos[qp : qp + 7] = pose7(world_T_object)
@@ -186,6 +188,9 @@ class _Trial:
         mujoco.mj_forward(model, self.data)
         self.dt = model.opt.timestep
         self.record = record
+        self.bases = np.asarray(index.base_body)  # (2,) the left and right base bodies
+        self.mocap = np.asarray(index.mocap)  # (2,) the left and right grippers' mocap bodies
+        self.grasp_quat = np.array([quat(self.grasp_world[k, :3, :3]) for k in range(2)])  # (2, 4)
         self.record_every = max(1, int(round(1.0 / (cfg.record_rate * self.dt))))
         self.frames: dict[str, list] = {k: [] for k in ("time", "obj", "base", "fing", "cnt", "cpos", "cfrc", "part",
                                                         "phase", "squeeze", "load")}
@@ -233,8 +238,9 @@ class _Trial:
 
     def _healthy(self) -> bool:
         d, index = self.data, self.index
-        # NaN, divergence and MuJoCo's warning counters persist, so checking every few steps suffices
-        if not np.all(np.isfinite(d.qpos)) or not np.all(np.isfinite(d.qvel)):
+        # NaN, divergence and MuJoCo's warning counters persist, so checking every few steps suffices;
+        # a sum is finite only if every term is
+        if not np.isfinite(d.qpos.sum() + d.qvel.sum()):
             self.error = "NaN in the state"
         elif np.abs(d.qvel[index.object_dof : index.object_dof + 3]).max() > MAX_SPEED:
             self.error = "object speed diverged"
@@ -285,13 +291,12 @@ class _Trial:
 
     def object_in_bases(self) -> NDArray[np.float64]:
         """(2, 4, 4) base_T_object for the left and the right gripper."""
-        T = self.object_pose()
-        out = np.empty((2, 4, 4))
-        for k, b in enumerate(self.index.base_body):
-            base = np.eye(4)
-            base[:3, :3] = self.data.xmat[b].reshape(3, 3)
-            base[:3, 3] = self.data.xpos[b]
-            out[k] = rigid_inverse(base) @ T
+        d, ob = self.data, self.index.object_body
+        world_R_base = d.xmat[self.bases].reshape(2, 3, 3)
+        out = np.zeros((2, 4, 4))
+        out[:, :3, :3] = world_R_base.transpose(0, 2, 1) @ d.xmat[ob].reshape(3, 3)
+        out[:, :3, 3] = np.einsum("kji,kj->ki", world_R_base, d.xpos[ob] - d.xpos[self.bases])
+        out[:, 3, 3] = 1.0
         return out
 
     def slip_from(self, ref: NDArray[np.float64]) -> tuple[float, float]:
@@ -300,25 +305,29 @@ class _Trial:
         and the largest rotation. The centre of mass catches an object swinging about the jaws' axis,
         which leaves the contacts in place; an angle alone would call a 1 mm creep at a 1 cm patch a
         6° turn."""
-        now = self.object_in_bases()
-        worst_t, worst_r = 0.0, 0.0
-        for k in range(2):
-            p = self.slip_points[k]
-            moved = p @ now[k, :3, :3].T + now[k, :3, 3] - (p @ ref[k, :3, :3].T + ref[k, :3, 3])
-            worst_t = max(worst_t, float(np.linalg.norm(moved, axis=1).max()))
-            worst_r = max(worst_r, rotation_angle(ref[k, :3, :3].T @ now[k, :3, :3]))
-        return worst_t, worst_r
+        d = self.data
+        return slip_since(d.xmat, d.xpos, self.bases, self.index.object_body, self.slip_points, ref)
 
     def set_mocap(self, world_T_base: NDArray[np.float64], rotate: bool = True) -> None:
-        for k in range(2):
-            self.data.mocap_pos[self.index.mocap[k]] = world_T_base[k][:3, 3]
-            if rotate:
-                self.data.mocap_quat[self.index.mocap[k]] = quat(world_T_base[k][:3, :3])
+        """Both grippers' mocap targets at world_T_base (2, 4, 4); their orientation too if rotate."""
+        self.data.mocap_pos[self.mocap] = world_T_base[:, :3, 3]
+        if rotate:
+            self.data.mocap_quat[self.mocap] = [quat(world_T_base[k, :3, :3]) for k in range(2)]
+
+    def carried(self, phase: str, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Both grippers carried by the Carrier through the phase's n steps: their mocap positions
+        (n, 2, 3) and orientations (n, 2, 4) (w, x, y, z), world frame."""
+        motion = self.carrier.motions(phase, (np.arange(n) + 1) * self.dt)  # (n, 4, 4)
+        world_T_base = motion[:, None] @ self.grasp_world[None]  # (n, 2, 4, 4)
+        orientation = np.broadcast_to(self.grasp_quat, (n, 2, 4)).copy()  # unturned: the grasps' own
+        for i in np.flatnonzero(np.any(motion[:, :3, :3] != np.eye(3), axis=(1, 2))):
+            orientation[i] = [quat(world_T_base[i, k, :3, :3]) for k in range(2)]
+        return world_T_base[:, :, :3, 3], orientation
 
     def set_load(self, multiple: float) -> None:
         """The load on the object, in weights: gravity multiple·g along world −z."""
         self.multiple = multiple
-        self.model.opt.gravity[:] = (0.0, 0.0, -self.g * multiple)
+        self.gravity[2] = -self.g * multiple
 
     def slipped(self, ref: NDArray[np.float64], table: ContactTable, t_load: float) -> bool:
         """On a check step: whether the grasp has let go since `ref` — slipped past the slip limits, or a
@@ -334,11 +343,11 @@ class _Trial:
 
     def approach(self) -> bool:
         n = max(1, int(round(self.cfg.approach_time / self.dt)))
+        s = min_jerk((np.arange(n) + 1.0) / n)[:, None, None]  # (n, 1, 1)
+        start = self.start[:, :3, 3]
+        position = start + s * (self.grasp_world[:, :3, 3] - start)  # (n, 2, 3)
         for i in range(n):
-            s = min_jerk((i + 1) / n)
-            now = self.start.copy()
-            now[:, :3, 3] = self.start[:, :3, 3] + s * (self.grasp_world[:, :3, 3] - self.start[:, :3, 3])
-            self.set_mocap(now, rotate=False)
+            self.data.mocap_pos[self.mocap] = position[i]
             if not self.step(APPROACH):
                 return False
         return True
@@ -407,9 +416,11 @@ class _Trial:
         self.set_load(1.0)
         t_load = self.data.time
         for phase, duration in (("settle", self.cfg.settle_time), ("lift", self.cfg.lift_time)):
-            for i in range(max(1, int(round(duration / self.dt)))):
-                M = self.carrier.at(phase, (i + 1) * self.dt) if phase == "lift" else np.eye(4)
-                self.set_mocap(M @ self.grasp_world, rotate=False)
+            n = max(1, int(round(duration / self.dt)))
+            position = (self.carried(phase, n)[0] if phase == "lift"
+                        else np.broadcast_to(self.grasp_world[:, :3, 3], (n, 2, 3)))
+            for i in range(n):
+                self.data.mocap_pos[self.mocap] = position[i]
                 if not self.step(LOAD):
                     return False
                 if self.table is not None:
@@ -422,10 +433,9 @@ class _Trial:
         """The slow load ramp from 1 to ramp_max weights; k_sim, the load when the grasp let go
         (ramp_max: never), or None on a sim error."""
         cfg = self.cfg
-        top = self.carrier.at("hold", 0.0) @ self.grasp_world
+        self.set_mocap(self.carrier.at("hold", 0.0) @ self.grasp_world, rotate=False)  # held at the top
         for i in range(max(1, int(round(cfg.ramp_time / self.dt)))):
             self.set_load(ramp_multiple((i + 1) * self.dt, cfg.ramp_time, cfg.ramp_max))
-            self.set_mocap(top, rotate=False)
             if not self.step(RAMP):
                 return None
             if self.table is None:
@@ -440,12 +450,11 @@ class _Trial:
         """Back to the label's load, then the shake and the hold: (no sim error, the largest slip
         translation and rotation since the shake began, came through without letting go)."""
         cfg = self.cfg
-        top = self.carrier.at("hold", 0.0) @ self.grasp_world
+        self.set_mocap(self.carrier.at("hold", 0.0) @ self.grasp_world, rotate=False)  # held at the top
         start = self.multiple
         n_unload = max(1, int(round(UNLOAD_TIME / self.dt)))
         for i in range(n_unload):
             self.set_load(start * (self.load_factor / start) ** ((i + 1) / n_unload))
-            self.set_mocap(top, rotate=False)
             if not self.step(SHAKE):
                 return False, np.nan, np.nan, False
         ref = self.object_in_bases()
@@ -455,8 +464,13 @@ class _Trial:
         vel_prev: NDArray[np.float64] | None = None
         schedule = (("shake", self.carrier.shake_duration, SHAKE), ("hold", cfg.hold_time, HOLD))
         for phase, duration, phase_id in schedule:
-            for i in range(max(1, int(round(duration / self.dt)))):
-                self.set_mocap(self.carrier.at(phase, (i + 1) * self.dt) @ self.grasp_world, rotate=phase == "shake")
+            n = max(1, int(round(duration / self.dt)))
+            position, turned = self.carried(phase, n)
+            orientation = turned if phase == "shake" else None
+            for i in range(n):
+                self.data.mocap_pos[self.mocap] = position[i]
+                if orientation is not None:
+                    self.data.mocap_quat[self.mocap] = orientation[i]
                 if not self.step(phase_id):
                     return False, np.nan, np.nan, False
                 if self.table is None:
