@@ -1,11 +1,13 @@
 #!/usr/bin/env python
 """Dynamic double-check throughput: trials per second and simulated-to-wall time on a shipped object.
 
-    python scripts/bench_sim.py [--object mug] [--grasps 100] [--trials 40] [--workers 2] [--record]
+    python scripts/bench_sim.py [--object mug] [--grasps 100] [--trials 40] [--workers 2] [--rounds 3] [--record]
 
 Samples grasps on the object, runs the analytic pipeline, then simulates a seeded sample of the
-pairs with the default protocol (half passing, half failing where possible), first in one process,
-then in --workers processes. CoACD's decomposition is built (and cached) before timing.
+pairs with the default protocol (half failing where there are enough, the rest passing), in one
+process, then in --workers processes, each followed by its stepping limit, for --rounds rounds; it
+prints the medians, and the share of the limit taken round by round (the machine's speed drifts
+between rounds, not much within one). CoACD's decomposition is built (and cached) before timing.
 With --record it then runs the same trials in one process without and with `sim --record`, for
 each format (mcap, rrd, npz, and mcap+rrd, the default), best of --repeats interleaved runs, and
 prints trials per CPU second and the size per trial.
@@ -14,18 +16,17 @@ prints trials per CPU second and the size per trial.
 trial's inputs are recorded once (every step's actuator targets, mocap poses and load), then
 replayed open loop by `mujoco.rollout` (the load as each body's weight in `xfrc_applied`, gravity
 off, which is the same force), one trial after another in one process and on --workers processes
-(the trials dealt out round robin). The table prints trials/s for the real trials
-and for the limit, and the real rate as a share of the limit, per process count.
+(the trials dealt out round robin; on several processes both the real run and the limit are timed
+from starting the processes). The table prints trials/s for the real trials and for the limit, and
+the real rate as a share of the limit, per process count.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import multiprocessing
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import mujoco
@@ -43,6 +44,7 @@ from simgrasp.sim.agreement import Agreement
 from simgrasp.sim.outcomes import OUTCOME_NAMES
 from simgrasp.sim.run import pair_trial, read_sim_input, run_sim, trial_scene
 from simgrasp.sim.trial import UNLOAD_TIME
+from simgrasp.sim.workers import worker_pool
 from simgrasp.store.dataset import write_dataset
 
 
@@ -54,6 +56,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--record", action="store_true", help="also measure the cost of sim --record")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of real trials and limit, interleaved")
     parser.add_argument("--repeats", type=int, default=3, help="--record: best of this many interleaved runs")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -70,36 +73,41 @@ def main() -> None:
         t_coacd = time.perf_counter() - t0
         passed = inp.passed
         rng = np.random.default_rng(args.seed)
-        half = args.trials // 2
         pos = np.flatnonzero(passed)
         neg = np.flatnonzero(~passed)
-        chosen = np.concatenate([rng.choice(pos, min(half, len(pos)), replace=False),
-                                 rng.choice(neg, min(args.trials - min(half, len(pos)), len(neg)), replace=False)])
+        n_neg = min(len(neg), args.trials // 2)  # half failing where there are enough, the rest passing
+        n_pos = min(len(pos), args.trials - n_neg)
+        chosen = np.concatenate([rng.choice(pos, n_pos, replace=False), rng.choice(neg, n_neg, replace=False)])
         chosen = np.sort(chosen)
         gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
         print(f"{args.object}: {len(mesh.faces)} faces -> {len(inp.obj.parts)} CoACD hulls ({t_coacd:.1f} s, cached after)")
         print(f"{len(result.pairs)} pairs after the analytic stages, {int(passed.sum())} passed; "
               f"simulating {len(chosen)} ({int(passed[chosen].sum())} passing)")
-        rows = []
-        for workers in (1, args.workers):
-            wcfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, workers=workers))
-            t0 = time.perf_counter()
-            summary = run_sim(inp, chosen, wcfg, gripper, progress=False)
-            wall = time.perf_counter() - t0
-            sim_time = float(np.nansum(summary.figures["sim_time"]))
-            rows.append((workers, len(chosen) / wall, sim_time / wall, summary))
         inputs = [record_inputs(inp, int(pair), gripper, cfg) for pair in chosen]
-        limits = {workers: stepping_limit(inp, inputs, gripper, cfg, workers) for workers in (1, args.workers)}
+        # each round: the real trials, then the limit, on 1 and on --workers processes; the share is
+        # taken round by round, so that the machine's drift between rounds does not enter it
+        timings: dict[int, list[tuple[float, float]]] = {1: [], args.workers: []}
+        for _ in range(args.rounds):
+            for workers in timings:
+                wcfg = dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, workers=workers))
+                t0 = time.perf_counter()
+                summary = run_sim(inp, chosen, wcfg, gripper, progress=False)
+                real = time.perf_counter() - t0
+                timings[workers].append((real, stepping_limit(inp, inputs, gripper, cfg, workers)))
+        sim_time = float(np.nansum(summary.figures["sim_time"]))
         if args.record:
             recorded = bench_record(path, inp, chosen, cfg, gripper, Path(tmp), args.repeats)
     steps = sum(len(control) for _, control in inputs)
-    print(f"\n{'processes':>9}{'trials/s':>10}{'sim s / wall s':>16}{'limit, trials/s':>17}{'share of limit':>16}")
-    for workers, rate, ratio, _ in rows:
-        limit = len(chosen) / limits[workers]
-        print(f"{workers:>9}{rate:>10.1f}{ratio:>16.1f}{limit:>17.1f}{rate / limit:>15.0%}")
+    print(f"\n{'processes':>9}{'trials/s':>10}{'sim s / wall s':>16}{'limit, trials/s':>17}{'share of limit':>16}"
+          f"   (medians of {args.rounds} rounds)")
+    for workers, rounds in timings.items():
+        real, limit = (np.median([r[i] for r in rounds]) for i in (0, 1))
+        share = np.median([lim / r for r, lim in rounds])
+        print(f"{workers:>9}{len(chosen) / real:>10.1f}{sim_time / real:>16.1f}{len(chosen) / limit:>17.1f}{share:>15.0%}")
     print(f"limit: {steps:,} steps of the same trials replayed by mujoco.rollout "
-          f"({steps / limits[1]:,.0f} steps/s in one process)")
-    s = rows[-1][3]
+          f"({steps / np.median([r[1] for r in timings[1]]):,.0f} steps/s in one process); on several, "
+          "both include starting the processes")
+    s = summary
     out = s.outcome[chosen]
     agreement = Agreement.of(passed[chosen], out, OUTCOME_NAMES)
     counts = ", ".join(f"{name} {int((out == code).sum())}" for code, name in OUTCOME_NAMES.items() if (out == code).any())
@@ -161,13 +169,16 @@ def _replay(args: tuple) -> float:  # type: ignore[type-arg]
 
 
 def stepping_limit(inp, inputs, gripper, cfg, workers: int) -> float:  # type: ignore[no-untyped-def]
-    """Wall seconds of the recorded trials replayed on `workers` processes, dealt out round robin:
-    the slowest process's stepping time (their start and scene build not counted)."""
+    """Wall seconds of the recorded trials replayed on `workers` processes, dealt out round robin: in
+    one process its stepping time; on several, from starting the processes to the last one's end,
+    as `sim` on several workers is timed."""
     chunks = [(inp, gripper, cfg, inputs[w::workers]) for w in range(workers)]
     if workers == 1:
         return _replay(chunks[0])
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        return max(pool.map(_replay, chunks))
+    t0 = time.perf_counter()
+    with worker_pool(workers) as pool:  # started as run_sim starts its workers
+        list(pool.map(_replay, chunks))
+    return time.perf_counter() - t0
 
 
 def bench_record(path: Path, inp, chosen, cfg, gripper, tmp: Path, repeats: int) -> list[tuple[str, float, float]]:  # type: ignore[no-untyped-def]
