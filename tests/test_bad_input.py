@@ -212,7 +212,7 @@ def test_numba_imported_first_still_caches_in_the_source_keyed_folder(tmp_path):
     code = ("import os, numba\n"
             "import simgrasp.forceclosure.dual as dual\n"
             "print(os.environ['NUMBA_CACHE_DIR'])\n"
-            "print(dual.dual_one._cache._cache_path)\n")
+            "print(dual.dual_batch._cache._cache_path)\n")
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["PYTHONPATH"] = str(REPO)
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120,

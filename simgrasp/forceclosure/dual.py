@@ -1468,7 +1468,6 @@ def jaws_of(G, points, R):  # type: ignore[no-untyped-def]
     return True
 
 
-@njit(cache=True)
 def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_best, stop_at=-1.0):  # type: ignore[no-untyped-def]
     """(lower, upper, settled, iterations) for one pair, G (6, 12V), force limit "normal" or
     "gripper"; `work` from `dual_work`. x_best (12V + 1,) ends as the certified primal point
@@ -1476,7 +1475,11 @@ def dual_one(G, w_unit, mu, fmax, mode, rtol, atol, max_iter, work, x_best, lam_
     rounding) with σ_K(−Gᵀλ) = upper, as in `capacity.capacity_one`; a pair that holds nothing may
     leave ‖λ‖ large (its dual's minimum at infinity). With stop_at ≥ 0 the method stops as soon as
     the bracket excludes stop_at. G is read in the jaws' form (`jaws_of`; one not of that form is
-    refused: (0, inf, unsettled, 0 iterations)), then `dual_batch` runs it on one lane."""
+    refused: (0, inf, unsettled, 0 iterations)), then `dual_batch` runs it on one lane.
+
+    A Python function over the two kernels, not a kernel itself: compiled, it would link in a
+    second copy of `dual_batch` (half a minute of numba's first compile, for tests and probes
+    only); called from here, `dual_batch` runs the machine code `forceclosure.fast` compiled."""
     n = G.shape[1]
     points = np.zeros((1, 4, n // 12, 3))
     Rs = np.empty((1, 4, 3, 3))
