@@ -1,13 +1,13 @@
 #!/usr/bin/env python
 """Dynamic double-check throughput: trials per second and simulated-to-wall time on a shipped object.
 
-    python scripts/bench_sim.py [--object mug] [--grasps 100] [--trials 40] [--workers 2] [--rounds 3] [--record]
+    python scripts/bench_sim.py [--object mug] [--grasps 100] [--trials 40] [--workers 2] [--rounds 5] [--record]
 
 Samples grasps on the object, runs the analytic pipeline, then simulates a seeded sample of the
 pairs with the default protocol (half failing where there are enough, the rest passing), in one
 process, then in --workers processes, each followed by its stepping limit, for --rounds rounds; it
-prints the medians, and the share of the limit taken round by round (the machine's speed drifts
-between rounds, not much within one). CoACD's decomposition is built (and cached) before timing.
+prints the round whose share of the limit is the median one, and every round's share (the machine's
+speed drifts between rounds, less within one). CoACD's decomposition is built (and cached) before timing.
 With --record it then runs the same trials in one process without and with `sim --record`, for
 each format (mcap, rrd, npz, and mcap+rrd, the default), best of --repeats interleaved runs, and
 prints trials per CPU second and the size per trial.
@@ -56,7 +56,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--record", action="store_true", help="also measure the cost of sim --record")
-    parser.add_argument("--rounds", type=int, default=3, help="rounds of real trials and limit, interleaved")
+    parser.add_argument("--rounds", type=int, default=5, help="rounds of real trials and limit, interleaved")
     parser.add_argument("--repeats", type=int, default=3, help="--record: best of this many interleaved runs")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -99,13 +99,14 @@ def main() -> None:
             recorded = bench_record(path, inp, chosen, cfg, gripper, Path(tmp), args.repeats)
     steps = sum(len(control) for _, control in inputs)
     print(f"\n{'processes':>9}{'trials/s':>10}{'sim s / wall s':>16}{'limit, trials/s':>17}{'share of limit':>16}"
-          f"   (medians of {args.rounds} rounds)")
+          f"   (the round of the median share, of {args.rounds}; all shares)")
     for workers, rounds in timings.items():
-        real, limit = (np.median([r[i] for r in rounds]) for i in (0, 1))
-        share = np.median([lim / r for r, lim in rounds])
-        print(f"{workers:>9}{len(chosen) / real:>10.1f}{sim_time / real:>16.1f}{len(chosen) / limit:>17.1f}{share:>15.0%}")
+        shares = [lim / r for r, lim in rounds]
+        real, limit = rounds[int(np.argsort(shares)[len(shares) // 2])]  # the median round, self-consistent
+        print(f"{workers:>9}{len(chosen) / real:>10.1f}{sim_time / real:>16.1f}{len(chosen) / limit:>17.1f}"
+              f"{limit / real:>15.0%}   ({', '.join(f'{x:.0%}' for x in sorted(shares))})")
     print(f"limit: {steps:,} steps of the same trials replayed by mujoco.rollout "
-          f"({steps / np.median([r[1] for r in timings[1]]):,.0f} steps/s in one process); on several, "
+          f"({steps / np.median([r[1] for r in timings[1]]):,.0f} steps/s in one process, median); on several, "
           "both include starting the processes")
     s = summary
     out = s.outcome[chosen]

@@ -186,17 +186,15 @@ def test_overlapping_and_apart_bodies_print_no_warning(tmp_path, capsys):
 # ----------------------------------------------------------------------------------------------
 # 3. the plan's time estimate
 
-# `time simgrasp sim mug.h5 --select N --overwrite` on the shipped mug (60 sampled grasps, mass 0.35 kg,
-# 809 pairs), this machine: 2 cores shared with other work (load average 7-9), sim.workers 0 = 2 processes,
-# CoACD hulls in the cache. Wall seconds; the machine's speed changed about 2x between the first five runs
-# (user CPU 8-10 s for 20 trials) and the later ten (4.6-4.9 s):
-#   --select 20: 18.42 15.21 20.86 17.68 17.01 | 7.89 8.05 7.51 7.93 7.96 7.44 10.49 9.95 10.58 10.21 (median 10.2)
-#   --select 5:   7.12  6.21  6.30  8.17  8.30 | 3.01 3.09 3.25 2.92 3.27 2.97  4.14  3.90  3.83  4.11 (median 3.9)
-#   --select 1:   4.09  4.81  4.32             | 1.59 1.70 1.59 (one batch: no worker processes)
-# Of that, in one process (fast | slow): `import simgrasp.sim.run` 1.3 | 2.1 s, reading the file and the cached
-# hulls 0.07 | 0.09 s, building the scene 0.03 s, starting 2 workers 0.04 | 0.2 s; one trial (about 4.8 s
-# simulated) 0.28 | 0.8 s on average, alone.
-MEASURED_WALL_S = {20: 10.2, 5: 3.9}
+# `time simgrasp sim mug.h5 --select N --overwrite --no-progress` on the demo's mug shard (the shipped mug,
+# 34 CoACD hulls), this machine: 2 cores, sim.workers 0 = 2 processes, CoACD hulls in the cache, wall seconds,
+# five runs each, interleaved:
+#   --select 20: 6.42 6.09 6.12 5.55 5.06 (median 6.09)
+#   --select 5:  2.83 2.95 3.02 1.96 2.59 (median 2.83)
+# The busiest process runs 12 and 3 trials (batches of at most 8): 0.36 s a trial, 1.75 s of start-up.
+# Of the start-up, in one process (measured before): `import simgrasp.sim.run` 1.3 | 2.1 s, reading the file
+# and the cached hulls 0.07 | 0.09 s, building the scene 0.03 s, starting 2 workers 0.04 | 0.2 s.
+MEASURED_WALL_S = {20: 6.09, 5: 2.83}
 MEASURED_START_UP_S = 1.3  # at least: one trial's run, 1.6 s, less the trial, 0.3 s
 
 
