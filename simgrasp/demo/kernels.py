@@ -31,8 +31,8 @@ COMPILE_LOOPS = {
     "forceclosure.contacts._face_search": 22,
     "forceclosure.fast._quality_chunk": 900,
     "forceclosure.fast._decide_chunk": 40,
-    "sim.check_kernels.object_gripper_contacts": 6,
-    "sim.check_kernels.slip_since": 4,
+    "sim.check_kernels.object_gripper_contacts": 10,
+    "sim.check_kernels.slip_since": 10,
 }
 ANALYTIC = ("collision.", "forceclosure.")  # the entry kernels of `sample`, `pairs` and `graspnet`
 SIMULATION = ("sim.",)  # of `sim`; `demo` runs both
