@@ -308,11 +308,9 @@ class _Trial:
         d = self.data
         return slip_since(d.xmat, d.xpos, self.bases, self.index.object_body, self.slip_points, ref)
 
-    def set_mocap(self, world_T_base: NDArray[np.float64], rotate: bool = True) -> None:
-        """Both grippers' mocap targets at world_T_base (2, 4, 4); their orientation too if rotate."""
+    def hold_at(self, world_T_base: NDArray[np.float64]) -> None:
+        """Both grippers' mocap targets at the positions of world_T_base (2, 4, 4), unturned."""
         self.data.mocap_pos[self.mocap] = world_T_base[:, :3, 3]
-        if rotate:
-            self.data.mocap_quat[self.mocap] = [quat(world_T_base[k, :3, :3]) for k in range(2)]
 
     def carried(self, phase: str, n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Both grippers carried by the Carrier through the phase's n steps: their mocap positions
@@ -433,7 +431,7 @@ class _Trial:
         """The slow load ramp from 1 to ramp_max weights; k_sim, the load when the grasp let go
         (ramp_max: never), or None on a sim error."""
         cfg = self.cfg
-        self.set_mocap(self.carrier.at("hold", 0.0) @ self.grasp_world, rotate=False)  # held at the top
+        self.hold_at(self.carrier.at("hold", 0.0) @ self.grasp_world)  # at the top of the lift
         for i in range(max(1, int(round(cfg.ramp_time / self.dt)))):
             self.set_load(ramp_multiple((i + 1) * self.dt, cfg.ramp_time, cfg.ramp_max))
             if not self.step(RAMP):
@@ -450,7 +448,7 @@ class _Trial:
         """Back to the label's load, then the shake and the hold: (no sim error, the largest slip
         translation and rotation since the shake began, came through without letting go)."""
         cfg = self.cfg
-        self.set_mocap(self.carrier.at("hold", 0.0) @ self.grasp_world, rotate=False)  # held at the top
+        self.hold_at(self.carrier.at("hold", 0.0) @ self.grasp_world)  # at the top of the lift
         start = self.multiple
         n_unload = max(1, int(round(UNLOAD_TIME / self.dt)))
         for i in range(n_unload):
