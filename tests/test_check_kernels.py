@@ -147,7 +147,8 @@ def test_the_warm_up_compiles_what_a_trial_calls(tall_box, perpendicular_pair, s
     before = {k: list(f.signatures) for k, f in (("contacts", object_gripper_contacts), ("slip", slip_since))}
     trial(tall_box, perpendicular_pair, 0.5 * critical_mass(), sim_cfg)
     assert object_gripper_contacts.signatures == before["contacts"] and slip_since.signatures == before["slip"]
-    assert len(before["contacts"]) == 1 and len(before["slip"]) == 1  # no second specialisation
+    # one version for MuJoCo's strided contact arrays and one for a single contact (flagged contiguous)
+    assert len(before["contacts"]) == 2 and len(before["slip"]) == 1
 
 
 def test_each_command_compiles_only_its_own_kernels(monkeypatch):

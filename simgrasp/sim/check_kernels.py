@@ -114,14 +114,16 @@ WARM_UP_SCENE = """<mujoco><option cone="elliptic"/><worldbody><geom type="plane
 
 
 def warm_up() -> None:
-    """Compile both kernels for the argument types a trial gives them, on MuJoCo's own arrays (its
-    contact arrays are strided views) of a box resting on a plane."""
+    """Compile both kernels for the argument types a trial gives them, on MuJoCo's own arrays of a box
+    resting on a plane: its contact arrays are strided views, except with a single contact, which
+    numpy flags contiguous (numba then compiles a second version of object_gripper_contacts)."""
     model = mujoco.MjModel.from_xml_string(WARM_UP_SCENE)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    n, contact, bodies = data.ncon, data.contact, np.array([0, 1], dtype=np.int64)
+    c, bodies = data.contact, np.array([0, 1], dtype=np.int64)
     owner, pad_of = np.zeros(model.ngeom, dtype=np.int8), np.full(model.ngeom, -1, dtype=np.int8)
-    object_gripper_contacts(contact.geom, contact.frame, contact.pos, contact.dist, contact.efc_address, contact.dim,
-                            data.efc_force, data.xmat, bodies, owner, pad_of, np.empty(n, np.int8), np.empty((n, 3)),
-                            np.empty((n, 3)), np.empty(n))
+    for n in (data.ncon, 1):
+        object_gripper_contacts(c.geom[:n], c.frame[:n], c.pos[:n], c.dist[:n], c.efc_address[:n], c.dim[:n],
+                                data.efc_force, data.xmat, bodies, owner, pad_of, np.empty(n, np.int8),
+                                np.empty((n, 3)), np.empty((n, 3)), np.empty(n))
     slip_since(data.xmat, data.xpos, bodies, 1, np.zeros((2, 3, 3)), np.zeros((2, 4, 4)))
