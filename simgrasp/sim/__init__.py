@@ -6,6 +6,7 @@
 - trial: run_trial, TrialResult, Trajectory: the named phases approach, close, load, ramp, shake, hold
 - motion: the commanded motion (minimum jerk, the lift and shake, the load ramp)
 - contact_table: ContactTable, one per check step (pads, support, forces)
+- check_kernels: the check step's compiled loops (the contact table, the slip) and their warm-up
 - classify: TrialMeasures, classify (the outcome rules, no MuJoCo)
 - poses: pose and slip arithmetic
 - agreement: Agreement, the analytic label against the outcome with every trial counted (no MuJoCo)
