@@ -186,15 +186,16 @@ def test_overlapping_and_apart_bodies_print_no_warning(tmp_path, capsys):
 # ----------------------------------------------------------------------------------------------
 # 3. the plan's time estimate
 
-# `time simgrasp sim mug.h5 --select N --overwrite --no-progress` on the demo's mug shard (the shipped mug,
-# 34 CoACD hulls), this machine: 2 cores, sim.workers 0 = 2 processes, CoACD hulls in the cache, wall seconds,
-# five runs each, interleaved:
-#   --select 20: 6.42 6.09 6.12 5.55 5.06 (median 6.09)
-#   --select 5:  2.83 2.95 3.02 1.96 2.59 (median 2.83)
-# The busiest process runs 12 and 3 trials (batches of at most 8): 0.36 s a trial, 1.75 s of start-up.
+# `time simgrasp sim mug.h5 --select N --overwrite --no-progress` on the shipped mug (100 sampled grasps, its
+# metadata's mass, 2,222 pairs; 34 CoACD hulls, cached), this machine: 2 cores, the default sim.workers 0 = 2
+# processes, wall seconds, three runs each, interleaved:
+#   --select 200: 19.97 18.26 17.45 (median 18.26)
+#   --select 20:   3.86  4.25  3.89 (median 3.89)
+#   --select 5:    2.48  2.23  2.00 (median 2.23)
+# The busiest process runs 104, 12 and 3 trials (batches of at most 8): 0.16 s a trial, 2.0 s of start-up.
 # Of the start-up, in one process (measured before): `import simgrasp.sim.run` 1.3 | 2.1 s, reading the file
 # and the cached hulls 0.07 | 0.09 s, building the scene 0.03 s, starting 2 workers 0.04 | 0.2 s.
-MEASURED_WALL_S = {20: 6.09, 5: 2.83}
+MEASURED_WALL_S = {200: 18.26, 20: 3.89, 5: 2.23}
 MEASURED_START_UP_S = 1.3  # at least: one trial's run, 1.6 s, less the trial, 0.3 s
 
 
