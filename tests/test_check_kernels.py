@@ -54,7 +54,8 @@ def test_the_contact_table_is_mujocos_own_contact_forces(tall_box, perpendicular
     ramp = trial_module._Trial.ramp
 
     def at_the_ramp(self, after_close, t_load):  # the squeezed box at 1 g, lifted
-        seen["table"], seen["reference"] = self.reader.read(self.data), reference_table(self.model, self.data, self.index)
+        seen["table"] = self.reader.read(self.data)
+        seen["reference"] = reference_table(self.model, self.data, self.index)
         dof = self.index.object_dof
         seen["mass"], seen["accel"] = self.weight / self.g, self.data.qacc[dof : dof + 3].copy()
         return ramp(self, after_close, t_load)

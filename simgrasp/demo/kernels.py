@@ -38,8 +38,9 @@ ANALYTIC = ("collision.", "forceclosure.")  # the entry kernels of `sample`, `pa
 SIMULATION = ("sim.",)  # of `sim`; `demo` runs both
 LOOP = "s = 0\nfor i in range(1_000_000):\n    s += i * i\n"  # a million multiply-adds in CPython
 
+# entry kernel prefix: what a user calls it
 STAGES = {"collision": "collision", "forceclosure.contacts": "contact search", "forceclosure.fast._quality": "k*",
-          "forceclosure.fast._decide": "first-order decision", "sim.check_kernels": "simulation checks"}  # entry kernel prefix: what a user calls it
+          "forceclosure.fast._decide": "first-order decision", "sim.check_kernels": "simulation checks"}
 
 
 def loop_seconds(repeats: int = 3) -> float:

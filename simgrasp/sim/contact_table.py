@@ -19,7 +19,6 @@ from simgrasp.sim.check_kernels import LEFT, LEFT_SUPPORT, OBJECT, RIGHT, object
 from simgrasp.sim.scene import SceneIndex
 
 
-
 @dataclass(frozen=True)
 class ContactTable:
     """Object–gripper contacts at one instant; C rows.
@@ -70,9 +69,7 @@ class ContactReader:
     which pad and which neighbour is worked out once, at construction."""
 
     def __init__(self, model: mujoco.MjModel, index: SceneIndex) -> None:
-        self.model = model
-        self.index = index
-        # which body each geom belongs to: 1 object, 2 left gripper, 3 right gripper, 0 anything else
+        # which body each geom belongs to: OBJECT, LEFT or RIGHT gripper, 0 anything else
         self.owner = np.zeros(model.ngeom, dtype=np.int8)
         self.owner[index.object_geoms] = OBJECT
         self.owner[index.gripper_geoms[0]] = LEFT
@@ -113,7 +110,7 @@ class ContactReader:
         o = self.owner[geom]
         nb = self.neighbour_of[geom]
         for a, b in ((0, 1), (1, 0)):
-            hit = (nb[:, a] >= 0) & (o[:, b] >= 2)
+            hit = (nb[:, a] >= 0) & (o[:, b] >= LEFT)  # a neighbour against a gripper geom
             if hit.any():
                 touched[nb[hit, a]] = True
         return touched
