@@ -88,7 +88,7 @@ class Carrier:
         shaking = tau < self.shake_duration
         segment = np.minimum((tau / self.period).astype(np.int64), SHAKE_AXES - 1)
         wave = shake_wave((tau - segment * self.period) / self.period)
-        top = M[0, :3, 3].copy()
+        top = np.array([0.0, 0.0, cfg.lift_height])  # every phase after the lift starts there
         for axis in range(3):
             along = np.flatnonzero(shaking & (segment == axis))
             M[along, axis, 3] += cfg.shake_translation * wave[along]
