@@ -108,8 +108,7 @@ def main() -> None:
     print(f"limit: {steps:,} steps of the same trials replayed by mujoco.rollout "
           f"({steps / np.median([r[1] for r in timings[1]]):,.0f} steps/s in one process, median); on several, "
           "both include starting the processes")
-    s = summary
-    out = s.outcome[chosen]
+    out = summary.outcome[chosen]
     agreement = Agreement.of(passed[chosen], out, OUTCOME_NAMES)
     counts = ", ".join(f"{name} {int((out == code).sum())}" for code, name in OUTCOME_NAMES.items() if (out == code).any())
     print(f"\noutcomes: {counts}; {agreement.headline()}")
@@ -121,7 +120,7 @@ def main() -> None:
     print(f"protocol, at most: approach and close {sim.approach_time + sim.close_time:.2f} s, load "
           f"{sim.settle_time + sim.lift_time:.2f} s, ramp {sim.ramp_time:.2f} s, shake and hold "
           f"{UNLOAD_TIME + 6 / sim.shake_frequency + sim.hold_time:.2f} s; "
-          f"mean simulated {np.nanmean(s.figures['sim_time'][chosen]):.2f} s per trial")
+          f"mean simulated {np.nanmean(summary.figures['sim_time'][chosen]):.2f} s per trial")
 
 
 CONTROL_SPEC = (mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_MOCAP_POS

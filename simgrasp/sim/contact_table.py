@@ -81,7 +81,6 @@ class ContactReader:
             self.neighbour_of[model.geom_bodyid == b] = j
         self.n_neighbours = len(index.neighbour_bodies)
         self.base_bodies = np.asarray(index.base_body)  # (2,) the left and right base bodies
-        self._untouched = np.zeros(0, dtype=bool)
         if model.opt.cone != mujoco.mjtCone.mjCONE_ELLIPTIC:  # the forces are read as an elliptic cone's rows
             raise ValueError("ContactReader reads elliptic-cone contact forces; the model's cone is pyramidal")
 
@@ -101,12 +100,14 @@ class ContactReader:
         count = object_gripper_contacts(contact.geom, contact.frame, contact.pos, contact.dist, contact.efc_address,
                                         contact.dim, data.efc_force, data.xmat, self.base_bodies, self.owner,
                                         self.pad_of, part, force, pos, depth)
-        touched = self._neighbours_touched(contact.geom) if self.n_neighbours else self._untouched
+        touched = self._neighbours_touched(contact.geom)
         return ContactTable(part[:count], force[:count], pos[:count], depth[:count], touched)
 
     def _neighbours_touched(self, geom: NDArray[np.int32]) -> NDArray[np.bool_]:
         """(n,) whether a gripper geom touches each neighbour, from the contacts' geom pairs (ncon, 2)."""
         touched = np.zeros(self.n_neighbours, dtype=bool)
+        if not self.n_neighbours:
+            return touched
         o = self.owner[geom]
         nb = self.neighbour_of[geom]
         for a, b in ((0, 1), (1, 0)):
