@@ -3,8 +3,10 @@
 
     python scripts/bench_cold.py [--object mug] [--grasps 60] [--select 8] [--kernels]
 
-Each command runs as a user would run it, in a subprocess with an empty home folder (so no SDF or
-CoACD cache) and an empty NUMBA_CACHE_DIR (so every kernel compiles), then once more warm (the
+The object is a shipped one moved by 1 µm, so that it is new to every cache and to the shipped
+objects' collision hulls (`models/objects/<name>/hulls-*.npz`): CoACD decomposes it, as it would a
+user's own mesh. Each command runs as a user would run it, in a subprocess with an empty home folder
+(so no SDF or CoACD cache) and an empty NUMBA_CACHE_DIR (so every kernel compiles), then once more warm (the
 caches it left). The unit is a fixed Python loop timed in the same run
 (`simgrasp.demo.kernels.LOOP`, a million multiply-adds in CPython, the unit of the compile
 estimate `simgrasp` shows), so that the figure survives the machine's swings: the cold first
@@ -30,7 +32,11 @@ import tempfile
 import time
 from pathlib import Path
 
+import trimesh
+
 from simgrasp.demo.kernels import loop_seconds
+
+NEW_MESH_SHIFT = 1e-6  # m, the shipped mesh moved this far along x: a new object to every cache
 
 KERNEL_TIMES = r"""
 import json, time
@@ -77,7 +83,7 @@ def fresh_env(root: Path) -> dict[str, str]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--object", default="mug", help="a shipped object, copied as a new mesh")
+    parser.add_argument("--object", default="mug", help="a shipped object, moved 1 µm as a new mesh")
     parser.add_argument("--grasps", type=int, default=60)
     parser.add_argument("--select", type=int, default=8, help="trials `sim` runs")
     parser.add_argument("--kernels", action="store_true", help="also each entry kernel's compile time")
@@ -90,8 +96,10 @@ def main() -> None:
         root = Path(tmp)
         work = root / "work"
         work.mkdir()
-        mesh = work / f"{args.object}{meta.mesh_path.suffix}"
-        shutil.copy(meta.mesh_path, mesh)
+        mesh = work / f"{args.object}.stl"
+        moved = trimesh.load(meta.mesh_path, force="mesh")
+        moved.apply_translation([NEW_MESH_SHIFT, 0.0, 0.0])  # new to the caches and the shipped hulls
+        moved.export(mesh)
         env = fresh_env(root)
         run_timed([*simgrasp, "sample", "--mesh", mesh.name, "--out", "grasps.npy", "--grasps", str(args.grasps)],
                   env, work)
@@ -115,7 +123,8 @@ def main() -> None:
                                   text=True, check=True)
             kernels = json.loads(done.stdout.strip().splitlines()[-1])
     print(f"the fixed Python loop: {loop * 1e3:.1f} ms (best of 14, before and after)")
-    print(f"{args.object} copied as a new mesh, {args.grasps} grasps, sim --select {args.select}")
+    print(f"{args.object} moved {NEW_MESH_SHIFT * 1e6:.0f} µm as a new mesh, {args.grasps} grasps, "
+          f"sim --select {args.select}")
     print("| run | pairs | sim | pairs + sim | in loops |")
     print("|---|---|---|---|---|")
     for name, (p, s) in (("cold (empty home, empty kernel cache)", cold), ("warm (caches kept)", warm)):

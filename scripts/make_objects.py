@@ -1,4 +1,4 @@
-"""Generate the shipped object set in models/objects/<name>/ (mesh + metadata.yaml).
+"""Generate the shipped object set in models/objects/<name>/ (mesh, metadata.yaml, collision hulls).
 
 Every object is built here from primitives (revolved profiles, a swept tube, boolean unions with
 the manifold engine), so the set carries the project's own licence (MIT) and no third-party mesh.
@@ -6,7 +6,11 @@ Object frame: metres, +z up, the object resting on z = 0, its main body centred 
 
 The output is deterministic: each mesh is canonicalised (vertices rounded to the 1e-8 m the OBJ
 file stores, then sorted; faces rotated to start at their smallest vertex and sorted), and the
-metadata floats are rounded, so running the script twice writes identical files.
+metadata floats are rounded, so running the script twice writes identical files. Beside the mesh
+goes its collision model for the simulator: CoACD's convex hulls of the mesh as simgrasp reads it,
+at the default `coacd.*` parameters (`hulls-<key>.npz`, simgrasp.sim.decomposition), so a first
+run need not decompose the shipped objects; `--no-hulls` skips that step, `--hulls-only` rewrites
+only the hulls of the meshes already there (after a change of the coacd defaults).
 
     python scripts/make_objects.py [--out models/objects] [--only mug,can]
 
@@ -447,23 +451,41 @@ def obj_text(mesh: trimesh.Trimesh) -> str:
                                            header="simgrasp shipped object, MIT licence, metres")
 
 
-def write_object(name: str, out: Path) -> Path:
+def write_object(name: str, out: Path, hulls: bool = True) -> Path:
     mesh, meta = build(name)
     folder = out / name
     folder.mkdir(parents=True, exist_ok=True)
     (folder / meta["mesh"]).write_text(obj_text(mesh))
     (folder / "metadata.yaml").write_text(yaml.safe_dump(meta, sort_keys=False, allow_unicode=True))
+    if hulls:
+        write_hulls(folder)
     return folder
+
+
+def write_hulls(folder: Path) -> Path:
+    """The object's collision hulls from its mesh file, as simgrasp reads it (default coacd.*)."""
+    from simgrasp.config import CoACDConfig
+    from simgrasp.objects.model import load_mesh
+    from simgrasp.sim.decomposition import write_shipped_parts
+
+    meta = yaml.safe_load((folder / "metadata.yaml").read_text())
+    return write_shipped_parts(folder, load_mesh(folder / meta["mesh"]), CoACDConfig())
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     parser.add_argument("--only", help="comma-separated object names")
+    parser.add_argument("--no-hulls", action="store_true", help="write no collision hulls (CoACD)")
+    parser.add_argument("--hulls-only", action="store_true",
+                        help="keep the meshes in --out, (re)write only their collision hulls")
     args = parser.parse_args()
     names = args.only.split(",") if args.only else list(BUILDERS)
     for name in names:
-        folder = write_object(name, args.out)
+        if args.hulls_only:
+            print(f"{name:8s} -> {write_hulls(args.out / name)}")
+            continue
+        folder = write_object(name, args.out, hulls=not args.no_hulls)
         meta = yaml.safe_load((folder / "metadata.yaml").read_text())
         ext = " x ".join(f"{100 * e:.1f}" for e in meta["extents"])
         print(f"{name:8s} {ext:>22s} cm  {meta['mass']:.3f} kg  {meta['faces']:5d} faces  -> {folder}")

@@ -15,6 +15,7 @@ from simgrasp.config import CoACDConfig
 from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import load_gripper, squeeze_force
 from simgrasp.objects.model import make_object
+from simgrasp.objects.shipped import load_shipped, objects_dir, shipped_objects
 from simgrasp.pipeline import pair_contacts, run_pairs
 from simgrasp.record.trials import SimRecorder
 from simgrasp.sim.decomposition import convex_parts
@@ -113,6 +114,38 @@ def test_coacd_cache_is_reused_and_a_corrupt_file_rebuilt(tmp_path, monkeypatch)
     assert len(calls) == 2 and all(np.array_equal(a, b) for a, b in zip(first.vertices, third.vertices))
     convex_parts(mesh, dataclasses.replace(cfg, threshold=0.1))  # other parameters, other key
     assert len(calls) == 3
+
+
+@pytest.mark.parametrize("name", shipped_objects())
+def test_a_shipped_object_carries_its_hulls_at_the_default_coacd_settings(name):
+    """One hulls-<key>.npz beside the mesh, keyed as the cache is: stale hulls (a changed mesh or
+    changed coacd defaults) fail here instead of silently sending every first run to CoACD."""
+    mesh, _ = load_shipped(name)
+    files = sorted((objects_dir() / name).glob(f"{decomposition.SHIPPED_PREFIX}*.npz"))
+    assert [f.name for f in files] == [f"{decomposition.SHIPPED_PREFIX}{decomposition.cache_key(mesh, CoACDConfig())}.npz"]
+    parts = decomposition.shipped_parts(decomposition.cache_key(mesh, CoACDConfig()))
+    assert parts is not None and 1 <= len(parts) <= CoACDConfig().max_convex_hull
+    lo, hi = mesh.bounds
+    for v in parts.vertices:  # the hulls cover the mesh: within its bounds, up to CoACD's slack
+        assert np.all(v >= lo - 0.003) and np.all(v <= hi + 0.003)
+
+
+def test_shipped_hulls_are_used_without_coacd_or_the_cache(tmp_path, monkeypatch):
+    mesh, _ = load_shipped("box")
+    calls = []
+
+    def counting(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    real = decomposition.run_coacd
+    monkeypatch.setattr(decomposition, "run_coacd", counting)
+    cfg = CoACDConfig(cache_dir=str(tmp_path))
+    parts = convex_parts(mesh, cfg)
+    assert calls == [] and list(tmp_path.iterdir()) == []  # no CoACD, nothing written to the cache
+    assert len(parts) == 1 and np.allclose(np.sort(parts.vertices[0], axis=0)[[0, -1]], mesh.bounds, atol=1e-3)
+    convex_parts(mesh, dataclasses.replace(cfg, threshold=0.1))  # other settings: CoACD, as before
+    assert calls == [1] and len(list(tmp_path.iterdir())) == 1
 
 
 def test_default_selection_is_passing_plus_as_many_failing(sim_cfg):

@@ -4,6 +4,12 @@ The simulator needs convex collision geometry; CoACD (collision-aware approximat
 decomposition) splits the object into convex hulls that follow concavities such as a mug's
 cavity and handle. Results are stored as one `.npz` per (mesh, parameters), written atomically;
 a cache file that cannot be read is rebuilt.
+
+The shipped objects carry their decomposition at the default parameters as a collision model
+beside the visual mesh (`models/objects/<name>/hulls-<key>.npz`, written by
+`scripts/make_objects.py`), so a first run does not wait for CoACD on them. It is used exactly when
+its key, the same key as the cache's (mesh content and parameters), matches: another mesh or
+other `coacd.*` settings decompose as before.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from simgrasp.fileio.atomic import atomic_output
 from simgrasp.objects.cache import cached, mesh_key
 
 CACHE_VERSION = 1
+SHIPPED_PREFIX = "hulls-"  # models/objects/<name>/hulls-<key>.npz: a shipped object's collision hulls
 
 
 @dataclass(frozen=True)
@@ -98,7 +105,33 @@ def _write_atomic(path: Path, parts: ConvexParts) -> None:
         np.savez(fh, **arrays)
 
 
+def shipped_parts(key: str) -> ConvexParts | None:
+    """A shipped object's collision hulls with this cache key, if one is stored beside its mesh."""
+    from simgrasp.objects.shipped import objects_dir
+
+    for path in sorted(objects_dir().glob(f"*/{SHIPPED_PREFIX}{key}.npz")):
+        parts = _read(path)
+        if parts is not None:
+            return parts
+    return None
+
+
+def write_shipped_parts(folder: Path, mesh: trimesh.Trimesh, cfg: CoACDConfig) -> Path:
+    """Decompose `mesh` (as `load_mesh` reads the object's file) and store the hulls in its object
+    folder as `hulls-<key>.npz`, in place of any earlier ones."""
+    for old in folder.glob(f"{SHIPPED_PREFIX}*.npz"):
+        old.unlink()
+    path = folder / f"{SHIPPED_PREFIX}{cache_key(mesh, cfg)}.npz"
+    _write_atomic(path, run_coacd(mesh, cfg, str(folder)))
+    return path
+
+
 def convex_parts(mesh: trimesh.Trimesh, cfg: CoACDConfig, name: str = "mesh") -> ConvexParts:
-    """The mesh's convex decomposition, from the cache when it holds a readable copy."""
+    """The mesh's convex decomposition: a shipped object's stored hulls, else the cache's readable
+    copy, else CoACD's (then cached)."""
+    key = cache_key(mesh, cfg)
+    shipped = shipped_parts(key)
+    if shipped is not None:
+        return shipped
     what = f"decomposing {Path(name).name} into convex hulls (CoACD, cached afterwards)"
-    return cached(cfg.cache_dir, cache_key(mesh, cfg), lambda: run_coacd(mesh, cfg, name), _read, _write_atomic, what)
+    return cached(cfg.cache_dir, key, lambda: run_coacd(mesh, cfg, name), _read, _write_atomic, what)
