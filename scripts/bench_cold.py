@@ -54,7 +54,7 @@ class Listener(event.Listener):
 event.register("numba:compile", Listener())
 t0 = time.perf_counter()
 from simgrasp.demo.kernels import compile_kernels
-compile_kernels()
+compile_kernels(apart=False)  # in this process, one after the other, so that each is timed
 total = time.perf_counter() - t0
 top = [(name, seconds) for name, seconds, depth in spans if depth == 0]
 print(json.dumps({"total": total, "top": top, "count": len(spans)}))

@@ -194,7 +194,7 @@ def cmd_sample(args: argparse.Namespace) -> int:
     solid = load_solid(args.mesh, args.scale, cfg.object.repair, cfg.sdf.cache_dir)
     obj = make_object(solid, cfg, name=Path(args.mesh).stem, mesh_path=str(Path(args.mesh).resolve()),
                       scale=args.scale, mass=args.mass, density=args.density)
-    _compile_kernels()
+    _compile_kernels(sampling=True)
     seed = cfg.seed if args.seed is None else args.seed
     sampled = sample_grasps(obj, cfg, np.random.default_rng(seed), count=args.grasps)
     if len(sampled.grasps) == 0:
@@ -305,12 +305,14 @@ def write_npy_atomic(path: str | Path, array: np.ndarray) -> Path:
     return path
 
 
-def _compile_kernels(simulation: bool = False, analytic: bool = True) -> None:
-    """numba's first compilation of the command's kernels under a status line, when progress is shown
-    (simgrasp.demo.kernels): the analytic pipeline's, the simulation's, or both."""
-    from simgrasp.demo.kernels import ANALYTIC, SIMULATION, compile_kernels_visibly
+def _compile_kernels(simulation: bool = False, analytic: bool = True, sampling: bool = False) -> None:
+    """numba's first compilation of the command's kernels, before the run, under a status line when
+    progress is shown (simgrasp.demo.kernels): the analytic pipeline's (the sampler's alone where
+    `sampling`), the simulation's, or both."""
+    from simgrasp.demo.kernels import ANALYTIC, SAMPLING, SIMULATION, compile_kernels_visibly
 
-    compile_kernels_visibly((ANALYTIC if analytic else ()) + (SIMULATION if simulation else ()))
+    compile_kernels_visibly((SAMPLING if sampling else ANALYTIC if analytic else ())
+                            + (SIMULATION if simulation else ()))
 
 
 def cmd_demo(args: argparse.Namespace) -> int:

@@ -160,3 +160,5 @@ def test_each_command_compiles_only_its_own_kernels(monkeypatch):
     assert analytic and not any(name.startswith("sim.") for name in analytic)
     assert sorted(simulation + analytic) == sorted(kernels.kernels_to_compile()) == sorted(kernels.COMPILE_LOOPS)
     assert "simulation checks" in kernels.compile_note(simulation)
+    sampling = kernels.kernels_to_compile(kernels.SAMPLING)  # `sample`: the per-grasp rules and the contacts
+    assert sampling and set(sampling) < set(analytic) and not any(".fast." in name for name in sampling)

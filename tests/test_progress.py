@@ -94,6 +94,58 @@ def test_the_first_compilation_gets_one_status_line(terminal, monkeypatch):
     assert len(calls) == 1  # compiled already: nothing to say, nothing to do
 
 
+def test_without_progress_the_kernels_still_compile_before_the_run(monkeypatch):
+    calls = []
+    monkeypatch.setattr(progress, "enabled", lambda: False)
+    monkeypatch.setattr(kernels, "kernels_to_compile", lambda stages: ["forceclosure.fast._decide_chunk"])
+    monkeypatch.setattr(kernels, "compile_kernels", lambda names: calls.append(names))
+    kernels.compile_kernels_visibly()
+    assert calls == [["forceclosure.fast._decide_chunk"]]  # so that a run's workers do not each compile them
+
+
+def test_the_k_star_kernel_compiles_in_a_second_process_beside_the_others(monkeypatch):
+    started, ran = [], []
+
+    class Child:
+        exitcode = 0
+
+        def join(self) -> None:
+            ran.append("join")
+
+    monkeypatch.setattr(kernels, "_start", lambda target: started.append(target) or Child())
+    monkeypatch.setattr(kernels, "_compile_pipeline", lambda k_star, decide: ran.append(("pipeline", k_star, decide)))
+    monkeypatch.setattr(kernels, "_compile_k_star", lambda: ran.append("k* here"))
+    monkeypatch.setattr("simgrasp.sim.check_kernels.warm_up", lambda: ran.append("sim"))
+    monkeypatch.setattr(kernels.os, "cpu_count", lambda: 2)
+    kernels.compile_kernels()
+    assert len(started) == 1  # the k* kernel, in a spawned process
+    assert ran == ["sim", ("pipeline", False, True), "join"]  # the pipeline here uses the reference solver
+    Child.exitcode = 1  # the second process failed: this one compiles k* after the others
+    ran.clear()
+    kernels.compile_kernels()
+    assert ran == ["sim", ("pipeline", False, True), "join", "k* here"]
+    ran.clear()
+    kernels.compile_kernels(apart=False)  # one after the other, in this process (bench_cold times each)
+    assert ran == ["sim", ("pipeline", True, True)]
+    ran.clear()
+    kernels.compile_kernels(["collision.sdf._boxes_below", "forceclosure.contacts._face_search"])
+    assert ran == [("pipeline", False, False)]  # `sample`: no k*, no first-order decision, no second process
+    monkeypatch.setattr(kernels.os, "cpu_count", lambda: 1)
+    ran.clear()
+    kernels.compile_kernels()
+    assert ran == ["sim", ("pipeline", True, True)]  # one core: nothing to gain from a second process
+
+
+def test_the_hand_made_k_star_problem_has_the_pipelines_types():
+    """The second process compiles k* on a problem of its own: were its argument types not the
+    pipeline's, the run would compile a second version (the whole point lost)."""
+    from simgrasp.forceclosure.fast import _quality_chunk
+
+    kernels._compile_pipeline(k_star=True, decide=False)  # the pipeline's own call (compiled or cached)
+    kernels._compile_k_star()
+    assert len(_quality_chunk.signatures) == 1
+
+
 def test_the_warm_up_reaches_every_entry_kernel():
     assert set(kernels.COMPILE_LOOPS) == set(kernels.entry_kernels())  # each with its share of the estimate
     kernels.compile_kernels()

@@ -1,17 +1,20 @@
 """Numba's first compilation, made visible: one status line instead of a silent half minute.
 
 The compiled kernels are cached on disk (numba `cache=True`), so only the first run after an
-install or an upgrade compiles them. When progress is shown and a kernel the command calls is
-neither compiled in this process nor in numba's cache, `compile_kernels_visibly` compiles it under
-the status line "compiling kernels, once ...": the analytic ones by running the analytic pipeline
-once on a tiny box, the simulation's check kernels on a box resting on a plane. The real run then
-finds them compiled. Each command compiles only its own: `sample`, `pairs` and `graspnet` the
-analytic kernels, `sim` the simulation's, `demo` both.
+install or an upgrade compiles them. When a kernel the command calls is neither compiled in this
+process nor in numba's cache, `compile_kernels_visibly` compiles it before the run, under the status
+line "compiling kernels, once ..." when progress is shown: the analytic ones by running the analytic
+pipeline once on a tiny box, the k* kernel meanwhile in a second process (most of the compile, and
+numba compiles on one core), the simulation's check kernels on a box resting on a plane. The real
+run, and its worker processes, then find them compiled. Each command compiles only its own: `sample`
+the collision rules' and the contact search's, `pairs` and `graspnet` the analytic kernels, `sim` the
+simulation's, `demo` both.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
 from typing import Any
 
@@ -34,7 +37,8 @@ COMPILE_LOOPS = {
     "sim.check_kernels.object_gripper_contacts": 10,
     "sim.check_kernels.slip_since": 10,
 }
-ANALYTIC = ("collision.", "forceclosure.")  # the entry kernels of `sample`, `pairs` and `graspnet`
+ANALYTIC = ("collision.", "forceclosure.")  # the entry kernels of `pairs` and `graspnet`
+SAMPLING = ("collision.sdf.", "forceclosure.contacts.")  # of `sample`: the per-grasp rules and the contacts
 SIMULATION = ("sim.",)  # of `sim`; `demo` runs both
 LOOP = "s = 0\nfor i in range(1_000_000):\n    s += i * i\n"  # a million multiply-adds in CPython
 
@@ -96,18 +100,70 @@ def kernels_to_compile(stages: tuple[str, ...] = ANALYTIC + SIMULATION) -> list[
     return [name for name, kernel in entry_kernels().items() if name.startswith(stages) and not _ready(kernel)]
 
 
-def compile_kernels(names: list[str] | None = None) -> None:
+K_STAR = "forceclosure.fast._quality_chunk"  # the k* kernel: most of the first compile, compiled alone
+DECIDE = "forceclosure.fast._decide_chunk"  # the first-order decision
+
+
+def compile_kernels(names: list[str] | None = None, apart: bool = True) -> None:
     """Compile and cache the entry kernels `names` (all where None): for an analytic one, run the
     analytic pipeline once on a tiny box; for a simulation one, `sim.check_kernels.warm_up`.
 
+    The k* kernel (`K_STAR`, about 80 % of the analytic compile) compiles in a second process, on a
+    hand-made problem, while this one compiles the others (numba compiles on one core): both write
+    numba's on-disk cache, from which the run loads them. Where that process cannot start or fails,
+    or with `apart` false, this one compiles it after the others.
+
     The built-in defaults, whatever the run's config: the kernels' types do not depend on it, and
     every stage runs (distance pruning off, so pairs reach the gripper-gripper test and force closure)."""
-    if names is None or any(name.startswith(SIMULATION) for name in names):
+    wanted = list(COMPILE_LOOPS) if names is None else list(names)
+    analytic = [name for name in wanted if name.startswith(ANALYTIC)]
+    apart = apart and K_STAR in analytic and len(analytic) > 1 and (os.cpu_count() or 1) >= 2
+    child = _start(_compile_k_star) if apart else None
+    if any(name.startswith(SIMULATION) for name in wanted):
         from simgrasp.sim.check_kernels import warm_up
 
         warm_up()
-    if names is not None and not any(name.startswith(ANALYTIC) for name in names):
-        return
+    if analytic:
+        _compile_pipeline(k_star=K_STAR in analytic and child is None, decide=DECIDE in analytic)
+    if child is not None:
+        child.join()
+        if child.exitcode != 0:
+            _compile_k_star()
+
+
+def _start(target: Any) -> Any:
+    """`target` running in a new, spawned process (a fresh interpreter, never a fork of one whose
+    numba threads may have started), or None if none starts."""
+    import multiprocessing
+
+    try:
+        process = multiprocessing.get_context("spawn").Process(target=target, daemon=True)
+        process.start()
+        return process
+    except (OSError, ValueError):
+        return None
+
+
+def _compile_k_star() -> None:
+    """The k* kernel on two antipodal jaw pairs across a 6 × 8 cm box, patches 1 cm square: the
+    types the pipeline passes it (`solve_fast` makes every array contiguous float64)."""
+    from simgrasp.forceclosure.fast import solve_fast
+    from simgrasp.forceclosure.problem import make_problem
+
+    inward = np.array([[1.0, 0, 0], [-1.0, 0, 0], [0, 1.0, 0], [0, -1.0, 0]])  # (4, 3)
+    contacts = -inward * np.array([0.03, 0.03, 0.04, 0.04])[:, None]  # (4, 3) on the ±x and ±y faces
+    square = np.array([[0, -1, -1], [0, 1, -1], [0, 1, 1], [0, -1, 1]], dtype=np.float64) * 0.005  # (4, 3)
+    across = [np.eye(3), np.eye(3), np.eye(3)[[1, 0, 2]], np.eye(3)[[1, 0, 2]]]  # x across the face, for each jaw
+    patches = np.stack([contacts[j] + square @ across[j] for j in range(4)])  # (4, 4, 3)
+    problem = make_problem(contacts[None], inward[None], np.zeros(3), 0.1, np.array([0.0, 0.0, -1.0]), 0.5,
+                           Config().force_closure, fmax=60.0, patches=patches[None])
+    solve_fast(problem)
+
+
+def _compile_pipeline(k_star: bool, decide: bool) -> None:
+    """The analytic pipeline once on a tiny box (collision, contact search, force closure with the fast
+    solver where `k_star`, else the reference one), then, where `decide`, the first-order decision,
+    which a run reaches only for the pairs the k* bracket leaves open."""
     from simgrasp.demo.data import box_face_grasps, demo_box
     from simgrasp.forceclosure.fast import first_order_decisions
     from simgrasp.forceclosure.problem import make_problem
@@ -116,22 +172,29 @@ def compile_kernels(names: list[str] | None = None) -> None:
     from simgrasp.pipeline import run_pairs
 
     defaults = Config()
-    cfg = dataclasses.replace(defaults, pairing=dataclasses.replace(defaults.pairing, distance_pruning=False))
+    fc = dataclasses.replace(defaults.force_closure, solver="fast" if k_star else "reference")
+    cfg = dataclasses.replace(defaults, pairing=dataclasses.replace(defaults.pairing, distance_pruning=False),
+                              force_closure=fc)
     extents = (0.06, 0.08, 0.14)
     mesh = demo_box(extents)
     obj = make_object(mesh, cfg, name="warm-up box", mass=0.1, sdf=build_sdf(mesh, 0.004, 0.02))
     result = run_pairs(obj, box_face_grasps(extents, 6, np.random.default_rng(0)), cfg)
-    # the first-order decision, which a run reaches only for the pairs the k* bracket leaves open
+    if not decide:
+        return
     problem = make_problem(result.contacts, result.normals, obj.com, obj.mass, obj.gravity, obj.friction,
                            cfg.force_closure, fmax=result.fmax, patches=result.patches)
     first_order_decisions(problem)
 
 
 def compile_kernels_visibly(stages: tuple[str, ...] = ANALYTIC + SIMULATION) -> None:
-    """With progress shown: compile what of `stages` (ANALYTIC, SIMULATION or both) is not compiled
-    yet, under one status line."""
+    """Compile what of `stages` (ANALYTIC, SIMULATION or both) is not compiled yet, before the run
+    (so that the k* kernel compiles beside the others, and a run's worker processes find them all in
+    the cache instead of each compiling the same), under one status line when progress is shown."""
+    names = kernels_to_compile(stages)
+    if not names:
+        return
     if progress.enabled():
-        names = kernels_to_compile(stages)
-        if names:
-            with progress.status(compile_note(names)):
-                compile_kernels(names)
+        with progress.status(compile_note(names)):
+            compile_kernels(names)
+    else:
+        compile_kernels(names)
