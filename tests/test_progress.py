@@ -136,6 +136,18 @@ def test_the_k_star_kernel_compiles_in_a_second_process_beside_the_others(monkey
     assert ran == ["sim", ("pipeline", True, True)]  # one core: nothing to gain from a second process
 
 
+def test_the_estimate_counts_the_k_star_kernel_beside_the_others(monkeypatch):
+    monkeypatch.setattr(kernels, "loop_seconds", lambda: 0.1)
+    both = [kernels.K_STAR, "collision.pairs._pairs_collide"]
+    monkeypatch.setattr(kernels.os, "cpu_count", lambda: 2)
+    apart = kernels.compile_note(both)
+    monkeypatch.setattr(kernels.os, "cpu_count", lambda: 1)
+    serial = kernels.compile_note(both)
+    loops = kernels.COMPILE_LOOPS
+    assert f"about {round(0.1 * loops[kernels.K_STAR], -1):.0f} s" in apart
+    assert f"about {round(0.1 * (loops[kernels.K_STAR] + loops['collision.pairs._pairs_collide']), -1):.0f} s" in serial
+
+
 def test_the_hand_made_k_star_problem_has_the_pipelines_types():
     """The second process compiles k* on a problem of its own: were its argument types not the
     pipeline's, the run would compile a second version (the whole point lost)."""

@@ -25,7 +25,8 @@ from simgrasp.fileio import progress
 
 # Each entry kernel's first compilation (with what it calls), in runs of the fixed Python loop LOOP
 # (`scripts/bench_cold.py --kernels` measures both in one run): the status line announces the sum
-# of those to compile at this machine's speed of the day.
+# of those to compile at this machine's speed of the day (the larger of k* and the others' sum where
+# k* compiles in its own process).
 COMPILE_LOOPS = {
     "collision.sdf._boxes_below": 30,
     "collision.sdf._capsules_below": 65,
@@ -37,6 +38,8 @@ COMPILE_LOOPS = {
     "sim.check_kernels.object_gripper_contacts": 10,
     "sim.check_kernels.slip_since": 10,
 }
+K_STAR = "forceclosure.fast._quality_chunk"  # the k* kernel: most of the first compile, compiled apart
+DECIDE = "forceclosure.fast._decide_chunk"  # the first-order decision
 ANALYTIC = ("collision.", "forceclosure.")  # the entry kernels of `pairs` and `graspnet`
 SAMPLING = ("collision.sdf.", "forceclosure.contacts.")  # of `sample`: the per-grasp rules and the contacts
 SIMULATION = ("sim.",)  # of `sim`; `demo` runs both
@@ -62,7 +65,11 @@ def compile_note(names: list[str]) -> str:
     """The status line for compiling the entry kernels `names`: what they serve and about how long."""
     stages = sorted({label for name in names for prefix, label in STAGES.items() if name.startswith(prefix)})
     what = f" ({', '.join(stages)})" if stages else ""
-    seconds = sum(COMPILE_LOOPS[name] for name in names) * loop_seconds()
+    if compiles_apart(names):  # the k* kernel in its own process, beside the others
+        loops = max(COMPILE_LOOPS[K_STAR], sum(COMPILE_LOOPS[name] for name in names if name != K_STAR))
+    else:
+        loops = sum(COMPILE_LOOPS[name] for name in names)
+    seconds = loops * loop_seconds()
     return f"compiling kernels{what}, once per install (numba, about {max(5, round(seconds, -1)):.0f} s)"
 
 
@@ -100,8 +107,6 @@ def kernels_to_compile(stages: tuple[str, ...] = ANALYTIC + SIMULATION) -> list[
     return [name for name, kernel in entry_kernels().items() if name.startswith(stages) and not _ready(kernel)]
 
 
-K_STAR = "forceclosure.fast._quality_chunk"  # the k* kernel: most of the first compile, compiled alone
-DECIDE = "forceclosure.fast._decide_chunk"  # the first-order decision
 
 
 def compile_kernels(names: list[str] | None = None, apart: bool = True) -> None:
@@ -117,7 +122,7 @@ def compile_kernels(names: list[str] | None = None, apart: bool = True) -> None:
     every stage runs (distance pruning off, so pairs reach the gripper-gripper test and force closure)."""
     wanted = list(COMPILE_LOOPS) if names is None else list(names)
     analytic = [name for name in wanted if name.startswith(ANALYTIC)]
-    apart = apart and K_STAR in analytic and len(analytic) > 1 and (os.cpu_count() or 1) >= 2
+    apart = apart and compiles_apart(wanted)
     child = _start(_compile_k_star) if apart else None
     if any(name.startswith(SIMULATION) for name in wanted):
         from simgrasp.sim.check_kernels import warm_up
@@ -129,6 +134,13 @@ def compile_kernels(names: list[str] | None = None, apart: bool = True) -> None:
         child.join()
         if child.exitcode != 0:
             _compile_k_star()
+
+
+def compiles_apart(names: list[str]) -> bool:
+    """Whether compile_kernels(names) compiles the k* kernel in a second process: it is among them
+    with other analytic kernels, on more than one core."""
+    analytic = [name for name in names if name.startswith(ANALYTIC)]
+    return K_STAR in analytic and len(analytic) > 1 and (os.cpu_count() or 1) >= 2
 
 
 def _start(target: Any) -> Any:
