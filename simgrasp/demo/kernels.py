@@ -107,8 +107,6 @@ def kernels_to_compile(stages: tuple[str, ...] = ANALYTIC + SIMULATION) -> list[
     return [name for name, kernel in entry_kernels().items() if name.startswith(stages) and not _ready(kernel)]
 
 
-
-
 def compile_kernels(names: list[str] | None = None, apart: bool = True) -> None:
     """Compile and cache the entry kernels `names` (all where None): for an analytic one, run the
     analytic pipeline once on a tiny box; for a simulation one, `sim.check_kernels.warm_up`.
