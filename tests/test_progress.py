@@ -109,16 +109,17 @@ def test_the_k_star_kernel_compiles_in_a_second_process_beside_the_others(monkey
     class Child:
         exitcode = 0
 
-        def join(self) -> None:
+        def wait(self) -> int:
             ran.append("join")
+            return self.exitcode
 
-    monkeypatch.setattr(kernels, "_start", lambda target: started.append(target) or Child())
+    monkeypatch.setattr(kernels, "_start_k_star", lambda: started.append(1) or Child())
     monkeypatch.setattr(kernels, "_compile_pipeline", lambda k_star, decide: ran.append(("pipeline", k_star, decide)))
     monkeypatch.setattr(kernels, "_compile_k_star", lambda: ran.append("k* here"))
     monkeypatch.setattr("simgrasp.sim.check_kernels.warm_up", lambda: ran.append("sim"))
     monkeypatch.setattr(kernels.os, "cpu_count", lambda: 2)
     kernels.compile_kernels()
-    assert len(started) == 1  # the k* kernel, in a spawned process
+    assert len(started) == 1  # the k* kernel, in a second process
     assert ran == ["sim", ("pipeline", False, True), "join"]  # the pipeline here uses the reference solver
     Child.exitcode = 1  # the second process failed: this one compiles k* after the others
     ran.clear()
@@ -146,6 +147,15 @@ def test_the_estimate_counts_the_k_star_kernel_beside_the_others(monkeypatch):
     loops = kernels.COMPILE_LOOPS
     assert f"about {round(0.1 * loops[kernels.K_STAR], -1):.0f} s" in apart
     assert f"about {round(0.1 * (loops[kernels.K_STAR] + loops['collision.pairs._pairs_collide']), -1):.0f} s" in serial
+
+
+def test_the_k_star_process_starts_on_this_module_path(monkeypatch):
+    """The second process's interpreter finds this simgrasp (the real one compiles for a minute: here
+    it only imports the module its program names, and says where from)."""
+    monkeypatch.setattr(kernels, "K_STAR_PROCESS", "import sys, simgrasp.demo.kernels as k; sys.exit(0 if "
+                        f"k.__file__ == {kernels.__file__!r} else 3)")
+    child = kernels._start_k_star()
+    assert child is not None and child.wait() == 0
 
 
 def test_the_hand_made_k_star_problem_has_the_pipelines_types():

@@ -122,8 +122,9 @@ def test_a_shipped_object_carries_its_hulls_at_the_default_coacd_settings(name):
     changed coacd defaults) fail here instead of silently sending every first run to CoACD."""
     mesh, _ = load_shipped(name)
     files = sorted((objects_dir() / name).glob(f"{decomposition.SHIPPED_PREFIX}*.npz"))
-    assert [f.name for f in files] == [f"{decomposition.SHIPPED_PREFIX}{decomposition.cache_key(mesh, CoACDConfig())}.npz"]
-    parts = decomposition.shipped_parts(decomposition.cache_key(mesh, CoACDConfig()))
+    key = decomposition.cache_key(mesh, CoACDConfig())
+    assert [f.name for f in files] == [f"{decomposition.SHIPPED_PREFIX}{key}.npz"]
+    parts = decomposition.shipped_parts(key)
     assert parts is not None and 1 <= len(parts) <= CoACDConfig().max_convex_hull
     lo, hi = mesh.bounds
     for v in parts.vertices:  # the hulls cover the mesh: within its bounds, up to CoACD's slack

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import subprocess
+import sys
 import time
 from typing import Any
 
@@ -39,6 +41,7 @@ COMPILE_LOOPS = {
     "sim.check_kernels.slip_since": 10,
 }
 K_STAR = "forceclosure.fast._quality_chunk"  # the k* kernel: most of the first compile, compiled apart
+K_STAR_PROCESS = "from simgrasp.demo.kernels import _compile_k_star; _compile_k_star()"  # its process's program
 DECIDE = "forceclosure.fast._decide_chunk"  # the first-order decision
 ANALYTIC = ("collision.", "forceclosure.")  # the entry kernels of `pairs` and `graspnet`
 SAMPLING = ("collision.sdf.", "forceclosure.contacts.")  # of `sample`: the per-grasp rules and the contacts
@@ -111,7 +114,7 @@ def compile_kernels(names: list[str] | None = None, apart: bool = True) -> None:
     """Compile and cache the entry kernels `names` (all where None): for an analytic one, run the
     analytic pipeline once on a tiny box; for a simulation one, `sim.check_kernels.warm_up`.
 
-    The k* kernel (`K_STAR`, about 80 % of the analytic compile) compiles in a second process, on a
+    The k* kernel (`K_STAR`, about 80 % of the analytic compile) compiles in a second Python process, on a
     hand-made problem, while this one compiles the others (numba compiles on one core): both write
     numba's on-disk cache, from which the run loads them. Where that process cannot start or fails,
     or with `apart` false, this one compiles it after the others.
@@ -121,17 +124,15 @@ def compile_kernels(names: list[str] | None = None, apart: bool = True) -> None:
     wanted = list(COMPILE_LOOPS) if names is None else list(names)
     analytic = [name for name in wanted if name.startswith(ANALYTIC)]
     apart = apart and compiles_apart(wanted)
-    child = _start(_compile_k_star) if apart else None
+    child = _start_k_star() if apart else None
     if any(name.startswith(SIMULATION) for name in wanted):
         from simgrasp.sim.check_kernels import warm_up
 
         warm_up()
     if analytic:
         _compile_pipeline(k_star=K_STAR in analytic and child is None, decide=DECIDE in analytic)
-    if child is not None:
-        child.join()
-        if child.exitcode != 0:
-            _compile_k_star()
+    if child is not None and child.wait() != 0:
+        _compile_k_star()
 
 
 def compiles_apart(names: list[str]) -> bool:
@@ -141,16 +142,14 @@ def compiles_apart(names: list[str]) -> bool:
     return K_STAR in analytic and len(analytic) > 1 and (os.cpu_count() or 1) >= 2
 
 
-def _start(target: Any) -> Any:
-    """`target` running in a new, spawned process (a fresh interpreter, never a fork of one whose
-    numba threads may have started), or None if none starts."""
-    import multiprocessing
-
+def _start_k_star() -> subprocess.Popen[bytes] | None:
+    """`_compile_k_star` in a new interpreter on this one's module path (never a fork of a process
+    whose numba threads may have started, nor a re-import of its main script, as multiprocessing's
+    spawn would do), or None if none starts."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
     try:
-        process = multiprocessing.get_context("spawn").Process(target=target, daemon=True)
-        process.start()
-        return process
-    except (OSError, ValueError):
+        return subprocess.Popen([sys.executable, "-c", K_STAR_PROCESS], env=env)
+    except OSError:
         return None
 
 
