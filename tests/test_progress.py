@@ -149,6 +149,27 @@ def test_the_estimate_counts_the_k_star_kernel_beside_the_others(monkeypatch):
     assert f"about {round(0.1 * (loops[kernels.K_STAR] + loops['collision.pairs._pairs_collide']), -1):.0f} s" in serial
 
 
+def test_a_failing_compile_takes_the_k_star_process_with_it(monkeypatch):
+    killed = []
+
+    class Child:
+        def kill(self) -> None:
+            killed.append(1)
+
+        def wait(self) -> int:
+            return -9
+
+    def failing(k_star: bool, decide: bool) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(kernels, "_start_k_star", Child)
+    monkeypatch.setattr(kernels, "_compile_pipeline", failing)
+    monkeypatch.setattr(kernels.os, "cpu_count", lambda: 2)
+    with pytest.raises(KeyboardInterrupt):
+        kernels.compile_kernels([kernels.K_STAR, "collision.pairs._pairs_collide"])
+    assert killed == [1]
+
+
 def test_the_k_star_process_starts_on_this_module_path(monkeypatch):
     """The second process's interpreter finds this simgrasp (the real one compiles for a minute: here
     it only imports the module its program names, and says where from)."""

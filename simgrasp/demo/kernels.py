@@ -125,12 +125,18 @@ def compile_kernels(names: list[str] | None = None, apart: bool = True) -> None:
     analytic = [name for name in wanted if name.startswith(ANALYTIC)]
     apart = apart and compiles_apart(wanted)
     child = _start_k_star() if apart else None
-    if any(name.startswith(SIMULATION) for name in wanted):
-        from simgrasp.sim.check_kernels import warm_up
+    try:
+        if any(name.startswith(SIMULATION) for name in wanted):
+            from simgrasp.sim.check_kernels import warm_up
 
-        warm_up()
-    if analytic:
-        _compile_pipeline(k_star=K_STAR in analytic and child is None, decide=DECIDE in analytic)
+            warm_up()
+        if analytic:
+            _compile_pipeline(k_star=K_STAR in analytic and child is None, decide=DECIDE in analytic)
+    except BaseException:  # an interrupt or a failure here: the second process goes with it
+        if child is not None:
+            child.kill()
+            child.wait()
+        raise
     if child is not None and child.wait() != 0:
         _compile_k_star()
 
