@@ -119,10 +119,11 @@ def shipped_parts(key: str) -> ConvexParts | None:
 def write_shipped_parts(folder: Path, mesh: trimesh.Trimesh, cfg: CoACDConfig) -> Path:
     """Decompose `mesh` (as `load_mesh` reads the object's file) and store the hulls in its object
     folder as `hulls-<key>.npz`, in place of any earlier ones."""
+    parts = run_coacd(mesh, cfg, str(folder))  # first: a failing CoACD leaves the earlier hulls in place
     for old in folder.glob(f"{SHIPPED_PREFIX}*.npz"):
         old.unlink()
     path = folder / f"{SHIPPED_PREFIX}{cache_key(mesh, cfg)}.npz"
-    _write_atomic(path, run_coacd(mesh, cfg, str(folder)))
+    _write_atomic(path, parts)
     return path
 
 
