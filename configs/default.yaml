@@ -46,6 +46,9 @@ contacts:                    # Where each jaw touches the object (simgrasp.force
   pad_tolerance: 0.0005      # m, crossings this close to the first touch of both jaws form the contact patch
   max_lag: 0.003             # m, a grasp whose jaws meet the common patch this far after one of them first touches
                              # elsewhere would push or turn the object while closing: unbalanced, no contacts
+  max_offset: 0.015          # m, a jaw that first touches the object farther than this from the patch both jaws press
+                             # (in the jaw's plane) presses there, on another feature: elsewhere, no contacts; the
+                             # simulator's sim.patch_tolerance, beyond which a pad is displaced
   normals: mesh              # mesh: the closest triangle facing the jaw, smoothed over its neighbours: the normal the
                              # surface presents where two rigidly held grippers cannot seat it flush (a tapered face
                              # pushes back along it); pad: the jaw face's normal (a flat jaw presses along it once the
@@ -146,7 +149,8 @@ sim:                         # The dynamic double check in MuJoCo (simgrasp.sim.
   ramp_max: 60.0             # weights, where the ramp ends; k_sim, the load at which the grasp let go, is ramp_max
                              # where it never did
   patch_tolerance: 0.015     # m, "displaced": once squeezed, a pad presses this far from its analytic contact patch
-                             # (in the jaw plane; three quarters of the pad height: on another feature)
+                             # (in the jaw plane; three quarters of the pad height: on another feature;
+                             # contacts.max_offset, where the analysis foresees it)
   push_translation: 0.01     # m, "pushed": closing moved the object more than this (or turned it past
                              # push_rotation_deg) and left a pad this far from its analytic patch ...
   push_rotation_deg: 10.0    # degrees, ... or turned the load's direction in the object frame more than this

@@ -122,6 +122,10 @@ class ContactConfig:
                              doc="a grasp whose jaws meet the common patch this far after one of them first "
                                  "touches elsewhere would push or turn the object while closing: unbalanced, no "
                                  "contacts")
+    max_offset: float = setting(0.015, unit="m", gt=0,
+                                doc="a jaw that first touches the object farther than this from the patch both jaws "
+                                    "press (in the jaw's plane) presses there, on another feature: elsewhere, no "
+                                    "contacts; the simulator's sim.patch_tolerance, beyond which a pad is displaced")
     normals: Literal["pad", "seat", "mesh", "sdf"] = setting(
         "mesh", doc="mesh: the closest triangle facing the jaw, smoothed over its neighbours: the normal the surface "
                     "presents where two rigidly held grippers cannot seat it flush (a tapered face pushes back along "
@@ -283,7 +287,7 @@ class SimConfig:
     patch_tolerance: float = setting(0.015, unit="m", gt=0,
                                      doc="\"displaced\": once squeezed, a pad presses this far from its analytic "
                                          "contact patch (in the jaw plane; three quarters of the pad height: on "
-                                         "another feature)")
+                                         "another feature; contacts.max_offset, where the analysis foresees it)")
     push_translation: float = setting(0.01, unit="m", gt=0, doc="\"pushed\": closing moved the object more than "
                                                                 "this (or turned it past push_rotation_deg) and "
                                                                 "left a pad this far from its analytic patch ...")

@@ -130,6 +130,7 @@ def run_pairs(obj: ObjectModel, grasps_in: Grasps, cfg: Config, progress: bool =
         "contact_start_inside_jaws": int(np.count_nonzero(jaw == JawContact.STARTS_INSIDE)),
         "contact_no_normal_jaws": int(np.count_nonzero(jaw == JawContact.NO_NORMAL)),
         "contact_unbalanced_jaws": int(np.count_nonzero(jaw == JawContact.UNBALANCED)),
+        "contact_elsewhere_jaws": int(np.count_nonzero(jaw == JawContact.ELSEWHERE)),
         "pruned_contact": n_collision - len(pairs),
         "fc_input": len(pairs),
         "fc_rank_deficient": int(np.count_nonzero(fc.rank < 6)),

@@ -53,7 +53,7 @@ OUTCOME_TABLE = code_text(OUTCOME_CODES.items())  # '-1 not run, 0 dropped, 1 he
 # codes -1 to 2, which never change meaning (what a file without a readable table is taken to hold)
 STABLE_CODES = {int(c): OUTCOME_CODES[c] for c in (Outcome.NOT_RUN, Outcome.DROPPED, Outcome.HELD, Outcome.SIM_ERROR)}
 # the code tables of the stages' IntEnums, as code_table() of simgrasp.store.dataset writes them
-JAW_STATUS_CODES = "0 ok, 1 missed, 2 starts_inside, 3 no_normal, 4 unbalanced"  # forceclosure.contacts.JawContact
+JAW_STATUS_CODES = "0 ok, 1 missed, 2 starts_inside, 3 no_normal, 4 unbalanced, 5 elsewhere"  # forceclosure.contacts.JawContact
 COLLISION_CODES = "0 free, 1 object, 2 empty, 3 table, 4 scene, 5 approach, 6 gripper_gripper"  # collision.rules.Rule
 FC_STATUS_CODES = ("0 optimal, 1 inaccurate, 2 solver_error, 3 unexpected, 4 cert_accept, "
                    "5 cert_reject")  # forceclosure.problem.FCStatus
@@ -442,7 +442,8 @@ STATS = group(
         ("pruned_collision_{rule}", "pairs pruned by the rule (those of grasps, and gripper_gripper)"),
         ("pairs_after_collision", "pairs kept by collision"),
         ("contact_failed_grasps", "grasps whose contact search failed on a jaw"),
-        ("contact_{reason}_jaws", "jaws whose contact search failed so (missed, start_inside, no_normal, unbalanced)"),
+        ("contact_{reason}_jaws", "jaws whose contact search failed so (missed, start_inside, no_normal, unbalanced, "
+                                   "elsewhere)"),
         ("pruned_contact", "pairs pruned for a failed contact search"), ("fc_input", "pairs given force closure (M)"),
         ("fc_rank_deficient", "pairs with rank(G) < 6"), ("fc_solver_failed", "pairs the solver failed on"),
         ("fc_undecided_fallback", "pairs the fast path left to the reference solver"),

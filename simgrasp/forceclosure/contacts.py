@@ -11,7 +11,10 @@ along −y. Two jaw models (`contacts.jaw`):
   of it (a point, a line or a patch, as a flat pad touches: a patch's centroid is where its normal
   force acts under an even pressure). This is where the simulated pads touch. Before the patch is
   taken the object turns, by up to `seat_turn_deg`, to lie flush between the two jaws (`seated`):
-  squeezed, a surface pair tilted against the jaws turns until it seats, as in the simulator.
+  squeezed, a surface pair tilted against the jaws turns until it seats, as in the simulator. A
+  jaw whose own first touch lies wholly farther than `max_offset` from that patch presses another
+  feature (`first_touch_offset`): it has no contact (ELSEWHERE), as a grasp whose jaws reach the
+  patch more than `max_lag` after a first touch elsewhere has none (UNBALANCED).
 - **line**: the jaw is its line of action through g1 or g2 (the point-finger model): the first
   crossing on that one line.
 
@@ -54,6 +57,7 @@ class JawContact(IntEnum):
     STARTS_INSIDE = 2  # the jaw starts inside the object
     NO_NORMAL = 3  # no normal could be taken at the crossing
     UNBALANCED = 4  # pad model: the two jaws first touch apart, so closing would push or turn the object
+    ELSEWHERE = 5  # pad model: the jaw first touches the object far from the patch both jaws press, and presses there
 
 
 PATCH_POINTS = 4  # a jaw's patch is summarised by its extremes along the pad's diagonals
@@ -218,7 +222,7 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
                   pad: PadFace | None = None, pad_spacing: float = 0.002, pad_tolerance: float = 5e-4,
                   feature_angle_deg: float = 30.0, opening: NDArray[np.float64] | None = None,
                   pad_normals: bool | str = False, max_lag: float = np.inf, seat_angle_deg: float = 5.0,
-                  seat_depth: float = 0.01, seat_turn_deg: float = 0.0) -> GraspContacts:
+                  seat_depth: float = 0.01, seat_turn_deg: float = 0.0, max_offset: float = np.inf) -> GraspContacts:
     """Each jaw's contact point and inward normal, object frame.
 
     pad: the jaw face (the pad model); None: the line model. mesh: normals from this mesh (the
@@ -227,7 +231,9 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
     only where the object can seat without turning much (`_seats`), else the mesh's. max_lag (pad model): a grasp whose best common lines lag
     more than this behind a jaw's first touch is UNBALANCED. seat_turn_deg (pad model): the object
     turns up to this to seat flush between the jaws before the patch and the lag are taken
-    (`seated`; 0: where the jaws first touch). opening (N,): where the jaws start, t ∓ (opening/2)·y
+    (`seated`; 0: where the jaws first touch). max_offset (pad model): a jaw whose own first touch lies
+    wholly farther than this from the common patch, in the jaw's plane, is ELSEWHERE (`first_touch_offset`).
+    opening (N,): where the jaws start, t ∓ (opening/2)·y
     (the gripper's pre-grasp opening, so a face that touches before the jaw line does is seen);
     default the grasp widths.
     """
@@ -279,6 +285,10 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
         st = status[a:b]
         st[(st == JawContact.OK) & ~hit.reshape(b - a, -1).any(axis=1)] = JawContact.MISSED
         st[(st == JawContact.OK) & (np.repeat(lag, 2) > max_lag)] = JawContact.UNBALANCED
+        if pad is not None and np.isfinite(max_offset):
+            offset = first_touch_offset(lam, hit, pad.length / (xo.shape[1] - 1), pad.height / (zo.shape[0] - 1),
+                                        pad_tolerance)
+            st[(st == JawContact.OK) & (offset > max_offset)] = JawContact.ELSEWHERE
         line_starts = (starts[a:b, None, None, :] + xo[a:b, :, None, None] * ax[a:b, None, None, :]
                        + zo[None, None, :, None] * az[a:b, None, None, :])  # (J, nx, nz, 3)
         crossing = line_starts + np.where(hit, lam, 0.0)[..., None] * dirs[a:b, None, None, :]
@@ -431,6 +441,37 @@ def _common_region(lam: NDArray[np.float64], tolerance: float) -> tuple[NDArray[
     return np.isfinite(lag) & (lag <= best + tolerance), best.reshape(-1)
 
 
+def first_touch_offset(lam: NDArray[np.float64], hit: NDArray[np.bool_], dx: float, dz: float,
+                       tolerance: float) -> NDArray[np.float64]:
+    """(J,) how far each jaw's own first touch lies from its common patch, in the jaw's plane: the
+    least distance between a line of the one and a line of the other (m; 0 where they share a line,
+    inf where the jaw touches nothing or has no common line). lam (J, nx, nz) the jaws' unseated
+    crossings, hit (J, nx, nz) the common patch (`_common_region`), dx and dz the spacing of the
+    face's lines along x and z.
+
+    A jaw first touches where the object is nearest it: the lines within `tolerance` of its smallest
+    λ, before the object moves or turns. Where none of them lies near the patch both jaws press (a
+    bump the other jaw does not face), the jaw presses the object there first and goes on pressing
+    there, so its force acts on another feature than the patch the analysis takes: what the
+    simulator scores *displaced*, a pad's pressure centre beyond `sim.patch_tolerance` of the patch.
+    A flat jaw that touches a whole face at once shares lines with the patch: offset 0.
+    """
+    from scipy.ndimage import distance_transform_edt
+
+    first = lam.min(axis=(1, 2), keepdims=True)
+    own = np.isfinite(lam) & (lam <= first + tolerance)
+    has_patch = hit.any(axis=(1, 2))
+    if not has_patch.any():
+        return np.full(len(lam), np.inf)
+    # every line's distance to the nearest common line of its own jaw: the jaws lie apart along the
+    # first axis, farther than any face is wide, so no jaw's distance reaches another jaw's lines
+    apart = 1e3 * (lam.shape[1] * dx + lam.shape[2] * dz)
+    to_patch = distance_transform_edt(~hit, sampling=(apart, dx, dz))
+    offset = np.where(own, to_patch, np.inf).min(axis=(1, 2))
+    offset[~has_patch | ~own.any(axis=(1, 2))] = np.inf
+    return offset
+
+
 def uses_mesh_normals(cfg) -> bool:  # type: ignore[no-untyped-def]
     """Whether the configured contact search (`contacts.normals`) takes normals from the mesh."""
     return cfg.normals in ("mesh", "seat")
@@ -448,4 +489,5 @@ def jaw_contacts(grasps: Grasps, sdf: SDFGrid, mesh: trimesh.Trimesh | MeshNorma
                          opening=opening if use_pad else None,
                          pad_normals={"pad": True, "seat": "seat"}.get(cfg.normals, False),
                          max_lag=cfg.max_lag if use_pad else np.inf, seat_angle_deg=cfg.seat_angle_deg,
-                         seat_depth=cfg.seat_depth, seat_turn_deg=cfg.seat_turn_deg)
+                         seat_depth=cfg.seat_depth, seat_turn_deg=cfg.seat_turn_deg,
+                         max_offset=cfg.max_offset if use_pad else np.inf)
