@@ -286,8 +286,7 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
         st[(st == JawContact.OK) & ~hit.reshape(b - a, -1).any(axis=1)] = JawContact.MISSED
         st[(st == JawContact.OK) & (np.repeat(lag, 2) > max_lag)] = JawContact.UNBALANCED
         if pad is not None and np.isfinite(max_offset):
-            offset = first_touch_offset(lam, hit, pad.length / (xo.shape[1] - 1), pad.height / (zo.shape[0] - 1),
-                                        pad_tolerance)
+            offset = first_touch_offset(lam, hit, float(xo[0, 1] - xo[0, 0]), float(zo[1] - zo[0]), pad_tolerance)
             st[(st == JawContact.OK) & (offset > max_offset)] = JawContact.ELSEWHERE
         line_starts = (starts[a:b, None, None, :] + xo[a:b, :, None, None] * ax[a:b, None, None, :]
                        + zo[None, None, :, None] * az[a:b, None, None, :])  # (J, nx, nz, 3)
