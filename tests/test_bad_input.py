@@ -410,6 +410,9 @@ def test_ctrl_c_of_sim_exits_130_and_keeps_the_file(busy_file):
         if proc.returncode != 0:
             break
     assert proc.returncode == 130 and "interrupted" in err, (proc.returncode, err)
+    # the workers leave Ctrl-C to the run: none prints a KeyboardInterrupt of its own, nor the run one
+    # of a pool interrupted while it started its processes
+    assert "Traceback" not in err, err
     assert wait_gone(workers) == []
     assert busy_file.read_bytes() == before
     assert not list(busy_file.parent.glob(".box.h5.*.tmp"))

@@ -12,12 +12,10 @@ resource tracker finds nothing leaked; a Ray that simgrasp started is shut down 
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import signal
 import socket
 import threading
-import time
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -27,6 +25,7 @@ from urllib.parse import urlparse
 from simgrasp.errors import InputError
 from simgrasp.generate.shards import ShardOutput, ShardSpec, run_shard
 from simgrasp.generate.stop import Interrupted, never
+from simgrasp.sim.workers import die_with_parent, end_pool, leave_sigint_to_parent, new_pool, start_workers
 
 
 @dataclass(frozen=True)
@@ -58,10 +57,8 @@ class Executor(Protocol):
 def _shard_worker(parent_pid: int) -> None:
     """Pool initializer: end with the driver; leave Ctrl-C to it (a terminal sends SIGINT to the whole
     process group: the driver decides what stops); on SIGTERM end at once, leaving nothing behind."""
-    from simgrasp.sim.workers import die_with_parent
-
     die_with_parent(parent_pid)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    leave_sigint_to_parent()
     signal.signal(signal.SIGTERM, _worker_terminated)
     try:  # tqdm's default lock is a multiprocessing semaphore, one per process that makes a bar (even
         from tqdm import tqdm  # a disabled one): a worker's bars need no lock shared with other processes
@@ -85,35 +82,10 @@ def _worker_terminated(signum: int, frame: object) -> None:
 
 
 def _shard_pool(workers: int) -> ProcessPoolExecutor:
-    """`workers` spawned processes (never forked after OpenMP has run) that end with the driver."""
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_shard_worker, initargs=(os.getpid(),))
-
-
-KILL_GRACE_S = 3.0  # a stopped worker's time to end on SIGTERM before SIGKILL
-
-
-def _end_pool(pool: ProcessPoolExecutor, kill: bool) -> None:
-    """Shut the pool down and join it; with `kill`, stop its workers first (shards still running that
-    nobody will record: a second signal, an exception in the driver): SIGTERM, then SIGKILL."""
-    if kill:
-        processes = list((getattr(pool, "_processes", None) or {}).values())
-        for process in processes:
-            _signal_process(process, "terminate")
-        deadline = time.monotonic() + KILL_GRACE_S
-        for process in processes:
-            process.join(max(0.0, deadline - time.monotonic()))
-        for process in processes:
-            if process.exitcode is None:
-                _signal_process(process, "kill")
-    pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _signal_process(process: Any, how: str) -> None:
-    try:
-        getattr(process, how)()
-    except (OSError, ValueError, AttributeError):  # gone already (reaped by the pool's own thread)
-        pass
+    """`workers` spawned processes (never forked after OpenMP has run), all started, that end with the driver."""
+    pool = new_pool(workers, _shard_worker, "spawn")
+    start_workers(pool, workers)
+    return pool
 
 
 class LocalExecutor:
@@ -197,7 +169,7 @@ class LocalExecutor:
                     pool.shutdown(wait=False, cancel_futures=True)
                     pool = _shard_pool(self.workers)
         finally:  # shards still running here are not going to be recorded: stop them
-            _end_pool(pool, kill=bool(running))
+            end_pool(pool, kill=bool(running))
 
     def close(self) -> None:
         pass
