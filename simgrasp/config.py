@@ -295,7 +295,11 @@ class SimConfig:
                                                                        "object frame more than this")
     slip_translation: float = setting(0.005, unit="m", gt=0,
                                       doc="the grasp let go (ends the ramp: k_sim): a gripper's analytic contact "
-                                          "point or the object's centre of mass moved this far in its frame ...")
+                                          "point or the object's centre of mass moved this far in that gripper's "
+                                          "frame ...")
+    slip_grippers: Literal["both", "either"] = setting(
+        "both", doc="... relative to both grippers (the pair gave way, the load k* measures) or to either one "
+                    "(the first gripper to slip, while the other may still hold the object) ...")
     slip_rotation_deg: float = setting(15.0, unit="degrees", gt=0,
                                        doc="... or the object turned this far relative to a gripper (or a gripper "
                                            "lost all pad contact); \"dropped\": it let go before the label's load k "

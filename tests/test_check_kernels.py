@@ -121,14 +121,15 @@ def test_slip_of_an_object_turned_about_an_axis_by_hand():
     # object-frame points: on the object's z axis through its origin, and 3 cm and 4 cm off it
     points = np.array([[[0, 0, 0.02], [0.03, 0, 0], [0, 0.04, 0.01]]] * 2, dtype=np.float64)
     t, r = slip_since(xmat, xpos, bases, obj, points, ref)
-    assert t == pytest.approx(0.0, abs=1e-12) and r < 1e-7  # arccos near 1: √(2ε)
+    assert t.shape == (2,) and t == pytest.approx(0.0, abs=1e-12) and r < 1e-7  # arccos near 1: √(2ε)
     # turn the object 10° about its own z axis: a point r from the axis moves 2 r sin(θ/2)
     theta = np.deg2rad(10.0)
     R_o = xmat[obj].reshape(3, 3)
     turned = xmat.copy()
     turned[obj] = (R_o @ Rotation.from_rotvec([0, 0, theta]).as_matrix()).reshape(9)
     t, r = slip_since(turned, xpos, bases, obj, points, ref)
-    assert r == pytest.approx(theta, rel=1e-9) and t == pytest.approx(2 * 0.04 * np.sin(theta / 2), rel=1e-9)
+    # (both grippers: the bases did not move)
+    assert r == pytest.approx(theta, rel=1e-9) and t == pytest.approx([2 * 0.04 * np.sin(theta / 2)] * 2, rel=1e-9)
     # carried rigidly with both bases (any world motion of all three): no slip
     M = Rotation.random(random_state=rng).as_matrix()
     shift = rng.normal(0, 0.2, 3)
@@ -140,7 +141,8 @@ def test_slip_of_an_object_turned_about_an_axis_by_hand():
     moved_pos = xpos.copy()
     moved_pos[[0, 2]] += [0.0, 0.004, 0.0]
     t, r = slip_since(xmat, moved_pos, bases, obj, points, ref)
-    assert t == pytest.approx(0.004, rel=1e-9) and r == pytest.approx(0.0, abs=1e-7)
+    assert t[0] == pytest.approx(0.0, abs=1e-12) and t[1] == pytest.approx(0.004, rel=1e-9)
+    assert r == pytest.approx(0.0, abs=1e-7)
 
 
 def test_the_warm_up_compiles_what_a_trial_calls(tall_box, perpendicular_pair, sim_cfg):

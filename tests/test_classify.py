@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from simgrasp.config import SimConfig
-from simgrasp.sim.classify import TrialMeasures, classify
+from simgrasp.sim.classify import TrialMeasures, classify, let_go
 from simgrasp.sim.motion import ramp_multiple
 from simgrasp.sim.outcomes import DISPLACED, DROPPED, HELD, KNOCKED, PUSHED, SIM_ERROR, SUPPORTED
 
@@ -26,6 +26,26 @@ def test_held_is_k_sim_at_least_the_labels_load():
     assert classify(with_(k_sim=9.99), S) == DROPPED
     assert classify(with_(k_sim=0.0), S) == DROPPED  # let go under its bare weight
     assert classify(with_(k_sim=S.ramp_max), S) == HELD
+
+
+ALL_PADS = np.ones((2, 2), dtype=bool)
+
+
+def test_the_grasp_lets_go_when_the_object_slipped_in_both_grippers():
+    limit = S.slip_translation  # 5 mm
+    either = dataclasses.replace(S, slip_grippers="either")
+    one_slid = np.array([limit + 1e-4, limit - 1e-4])  # creeping in the left gripper, held by the right
+    assert not let_go(one_slid, 0.0, ALL_PADS, S) and let_go(one_slid, 0.0, ALL_PADS, either)
+    assert let_go(np.full(2, limit + 1e-4), 0.0, ALL_PADS, S)  # slipped in both: the pair gave way
+    assert not let_go(np.full(2, limit), 0.0, ALL_PADS, S) and not let_go(np.zeros(2), 0.0, ALL_PADS, either)
+    # a pivot in one gripper while the other slides: the turn alone lets go, with either rule
+    turned = np.deg2rad(S.slip_rotation_deg) + 1e-6
+    assert let_go(one_slid, turned, ALL_PADS, S) and let_go(np.zeros(2), turned, ALL_PADS, either)
+    assert not let_go(np.zeros(2), np.deg2rad(S.slip_rotation_deg) - 1e-6, ALL_PADS, S)
+    # a gripper whose both pads lost the object has let go; one pad of each still touching has not
+    lost = np.array([[True, True], [False, False]])
+    one_each = np.array([[True, False], [False, True]])
+    assert let_go(np.zeros(2), 0.0, lost, S) and not let_go(np.zeros(2), 0.0, one_each, S)
 
 
 def test_a_failed_simulation_is_an_error_never_a_hold():

@@ -419,8 +419,9 @@ FIGURES = (
     figure("neighbour_motion", "m", "in its scene: the largest distance of any neighbour from its settled pose, "
                                     "whatever moved it (the carried target too); NaN: simulated without neighbours"),
     figure("k_sim", "1", "the load, in weights, at which the grasp let go in the slow ramp (slipped past the slip "
-                         "limits or a gripper lost all pad contact): the dynamic counterpart of k*; sim.ramp_max where "
-                         "it never let go, 0 where it let go under its bare weight before the ramp, NaN where not run"),
+                         "limit relative to both grippers (sim.slip_grippers), turned past the rotation limit or lost "
+                         "a gripper's pads): the dynamic counterpart of k*; sim.ramp_max where it never let go, 0 where "
+                         "it let go under its bare weight before the ramp, NaN where not run"),
     figure("shake_held", "1", "1 where the grasp, back at k weights after the ramp, came through the shake and hold "
                               "within the slip limits, 0 where it did not, NaN where not shaken (k_sim < k, not run)"),
     figure("close_load_turn", "rad", "how far closing turned the load's direction (gravity) in the object frame; a "

@@ -75,10 +75,10 @@ def object_gripper_contacts(geom, frame, pos, dist, efc_address, dim, efc_force,
 
 @njit(cache=True, nogil=True)
 def slip_since(xmat, xpos, base_bodies, object_body, points, ref):  # type: ignore[no-untyped-def]
-    """(translation, rotation): the largest motion (m) of each gripper's points (2, P, 3) (object frame)
-    in that gripper's frame, and the largest rotation (rad) of the object in a gripper's frame, since
+    """(translation (2,), rotation): per gripper, the largest motion (m) of its points (2, P, 3) (object
+    frame) in its own frame, and the largest rotation (rad) of the object in a gripper's frame, since
     `ref` (2, 4, 4) base_T_object; xmat (nbody, 9) and xpos (nbody, 3) MuJoCo's body poses."""
-    worst_t = 0.0
+    worst_t = np.zeros(2)
     min_cos = 1.0
     o = object_body
     for k in range(2):
@@ -105,7 +105,7 @@ def slip_since(xmat, xpos, base_bodies, object_body, points, ref):  # type: igno
                 for j in range(3):
                     d += (R[i, j] - ref[k, i, j]) * points[k, p, j]
                 moved2 += d * d
-            worst_t = max(worst_t, moved2)
+            worst_t[k] = max(worst_t[k], moved2)
     return np.sqrt(worst_t), np.arccos(max(-1.0, min_cos))
 
 

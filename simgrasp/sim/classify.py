@@ -1,8 +1,9 @@
 """A trial's outcome from its measures: a pure function, testable without MuJoCo.
 
 The binary dynamic label is judged at the analytic label's load: a trial is *held* when its slow
-load ramp reached `load_multiple` (k, 10 weights by default) before the object slipped past the slip
-limits or a gripper lost all pad contact, i.e. k_sim ≥ k. The shake that follows is a robustness
+load ramp reached `load_multiple` (k, 10 weights by default) before the grasp let go (`let_go`: the
+object slipped past the slip limits relative to both grippers, or turned past the rotation limit,
+or a gripper lost all pad contact), i.e. k_sim ≥ k. The shake that follows is a robustness
 figure of its own (`shake_held`) and decides no outcome: its accelerations (about 2 g on top of the
 10 g) are a load the analytic check does not test.
 
@@ -64,6 +65,16 @@ def is_pushed(m: TrialMeasures, s: SimConfig) -> bool:
     d = np.asarray(m.pad_patch_distance, dtype=np.float64)
     off_patch = bool(np.any(~np.isfinite(d)) or np.any(d > s.push_translation))
     return off_patch or bool(m.close_load_turn > turn)
+
+
+def let_go(translation: NDArray[np.float64], rotation: float, pads: NDArray[np.bool_], s: SimConfig) -> bool:
+    """Whether the grasp let go (a check step of the ramp, the lift or the shake): the object slipped past
+    `slip_translation` relative to both grippers (`slip_grippers` both; either: to one of them), or
+    turned past `slip_rotation_deg` relative to a gripper, or a gripper has no pad touching it.
+    translation (2,): each gripper's slip (m); rotation: the larger turn (rad); pads (2, 2) [side, finger]."""
+    slid = np.asarray(translation) > s.slip_translation
+    return bool((slid.all() if s.slip_grippers == "both" else slid.any())
+                or rotation > np.deg2rad(s.slip_rotation_deg) or not np.asarray(pads).any(axis=1).all())
 
 
 def is_displaced(m: TrialMeasures, s: SimConfig) -> bool:

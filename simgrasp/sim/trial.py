@@ -11,10 +11,11 @@ The trial runs as named phases (all durations, speeds and amplitudes in `SimConf
 3. **load**: gravity becomes 1 g along world −z (the object's gravity direction); after
    `settle_time` both grippers lift `lift_height` along +z in `lift_time` (minimum jerk);
 4. **ramp**: the load (gravity, in weights) rises geometrically from 1 to `ramp_max` in `ramp_time`,
-   slowly enough to be quasi-static. The first instant the object has slipped past the slip limits
-   relative to a gripper (`slip_translation` at one of its analytic contact points or at the centre
-   of mass, in its frame, or `slip_rotation_deg`), or a gripper has lost all pad contact, ends the
-   ramp: the load then is
+   slowly enough to be quasi-static. The first instant the grasp has let go ends the ramp: the
+   object slipped past `slip_translation` relative to both grippers (at one of each gripper's
+   analytic contact points or at the centre of mass, in that gripper's frame; `slip_grippers`
+   either: relative to one), or turned past `slip_rotation_deg` relative to a gripper, or a gripper
+   lost all pad contact. The load then is
    **k_sim**, the dynamic counterpart of k\\* (`ramp_max` where the grasp never let go, 0 where it let
    go under its bare weight, before the ramp);
 5. **shake**: a grasp that held the label's load k (k_sim ≥ k) is brought back to k weights, and
@@ -49,7 +50,7 @@ from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import GripperGeometry
 from simgrasp.gripper.placement import centre_shift, centred, object_T_base, opening_widths
 from simgrasp.sim.check_kernels import slip_since
-from simgrasp.sim.classify import TrialMeasures, classify
+from simgrasp.sim.classify import TrialMeasures, classify, let_go
 from simgrasp.sim.contact_table import ContactReader, ContactTable
 from simgrasp.sim.motion import Carrier, min_jerk, ramp_multiple, shake_wave
 from simgrasp.sim.outcomes import (
@@ -299,14 +300,19 @@ class _Trial:
         out[:, 3, 3] = 1.0
         return out
 
-    def slip_from(self, ref: NDArray[np.float64]) -> tuple[float, float]:
-        """The slip relative to each gripper since `ref` (object_in_bases): the largest motion, in that
-        gripper's own frame, of its two analytic contact points and of the object's centre of mass,
-        and the largest rotation. The centre of mass catches an object swinging about the jaws' axis,
-        which leaves the contacts in place; an angle alone would call a 1 mm creep at a 1 cm patch a
-        6° turn."""
+    def gripper_slips(self, ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], float]:
+        """The slip relative to each gripper since `ref` (object_in_bases): per gripper (2,), the largest
+        motion, in that gripper's own frame, of its two analytic contact points and of the object's
+        centre of mass; and the largest rotation (rad). The centre of mass catches an object swinging
+        about the jaws' axis, which leaves the contacts in place; an angle alone would call a 1 mm creep
+        at a 1 cm patch a 6° turn."""
         d = self.data
         return slip_since(d.xmat, d.xpos, self.bases, self.index.object_body, self.slip_points, ref)
+
+    def slip_from(self, ref: NDArray[np.float64]) -> tuple[float, float]:
+        """(translation, rotation): the larger of the two grippers' slips since `ref`, the figures stored."""
+        translation, rotation = self.gripper_slips(ref)
+        return float(translation.max()), rotation
 
     def hold_at(self, world_T_base: NDArray[np.float64]) -> None:
         """Both grippers' mocap targets at the positions of world_T_base (2, 4, 4), unturned."""
@@ -330,12 +336,11 @@ class _Trial:
     def slipped(self, ref: NDArray[np.float64], table: ContactTable, t_load: float) -> bool:
         """On a check step: whether the grasp has let go since `ref` — slipped past the slip limits, or a
         gripper touching the object with no pad. Also notes when a gripper first stopped gripping."""
-        slip_t, slip_r = self.slip_from(ref)
+        translation, rotation = self.gripper_slips(ref)
         pads = table.pads_touching().reshape(2, 2)
         if np.isnan(self.watch.time_contact_lost) and not pads.all():
             self.watch.time_contact_lost = self.data.time - t_load
-        return bool(slip_t > self.cfg.slip_translation or slip_r > np.deg2rad(self.cfg.slip_rotation_deg)
-                    or not pads.any(axis=1).all())
+        return let_go(translation, rotation, pads, self.cfg)
 
     # --- the phases ---------------------------------------------------------------------------------
 
@@ -480,10 +485,9 @@ class _Trial:
                     self.watch.peak_acceleration = max(self.watch.peak_acceleration, acc)
                     self.watch.accelerations += 1
                 com_prev, vel_prev = com, vel
-                slip_t, slip_r = self.slip_from(ref)
-                worst = [max(worst[0], slip_t), max(worst[1], slip_r)]
-                if (slip_t > cfg.slip_translation or slip_r > np.deg2rad(cfg.slip_rotation_deg)
-                        or not self.table.pads_touching().reshape(2, 2).any(axis=1).all()):
+                translation, rotation = self.gripper_slips(ref)
+                worst = [max(worst[0], float(translation.max())), max(worst[1], rotation)]
+                if let_go(translation, rotation, self.table.pads_touching().reshape(2, 2), cfg):
                     through = False
                     break  # let go in the shake: nothing more to learn
             if not through:
