@@ -45,9 +45,11 @@ def shake_wave(s: ArrayOrFloat) -> ArrayOrFloat:
 def ramp_multiple(tau: float, ramp_time: float, ramp_max: float) -> float:
     """The load multiple (in weights) tau seconds into the ramp: geometric from 1 to ramp_max in ramp_time.
 
-    A geometric ramp raises the load by the same fraction every instant (d ln k / dt = ln(ramp_max) /
-    ramp_time), so the lag between the load and the slip it causes is the same fraction of k* whether
-    a grasp gives at 3 weights or at 40."""
+    A geometric ramp raises the load by the same fraction every instant, c = d ln k / dt = ln(ramp_max) /
+    ramp_time, so the lag between the load and the slip it causes is nearly the same fraction of k*
+    whether a grasp gives at 3 weights or at 40: past k* the excess load c k* t m g accelerates the
+    object, which slides the slip limit d in t = (6 d / (c k* g))^(1/3), when the load has overshot k*
+    by c t = c^(2/3) (6 d / (k* g))^(1/3) (11 % at k* = 10 with the defaults, 16 % at 3, 7 % at 40)."""
     s = min(max(tau / ramp_time, 0.0), 1.0)
     return float(ramp_max ** s)
 
