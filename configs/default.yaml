@@ -148,6 +148,8 @@ sim:                         # The dynamic double check in MuJoCo (simgrasp.sim.
   ramp_time: 2.0             # s, after the lift the load rises geometrically from 1 to ramp_max weights in this time
   ramp_max: 60.0             # weights, where the ramp ends; k_sim, the load at which the grasp let go, is ramp_max
                              # where it never did
+  dwell_time: 0.2            # s, on its way the ramp holds the label's load k this long: a grasp that lets go
+                             # meanwhile did not hold k (k_sim = k, dropped); 0: no pause
   patch_tolerance: 0.015     # m, "displaced": once squeezed, a pad presses this far from its analytic contact patch
                              # (in the jaw plane; three quarters of the pad height: on another feature;
                              # contacts.max_offset, where the analysis foresees it)
@@ -159,7 +161,8 @@ sim:                         # The dynamic double check in MuJoCo (simgrasp.sim.
   slip_grippers: both        # ... relative to both grippers (the pair gave way, the load k* measures) or to either
                              # one (the first gripper to slip, while the other may still hold the object) ...
   slip_rotation_deg: 15.0    # degrees, ... or the object turned this far relative to a gripper (or a gripper lost all
-                             # pad contact); "dropped": it let go before the label's load k (k_sim < k)
+                             # pad contact); "dropped": it let go before it had held the label's load k for dwell_time
+                             # (k_sim <= k)
   support_fraction: 0.1      # "supported": palm, wrist or fingertips carried more than this share of the load (up to
                              # k)
   scene_context: target      # a composed scene's object: target (its pairs run with the target alone) or neighbours

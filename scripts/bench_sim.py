@@ -118,7 +118,7 @@ def main() -> None:
             print(f"{formats:<24}{rate:>13.2f}{size / 1024 if size else float('nan'):>14.0f}")
     sim = cfg.sim
     print(f"protocol, at most: approach and close {sim.approach_time + sim.close_time:.2f} s, load "
-          f"{sim.settle_time + sim.lift_time:.2f} s, ramp {sim.ramp_time:.2f} s, shake and hold "
+          f"{sim.settle_time + sim.lift_time:.2f} s, ramp {sim.ramp_time + sim.dwell_time:.2f} s, shake and hold "
           f"{UNLOAD_TIME + 6 / sim.shake_frequency + sim.hold_time:.2f} s; "
           f"mean simulated {np.nanmean(summary.figures['sim_time'][chosen]):.2f} s per trial")
 

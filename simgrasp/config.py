@@ -284,6 +284,9 @@ class SimConfig:
                                                         "ramp_max weights in this time")
     ramp_max: float = setting(60.0, unit="weights", gt=1, doc="where the ramp ends; k_sim, the load at which the "
                                                               "grasp let go, is ramp_max where it never did")
+    dwell_time: float = setting(0.2, unit="s", ge=0, doc="on its way the ramp holds the label's load k this long: "
+                                                         "a grasp that lets go meanwhile did not hold k (k_sim = k, "
+                                                         "dropped); 0: no pause")
     patch_tolerance: float = setting(0.015, unit="m", gt=0,
                                      doc="\"displaced\": once squeezed, a pad presses this far from its analytic "
                                          "contact patch (in the jaw plane; three quarters of the pad height: on "
@@ -302,8 +305,8 @@ class SimConfig:
                     "(the first gripper to slip, while the other may still hold the object) ...")
     slip_rotation_deg: float = setting(15.0, unit="degrees", gt=0,
                                        doc="... or the object turned this far relative to a gripper (or a gripper "
-                                           "lost all pad contact); \"dropped\": it let go before the label's load k "
-                                           "(k_sim < k)")
+                                           "lost all pad contact); \"dropped\": it let go before it had held the "
+                                           "label's load k for dwell_time (k_sim <= k)")
     support_fraction: float = setting(0.1, gt=0, doc="\"supported\": palm, wrist or fingertips carried more than "
                                                      "this share of the load (up to k)")
     scene_context: Literal["target", "neighbours"] = setting(

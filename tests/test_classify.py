@@ -22,7 +22,8 @@ def with_(**changes: object) -> TrialMeasures:
 
 def test_held_is_k_sim_at_least_the_labels_load():
     assert classify(HELD_AT_TEN, S) == HELD
-    assert classify(with_(k_sim=10.0), S) == HELD  # reached exactly k
+    assert classify(with_(k_sim=10.01), S) == HELD  # held k through the dwell, let go after it
+    assert classify(with_(k_sim=10.0), S) == DROPPED  # let go while the ramp held the load at k
     assert classify(with_(k_sim=9.99), S) == DROPPED
     assert classify(with_(k_sim=0.0), S) == DROPPED  # let go under its bare weight
     assert classify(with_(k_sim=S.ramp_max), S) == HELD

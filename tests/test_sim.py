@@ -47,7 +47,12 @@ def test_box_held_by_two_antipodal_pairs(tall_box, perpendicular_pair, sim_cfg):
     tr = r.trajectory
     assert tr is not None and tr.load is not None
     ramp = tr.phase == 3
-    assert tr.load[ramp].max() == pytest.approx(r.k_sim, rel=0.05) and np.all(np.diff(tr.load[ramp]) > 0)
+    load, t = tr.load[ramp], tr.time[ramp]
+    assert load.max() == pytest.approx(r.k_sim, rel=0.05) and np.all(np.diff(load) >= 0)
+    # it rises all the way but for the pause at the label's load k = 10, dwell_time long
+    paused = load == 10.0
+    assert np.all(np.diff(load)[~paused[1:]] > 0)
+    assert t[paused].max() - t[paused].min() == pytest.approx(sim_cfg.sim.dwell_time, abs=0.03)
     assert tr is not None and tr.contact_count[-1] >= 4
     # under 10 g the contact forces on the object carry its weight: their vertical sum ≈ 10·m·g
     hold = tr.phase == 5
@@ -62,6 +67,21 @@ def test_box_far_too_heavy_for_the_finger_force_is_dropped(tall_box, perpendicul
     # k* = 10 / 3: the ramp lets go there, below the label's 10 weights, and the trial ends unshaken
     assert r.k_sim == pytest.approx(10.0 / 3.0, rel=0.2)
     assert np.isnan(r.shake_held) and r.final_slip_translation > sim_cfg.sim.slip_translation
+
+
+def test_a_box_just_too_heavy_for_the_label_is_dropped_in_the_dwell_at_k(tall_box, perpendicular_pair, sim_cfg):
+    # k* = 4·μ·F / (m g) = 9.5 weights, under the label's k = 10
+    mass = critical_mass() * 10 / 9.5
+    r = trial(tall_box, perpendicular_pair, mass, sim_cfg)
+    # the ramp holds the load at k for dwell_time: the excess 0.5 weights slides the box the slip limit
+    # within √(2 d / (0.5 g)) = 45 ms of it, so the grasp lets go while the load is k
+    assert r.outcome == DROPPED and r.k_sim == pytest.approx(10.0, abs=1e-9), r
+    assert np.isnan(r.shake_held)
+    # without the pause the ramp runs past k before the box has slid the limit (the lag
+    # c^(2/3) (6 d / (k* g))^(1/3), 11 % at k* = 10): the same grasp would read as held
+    no_dwell = dataclasses.replace(sim_cfg.sim, dwell_time=0.0)
+    late = trial(tall_box, perpendicular_pair, mass, sim_cfg, sim=no_dwell)
+    assert late.outcome == HELD and 10.0 < late.k_sim < 9.5 * 1.2, late
 
 
 def test_a_pair_whose_second_gripper_misses_is_dropped(tall_box, sim_cfg):

@@ -420,10 +420,11 @@ FIGURES = (
                                     "whatever moved it (the carried target too); NaN: simulated without neighbours"),
     figure("k_sim", "1", "the load, in weights, at which the grasp let go in the slow ramp (slipped past the slip "
                          "limit relative to both grippers (sim.slip_grippers), turned past the rotation limit or lost "
-                         "a gripper's pads): the dynamic counterpart of k*; sim.ramp_max where it never let go, 0 where "
-                         "it let go under its bare weight before the ramp, NaN where not run"),
+                         "a gripper's pads): the dynamic counterpart of k*; sim.ramp_max where it never let go, k "
+                         "(force_closure.k) where it let go while the ramp held the label's load (sim.dwell_time), 0 "
+                         "where it let go under its bare weight before the ramp, NaN where not run"),
     figure("shake_held", "1", "1 where the grasp, back at k weights after the ramp, came through the shake and hold "
-                              "within the slip limits, 0 where it did not, NaN where not shaken (k_sim < k, not run)"),
+                              "within the slip limits, 0 where it did not, NaN where not shaken (k_sim <= k, not run)"),
     figure("close_load_turn", "rad", "how far closing turned the load's direction (gravity) in the object frame; a "
                                      "turn about the load's own axis is none"),
 )

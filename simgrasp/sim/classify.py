@@ -1,9 +1,10 @@
 """A trial's outcome from its measures: a pure function, testable without MuJoCo.
 
 The binary dynamic label is judged at the analytic label's load: a trial is *held* when its slow
-load ramp reached `load_multiple` (k, 10 weights by default) before the grasp let go (`let_go`: the
-object slipped past the slip limits relative to both grippers, or turned past the rotation limit,
-or a gripper lost all pad contact), i.e. k_sim ≥ k. The shake that follows is a robustness
+load ramp reached `load_multiple` (k, 10 weights by default) and held it for `dwell_time` before the
+grasp let go (`let_go`: the object slipped past the slip limits relative to both grippers, or turned
+past the rotation limit, or a gripper lost all pad contact), i.e. k_sim > k (k_sim = k: it let go
+while the load was held at k). The shake that follows is a robustness
 figure of its own (`shake_held`) and decides no outcome: its accelerations (about 2 g on top of the
 10 g) are a load the analytic check does not test.
 
@@ -19,7 +20,7 @@ In this order:
 4. *displaced*: a pad's pressure centre, once the squeeze settled, lies farther than
    `patch_tolerance` from its jaw's analytic contact patch (in the jaw's plane): the pads close on
    another feature than the one labelled, so the trial tests another grasp;
-5. *dropped*: k_sim < k, the grasp let go before the label's load;
+5. *dropped*: k_sim ≤ k, the grasp let go before it had held the label's load;
 6. *supported*: it held, but palm, wrist or fingertip contacts carried more than `support_fraction`
    of the load on average up to k: held with help the analytic four-contact model does not have;
 7. *held*.
@@ -92,7 +93,7 @@ def classify(m: TrialMeasures, s: SimConfig) -> int:
         return PUSHED
     if is_displaced(m, s):
         return DISPLACED
-    if m.k_sim < m.load_multiple:
+    if m.k_sim <= m.load_multiple:
         return DROPPED
     if m.support_fraction > s.support_fraction:
         return SUPPORTED

@@ -11,14 +11,16 @@ The trial runs as named phases (all durations, speeds and amplitudes in `SimConf
 3. **load**: gravity becomes 1 g along world −z (the object's gravity direction); after
    `settle_time` both grippers lift `lift_height` along +z in `lift_time` (minimum jerk);
 4. **ramp**: the load (gravity, in weights) rises geometrically from 1 to `ramp_max` in `ramp_time`,
-   slowly enough to be quasi-static. The first instant the grasp has let go ends the ramp: the
+   pausing at the label's load k for `dwell_time` on the way (the ramp outruns a slide that begins
+   just below k; the pause lets it show). The first instant the grasp has let go ends the ramp: the
    object slipped past `slip_translation` relative to both grippers (at one of each gripper's
    analytic contact points or at the centre of mass, in that gripper's frame; `slip_grippers`
    either: relative to one), or turned past `slip_rotation_deg` relative to a gripper, or a gripper
    lost all pad contact. The load then is
-   **k_sim**, the dynamic counterpart of k\\* (`ramp_max` where the grasp never let go, 0 where it let
-   go under its bare weight, before the ramp);
-5. **shake**: a grasp that held the label's load k (k_sim ≥ k) is brought back to k weights, and
+   **k_sim**, the dynamic counterpart of k\\* (`ramp_max` where the grasp never let go, k where it let
+   go in the pause, 0 where it let go under its bare weight, before the ramp);
+5. **shake**: a grasp that held the label's load k through the pause (k_sim > k) is brought back to k
+   weights, and
    both grippers move rigidly together: one period of `shake_translation` along x, y, z, then of
    `shake_rotation_deg` about x, y, z through the midpoint of the two grasp centres (minimum jerk
    through 0, +A, −A, 0, so the commanded position, velocity and acceleration are continuous);
@@ -433,12 +435,19 @@ class _Trial:
         return True
 
     def ramp(self, after_close: NDArray[np.float64], t_load: float) -> float | None:
-        """The slow load ramp from 1 to ramp_max weights; k_sim, the load when the grasp let go
-        (ramp_max: never), or None on a sim error."""
+        """The slow load ramp from 1 to ramp_max weights, held at the label's load k for dwell_time on the
+        way; k_sim, the load when the grasp let go (k: while held at k; ramp_max: never), or None on a
+        sim error."""
         cfg = self.cfg
         self.hold_at(self.carrier.at("hold", 0.0) @ self.grasp_world)  # at the top of the lift
-        for i in range(max(1, int(round(cfg.ramp_time / self.dt)))):
-            self.set_load(ramp_multiple((i + 1) * self.dt, cfg.ramp_time, cfg.ramp_max))
+        n_dwell = int(round(cfg.dwell_time / self.dt))
+        loads = [ramp_multiple((i + 1) * self.dt, cfg.ramp_time, cfg.ramp_max)
+                 for i in range(max(1, int(round(cfg.ramp_time / self.dt))))]
+        at_k = next((i for i, load in enumerate(loads) if load >= self.load_factor), None)
+        if at_k is not None:  # the pause at k, before the ramp passes it (none where the ramp stops short of k)
+            loads[at_k:at_k] = [self.load_factor] * n_dwell
+        for load in loads:
+            self.set_load(load)
             if not self.step(RAMP):
                 return None
             if self.table is None:
@@ -570,7 +579,7 @@ def _run_phases(trial: _Trial) -> TrialResult:
             ramp = trial.ramp(after_close, t_load)
             ok = ramp is not None
             k_sim = np.nan if ramp is None else ramp
-    if ok and k_sim >= trial.load_factor:
+    if ok and k_sim > trial.load_factor:  # held k through the dwell
         ok, slip_t, slip_r, through = trial.shake_and_hold()
         shake = (slip_t, slip_r, float(through)) if ok else shake
     final = trial.slip_from(after_close) if ok else (np.nan, np.nan)
