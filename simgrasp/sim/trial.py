@@ -20,9 +20,8 @@ The trial runs as named phases (all durations, speeds and amplitudes in `SimConf
    **k_sim**, the dynamic counterpart of k\\* (`ramp_max` where the grasp never let go, k where it let
    go in the pause, 0 where it let go under its bare weight, before the ramp);
 5. **shake**: a grasp that held the label's load k through the pause (k_sim > k) is brought back to k
-   weights, and
-   both grippers move rigidly together: one period of `shake_translation` along x, y, z, then of
-   `shake_rotation_deg` about x, y, z through the midpoint of the two grasp centres (minimum jerk
+   weights, and both grippers move rigidly together: one period of `shake_translation` along x, y,
+   z, then of `shake_rotation_deg` about x, y, z through the midpoint of the two grasp centres (minimum jerk
    through 0, +A, −A, 0, so the commanded position, velocity and acceleration are continuous);
 6. **hold**: for `hold_time`. `shake_held` says whether the grasp came through the shake and hold
    without slipping past the slip limits (measured from the start of the shake) or losing a gripper.
