@@ -28,10 +28,12 @@ in each mass regime:
   mass and trials agree): about half the pairs sit near the label's threshold k = 10, where the label
   is hardest to get right.
 
-An object without pairs is skipped (said on stderr), and so is its threshold regime when its median
-k* is 0. Every trial counts: held is outcome `held`; every other outcome (dropped, supported,
-pushed, knocked, displaced, ... whatever codes simgrasp.sim.outcomes defines) is "not held"; sim
-errors are counted apart and enter no rate. The analytic label is `passed` (k* >= k).
+An object without pairs (the sampler found no grasp pair on it) is skipped and replaced by the next
+object of its family beyond --count (four spares per family; said on stderr and in the output), so
+that --count objects are simulated; not so for an --objects selection. A threshold regime is skipped
+where the object's median k* is 0. Every trial counts: held is outcome `held`; every other outcome
+(dropped, supported, pushed, knocked, displaced, ... whatever codes simgrasp.sim.outcomes defines) is
+"not held"; sim errors are counted apart and enter no rate. The analytic label is `passed` (k* >= k).
 
 It prints, per regime, per family and pooled ("all"):
 
@@ -169,6 +171,23 @@ def build_config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     return dataclasses.replace(cfg, sim=dataclasses.replace(cfg.sim, workers=args.workers))
 
 
+SPARE_ROUNDS = 4  # spares per family: an object without pairs is replaced by its family's next one beyond --count
+
+
+def spare_objects(args: argparse.Namespace) -> dict[str, list[tuple[int, object]]]:
+    """Per family, the objects after the first --count (indices count, count + 1, ...; the generator's list
+    for a larger count extends the one for --count), in order: the replacements for objects without
+    pairs. None are drawn for an --objects selection, whose names the user chose."""
+    from simgrasp.objects.procedural import FAMILIES, generate_objects
+
+    if args.objects:
+        return {}
+    spares: dict[str, list[tuple[int, object]]] = {f: [] for f in FAMILIES}
+    for i, o in list(enumerate(generate_objects(args.seed, args.count + SPARE_ROUNDS * len(FAMILIES))))[args.count:]:
+        spares[o.family].append((i, o))
+    return spares
+
+
 def pick_objects(args: argparse.Namespace) -> list[tuple[int, object]]:
     from simgrasp.objects.procedural import FAMILIES, generate_objects
 
@@ -254,6 +273,7 @@ def main() -> None:
 
     cfg = build_config(args)
     objects = pick_objects(args)
+    spares = spare_objects(args)
     gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
     k_label = cfg.force_closure.k
     names = dict(OUTCOME_NAMES)
@@ -262,6 +282,7 @@ def main() -> None:
     rows: dict[str, list] = {c: [] for c in cols}
     figures: dict[str, list] = {}
     skipped: list[str] = []
+    simulated: list[str] = []  # objects with pairs, in order
     errors_seen: list[str] = []
     print(f"bench_transfer: {len(objects)} objects of generator seed {args.seed} (count {args.count}), "
           f"{args.grasps} grasps, {args.trials} trials per object per regime ({', '.join(regimes)}), "
@@ -272,7 +293,9 @@ def main() -> None:
         keep.mkdir(parents=True, exist_ok=True)
     with (contextlib.nullcontext(str(keep)) if keep is not None
           else tempfile.TemporaryDirectory(prefix="bench_transfer_")) as tmp:
-        for idx, po in objects:
+        queue = list(objects)
+        while queue:
+            idx, po = queue.pop(0)
             t0 = time.perf_counter()
             mesh_path = Path(tmp) / f"{po.name}.stl"
             po.mesh.export(mesh_path)
@@ -282,9 +305,14 @@ def main() -> None:
             m_pairs = len(result.pairs)
             head = f"{po.name} ({po.family}, {po.material}, {1e3 * obj.mass:.0f} g): {len(sampled.grasps)} grasps, {m_pairs} pairs"
             if m_pairs == 0:
-                skipped.append(f"{po.name}: no pairs ({len(sampled.grasps)} grasps)")
-                print(f"{head}; skipped (no pairs)", file=sys.stderr)
+                spare = spares.get(po.family, [])
+                instead = f", replaced by {spare[0][1].name}" if spare else ""
+                skipped.append(f"{po.name}: no pairs ({len(sampled.grasps)} grasps){instead}")
+                print(f"{head}; skipped (no pairs){instead}", file=sys.stderr)
+                if spare:
+                    queue.insert(0, spare.pop(0))
                 continue
+            simulated.append(po.name)
             sel_seed = int(np.random.SeedSequence([cfg.seed, idx]).generate_state(1)[0])
             sel_cfg = dataclasses.replace(cfg, seed=sel_seed)
             parts = []
@@ -342,7 +370,7 @@ def main() -> None:
 
     agree_head = ("| family | trials | n | agreement [95 % CI] (agree/n) | Spearman ρ(k*, k_sim) | median k_sim/k* "
                   "| k_sim trials | sim errors |\n|---|---|---|---|---|---|---|---|")
-    print(f"# bench_transfer: generator seed {args.seed}, {len(objects)} objects, k = {k_label:g}\n")
+    print(f"# bench_transfer: generator seed {args.seed}, {len(simulated)} objects simulated, k = {k_label:g}\n")
     if skipped:
         print("Skipped: " + "; ".join(skipped) + "\n")
     for regime in regimes:
@@ -388,8 +416,8 @@ def main() -> None:
         print()
     wall = time.perf_counter() - t_start
     n_err = int((outcome == SIM_ERROR).sum())
-    print(f"{total} trials ({n_err} sim errors) on {len(objects) - len([s for s in skipped if 'no pairs' in s])} "
-          f"objects in {wall:.0f} s wall ({args.workers} workers)")
+    print(f"{total} trials ({n_err} sim errors) on {len(simulated)} objects in {wall:.0f} s wall "
+          f"({args.workers} workers)")
 
     if args.dump:
         extra = {}

@@ -51,3 +51,20 @@ def test_threshold_mass(bench) -> None:  # type: ignore[no-untyped-def]
 def test_rate_text(bench) -> None:  # type: ignore[no-untyped-def]
     assert bench.rate_text(0, 0) == "-"
     assert bench.rate_text(3, 3).startswith("100 % [") and bench.rate_text(3, 3).endswith("100] (3/3)")
+
+
+def test_spares_are_each_familys_next_objects_beyond_count(bench) -> None:  # type: ignore[no-untyped-def]
+    import argparse
+
+    from simgrasp.objects.procedural import FAMILIES
+
+    args = argparse.Namespace(seed=3, count=9, objects=None, families=None)
+    spares = bench.spare_objects(args)
+    assert sorted(spares) == sorted(FAMILIES)
+    for family, items in spares.items():
+        assert len(items) == bench.SPARE_ROUNDS
+        assert all(i >= args.count and o.family == family for i, o in items)
+        assert [i for i, _ in items] == sorted(i for i, _ in items)
+    # the first spare of the second family is index 9 (round-robin), the family's second object
+    assert spares[FAMILIES[1]][0][0] == 9 and spares[FAMILIES[1]][0][1].name == f"{FAMILIES[1]}_01"
+    assert bench.spare_objects(argparse.Namespace(seed=3, count=9, objects="wedge_00", families=None)) == {}
