@@ -273,7 +273,7 @@ def main() -> None:
 
     cfg = build_config(args)
     objects = pick_objects(args)
-    spares = spare_objects(args)
+    spares: dict[str, list[tuple[int, object]]] | None = None  # drawn when an object first needs one
     gripper = gripper_for(cfg.gripper.model, cfg.gripper.max_width)
     k_label = cfg.force_closure.k
     names = dict(OUTCOME_NAMES)
@@ -305,6 +305,7 @@ def main() -> None:
             m_pairs = len(result.pairs)
             head = f"{po.name} ({po.family}, {po.material}, {1e3 * obj.mass:.0f} g): {len(sampled.grasps)} grasps, {m_pairs} pairs"
             if m_pairs == 0:
+                spares = spare_objects(args) if spares is None else spares
                 spare = spares.get(po.family, [])
                 instead = f", replaced by {spare[0][1].name}" if spare else ""
                 skipped.append(f"{po.name}: no pairs ({len(sampled.grasps)} grasps){instead}")
