@@ -110,7 +110,7 @@ def new_pool(workers: int, initializer: Callable[[int], None], start_method: str
 
 def start_workers(pool: ProcessPoolExecutor, workers: int) -> None:
     """Start the pool's `workers` processes now, with SIGINT held back (a task each: a forked pool starts
-    them all at its first task, a spawned one one a task)."""
+    them all at its first task, a spawned one one process per task)."""
     with sigint_held():
         for _ in range(workers):
             pool.submit(os.getpid)
