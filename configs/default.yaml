@@ -141,11 +141,11 @@ sim:                         # The dynamic double check in MuJoCo (simgrasp.sim.
   gravity_scale: 10.0        # g, the label's load where the trial is given none (sim takes force_closure.k)
   lift_height: 0.1           # m, how far the grippers lift the object
   lift_time: 0.3             # s, the lift's duration
-  shake_translation: 0.02    # m, one minimum-jerk period (0, +A, -A, 0) along each of x, y, z ...
-  shake_rotation_deg: 15.0   # degrees, ... then about each of x, y, z through the grasp midpoint
-  shake_frequency: 3.25      # Hz, so the shake lasts 6 / shake_frequency s; peaks 2 g and 256 rad/s^2 commanded
+  shake_translation: 0.02    # m, one minimum-jerk period (0, +A, -A, 0) along each of x, y, z in turn ...
+  shake_rotation_deg: 15.0   # degrees, ... and at the same time about it, through the grasp midpoint
+  shake_frequency: 3.25      # Hz, so the shake lasts 3 / shake_frequency s; peaks 2 g and 256 rad/s^2 commanded
   hold_time: 0.3             # s, the still hold at the end
-  ramp_time: 2.0             # s, after the lift the load rises geometrically from 1 to ramp_max weights in this time
+  ramp_time: 1.0             # s, after the lift the load rises geometrically from 1 to ramp_max weights in this time
   ramp_max: 60.0             # weights, where the ramp ends; k_sim, the load at which the grasp let go, is ramp_max
                              # where it never did
   dwell_time: 0.2            # s, on its way the ramp holds the label's load k this long: a grasp that lets go

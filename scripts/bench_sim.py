@@ -43,6 +43,7 @@ from simgrasp.sampler import sample_grasps
 from simgrasp.sim.agreement import Agreement
 from simgrasp.sim.outcomes import OUTCOME_NAMES
 from simgrasp.sim.run import pair_trial, read_sim_input, run_sim, trial_scene
+from simgrasp.sim.motion import SHAKE_AXES
 from simgrasp.sim.trial import UNLOAD_TIME
 from simgrasp.sim.workers import worker_pool
 from simgrasp.store.dataset import write_dataset
@@ -119,7 +120,7 @@ def main() -> None:
     sim = cfg.sim
     print(f"protocol, at most: approach and close {sim.approach_time + sim.close_time:.2f} s, load "
           f"{sim.settle_time + sim.lift_time:.2f} s, ramp {sim.ramp_time + sim.dwell_time:.2f} s, shake and hold "
-          f"{UNLOAD_TIME + 6 / sim.shake_frequency + sim.hold_time:.2f} s; "
+          f"{UNLOAD_TIME + SHAKE_AXES / sim.shake_frequency + sim.hold_time:.2f} s; "
           f"mean simulated {np.nanmean(summary.figures['sim_time'][chosen]):.2f} s per trial")
 
 

@@ -274,13 +274,13 @@ class SimConfig:
     lift_height: float = setting(0.10, unit="m", ge=0, doc="how far the grippers lift the object")
     lift_time: float = setting(0.3, unit="s", gt=0, doc="the lift's duration")
     shake_translation: float = setting(0.02, unit="m", ge=0, doc="one minimum-jerk period (0, +A, -A, 0) along each "
-                                                                 "of x, y, z ...")
-    shake_rotation_deg: float = setting(15.0, unit="degrees", ge=0, doc="... then about each of x, y, z through the "
-                                                                        "grasp midpoint")
-    shake_frequency: float = setting(3.25, unit="Hz", gt=0, doc="so the shake lasts 6 / shake_frequency s; peaks 2 g "
+                                                                 "of x, y, z in turn ...")
+    shake_rotation_deg: float = setting(15.0, unit="degrees", ge=0, doc="... and at the same time about it, through "
+                                                                        "the grasp midpoint")
+    shake_frequency: float = setting(3.25, unit="Hz", gt=0, doc="so the shake lasts 3 / shake_frequency s; peaks 2 g "
                                                                 "and 256 rad/s^2 commanded")
     hold_time: float = setting(0.3, unit="s", gt=0, doc="the still hold at the end")
-    ramp_time: float = setting(2.0, unit="s", gt=0, doc="after the lift the load rises geometrically from 1 to "
+    ramp_time: float = setting(1.0, unit="s", gt=0, doc="after the lift the load rises geometrically from 1 to "
                                                         "ramp_max weights in this time")
     ramp_max: float = setting(60.0, unit="weights", gt=1, doc="where the ramp ends; k_sim, the load at which the "
                                                               "grasp let go, is ramp_max where it never did")

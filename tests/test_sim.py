@@ -8,6 +8,7 @@ import h5py
 import numpy as np
 import pytest
 import trimesh
+from scipy.spatial.transform import Rotation
 from conftest import critical_mass, grasp_row
 
 import simgrasp.sim.decomposition as decomposition
@@ -19,9 +20,10 @@ from simgrasp.objects.shipped import load_shipped, objects_dir, shipped_objects
 from simgrasp.pipeline import pair_contacts, run_pairs
 from simgrasp.record.trials import SimRecorder
 from simgrasp.sim.decomposition import convex_parts
+from simgrasp.sim.motion import SHAKE_AXES
 from simgrasp.sim.run import NOT_RUN, read_sim_input, run_sim, select_pairs, simulate_file
 from simgrasp.sim.scene import SimObject, build_scene
-from simgrasp.sim.trial import DROPPED, HELD, PUSHED, SIM_ERROR, SUPPORTED, Carrier, run_trial, shake_wave
+from simgrasp.sim.trial import DISPLACED, DROPPED, HELD, PUSHED, SIM_ERROR, SUPPORTED, Carrier, run_trial, shake_wave
 from simgrasp.store.dataset import write_dataset
 
 
@@ -64,8 +66,12 @@ def test_box_far_too_heavy_for_the_finger_force_is_dropped(tall_box, perpendicul
     # the pads can carry 4·μ·F ≈ 84 N at most; three times the critical mass needs ~250 N
     r = trial(tall_box, perpendicular_pair, 3.0 * critical_mass(), sim_cfg)
     assert r.outcome == DROPPED
-    # k* = 10 / 3: the ramp lets go there, below the label's 10 weights, and the trial ends unshaken
-    assert r.k_sim == pytest.approx(10.0 / 3.0, rel=0.2)
+    # k* = 10 / 3: the ramp lets go there, below the label's 10 weights, and the trial ends unshaken. It
+    # reads k* plus the ramp's lag: past k* the excess load slides the box the slip limit d while the
+    # load rises on, by c^(2/3) (6 d / (k* g))^(1/3), c = ln(ramp_max) / ramp_time (25 % here)
+    s, k_star = sim_cfg.sim, 10.0 / 3.0
+    lag = (np.log(s.ramp_max) / s.ramp_time) ** (2 / 3) * (6 * s.slip_translation / (k_star * 9.81)) ** (1 / 3)
+    assert r.k_sim == pytest.approx(k_star * (1 + lag), rel=0.05)
     assert np.isnan(r.shake_held) and r.final_slip_translation > sim_cfg.sim.slip_translation
 
 
@@ -492,7 +498,7 @@ def test_the_shake_commanded_velocity_is_continuous(sim_cfg):
     cfg = sim_cfg.sim
     carrier = Carrier(cfg, pivot=np.array([0.0, 0.0, 0.05]))
     dt = 1e-4
-    schedule = [("settle", cfg.settle_time), ("lift", cfg.lift_time), ("shake", 6 / cfg.shake_frequency),
+    schedule = [("settle", cfg.settle_time), ("lift", cfg.lift_time), ("shake", SHAKE_AXES / cfg.shake_frequency),
                 ("hold", cfg.hold_time)]
     poses = []
     for phase, duration in schedule:
@@ -513,6 +519,30 @@ def test_the_shake_commanded_velocity_is_continuous(sim_cfg):
     wave = np.array([shake_wave(x) for x in s])
     assert wave.max() == pytest.approx(1.0) and wave.min() == pytest.approx(-1.0)
     assert np.abs(np.diff(wave, 2)).max() < 1e-4
+
+
+def test_the_shake_turns_about_the_lifted_pivot_while_it_moves_along_the_same_axis(sim_cfg):
+    # one period per axis: the pivot (lifted with the grippers) moves only along that axis, by
+    # shake_translation x the wave, while the grippers turn about that axis by shake_rotation_deg x the wave
+    cfg = sim_cfg.sim
+    pivot = np.array([0.1, -0.2, 0.05])
+    carrier = Carrier(cfg, pivot=pivot)
+    top = np.array([0.0, 0.0, cfg.lift_height])
+    period = 1.0 / cfg.shake_frequency
+    assert carrier.shake_duration == pytest.approx(3 * period)
+    for axis in range(3):
+        for s in (0.1, 0.25, 0.6, 0.75, 0.9):
+            M = carrier.at("shake", (axis + s) * period)
+            wave = shake_wave(s)
+            moved = M[:3, :3] @ pivot + M[:3, 3] - (pivot + top)
+            expected = np.zeros(3)
+            expected[axis] = cfg.shake_translation * wave
+            np.testing.assert_allclose(moved, expected, atol=1e-12)
+            rotvec = Rotation.from_matrix(M[:3, :3]).as_rotvec()
+            turn = np.zeros(3)
+            turn[axis] = np.deg2rad(cfg.shake_rotation_deg) * wave
+            np.testing.assert_allclose(rotvec, turn, atol=1e-12)
+    np.testing.assert_allclose(carrier.at("shake", carrier.shake_duration + 0.01), carrier.at("hold", 0.0), atol=1e-12)
 
 
 def test_a_40_kg_object_is_still_dropped(tall_box, perpendicular_pair, sim_cfg):
@@ -609,10 +639,9 @@ def test_pad_patch_distance_is_the_distance_to_the_patch_polygon():
     assert hull_distance(np.array([0.003, 0.004, 0.0]), point) == pytest.approx(0.005)
 
 
-def test_pad_distances_are_measured_in_the_jaw_plane(tall_box, perpendicular_pair, sim_cfg):
-    # the pads sink ~0.7 mm into the box and MuJoCo's contact points lie inside its surface (0.2 mm here):
-    # measured in 3-D a pressure centre right on the analytic patch reads as that depth. In the jaw's
-    # plane it reads 0, the box's flat face lying under the whole pad
+def box_trial_with_patches(tall_box, perpendicular_pair, sim_cfg, patch_shift=np.zeros(3)):
+    """The perpendicular pair on the tall box at half its critical mass, the analytic patches moved by
+    patch_shift (object frame), where classify compares the pads' pressure centres."""
     obj = make_object(tall_box, sim_cfg, mass=0.5 * critical_mass())
     result = run_pairs(obj, perpendicular_pair, sim_cfg)
     contacts, _ = pair_contacts(result.grasp_contacts, result.pairs.index)
@@ -621,11 +650,29 @@ def test_pad_distances_are_measured_in_the_jaw_plane(tall_box, perpendicular_pai
     model, index = build_scene(SimObject(parts, obj.mass, obj.com, obj.inertia, sim_cfg.object.friction), gripper,
                                sim_cfg.sim, squeeze_force(gripper, None))
     grasps = Grasps(result.grasps.array[result.pairs.index[0]])
-    r = run_trial(model, index, grasps, np.eye(4), gripper, sim_cfg.sim, contacts=contacts[0],
-                  patches=result.patches[0], opening_margin=sim_cfg.gripper.opening_margin)
-    assert r.outcome == HELD
+    return run_trial(model, index, grasps, np.eye(4), gripper, sim_cfg.sim, contacts=contacts[0],
+                     patches=result.patches[0] + patch_shift, opening_margin=sim_cfg.gripper.opening_margin)
+
+
+def test_pad_distances_are_measured_in_the_jaw_plane(tall_box, perpendicular_pair, sim_cfg):
+    # the pads sink ~0.7 mm into the box and MuJoCo's contact points lie inside its surface (0.2 mm here):
+    # measured in 3-D a pressure centre right on the analytic patch reads as that depth. In the jaw's
+    # plane it reads 0, the box's flat face lying under the whole pad
+    r = box_trial_with_patches(tall_box, perpendicular_pair, sim_cfg)
+    assert r.outcome == HELD and r.shake_held == 1.0
     assert r.squeeze_penetration > 3e-4  # the depth the 3-D distance would have counted
     np.testing.assert_allclose(r.pad_patch_distance, 0.0, atol=2e-5)
+
+
+def test_a_trial_the_closing_decided_skips_the_shake(tall_box, perpendicular_pair, sim_cfg):
+    # every analytic patch (the 2 cm pad's footprint) 3.5 cm up the box's long axis, in each jaw's plane:
+    # the pads press 2.5 cm from them, past patch_tolerance, so the pads hold another grasp than the one
+    # labelled: displaced, decided once squeezed. The ramp still measures k_sim; the shake, deciding
+    # nothing, does not run
+    r = box_trial_with_patches(tall_box, perpendicular_pair, sim_cfg, patch_shift=np.array([0.0, 0.0, 0.035]))
+    assert r.outcome == DISPLACED
+    np.testing.assert_allclose(r.pad_patch_distance, 0.025, atol=1e-3)
+    assert r.k_sim > 10.0 and np.isnan(r.shake_held) and np.isnan(r.slip_shake_translation)
 
 
 def test_an_object_knocked_away_while_closing_is_pushed_though_a_gripper_never_grips(tall_box, sim_cfg):
@@ -674,8 +721,10 @@ def test_a_gripper_that_knocks_a_neighbour_over_is_knocked(tall_box, perpendicul
 
 
 def test_a_neighbour_only_the_carried_target_moves_is_not_knocked(tall_box, perpendicular_pair, sim_cfg):
-    # 8 cm away no gripper touches it, but the target's ±15° shake swings its foot into it
-    _, _, r = neighbour_trial(tall_box, perpendicular_pair, sim_cfg, 0.08)
+    # 8 cm away no gripper touches it, but a ±25° shake about the grasp midpoint swings the target's foot
+    # (10 cm below it) 4 cm sideways, into it
+    swing = dataclasses.replace(sim_cfg.sim, shake_rotation_deg=25.0)
+    _, _, r = neighbour_trial(tall_box, perpendicular_pair, sim_cfg, 0.08, sim=swing)
     assert r.outcome == HELD, r
     assert r.knock_translation == 0.0 and r.neighbour_motion > 0.01
     calm = dataclasses.replace(sim_cfg.sim, shake_rotation_deg=1e-3)

@@ -424,7 +424,8 @@ FIGURES = (
                          "(force_closure.k) where it let go while the ramp held the label's load (sim.dwell_time), 0 "
                          "where it let go under its bare weight before the ramp, NaN where not run"),
     figure("shake_held", "1", "1 where the grasp, back at k weights after the ramp, came through the shake and hold "
-                              "within the slip limits, 0 where it did not, NaN where not shaken (k_sim <= k, not run)"),
+                              "within the slip limits, 0 where it did not, NaN where not shaken (k_sim <= k; pushed or "
+                              "displaced with no neighbours to knock; not run)"),
     figure("close_load_turn", "rad", "how far closing turned the load's direction (gravity) in the object frame; a "
                                      "turn about the load's own axis is none"),
 )

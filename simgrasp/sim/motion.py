@@ -16,7 +16,7 @@ from simgrasp.config import SimConfig
 
 ArrayOrFloat = TypeVar("ArrayOrFloat", float, NDArray[np.float64])
 
-SHAKE_AXES = 6  # one period along x, y, z, then one about x, y, z
+SHAKE_AXES = 3  # one period along and about x, then y, then z: a screw motion per axis
 SHAKE_WAYPOINTS = ((0.0, 0.0), (0.25, 1.0), (0.75, -1.0), (1.0, 0.0))  # (fraction of the period, value)
 
 
@@ -49,7 +49,7 @@ def ramp_multiple(tau: float, ramp_time: float, ramp_max: float) -> float:
     ramp_time, so the lag between the load and the slip it causes is nearly the same fraction of k*
     whether a grasp gives at 3 weights or at 40: past k* the excess load c k* t m g accelerates the
     object, which slides the slip limit d in t = (6 d / (c k* g))^(1/3), when the load has overshot k*
-    by c t = c^(2/3) (6 d / (k* g))^(1/3) (11 % at k* = 10 with the defaults, 16 % at 3, 7 % at 40)."""
+    by c t = c^(2/3) (6 d / (k* g))^(1/3) (17 % at k* = 10 with the defaults, 26 % at 3, 11 % at 40)."""
     s = min(max(tau / ramp_time, 0.0), 1.0)
     return float(ramp_max ** s)
 
@@ -59,8 +59,9 @@ class Carrier:
 
     `at(phase, tau)` is the (4, 4) motion applied to both grasp poses, tau seconds into the phase:
     "lift" rises lift_height along world +z (minimum jerk); every later phase starts from the top, and
-    "shake" moves through one period of shake_translation along x, y, z, then of shake_rotation_deg
-    about x, y, z through `pivot` (world frame, before the lift).
+    "shake" moves through one period per world axis, x, then y, then z: shake_translation along the
+    axis and, at the same time, shake_rotation_deg about it through `pivot` (world frame, before the
+    lift), both on the one wave, so each axis's force and torque demands come at once.
     """
 
     def __init__(self, cfg: SimConfig, pivot: NDArray[np.float64]) -> None:
@@ -91,15 +92,15 @@ class Carrier:
         segment = np.minimum((tau / self.period).astype(np.int64), SHAKE_AXES - 1)
         wave = shake_wave((tau - segment * self.period) / self.period)
         top = np.array([0.0, 0.0, cfg.lift_height])  # every phase after the lift starts there
+        pivot = self.pivot + top  # the turns' fixed point, lifted with the grippers
         for axis in range(3):
-            along = np.flatnonzero(shaking & (segment == axis))
-            M[along, axis, 3] += cfg.shake_translation * wave[along]
-            about = np.flatnonzero(shaking & (segment == axis + 3))
-            if about.size:
-                rotvec = np.zeros((about.size, 3))
-                rotvec[:, axis] = np.deg2rad(cfg.shake_rotation_deg) * wave[about]
-                R = Rotation.from_rotvec(rotvec).as_matrix()  # (k, 3, 3)
-                pivot = self.pivot + top
-                M[about, :3, :3] = R
-                M[about, :3, 3] = pivot - R @ pivot + top
+            on = np.flatnonzero(shaking & (segment == axis))
+            if not on.size:
+                continue
+            rotvec = np.zeros((on.size, 3))
+            rotvec[:, axis] = np.deg2rad(cfg.shake_rotation_deg) * wave[on]
+            R = Rotation.from_rotvec(rotvec).as_matrix()  # (k, 3, 3)
+            M[on, :3, :3] = R
+            M[on, :3, 3] = pivot - R @ self.pivot  # lift, then turn about the lifted pivot: R (x + top - pivot) + pivot
+            M[on, axis, 3] += cfg.shake_translation * wave[on]
         return M

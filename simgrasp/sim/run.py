@@ -65,8 +65,9 @@ TRIAL_CONFIG = ("sim", "coacd", "gripper", "force_closure.fmax", "force_closure.
 # ... less what only selects, schedules, records or caches trials: stored trials stay valid when these change
 TRIAL_CONFIG_IGNORED = ("sim.workers", "sim.negatives", "sim.record_rate", "coacd.cache_dir")
 # ... and the trial protocol's revision, raised whenever the same config would decide an outcome otherwise
-# (2: a closing motion that leaves the grasp as it was is no push), so trials of an earlier one are refused
-TRIAL_PROTOCOL = 2
+# (2: a closing motion that leaves the grasp as it was is no push; 3: the shake turns about each axis while
+# it moves along it, about the lifted pivot), so trials of an earlier one are refused
+TRIAL_PROTOCOL = 3
 
 
 @dataclass(frozen=True)

@@ -20,11 +20,14 @@ The trial runs as named phases (all durations, speeds and amplitudes in `SimConf
    **k_sim**, the dynamic counterpart of k\\* (`ramp_max` where the grasp never let go, k where it let
    go in the pause, 0 where it let go under its bare weight, before the ramp);
 5. **shake**: a grasp that held the label's load k through the pause (k_sim > k) is brought back to k
-   weights, and both grippers move rigidly together: one period of `shake_translation` along x, y,
-   z, then of `shake_rotation_deg` about x, y, z through the midpoint of the two grasp centres (minimum jerk
-   through 0, +A, −A, 0, so the commanded position, velocity and acceleration are continuous);
+   weights, and both grippers move rigidly together: one period per axis, x, then y, then z, of
+   `shake_translation` along it and at the same time `shake_rotation_deg` about it, through the
+   midpoint of the two grasp centres lifted with them (minimum jerk through 0, +A, −A, 0, so the
+   commanded position, velocity and acceleration are continuous);
 6. **hold**: for `hold_time`. `shake_held` says whether the grasp came through the shake and hold
    without slipping past the slip limits (measured from the start of the shake) or losing a gripper.
+   A trial that the closing already decided (pushed or displaced: the pads hold another grasp than the
+   one labelled) skips both where it has no neighbours to knock (`shake_held` NaN).
 
 The outcome is `simgrasp.sim.classify.classify` of the trial's measures: held means held at the
 label's load in the quasi-static ramp; the shake is a robustness figure apart. Slip, contacts and
@@ -51,7 +54,7 @@ from simgrasp.grasps.array import Grasps
 from simgrasp.gripper.geometry import GripperGeometry
 from simgrasp.gripper.placement import centre_shift, centred, object_T_base, opening_widths
 from simgrasp.sim.check_kernels import slip_since
-from simgrasp.sim.classify import TrialMeasures, classify, let_go
+from simgrasp.sim.classify import TrialMeasures, classify, is_displaced, is_pushed, let_go
 from simgrasp.sim.contact_table import ContactReader, ContactTable
 from simgrasp.sim.motion import Carrier, min_jerk, ramp_multiple, shake_wave
 from simgrasp.sim.outcomes import (
@@ -564,6 +567,14 @@ def _run_phases(trial: _Trial) -> TrialResult:
     slip_close = (points_motion(ref_close, now_close, trial.points), relative_motion(ref_close, now_close)[1])
     close_load_turn = direction_turn(ref_close, now_close, -UP)  # the load's direction, in the object frame
     squeezed = trial.squeezed_contacts() if ok else {}
+    pad_patch_distance = np.asarray(squeezed.get("pad_patch_distance", np.full(4, np.nan)))
+    closing = TrialMeasures(load_multiple=trial.load_factor, k_sim=np.nan, slip_close_translation=slip_close[0],
+                            slip_close_rotation=slip_close[1], close_load_turn=close_load_turn,
+                            pad_patch_distance=pad_patch_distance)
+    # pushed or displaced: the closing decided the outcome, and the pads hold another grasp than the one
+    # labelled; without neighbours to knock, the shake would decide nothing and measure that other grasp
+    shake_decides = bool(trial.reader.n_neighbours) or not (is_pushed(closing, trial.cfg)
+                                                            or is_displaced(closing, trial.cfg))
     after_close = trial.object_in_bases()
     trial.watch.peak_penetration = 0.0
     k_sim = np.nan
@@ -578,19 +589,16 @@ def _run_phases(trial: _Trial) -> TrialResult:
             ramp = trial.ramp(after_close, t_load)
             ok = ramp is not None
             k_sim = np.nan if ramp is None else ramp
-    if ok and k_sim > trial.load_factor:  # held k through the dwell
+    if ok and k_sim > trial.load_factor and shake_decides:  # held k through the dwell
         ok, slip_t, slip_r, through = trial.shake_and_hold()
         shake = (slip_t, slip_r, float(through)) if ok else shake
     final = trial.slip_from(after_close) if ok else (np.nan, np.nan)
     w = trial.watch
     support = w.support_sum / w.support_n if w.support_n else np.nan
     n_nb = trial.reader.n_neighbours
-    measures = TrialMeasures(
-        load_multiple=trial.load_factor, k_sim=k_sim if ok else np.nan, error=trial.error if not ok else "",
-        slip_close_translation=slip_close[0], slip_close_rotation=slip_close[1], close_load_turn=close_load_turn,
-        pad_patch_distance=np.asarray(squeezed.get("pad_patch_distance", np.full(4, np.nan))),
-        support_fraction=support, knock_translation=w.knock_translation if n_nb else np.nan,
-        knock_rotation=w.knock_rotation if n_nb else np.nan)
+    measures = replace(
+        closing, k_sim=k_sim if ok else np.nan, error=trial.error if not ok else "", support_fraction=support,
+        knock_translation=w.knock_translation if n_nb else np.nan, knock_rotation=w.knock_rotation if n_nb else np.nan)
     if not ok and not measures.error:
         measures = replace(measures, error="the trial stopped")
     return TrialResult(
