@@ -42,8 +42,8 @@ from simgrasp.pipeline import run_pairs
 from simgrasp.sampler import sample_grasps
 from simgrasp.sim.agreement import Agreement
 from simgrasp.sim.outcomes import OUTCOME_NAMES
-from simgrasp.sim.run import pair_trial, read_sim_input, run_sim, trial_scene
 from simgrasp.sim.motion import SHAKE_AXES
+from simgrasp.sim.run import pair_trial, read_sim_input, run_sim, trial_scene
 from simgrasp.sim.trial import UNLOAD_TIME
 from simgrasp.sim.workers import worker_pool
 from simgrasp.store.dataset import write_dataset
