@@ -187,16 +187,17 @@ def test_overlapping_and_apart_bodies_print_no_warning(tmp_path, capsys):
 # 3. the plan's time estimate
 
 # `time simgrasp sim mug.h5 --select N --overwrite --no-progress` on the shipped mug (100 sampled grasps, its
-# metadata's mass, 2,222 pairs; 34 CoACD hulls, cached), this machine: 2 cores, the default sim.workers 0 = 2
-# processes, wall seconds, three runs each, interleaved:
-#   --select 200: 19.97 18.26 17.45 (median 18.26)
-#   --select 20:   3.86  4.25  3.89 (median 3.89)
-#   --select 5:    2.48  2.23  2.00 (median 2.23)
-# The busiest process runs 104, 12 and 3 trials (batches of at most 8): 0.16 s a trial, 2.0 s of start-up.
+# metadata's mass, 2,230 pairs; 34 CoACD hulls, cached), this machine: 2 cores, the default sim.workers 0 = 2
+# processes, wall seconds, three runs each, interleaved (trial protocol 3):
+#   --select 200: 9.11 8.91 10.11 (median 9.11)
+#   --select 20:  2.11 2.05  2.78 (median 2.11)
+#   --select 5:   1.51 1.39  1.77 (median 1.51)
+#   --select 1:   1.56 1.51  1.56 (median 1.56)
+# The busiest process runs 104, 12, 3 and 1 trials (batches of at most 8): 0.073 s a trial, 1.5 s of start-up.
 # Of the start-up, in one process (measured before): `import simgrasp.sim.run` 1.3 | 2.1 s, reading the file
 # and the cached hulls 0.07 | 0.09 s, building the scene 0.03 s, starting 2 workers 0.04 | 0.2 s.
-MEASURED_WALL_S = {200: 18.26, 20: 3.89, 5: 2.23}
-MEASURED_START_UP_S = 1.3  # at least: one trial's run, 1.6 s, less the trial, 0.3 s
+MEASURED_WALL_S = {200: 9.11, 20: 2.11, 5: 1.51}
+MEASURED_START_UP_S = 1.3  # at least: one trial's run, 1.56 s, less the trial, 0.2 s
 
 
 def estimate_seconds(text: str) -> float:

@@ -56,10 +56,10 @@ FIGURE_UNITS = {node.name: (node.unit, node.doc) for node in S.FIGURES}  # their
 BATCH = 8  # pairs per worker task at most (each task builds the scene once)
 # the plan's time estimate (`estimated_time`), measured on this machine (2 cores, its speed varying about 2x from
 # run to run) with `simgrasp sim --select N` on the shipped mug (default config: 2 processes; 34 hulls; a held
-# trial ramps the load, about 4.8 s simulated), medians of 3 runs of 200, 20 and 5 trials, fitted to the
-# busiest process's trials: an estimate for this machine only
-SECONDS_PER_TRIAL = 0.16  # wall seconds per trial and process, two processes running
-START_UP_SECONDS = 2.0  # imports, the file and the cached hulls read, the scene built, the workers started
+# trial ramps the load and is shaken, about 3 s simulated), medians of 3 runs of 200, 20 and 5 trials, fitted
+# to the busiest process's trials: an estimate for this machine only
+SECONDS_PER_TRIAL = 0.073  # wall seconds per trial and process, two processes running
+START_UP_SECONDS = 1.5  # imports, the file and the cached hulls read, the scene built, the workers started
 # the config a trial's outcome depends on (the object's mass, friction and pairs come from the file) ...
 TRIAL_CONFIG = ("sim", "coacd", "gripper", "force_closure.fmax", "force_closure.g", "object.repair", "object.table")
 # ... less what only selects, schedules, records or caches trials: stored trials stay valid when these change
