@@ -95,6 +95,11 @@ collision:                   # Exact checks after distance pruning (simgrasp.col
                                  # there)
   clearance: 0.0             # m, two grippers of a pair must stay this far apart (0: they may touch)
   approach_distance: 0.1     # m, the gripper's straight path back along -x over this distance must be free too
+  approach_clearance: 0.001  # m, ... and, but for its last approach_arrival, clear the object and the neighbours by
+                             # this much: a graze at approach speed knocks a free object away (the simulator's hulls
+                             # lie within ~1 mm of the mesh); 0: only penetration_tolerance
+  approach_arrival: 0.003    # m, the last stretch of the approach, slow in arriving, held to penetration_tolerance
+                             # alone
 
 sampler:                     # The built-in antipodal grasp sampler (simgrasp.sampler) for meshes without labels; its
                              # grasps pass the collision rules with the configured gripper.

@@ -201,6 +201,12 @@ class CollisionConfig:
                                                         "may touch)")
     approach_distance: float = setting(0.10, unit="m", ge=0, doc="the gripper's straight path back along -x over this "
                                                                  "distance must be free too")
+    approach_clearance: float = setting(
+        0.001, unit="m", ge=0, doc="... and, but for its last approach_arrival, clear the object and the neighbours "
+                                   "by this much: a graze at approach speed knocks a free object away (the "
+                                   "simulator's hulls lie within ~1 mm of the mesh); 0: only penetration_tolerance")
+    approach_arrival: float = setting(0.003, unit="m", ge=0, doc="the last stretch of the approach, slow in arriving, "
+                                                                 "held to penetration_tolerance alone")
 
 
 @dataclass(frozen=True)

@@ -212,6 +212,24 @@ def test_no_approach_check_when_the_distance_is_zero(box_sdf, cube_obstacle):
                             opening_margin=MARGIN).grasp_status[0] == Rule.APPROACH
 
 
+def test_an_approach_that_grazes_the_object_on_its_way_is_rejected(box_sdf):
+    # approach +y, closing x, on the 6 cm wide box: the open fingers' inner faces at x = ±(width + margin) / 2
+    # slide along its faces x = ±0.03 all the way in. 0.5 mm off them (width 5.1 cm): no part touches the box,
+    # but the path passes within approach_clearance (1 mm) of it; 3 mm off (5.6 cm): clear
+    def status(width, depth=0.02, cfg=CFG):
+        grasps = Grasps(grasp_row([0, 0, 0.05], x=[0, 1, 0], y=[1, 0, 0], width=width, depth=depth)[None])
+        return prune_collisions(grasps, np.empty((0, 2), int), box_sdf, G, cfg, opening_margin=MARGIN).grasp_status[0]
+
+    assert status(0.051) == Rule.APPROACH
+    assert status(0.056) == Rule.FREE
+    assert status(0.051, cfg=dataclasses.replace(CFG, approach_clearance=0.0)) == Rule.FREE  # penetration alone
+    # depth 2.95 cm: the palm's front face (y = depth - 6 cm) arrives 0.5 mm before the face y = -0.03 and
+    # was 3.5 mm or more from it before the last approach_arrival (3 mm), held to penetration_tolerance
+    # alone: free; the whole path held to the clearance, the arrival too, it is not
+    assert status(0.07, depth=0.0295) == Rule.FREE
+    assert status(0.07, depth=0.0295, cfg=dataclasses.replace(CFG, approach_arrival=0.0)) == Rule.APPROACH
+
+
 def test_the_support_plane_is_under_the_object_along_gravity():
     box = trimesh.creation.box(extents=(0.06, 0.06, 0.2))
     plane = support_plane(box.vertices, np.array([0, 0, -9.81]))

@@ -10,7 +10,9 @@ rule that fails is the grasp's status:
 4. SCENE    — a part penetrates a neighbouring object of the scene (their SDFs, placed by
               object_T_obstacle);
 5. APPROACH — the volume the gripper sweeps while it backs off along −x by `approach_distance`
-              hits the object, the table or a neighbour (the exact swept volume of each part).
+              hits the object, the table or a neighbour (the exact swept volume of each part), or,
+              leaving out its last `approach_arrival`, comes within `approach_clearance` of the object
+              or a neighbour: a part that grazes a free object at approach speed knocks it away.
 
 A pair is dropped when either grasp failed; it takes the earlier of their two rules. The remaining
 pairs are tested gripper against gripper (GRIPPER_GRIPPER), every part against every part.
@@ -143,6 +145,14 @@ def parts_penetrate(parts: GripperParts, sdf: SDFGrid, tolerance: float) -> NDAr
     return hit
 
 
+def parts_near(parts: GripperParts, sdf: SDFGrid, clearance: float) -> NDArray[np.bool_]:
+    """(N,) some part of each gripper comes within `clearance` of the SDF's object (a part point with
+    φ < clearance), decided on cells down to clearance/16 as `parts_penetrate` (a gap of about 2/3 of
+    the clearance or less always counts; one beyond it never does)."""
+    near = boxes_reach_below(sdf, parts.boxes, clearance, clearance / 16.0).any(axis=1)
+    return near | capsules_reach_below(sdf, parts.wrist, clearance, clearance / 16.0)
+
+
 def _hits_plane(parts: GripperParts, plane: Plane, tolerance: float) -> NDArray[np.bool_]:
     return (boxes_below_plane(parts.boxes, plane.point, plane.normal, tolerance).any(axis=1)
             | capsules_below_plane(parts.wrist, plane.point, plane.normal, tolerance))
@@ -179,6 +189,10 @@ def check_grasps(parts: GripperParts, regions_between_fingers: Boxes, sdf: SDFGr
         apply(Rule.SCENE, lambda r: _hits_obstacles(parts.take(r), obstacles, tol))
     if cfg.approach_distance > 0:
         swept = parts.swept(cfg.approach_distance)
+        on_the_way = cfg.approach_clearance > 0 and cfg.approach_distance > cfg.approach_arrival
+        # the path before its last approach_arrival: the parts backed off that far, swept the rest of the way
+        early = (parts.backed_off(cfg.approach_arrival).swept(cfg.approach_distance - cfg.approach_arrival)
+                 if on_the_way else parts)
 
         def approach_hits(rows: NDArray[np.int_]) -> NDArray[np.bool_]:
             sub = swept.take(rows)
@@ -187,6 +201,12 @@ def check_grasps(parts: GripperParts, regions_between_fingers: Boxes, sdf: SDFGr
                 hit |= _hits_plane(sub, table, tol)
             if obstacles:
                 hit |= _hits_obstacles(sub, obstacles, tol)
+            if on_the_way:
+                path = early.take(rows)
+                hit |= parts_near(path, sdf, cfg.approach_clearance)
+                for obstacle in obstacles:
+                    hit |= parts_near(path.transformed(np.linalg.inv(obstacle.object_T_obstacle)), obstacle.sdf,
+                                      cfg.approach_clearance)
             return hit
 
         apply(Rule.APPROACH, approach_hits)

@@ -112,6 +112,12 @@ class GripperParts:
         """(N, 3, 4, 4) poses of finger 1, finger 2 and the palm."""
         return self.boxes.frame_T_box()
 
+    def backed_off(self, distance: float) -> "GripperParts":
+        """The parts moved back along −x (each box's and the wrist's own approach axis) by `distance`."""
+        x = self.boxes.rotation[:, :, :, 0]  # (N, 3, 3) approach axis per box
+        boxes = Boxes(self.boxes.centre - distance * x, self.boxes.rotation, self.boxes.half)
+        return GripperParts(boxes, Capsules(self.wrist.ends - distance * x[:, PALM, None], self.wrist.radius))
+
     def swept(self, distance: float) -> "GripperParts":
         """The volume the parts sweep while the gripper moves back along −x by `distance`.
 
