@@ -210,6 +210,13 @@ def test_no_approach_check_when_the_distance_is_zero(box_sdf, cube_obstacle):
     cfg = dataclasses.replace(CFG, approach_distance=0.05)  # 5 cm goes 1 cm into it
     assert prune_collisions(grasps, np.empty((0, 2), int), box_sdf, G, cfg, None, obstacles,
                             opening_margin=MARGIN).grasp_status[0] == Rule.APPROACH
+    # 3.95 cm stops 0.5 mm short of the cube: within approach_clearance of a neighbour, unless that is 0
+    cfg = dataclasses.replace(CFG, approach_distance=0.0395)
+    assert prune_collisions(grasps, np.empty((0, 2), int), box_sdf, G, cfg, None, obstacles,
+                            opening_margin=MARGIN).grasp_status[0] == Rule.APPROACH
+    cfg = dataclasses.replace(cfg, approach_clearance=0.0)
+    assert prune_collisions(grasps, np.empty((0, 2), int), box_sdf, G, cfg, None, obstacles,
+                            opening_margin=MARGIN).grasp_status[0] == 0
 
 
 def test_an_approach_that_grazes_the_object_on_its_way_is_rejected(box_sdf):

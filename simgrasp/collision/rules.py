@@ -158,11 +158,14 @@ def _hits_plane(parts: GripperParts, plane: Plane, tolerance: float) -> NDArray[
             | capsules_below_plane(parts.wrist, plane.point, plane.normal, tolerance))
 
 
-def _hits_obstacles(parts: GripperParts, obstacles: Sequence[Obstacle], tolerance: float) -> NDArray[np.bool_]:
+def _hits_obstacles(parts: GripperParts, obstacles: Sequence[Obstacle], tolerance: float,
+                    test: Callable[[GripperParts, SDFGrid, float], NDArray[np.bool_]] = parts_penetrate
+                    ) -> NDArray[np.bool_]:
+    """(N,) `test(parts, sdf, tolerance)` holds against some obstacle, each in its own frame."""
     hit = np.zeros(len(parts), dtype=bool)
     for obstacle in obstacles:
         obstacle_T_object = np.linalg.inv(obstacle.object_T_obstacle)
-        hit |= parts_penetrate(parts.transformed(obstacle_T_object), obstacle.sdf, tolerance)
+        hit |= test(parts.transformed(obstacle_T_object), obstacle.sdf, tolerance)
     return hit
 
 
@@ -192,7 +195,7 @@ def check_grasps(parts: GripperParts, regions_between_fingers: Boxes, sdf: SDFGr
         on_the_way = cfg.approach_clearance > 0 and cfg.approach_distance > cfg.approach_arrival
         # the path before its last approach_arrival: the parts backed off that far, swept the rest of the way
         early = (parts.backed_off(cfg.approach_arrival).swept(cfg.approach_distance - cfg.approach_arrival)
-                 if on_the_way else parts)
+                 if on_the_way else None)
 
         def approach_hits(rows: NDArray[np.int_]) -> NDArray[np.bool_]:
             sub = swept.take(rows)
@@ -201,12 +204,10 @@ def check_grasps(parts: GripperParts, regions_between_fingers: Boxes, sdf: SDFGr
                 hit |= _hits_plane(sub, table, tol)
             if obstacles:
                 hit |= _hits_obstacles(sub, obstacles, tol)
-            if on_the_way:
+            if early is not None:
                 path = early.take(rows)
                 hit |= parts_near(path, sdf, cfg.approach_clearance)
-                for obstacle in obstacles:
-                    hit |= parts_near(path.transformed(np.linalg.inv(obstacle.object_T_obstacle)), obstacle.sdf,
-                                      cfg.approach_clearance)
+                hit |= _hits_obstacles(path, obstacles, cfg.approach_clearance, test=parts_near)
             return hit
 
         apply(Rule.APPROACH, approach_hits)
