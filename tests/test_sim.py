@@ -8,8 +8,8 @@ import h5py
 import numpy as np
 import pytest
 import trimesh
-from scipy.spatial.transform import Rotation
 from conftest import critical_mass, grasp_row
+from scipy.spatial.transform import Rotation
 
 import simgrasp.sim.decomposition as decomposition
 from simgrasp.config import CoACDConfig
@@ -639,7 +639,7 @@ def test_pad_patch_distance_is_the_distance_to_the_patch_polygon():
     assert hull_distance(np.array([0.003, 0.004, 0.0]), point) == pytest.approx(0.005)
 
 
-def box_trial_with_patches(tall_box, perpendicular_pair, sim_cfg, patch_shift=np.zeros(3)):
+def box_trial_with_patches(tall_box, perpendicular_pair, sim_cfg, patch_shift=(0.0, 0.0, 0.0)):
     """The perpendicular pair on the tall box at half its critical mass, the analytic patches moved by
     patch_shift (object frame), where classify compares the pads' pressure centres."""
     obj = make_object(tall_box, sim_cfg, mass=0.5 * critical_mass())
@@ -651,7 +651,7 @@ def box_trial_with_patches(tall_box, perpendicular_pair, sim_cfg, patch_shift=np
                                sim_cfg.sim, squeeze_force(gripper, None))
     grasps = Grasps(result.grasps.array[result.pairs.index[0]])
     return run_trial(model, index, grasps, np.eye(4), gripper, sim_cfg.sim, contacts=contacts[0],
-                     patches=result.patches[0] + patch_shift, opening_margin=sim_cfg.gripper.opening_margin)
+                     patches=result.patches[0] + np.asarray(patch_shift), opening_margin=sim_cfg.gripper.opening_margin)
 
 
 def test_pad_distances_are_measured_in_the_jaw_plane(tall_box, perpendicular_pair, sim_cfg):
