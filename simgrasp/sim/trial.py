@@ -573,8 +573,8 @@ def _run_phases(trial: _Trial) -> TrialResult:
                             pad_patch_distance=pad_patch_distance)
     # pushed or displaced: the closing decided the outcome, and the pads hold another grasp than the one
     # labelled; without neighbours to knock, the shake would decide nothing and measure that other grasp
-    shake_decides = bool(trial.reader.n_neighbours) or not (is_pushed(closing, trial.cfg)
-                                                            or is_displaced(closing, trial.cfg))
+    n_nb = trial.reader.n_neighbours
+    shake_decides = bool(n_nb) or not (is_pushed(closing, trial.cfg) or is_displaced(closing, trial.cfg))
     after_close = trial.object_in_bases()
     trial.watch.peak_penetration = 0.0
     k_sim = np.nan
@@ -595,7 +595,6 @@ def _run_phases(trial: _Trial) -> TrialResult:
     final = trial.slip_from(after_close) if ok else (np.nan, np.nan)
     w = trial.watch
     support = w.support_sum / w.support_n if w.support_n else np.nan
-    n_nb = trial.reader.n_neighbours
     measures = replace(
         closing, k_sim=k_sim if ok else np.nan, error=trial.error if not ok else "", support_fraction=support,
         knock_translation=w.knock_translation if n_nb else np.nan, knock_rotation=w.knock_rotation if n_nb else np.nan)
