@@ -49,16 +49,19 @@ contacts:                    # Where each jaw touches the object (simgrasp.force
   max_offset: 0.015          # m, a jaw that first touches the object farther than this from the patch both jaws press
                              # (in the jaw's plane) presses there, on another feature: elsewhere, no contacts; the
                              # simulator's sim.patch_tolerance, beyond which a pad is displaced
-  normals: mesh              # mesh: the closest triangle facing the jaw, smoothed over its neighbours: the normal the
-                             # surface presents where two rigidly held grippers cannot seat it flush (a tapered face
-                             # pushes back along it); pad: the jaw face's normal (a flat jaw presses along it once the
-                             # object seats); seat: that where the object can seat on the jaw, else the mesh normal
-                             # (an edge contact); sdf: -grad(phi) (bent on thin walls); pad and seat need jaw: pad
-  feature_angle_deg: 30.0    # degrees, mesh normals: neighbouring faces that turn less than this are smoothed
-                             # together
-  seat_angle_deg: 5.0        # degrees, seat normals: the object seats flat on the jaw where its surface under the
-                             # jaw, within seat_depth of the first touch, turns this parallel to it; else the contact
-                             # keeps its own normal (a tilted flat face on the jaw's edge)
+  normals: rigid             # rigid: the normal of the body that is smooth where the two touch: the jaw face's where
+                             # the object meets it inside its rim (a tangent point, or an edge, corner or rib of the
+                             # object), the mesh normal where the face's rim meets a surface that rises past it (a
+                             # tapered face pushes back along it); mesh: the closest triangle facing the jaw, smoothed
+                             # over its neighbours, everywhere; pad: the jaw face's normal (a flat jaw presses along
+                             # it once the object seats); seat: that where the object can seat on the jaw, else the
+                             # mesh normal; sdf: -grad(phi) (bent on thin walls); pad and seat need jaw: pad (with
+                             # jaw: line, a point finger, rigid is mesh)
+  feature_angle_deg: 30.0    # degrees, mesh, seat and rigid normals: neighbouring faces that turn less than this are
+                             # smoothed together
+  seat_angle_deg: 5.0        # degrees, seat and rigid normals: a surface turned less than this against the jaw seats
+                             # flat on it (seat: within seat_depth of the first touch; rigid: past the face's rim);
+                             # else the contact keeps its own normal (a tilted flat face on the jaw's edge)
   seat_depth: 0.01           # m, seat normals: the depth below the first touch that seat_angle_deg looks at
   seat_turn_deg: 10.0        # degrees, pad model: squeezed between the two jaws, the object turns up to this to lie
                              # flush with them, and the patch is taken there (0: where the jaws first touch); the same

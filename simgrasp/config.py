@@ -126,19 +126,23 @@ class ContactConfig:
                                 doc="a jaw that first touches the object farther than this from the patch both jaws "
                                     "press (in the jaw's plane) presses there, on another feature: elsewhere, no "
                                     "contacts; the simulator's sim.patch_tolerance, beyond which a pad is displaced")
-    normals: Literal["pad", "seat", "mesh", "sdf"] = setting(
-        "mesh", doc="mesh: the closest triangle facing the jaw, smoothed over its neighbours: the normal the surface "
-                    "presents where two rigidly held grippers cannot seat it flush (a tapered face pushes back along "
-                    "it); pad: the jaw face's normal (a flat jaw presses along it once the object seats); seat: "
-                    "that where the object can seat on the jaw, else the mesh normal (an edge contact); sdf: "
-                    "-grad(phi) (bent on thin walls); pad and seat need jaw: pad")
+    normals: Literal["pad", "seat", "mesh", "rigid", "sdf"] = setting(
+        "rigid", doc="rigid: the normal of the body that is smooth where the two touch: the jaw face's where the "
+                     "object meets it inside its rim (a tangent point, or an edge, corner or rib of the object), "
+                     "the mesh normal where the face's rim meets a surface that rises past it (a tapered face "
+                     "pushes back along it); mesh: the closest triangle facing the jaw, smoothed over its "
+                     "neighbours, everywhere; pad: the jaw face's normal (a flat jaw presses along it once the "
+                     "object seats); seat: that where the object can seat on the jaw, else the mesh normal; sdf: "
+                     "-grad(phi) (bent on thin walls); pad and seat need jaw: pad (with jaw: line, a point "
+                     "finger, rigid is mesh)")
     feature_angle_deg: float = setting(30.0, unit="degrees", gt=0,
-                                       doc="mesh normals: neighbouring faces that turn less than this are smoothed "
-                                           "together")
+                                       doc="mesh, seat and rigid normals: neighbouring faces that turn less than this are "
+                                           "smoothed together")
     seat_angle_deg: float = setting(5.0, unit="degrees", gt=0,
-                                    doc="seat normals: the object seats flat on the jaw where its surface under the "
-                                        "jaw, within seat_depth of the first touch, turns this parallel to it; else "
-                                        "the contact keeps its own normal (a tilted flat face on the jaw's edge)")
+                                    doc="seat and rigid normals: a surface turned less than this against the jaw seats "
+                                        "flat on it (seat: within seat_depth of the first touch; rigid: past the "
+                                        "face's rim); else the contact keeps its own normal (a tilted flat face on "
+                                        "the jaw's edge)")
     seat_depth: float = setting(0.01, unit="m", gt=0, doc="seat normals: the depth below the first touch that "
                                                           "seat_angle_deg looks at")
     seat_turn_deg: float = setting(10.0, unit="degrees", ge=0, lt=45,

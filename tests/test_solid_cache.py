@@ -93,7 +93,8 @@ def test_a_bad_mesh_is_refused_and_not_cached(tmp_path):
 
 def test_simgrasp_pairs_on_a_cached_mesh_imports_neither_trimesh_nor_scipy_spatial(inputs, tmp_path):
     # with the jaw faces' own normals (contacts.normals: pad) nothing after the caches needs the mesh;
-    # the default mesh normals read the triangles, so trimesh is imported there by design
+    # the default rigid normals read the triangles (the mesh's where a pad's rim meets a face), so trimesh is
+    # imported there by design
     from simgrasp.cli import main
 
     mesh, grasps, config = inputs

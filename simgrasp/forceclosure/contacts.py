@@ -18,10 +18,15 @@ along −y. Two jaw models (`contacts.jaw`):
 - **line**: the jaw is its line of action through g1 or g2 (the point-finger model): the first
   crossing on that one line.
 
-Normals (`contacts.normals`): **pad** (default, pad model) is the jaw face's own normal, the
-closing direction as the seated object sees it (`seated_normals`): a flat jaw presses along its
-normal once the object has seated on it, which the squeeze does (the simulated objects turn a
-median 2° while the jaws close). **seat** keeps the
+Normals (`contacts.normals`): **rigid** (default, pad model): two rigid bodies press along the
+normal of the one that is smooth where they touch (`touches_inside`). Where the object meets the
+flat jaw face inside its rim (a tangent point, or an edge, corner or narrow rib of the object), the
+face is that side: the jaw presses along its own normal as the seated object sees it
+(`seated_normals`), whatever the object's facets there. Where only the face's rim meets the object
+and the object's surface rises past the rim (a face tilted against the jaw, met by the jaw's
+edge), the object's face is: the mesh normal, as below. **pad** is the jaw face's own normal
+everywhere: a flat jaw presses along its normal once the object has seated on it, which the
+squeeze does (the simulated objects turn a median 2° while the jaws close). **seat** keeps the
 mesh normal where the object would have to turn more than a little to seat (no surface under the
 face within `seat_depth` turns within `seat_angle_deg` of the jaw: a flat face tilted against it).
 **mesh** takes the inward normal from the triangle mesh:
@@ -228,7 +233,9 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
     pad: the jaw face (the pad model); None: the line model. mesh: normals from this mesh (the
     mesh model); None: from the SDF gradient. pad_normals (with a mesh): True: the normal is the jaw
     face's (the closing direction), as a flat jaw presses once the object has seated on it; "seat":
-    only where the object can seat without turning much (`_seats`), else the mesh's. max_lag (pad model): a grasp whose best common lines lag
+    only where the object can seat without turning much (`_seats`), else the mesh's; "rigid": only
+    where the object meets the face inside its rim (`touches_inside`), else the mesh's (the line
+    model's point finger: the mesh's). max_lag (pad model): a grasp whose best common lines lag
     more than this behind a jaw's first touch is UNBALANCED. seat_turn_deg (pad model): the object
     turns up to this to seat flush between the jaws before the patch and the lag are taken
     (`seated`; 0: where the jaws first touch). max_offset (pad model): a jaw whose own first touch lies
@@ -309,6 +316,10 @@ def find_contacts(grasps: Grasps, sdf: SDFGrid, tolerance: float = 1e-4, step_fr
             if pad_normals == "seat":
                 seats = _seats(lam, crossing, dirs[a:b], good, mn, seat_depth, seat_angle_deg)
                 normals[a:b][seats] = dirs[a:b][seats]
+            elif pad_normals == "rigid" and pad is not None:  # a point finger (line model) is the sharp side
+                inside = touches_inside(lam4.reshape(b - a, xo.shape[1], zo.shape[0]), float(xo[0, 1] - xo[0, 0]),
+                                        float(zo[1] - zo[0]), np.tan(np.deg2rad(seat_angle_deg))) & good
+                normals[a:b][inside] = seated_normals(dirs[a:b], ax[a:b], az[a:b], tilt)[inside]
         elif good.any():
             _, grad = sdf.query(points[a:b])
             norm = np.linalg.norm(grad, axis=1)
@@ -345,6 +356,27 @@ def _seats(lam: NDArray[np.float64], crossing: NDArray[np.float64], dirs: NDArra
     out = np.zeros(len(lam), dtype=bool)
     out[jaw[aligned]] = True
     return out
+
+
+def touches_inside(lam: NDArray[np.float64], dx: float, dz: float, min_slope: float) -> NDArray[np.bool_]:
+    """(J,) whether each jaw's face first touches the object inside its rim, from its (seated)
+    crossings lam (J, nx, nz) on face lines spaced dx and dz.
+
+    Two rigid bodies touching press along the normal of the one whose surface is smooth there. A
+    flat jaw face meets the object first at its nearest point: where that lies inside the face (a
+    tangent point, or an edge, corner or narrow rib of the object pressed on the flat face), the
+    face is the smooth side and the jaw presses along its own normal, whatever the object's facets
+    there. Where it lies only on the face's rim and the object's surface still rises towards the jaw
+    past the rim (a face tilted against the jaw, met by the jaw's edge), the object's face is the
+    smooth side and the contact presses along the object's normal. The rim is the outermost ring of
+    lines; the object rises past it where the nearest inner line meets it later by more than
+    min_slope times a line spacing (the tan of `seat_angle_deg`: a face tilted less seats flat)."""
+    first = lam.min(axis=(1, 2))
+    if lam.shape[1] < 3 or lam.shape[2] < 3:
+        return np.zeros(len(lam), dtype=bool)
+    inner = lam[:, 1:-1, 1:-1].min(axis=(1, 2))
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(first) & (inner - first <= min_slope * min(abs(dx), abs(dz)))
 
 
 def _patch_extremes(hit: NDArray[np.bool_], crossing: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -473,7 +505,7 @@ def first_touch_offset(lam: NDArray[np.float64], hit: NDArray[np.bool_], dx: flo
 
 def uses_mesh_normals(cfg) -> bool:  # type: ignore[no-untyped-def]
     """Whether the configured contact search (`contacts.normals`) takes normals from the mesh."""
-    return cfg.normals in ("mesh", "seat")
+    return cfg.normals in ("mesh", "seat", "rigid")
 
 
 def jaw_contacts(grasps: Grasps, sdf: SDFGrid, mesh: trimesh.Trimesh | MeshNormals | None, cfg, pad: PadFace,
@@ -486,7 +518,7 @@ def jaw_contacts(grasps: Grasps, sdf: SDFGrid, mesh: trimesh.Trimesh | MeshNorma
                          pad=pad if use_pad else None, pad_spacing=cfg.pad_spacing,
                          pad_tolerance=cfg.pad_tolerance, feature_angle_deg=cfg.feature_angle_deg,
                          opening=opening if use_pad else None,
-                         pad_normals={"pad": True, "seat": "seat"}.get(cfg.normals, False),
+                         pad_normals={"pad": True, "seat": "seat", "rigid": "rigid"}.get(cfg.normals, False),
                          max_lag=cfg.max_lag if use_pad else np.inf, seat_angle_deg=cfg.seat_angle_deg,
                          seat_depth=cfg.seat_depth, seat_turn_deg=cfg.seat_turn_deg,
                          max_offset=cfg.max_offset if use_pad else np.inf)
